@@ -1,0 +1,21 @@
+# svi::sparse: the store format, importers, level pyramid, brick stats, scenes.
+add_library(svi_sparse
+  types.cpp
+  slab_source.cpp
+  store.cpp
+  store_format.cpp
+  store_writer.cpp
+  scenes.cpp
+  byte_stream.cpp
+  importers.cpp
+  import_raw.cpp
+  import_nrrd.cpp
+  import_metaimage.cpp
+  import_nifti.cpp
+  import_vdb.cpp
+)
+add_library(svi::sparse ALIAS svi_sparse)
+target_include_directories(svi_sparse PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(svi_sparse
+  PUBLIC OpenVDB::openvdb
+  PRIVATE svi::warnings ZLIB::ZLIB Threads::Threads)

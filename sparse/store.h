@@ -1,0 +1,134 @@
+// The multiresolution brick store ("flat blocking", Ljung et al. 2006): one
+// OpenVDB file holding level 0 and a 2x pyramid above it, every level cut into
+// bricks of brickSize^3 voxels, empty bricks not stored, each stored brick
+// with its statistics. docs/store-format.md describes the bytes.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "sparse/slab_source.h"
+#include "sparse/types.h"
+
+namespace svi::sparse {
+
+/// Bins of every brick histogram. All bricks of a store share one binning over
+/// the store's value range, so transfer-function error estimates can integrate
+/// a histogram against the TF without rebinning. 32 bins: finer than the
+/// features of typical transfer functions, 128 bytes per brick.
+constexpr int kHistogramBins = 32;
+
+constexpr uint32_t kStoreFormatVersion = 1;
+
+/// A brick of one level: brick coordinates at that level (voxel / brickSize).
+struct BrickKey {
+    uint32_t level = 0;
+    uint32_t x = 0, y = 0, z = 0;
+    friend bool operator==(const BrickKey&, const BrickKey&) = default;
+};
+
+struct BrickStats {
+    double min = 0, max = 0;  // over the brick's voxels inside the volume
+    uint32_t checksum = 0;    // CRC-32 of the decoded brick payload (brickSize^3 voxels)
+    std::array<uint32_t, kHistogramBins> histogram{};  // voxel counts per bin
+};
+
+struct LevelInfo {
+    Dims dims;                  // voxels of this level
+    std::array<uint32_t, 3> bricks;  // bricks along x, y, z
+    uint64_t totalBricks = 0;
+    uint64_t storedBricks = 0;
+    uint64_t storedBytes = 0;   // decoded payload bytes of the stored bricks
+};
+
+struct StoreInfo {
+    Dims dims;            // level 0
+    ValueType type;
+    Vec3d spacing, origin;
+    uint32_t brickSize = 32;
+    std::array<double, 2> valueRange{0, 0};  // over all level-0 voxels
+    double background = 0;                   // value of every voxel not stored
+    std::vector<LevelInfo> levels;
+    std::string sourcePath, sourceFormat;
+    uint64_t nonFiniteVoxels = 0;            // NaN/Inf in the source, stored as background
+    uint64_t fileBytes = 0;
+
+    uint64_t brickBytes() const { return uint64_t(brickSize) * brickSize * brickSize * bytesOf(type); }
+    /// Histogram bin of a value (clamped), the same for every brick.
+    int histogramBin(double v) const;
+};
+
+/// Read-only access to a store. Thread-safe.
+class Store {
+public:
+    /// Opens and validates a store; throws InputError naming the file and what is wrong.
+    static std::unique_ptr<Store> open(const std::string& path);
+    ~Store();
+
+    const StoreInfo& info() const;
+    const std::string& path() const;
+
+    /// Stats of a brick, or nothing when the brick is not stored (all background).
+    std::optional<BrickStats> stats(const BrickKey&) const;
+
+    /// Stored bricks of one level, in z, y, x order.
+    std::vector<BrickKey> storedBricks(uint32_t level) const;
+
+    /// Decodes a brick into `out` (brickBytes(): brickSize^3 voxels, x fastest,
+    /// native type). Voxels outside the volume and unstored bricks read as
+    /// background. Throws CorruptBrick when the payload fails its checksum.
+    void read(const BrickKey&, std::span<std::byte> out) const;
+
+    /// Histogram of all voxels of a level (unstored ones count as background)
+    /// in `bins` equal bins over info().valueRange. Rebinned from the brick
+    /// histograms: each brick bin counts at its centre, so a bin edge may be
+    /// off by up to one brick bin.
+    std::vector<uint64_t> histogram(uint32_t level, int bins) const;
+
+    /// World-space transform of a level: voxel (i,j,k) of level l sits at
+    /// origin + spacing * (2^l * (i,j,k) + (2^l - 1) / 2).
+    Vec3d voxelToWorld(uint32_t level, const Vec3d& ijk) const;
+
+private:
+    struct Impl;
+    explicit Store(std::unique_ptr<Impl>);
+    std::unique_ptr<Impl> impl_;
+};
+
+struct WriteOptions {
+    uint32_t brickSize = 32;
+    uint64_t memoryBytes = 0;              // 0: a quarter of physical memory
+    double background = 0;
+    std::optional<double> emptyThreshold;  // bricks with max <= threshold are not stored
+    /// Called with (slices of level 0 done, total) as conversion proceeds.
+    std::function<void(uint64_t, uint64_t)> progress;
+};
+
+struct WriteSummary {
+    StoreInfo info;
+    uint64_t peakBufferBytes = 0;  // largest working memory the writer accounted
+};
+
+/// Converts a slab source into a store at `path`, streaming: the writer holds
+/// a few brick layers per level, never the volume. The file is written to a
+/// temporary name in the same folder and renamed when complete.
+WriteSummary writeStore(SlabSource& source, const std::string& path, const WriteOptions& = {});
+
+/// The first difference between two stores' geometry, brick sets, stats or
+/// payloads, or nothing when they hold the same data.
+std::optional<std::string> firstDifference(const Store& a, const Store& b);
+
+/// The temporary name writeStore uses for `target` while writing (same folder,
+/// hidden, not ending in .vdb), so callers can remove it on interruption.
+std::string partialPathFor(const std::string& target);
+
+/// Physical memory of this machine in bytes.
+uint64_t physicalMemoryBytes();
+
+}  // namespace svi::sparse

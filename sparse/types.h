@@ -1,0 +1,56 @@
+// Basic vocabulary of the sparse layer: voxel value types, volume geometry.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace svi::sparse {
+
+/// Voxel types a source may have. The store keeps the source's type: a u8
+/// volume is decoded into 1-byte voxels wherever the store is read.
+enum class ValueType : uint8_t { U8, I8, U16, I16, U32, I32, F32, F64 };
+
+constexpr size_t bytesOf(ValueType t) {
+    switch (t) {
+    case ValueType::U8: case ValueType::I8: return 1;
+    case ValueType::U16: case ValueType::I16: return 2;
+    case ValueType::U32: case ValueType::I32: case ValueType::F32: return 4;
+    case ValueType::F64: return 8;
+    }
+    return 0;
+}
+constexpr bool isFloat(ValueType t) { return t == ValueType::F32 || t == ValueType::F64; }
+
+std::string_view nameOf(ValueType t);                       // "u8", "i16", "f32", ...
+std::optional<ValueType> parseValueType(std::string_view);  // inverse of nameOf
+std::string valueTypeNames();                               // "u8, i8, ..." for messages
+
+using Dims = std::array<uint64_t, 3>;
+using Vec3d = std::array<double, 3>;
+
+inline uint64_t voxelCount(const Dims& d) { return d[0] * d[1] * d[2]; }
+
+/// What an importer knows about its source before reading any voxel.
+struct VolumeInfo {
+    Dims dims{0, 0, 0};              // voxels along x, y, z
+    ValueType type = ValueType::U8;  // type of the values the source yields
+    Vec3d spacing{1, 1, 1};          // world size of a voxel along x, y, z
+    Vec3d origin{0, 0, 0};           // world position of the centre of voxel (0,0,0)
+    std::string sourcePath;          // as given by the user
+    std::string sourceFormat;        // "raw", "nrrd", "metaimage", "nifti", "vdb", "generated"
+};
+
+/// Checks dims and spacing of an importer's result; throws InputError naming
+/// `file` and the field. Every importer calls it before reading voxels, so no
+/// allocation is ever sized by an unchecked header field.
+void validate(const VolumeInfo& info, const std::string& file);
+
+/// Parses "512M", "4G", "1024", "1.5G" (binary units). Throws InputError on bad text.
+uint64_t parseByteSize(std::string_view text, const std::string& what);
+std::string formatBytes(uint64_t bytes);  // "1.5 GiB"
+
+}  // namespace svi::sparse

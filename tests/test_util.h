@@ -1,0 +1,39 @@
+// Helpers shared by the test executables: scratch folders, running the svi
+// binary, locating the shared data sets.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace svi::test {
+
+/// A fresh folder removed (with its contents) when the object goes away.
+class ScratchDir {
+public:
+    ScratchDir();
+    ~ScratchDir();
+    ScratchDir(const ScratchDir&) = delete;
+    ScratchDir& operator=(const ScratchDir&) = delete;
+    const std::filesystem::path& path() const { return path_; }
+    std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+private:
+    std::filesystem::path path_;
+};
+
+struct CommandResult {
+    int exitCode = -1;
+    std::string output;  // stdout and stderr together
+};
+
+/// Runs the built svi binary with the given arguments (quoted for the shell).
+CommandResult runSvi(const std::vector<std::string>& args);
+
+/// Path of a file below ../shared/data, or empty when the folder is absent.
+std::string sharedData(const std::string& relative);
+
+void writeFile(const std::string& path, const std::string& bytes);
+std::string readFile(const std::string& path);
+
+}  // namespace svi::test

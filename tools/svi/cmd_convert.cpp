@@ -1,0 +1,116 @@
+// svi convert INPUT STORE: any supported volume into a brick store, streaming.
+#include <cstdio>
+#include <sstream>
+
+#include "cli_common.h"
+#include "sparse/errors.h"
+#include "sparse/importers.h"
+#include "sparse/store.h"
+
+namespace svi::cli {
+
+namespace {
+
+template <class T, size_t N>
+std::array<T, N> parseList(const std::string& text, const std::string& option) {
+    std::array<T, N> out{};
+    std::stringstream ss(text);
+    std::string item;
+    size_t n = 0;
+    while (std::getline(ss, item, ',')) {
+        if (n == N) break;
+        std::stringstream is(item);
+        T v;
+        if (!(is >> v) || !is.eof()) throw InputError("", option, "cannot read '" + item + "' as a number");
+        out[n++] = v;
+    }
+    if (n != N || std::getline(ss, item, ','))
+        throw InputError("", option, "expected " + std::to_string(N) + " comma-separated numbers, got '" + text + "'");
+    return out;
+}
+
+struct ConvertArgs {
+    std::string input, output, dims, type, endian = "little", spacing, grid, format, memory;
+    uint64_t headerBytes = 0;
+    uint32_t brick = 32;
+    double background = 0;
+    std::optional<double> threshold;
+    bool inMemory = false;
+};
+
+int runConvert(const ConvertArgs& a) {
+    sparse::ImportOptions io;
+    if (!a.dims.empty()) {
+        auto d = parseList<int64_t, 3>(a.dims, "--dims");
+        for (int i = 0; i < 3; ++i)
+            if (d[i] <= 0) throw InputError("", "--dims", "dimensions must be positive, got '" + a.dims + "'");
+        io.dims = sparse::Dims{uint64_t(d[0]), uint64_t(d[1]), uint64_t(d[2])};
+    }
+    if (!a.type.empty()) {
+        io.type = sparse::parseValueType(a.type);
+        if (!io.type) throw InputError("", "--type", "unknown type '" + a.type + "'; known: " + sparse::valueTypeNames());
+    }
+    if (a.endian != "little" && a.endian != "big")
+        throw InputError("", "--endian", "must be 'little' or 'big', got '" + a.endian + "'");
+    io.bigEndian = a.endian == "big";
+    io.headerBytes = a.headerBytes;
+    if (!a.spacing.empty()) io.spacing = parseList<double, 3>(a.spacing, "--spacing");
+    io.grid = a.grid;
+    io.format = a.format;
+
+    sparse::WriteOptions wo;
+    wo.brickSize = a.brick;
+    wo.background = a.background;
+    wo.emptyThreshold = a.threshold;
+    if (!a.memory.empty()) wo.memoryBytes = sparse::parseByteSize(a.memory, "--memory");
+
+    auto source = sparse::openVolume(a.input, io);
+    const auto& vi = source->info();
+    // --in-memory: read the whole volume first, then convert from memory.
+    // The reference path for checking that streaming changes nothing.
+    std::vector<std::byte> whole;
+    if (a.inMemory) {
+        whole.resize(sparse::voxelCount(vi.dims) * sparse::bytesOf(vi.type));
+        source->readSlices(vi.dims[2], whole);
+        source = sparse::memorySource(vi, whole);
+    }
+    Progress progress("converting", source->info().dims[2], "slices");
+    wo.progress = [&](uint64_t done, uint64_t) { progress.update(done); };
+    removeOnInterrupt(sparse::partialPathFor(a.output));
+    const auto summary = sparse::writeStore(*source, a.output, wo);
+    const auto& si = summary.info;
+    uint64_t stored = 0, total = 0;
+    for (const auto& l : si.levels) { stored += l.storedBricks; total += l.totalBricks; }
+    char line[512];
+    std::snprintf(line, sizeof line, "%s: %llux%llux%llu %s, %zu levels, %llu of %llu bricks stored, %s%s",
+                  a.output.c_str(), (unsigned long long)si.dims[0], (unsigned long long)si.dims[1],
+                  (unsigned long long)si.dims[2], std::string(sparse::nameOf(si.type)).c_str(), si.levels.size(),
+                  (unsigned long long)stored, (unsigned long long)total, sparse::formatBytes(si.fileBytes).c_str(),
+                  si.nonFiniteVoxels ? (", " + std::to_string(si.nonFiniteVoxels) + " NaN/Inf voxels stored as background").c_str() : "");
+    progress.finish(line);
+    return kOk;
+}
+
+}  // namespace
+
+void addConvert(CLI::App& app, Commands& commands) {
+    auto a = std::make_shared<ConvertArgs>();
+    auto* c = app.add_subcommand("convert", "Convert a volume (" + sparse::knownFormats() + ") into a brick store");
+    c->add_option("INPUT", a->input, "Source volume")->required();
+    c->add_option("STORE", a->output, "Store to write (.vdb)")->required();
+    c->add_option("--dims", a->dims, "raw: voxels along x,y,z, e.g. 256,256,128");
+    c->add_option("--type", a->type, "raw: u8|i8|u16|i16|u32|i32|f32|f64");
+    c->add_option("--endian", a->endian, "raw: little|big")->capture_default_str();
+    c->add_option("--header-bytes", a->headerBytes, "raw: bytes to skip before the voxels")->capture_default_str();
+    c->add_option("--spacing", a->spacing, "voxel spacing SX,SY,SZ (overrides the header)");
+    c->add_option("--grid", a->grid, "vdb: name of the scalar grid (default: the first)");
+    c->add_option("--format", a->format, "force the input format: raw|nrrd|metaimage|nifti|vdb");
+    c->add_option("--brick", a->brick, "brick size in voxels: 8|16|32|64")->capture_default_str();
+    c->add_option("--memory", a->memory, "working-memory budget, e.g. 512M (default: a quarter of RAM)");
+    c->add_option("--background", a->background, "value of voxels that are not stored")->capture_default_str();
+    c->add_option("--threshold", a->threshold, "also leave out bricks whose maximum is <= this value");
+    c->add_flag("--in-memory", a->inMemory, "read the whole source into memory first (reference path for tests)");
+    commands.push_back({c, [a] { return runConvert(*a); }});
+}
+
+}  // namespace svi::cli
