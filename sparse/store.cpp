@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <list>
 #include <mutex>
 #include <unordered_map>
@@ -74,11 +75,32 @@ int StoreInfo::histogramBin(double v) const {
 }
 
 struct Store::Impl {
+    /// Checks a chunk grid's bytes against the chunk table before OpenVDB
+    /// parses them (it may crash on corrupt leaf data instead of throwing).
+    void verify(const std::string& name) const {
+        auto it = chunks.find(name);
+        if (it == chunks.end()) throw CorruptBrick(path + ": chunk grid " + name + " is missing from the chunk table");
+        const format::ChunkRecord& c = it->second;
+        std::ifstream in(path, std::ios::binary);
+        in.seekg(std::streamoff(c.offset));
+        std::vector<char> buf(1 << 20);
+        uint32_t crc = format::checksum(nullptr, 0);
+        uint64_t left = c.bytes;
+        while (left > 0 && in) {
+            in.read(buf.data(), std::streamsize(std::min<uint64_t>(left, buf.size())));
+            crc = format::checksumAppend(crc, buf.data(), size_t(in.gcount()));
+            left -= uint64_t(in.gcount());
+        }
+        if (left != 0 || crc != c.crc)
+            throw CorruptBrick(path + ": chunk grid " + name + " fails its checksum (the file is damaged)");
+    }
+
     std::string path;
     StoreInfo info;
     uint32_t chunkBricks = 16;
     std::vector<format::BrickRecord> records;
     std::unordered_map<uint64_t, size_t> byKey;
+    std::unordered_map<std::string, format::ChunkRecord> chunks;
 
     mutable std::mutex mutex;  // io::File and the chunk cache are not thread-safe
     std::unique_ptr<openvdb::io::File> file;
@@ -90,6 +112,7 @@ struct Store::Impl {
                 open.splice(open.begin(), open, it);
                 return open.front().second;
             }
+        verify(name);
         openvdb::GridBase::Ptr g;
         try {
             g = file->readGrid(name);
@@ -174,25 +197,30 @@ std::unique_ptr<Store> Store::open(const std::string& path) {
     } catch (const openvdb::Exception& e) {
         throw InputError(path, format::kIndexGrid, std::string("index grid missing or unreadable (incomplete store?): ") + e.what());
     }
-    auto table = openvdb::DynamicPtrCast<format::BrickTableMetadata>((*index)[format::kBrickTable]);
-    if (!table) throw InputError(path, format::kBrickTable, "brick table missing or of the wrong type");
+    auto table = openvdb::DynamicPtrCast<format::IndexTableMetadata>((*index)[format::kIndexTable]);
+    if (!table) throw InputError(path, format::kIndexTable, "index table missing or of the wrong type");
     auto range = requireMeta<openvdb::Vec2DMetadata, openvdb::Vec2d>(*index, path, format::kValueRange);
     info.valueRange = {range[0], range[1]};
     if (auto nf = openvdb::DynamicPtrCast<openvdb::Int64Metadata>((*index)[format::kNonFinite]))
         info.nonFiniteVoxels = uint64_t(nf->value());
-    impl->records = std::move(table->records);
+    impl->records = std::move(table->bricks);
+    info.fileBytes = fs::file_size(path, ec);
+    for (const auto& c : table->chunks) {
+        if (c.offset > info.fileBytes || c.bytes > info.fileBytes - c.offset)
+            throw InputError(path, format::kIndexTable, "chunk record lies outside the file (truncated store?)");
+        impl->chunks[format::chunkGridName(c.level, c.cx, c.cy, c.cz)] = c;
+    }
     const uint64_t brickBytes = info.brickBytes();
     for (size_t i = 0; i < impl->records.size(); ++i) {
         const BrickKey& k = impl->records[i].key;
         if (k.level >= info.levels.size() || k.x >= info.levels[k.level].bricks[0] ||
             k.y >= info.levels[k.level].bricks[1] || k.z >= info.levels[k.level].bricks[2])
-            throw InputError(path, format::kBrickTable, "brick record " + std::to_string(i) + " lies outside the volume");
+            throw InputError(path, format::kIndexTable, "brick record " + std::to_string(i) + " lies outside the volume");
         if (!impl->byKey.emplace(packKey(k), i).second)
-            throw InputError(path, format::kBrickTable, "brick record " + std::to_string(i) + " is a duplicate");
+            throw InputError(path, format::kIndexTable, "brick record " + std::to_string(i) + " is a duplicate");
         info.levels[k.level].storedBricks++;
         info.levels[k.level].storedBytes += brickBytes;
     }
-    info.fileBytes = fs::file_size(path, ec);
     return std::unique_ptr<Store>(new Store(std::move(impl)));
 }
 

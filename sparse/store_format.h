@@ -32,7 +32,7 @@ inline const char* const kEmptyThreshold = "svi:empty_threshold";  // double, op
 
 // The index grid, written last, carries what is known only at the end.
 inline const char* const kIndexGrid = "svi.index";
-inline const char* const kBrickTable = "svi:brick_table";   // BrickTableMetadata
+inline const char* const kIndexTable = "svi:index_table";   // IndexTableMetadata
 inline const char* const kValueRange = "svi:value_range";   // vec2d
 inline const char* const kNonFinite = "svi:nonfinite_voxels";  // int64
 
@@ -49,22 +49,36 @@ struct BrickRecord {
 };
 constexpr size_t kBrickRecordBytes = 4 * 4 + 8 * 2 + 4 * 2 + 4 * kHistogramBins;
 
-/// The brick table as an OpenVDB metadata value of its own type, so that the
-/// whole store is one .vdb file that OpenVDB's tools can read (they show it as
-/// "<binary data>"). Layout: magic "SVIBRICK", u32 version, u64 count, records.
-class BrickTableMetadata final : public openvdb::Metadata {
+/// One record of the chunk table, 40 bytes: u32 level, u32 cx, u32 cy, u32 cz,
+/// u64 offset, u64 bytes, u32 crc32, u32 reserved. [offset, offset + bytes)
+/// is the chunk grid's serialised body in the file (its metadata, transform,
+/// topology and leaf buffers); the reader checks its CRC before OpenVDB
+/// parses a byte of it, because OpenVDB does not survive corrupt leaf data.
+struct ChunkRecord {
+    uint32_t level = 0, cx = 0, cy = 0, cz = 0;
+    uint64_t offset = 0, bytes = 0;
+    uint32_t crc = 0;
+};
+constexpr size_t kChunkRecordBytes = 4 * 4 + 8 * 2 + 4 * 2;
+
+/// The brick and chunk tables as an OpenVDB metadata value of its own type,
+/// so that the whole store is one .vdb file that OpenVDB's tools can read
+/// (they show it as "<binary data>"). Layout: magic "SVIINDEX", u32 version,
+/// u64 brick count, brick records, u64 chunk count, chunk records.
+class IndexTableMetadata final : public openvdb::Metadata {
 public:
-    static constexpr const char* kTypeName = "svi_brick_table";
-    std::vector<BrickRecord> records;
+    static constexpr const char* kTypeName = "svi_index_table";
+    std::vector<BrickRecord> bricks;
+    std::vector<ChunkRecord> chunks;
 
     openvdb::Name typeName() const override { return kTypeName; }
     openvdb::Metadata::Ptr copy() const override;
     void copy(const openvdb::Metadata& other) override;
     std::string str() const override;
-    bool asBool() const override { return !records.empty(); }
+    bool asBool() const override { return !bricks.empty(); }
     openvdb::Index32 size() const override;
 
-    static openvdb::Metadata::Ptr create() { return std::make_shared<BrickTableMetadata>(); }
+    static openvdb::Metadata::Ptr create() { return std::make_shared<IndexTableMetadata>(); }
 
 protected:
     void readValue(std::istream&, openvdb::Index32 numBytes) override;
@@ -80,5 +94,7 @@ Dims levelDims(const Dims& dims, uint32_t level);
 
 /// CRC-32 (zlib polynomial) of a decoded brick payload.
 uint32_t checksum(const void* data, size_t bytes);
+/// Continues a CRC-32 over more bytes: checksumAppend(checksum(a), b) == checksum(a + b).
+uint32_t checksumAppend(uint32_t crc, const void* data, size_t bytes);
 
 }  // namespace svi::sparse::format

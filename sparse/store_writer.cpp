@@ -56,7 +56,7 @@ template <> struct GridFor<double> { using type = openvdb::DoubleGrid; };
 /// grid as soon as it is built and free it before building the next.
 class StoreArchive : public openvdb::io::Archive {
 public:
-    explicit StoreArchive(std::ostream& os) : os_(os) {
+    StoreArchive(std::ostream& os, std::string path) : os_(os), path_(std::move(path)) {
         setCompression(hasBloscCompression() ? (openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK)
                                              : (openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK));
         setGridStatsMetadataEnabled(false);  // the brick table carries our statistics
@@ -74,11 +74,17 @@ public:
         os_.write(reinterpret_cast<const char*>(&zero), sizeof zero);  // patched in end()
     }
 
-    void add(const openvdb::GridBase::ConstPtr& grid) {
+    /// Writes a grid; returns where its body lies in the file and the body's CRC.
+    format::ChunkRecord add(const openvdb::GridBase::ConstPtr& grid) {
         openvdb::io::GridDescriptor gd(grid->getName(), grid->type(), grid->saveFloatAsHalf());
         writeGrid(gd, grid, os_, /*seekable=*/true);
         openvdb::io::setDataCompression(os_, compression());
         ++count_;
+        format::ChunkRecord rec;
+        rec.offset = uint64_t(gd.getGridPos());
+        rec.bytes = uint64_t(gd.getEndPos() - gd.getGridPos());
+        rec.crc = crcOfWritten(rec.offset, rec.bytes);
+        return rec;
     }
 
     void end() {
@@ -89,7 +95,27 @@ public:
     }
 
 private:
+    /// CRC of bytes just written, read back through the page cache: the
+    /// archive writes a grid body in one sequential run, but through
+    /// OpenVDB's own stream calls, so there is no place to hash it on the way.
+    uint32_t crcOfWritten(uint64_t offset, uint64_t bytes) {
+        os_.flush();
+        std::ifstream in(path_, std::ios::binary);
+        in.seekg(std::streamoff(offset));
+        std::vector<char> buf(1 << 20);
+        uint32_t crc = format::checksum(nullptr, 0);
+        while (bytes > 0 && in) {
+            const auto n = std::min<uint64_t>(bytes, buf.size());
+            in.read(buf.data(), std::streamsize(n));
+            crc = format::checksumAppend(crc, buf.data(), size_t(in.gcount()));
+            bytes -= uint64_t(in.gcount());
+        }
+        if (bytes != 0) throw IoError("cannot read back " + path_ + " to checksum it");
+        return crc;
+    }
+
     std::ostream& os_;
+    std::string path_;
     openvdb::io::StreamMetadata::Ptr streamMeta_;
     std::streampos countPos_{};
     int32_t count_ = 0;
@@ -148,6 +174,7 @@ public:
     }
 
     std::vector<format::BrickRecord>& records() { return records_; }
+    std::vector<format::ChunkRecord>& chunks() { return chunks_; }
 
 private:
     struct Level {
@@ -221,7 +248,14 @@ private:
                             if (!grid) grid = newChunkGrid(l, cx, cy, bz);
                             insertBrick(*grid, l, bx, by, bz);
                         }
-                if (grid) archive_.add(grid);
+                if (grid) {
+                    format::ChunkRecord rec = archive_.add(grid);
+                    rec.level = l;
+                    rec.cx = cx;
+                    rec.cy = cy;
+                    rec.cz = bz;
+                    chunks_.push_back(rec);
+                }
             }
     }
 
@@ -325,6 +359,7 @@ private:
     std::vector<T> brick_;
     uint64_t insideCount_ = 0;
     std::vector<format::BrickRecord> records_;
+    std::vector<format::ChunkRecord> chunks_;
     bool haveRange_ = false;
     double rangeMin_ = 0, rangeMax_ = 0;
 };
@@ -379,11 +414,12 @@ void writeAll(SlabSource& src, StoreArchive& archive, const WriteOptions& opt, S
     }
     index->setTransform(openvdb::math::Transform::createLinearTransform(m));
     auto acc = index->getAccessor();
-    auto table = std::make_shared<format::BrickTableMetadata>();
-    table->records = std::move(w.records());
-    for (const auto& r : table->records)
+    format::IndexTableMetadata table;
+    table.bricks = std::move(w.records());
+    table.chunks = std::move(w.chunks());
+    for (const auto& r : table.bricks)
         if (r.key.level == 0) acc.setValueOn(openvdb::Coord(int(r.key.x), int(r.key.y), int(r.key.z)));
-    index->insertMeta(format::kBrickTable, *table);
+    index->insertMeta(format::kIndexTable, table);
     index->insertMeta(format::kValueRange, openvdb::Vec2DMetadata(openvdb::Vec2d(out.valueRange[0], out.valueRange[1])));
     index->insertMeta(format::kNonFinite, openvdb::Int64Metadata(int64_t(out.nonFiniteVoxels)));
     archive.add(index);
@@ -440,7 +476,7 @@ WriteSummary writeStore(SlabSource& source, const std::string& path, const Write
         std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
         if (!os) throw IoError("cannot create " + tmp + ": " + std::strerror(errno));
         os.exceptions(std::ios::badbit | std::ios::failbit);
-        StoreArchive archive(os);
+        StoreArchive archive(os, tmp);
         switch (info.type) {
         case ValueType::U8: writeAll<uint8_t>(source, archive, opt, out); break;
         case ValueType::I8: writeAll<int8_t>(source, archive, opt, out); break;

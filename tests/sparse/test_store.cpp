@@ -1,0 +1,359 @@
+// The store writer against a dense, in-memory reference pyramid computed
+// here independently: every brick of every level, its stats, sparsity, and
+// the file-level guarantees (atomic write, vdb_print readable, corruption
+// detected, bad stores refused).
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "sparse/errors.h"
+#include "sparse/scenes.h"
+#include "sparse/store.h"
+#include "../test_util.h"
+
+using namespace svi;
+using namespace svi::sparse;
+
+namespace {
+
+/// A dense volume of doubles with the writer's pyramid rule written out
+/// plainly: level l+1 voxel = mean of its 2x2x2 children, indices clamped at
+/// the far border, rounded to nearest for integer types.
+struct DenseLevel {
+    Dims dims;
+    std::vector<double> v;
+    double at(uint64_t x, uint64_t y, uint64_t z) const { return v[(z * dims[1] + y) * dims[0] + x]; }
+};
+
+template <class T>
+std::vector<DenseLevel> densePyramid(const DenseLevel& level0, uint32_t brick) {
+    constexpr bool integer = std::is_integral_v<T>;
+    auto round = [](double v) { return integer ? double(std::llround(v)) : double(T(v)); };
+    std::vector<DenseLevel> levels{level0};
+    while (levels.back().dims[0] > brick || levels.back().dims[1] > brick || levels.back().dims[2] > brick) {
+        const DenseLevel& s = levels.back();
+        DenseLevel d;
+        for (int a = 0; a < 3; ++a) d.dims[a] = (s.dims[a] + 1) / 2;
+        d.v.resize(voxelCount(d.dims));
+        for (uint64_t z = 0; z < d.dims[2]; ++z)
+            for (uint64_t y = 0; y < d.dims[1]; ++y)
+                for (uint64_t x = 0; x < d.dims[0]; ++x) {
+                    double sum = 0;
+                    for (int k = 0; k < 2; ++k)
+                        for (int j = 0; j < 2; ++j)
+                            for (int i = 0; i < 2; ++i)
+                                sum += s.at(std::min(2 * x + i, s.dims[0] - 1), std::min(2 * y + j, s.dims[1] - 1),
+                                            std::min(2 * z + k, s.dims[2] - 1));
+                    d.v[(z * d.dims[1] + y) * d.dims[0] + x] = round(sum / 8);
+                }
+        levels.push_back(std::move(d));
+    }
+    return levels;
+}
+
+template <class T>
+std::vector<std::byte> toBytes(const std::vector<double>& v) {
+    std::vector<std::byte> out(v.size() * sizeof(T));
+    for (size_t i = 0; i < v.size(); ++i) {
+        T t = T(v[i]);
+        std::memcpy(out.data() + i * sizeof(T), &t, sizeof(T));
+    }
+    return out;
+}
+
+template <class T>
+double valueAt(const std::vector<std::byte>& brick, size_t i) {
+    T t;
+    std::memcpy(&t, brick.data() + i * sizeof(T), sizeof(T));
+    return double(t);
+}
+
+/// Checks every brick of `store` against the dense pyramid.
+template <class T>
+void expectMatchesDense(const Store& store, const std::vector<DenseLevel>& dense, double background) {
+    const StoreInfo& info = store.info();
+    ASSERT_EQ(info.levels.size(), dense.size());
+    const uint32_t B = info.brickSize;
+    std::vector<std::byte> brick(info.brickBytes());
+    for (uint32_t l = 0; l < dense.size(); ++l) {
+        const DenseLevel& d = dense[l];
+        EXPECT_EQ(info.levels[l].dims, d.dims);
+        uint64_t expectedStored = 0;
+        for (uint32_t bz = 0; bz < info.levels[l].bricks[2]; ++bz)
+            for (uint32_t by = 0; by < info.levels[l].bricks[1]; ++by)
+                for (uint32_t bx = 0; bx < info.levels[l].bricks[0]; ++bx) {
+                    const BrickKey key{l, bx, by, bz};
+                    double lo = INFINITY, hi = -INFINITY;
+                    bool empty = true;
+                    for (uint64_t z = bz * B; z < std::min<uint64_t>((bz + 1) * B, d.dims[2]); ++z)
+                        for (uint64_t y = by * B; y < std::min<uint64_t>((by + 1) * B, d.dims[1]); ++y)
+                            for (uint64_t x = bx * B; x < std::min<uint64_t>((bx + 1) * B, d.dims[0]); ++x) {
+                                const double v = d.at(x, y, z);
+                                lo = std::min(lo, v);
+                                hi = std::max(hi, v);
+                                empty &= (v == background);
+                            }
+                    const auto stats = store.stats(key);
+                    ASSERT_EQ(stats.has_value(), !empty) << "level " << l << " brick " << bx << "," << by << "," << bz;
+                    store.read(key, brick);
+                    for (uint32_t k = 0; k < B; ++k)
+                        for (uint32_t j = 0; j < B; ++j)
+                            for (uint32_t i = 0; i < B; ++i) {
+                                const uint64_t x = bx * B + i, y = by * B + j, z = bz * B + k;
+                                const bool inside = x < d.dims[0] && y < d.dims[1] && z < d.dims[2];
+                                const double expect = inside ? d.at(x, y, z) : background;
+                                ASSERT_EQ(valueAt<T>(brick, (size_t(k) * B + j) * B + i), expect)
+                                    << "level " << l << " voxel " << x << "," << y << "," << z;
+                            }
+                    if (!stats) continue;
+                    ++expectedStored;
+                    EXPECT_EQ(stats->min, lo);
+                    EXPECT_EQ(stats->max, hi);
+                    uint64_t sum = 0;
+                    for (auto c : stats->histogram) sum += c;
+                    const uint64_t inside = (std::min<uint64_t>((bx + 1) * B, d.dims[0]) - bx * B) *
+                                            (std::min<uint64_t>((by + 1) * B, d.dims[1]) - by * B) *
+                                            (std::min<uint64_t>((bz + 1) * B, d.dims[2]) - bz * B);
+                    EXPECT_EQ(sum, inside) << "histogram counts every voxel inside the volume once";
+                }
+        EXPECT_EQ(info.levels[l].storedBricks, expectedStored);
+    }
+}
+
+/// Random blobs in an otherwise empty volume of odd size, so that partial
+/// bricks, odd level sizes and empty bricks all occur.
+DenseLevel blobVolume(Dims dims, double scale, bool integer, uint32_t seed) {
+    DenseLevel d{dims, std::vector<double>(voxelCount(dims), 0.0)};
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (int b = 0; b < 6; ++b) {
+        const double cx = u(rng) * dims[0], cy = u(rng) * dims[1], cz = u(rng) * dims[2], r = 3 + 6 * u(rng);
+        for (uint64_t z = 0; z < dims[2]; ++z)
+            for (uint64_t y = 0; y < dims[1]; ++y)
+                for (uint64_t x = 0; x < dims[0]; ++x) {
+                    const double dd = std::hypot(x - cx, y - cy, z - cz);
+                    if (dd < r) {
+                        double v = scale * (1 - dd / r) + (integer ? 1 : 0.01) * u(rng);
+                        d.v[(z * dims[1] + y) * dims[0] + x] = integer ? std::round(v) + 1 : v + 0.001;
+                    }
+                }
+    }
+    if (!integer)
+        for (auto& v : d.v) v = double(float(v));
+    return d;
+}
+
+template <class T>
+void roundTrip(ValueType type, double scale, uint32_t brick) {
+    test::ScratchDir dir;
+    const bool integer = !isFloat(type);
+    const DenseLevel level0 = blobVolume({45, 38, 51}, scale, integer, 7);
+    auto bytes = toBytes<T>(level0.v);
+    VolumeInfo vi;
+    vi.dims = level0.dims;
+    vi.type = type;
+    vi.spacing = {0.5, 0.75, 2.0};
+    vi.origin = {-3, 4, 10};
+    vi.sourcePath = "blobs";
+    auto src = memorySource(vi, bytes);
+    WriteOptions wo;
+    wo.brickSize = brick;
+    const std::string path = dir.file("s.vdb");
+    writeStore(*src, path, wo);
+    auto store = Store::open(path);
+    EXPECT_EQ(store->info().type, type);
+    EXPECT_EQ(store->info().spacing, vi.spacing);
+    EXPECT_EQ(store->info().origin, vi.origin);
+    expectMatchesDense<T>(*store, densePyramid<T>(level0, brick), 0.0);
+}
+
+}  // namespace
+
+TEST(Store, RoundTripU8Brick8) { roundTrip<uint8_t>(ValueType::U8, 250, 8); }
+TEST(Store, RoundTripU8Brick16) { roundTrip<uint8_t>(ValueType::U8, 250, 16); }
+TEST(Store, RoundTripI8) { roundTrip<int8_t>(ValueType::I8, 120, 16); }
+TEST(Store, RoundTripU16) { roundTrip<uint16_t>(ValueType::U16, 60000, 16); }
+TEST(Store, RoundTripI16) { roundTrip<int16_t>(ValueType::I16, 30000, 8); }
+TEST(Store, RoundTripU32) { roundTrip<uint32_t>(ValueType::U32, 4.0e9, 16); }
+TEST(Store, RoundTripI32) { roundTrip<int32_t>(ValueType::I32, 2.0e9, 16); }
+TEST(Store, RoundTripF32) { roundTrip<float>(ValueType::F32, 3.5, 16); }
+TEST(Store, RoundTripF64) { roundTrip<double>(ValueType::F64, 1e10, 32); }
+
+TEST(Store, PyramidEndsWhereOneBrickCoversTheVolume) {
+    test::ScratchDir dir;
+    auto src = makeScene("sparse", 100);
+    WriteOptions wo;
+    wo.brickSize = 16;
+    writeStore(*src, dir.file("s.vdb"), wo);
+    auto store = Store::open(dir.file("s.vdb"));
+    const auto& levels = store->info().levels;
+    // 100 -> 50 -> 25 -> 13: three halvings until <= 16.
+    ASSERT_EQ(levels.size(), 4u);
+    EXPECT_EQ(levels.back().dims, (Dims{13, 13, 13}));
+    EXPECT_EQ(levels.back().totalBricks, 1u);
+    EXPECT_LT(levels[0].storedBricks, levels[0].totalBricks) << "empty bricks of the sparse scene are left out";
+}
+
+TEST(Store, NonFiniteVoxelsBecomeBackgroundAndAreCounted) {
+    test::ScratchDir dir;
+    std::vector<float> v(20 * 20 * 20, 1.0f);
+    v[5] = NAN;
+    v[77] = INFINITY;
+    v[900] = -INFINITY;
+    VolumeInfo vi;
+    vi.dims = {20, 20, 20};
+    vi.type = ValueType::F32;
+    auto src = memorySource(vi, std::as_bytes(std::span(v)));
+    const auto summary = writeStore(*src, dir.file("s.vdb"));
+    EXPECT_EQ(summary.info.nonFiniteVoxels, 3u);
+    auto store = Store::open(dir.file("s.vdb"));
+    EXPECT_EQ(store->info().nonFiniteVoxels, 3u);
+    EXPECT_EQ(store->info().valueRange[0], 0.0);
+    EXPECT_EQ(store->info().valueRange[1], 1.0);
+    std::vector<std::byte> brick(store->info().brickBytes());
+    store->read({0, 0, 0, 0}, brick);
+    EXPECT_EQ(valueAt<float>(brick, 5), 0.0);
+}
+
+TEST(Store, ThresholdLeavesOutFaintBricks) {
+    test::ScratchDir dir;
+    std::vector<uint8_t> v(64 * 16 * 16, 3);                       // faint everywhere
+    for (size_t i = 0; i < 16; ++i) v[i * 16 * 64 + 40] = 200;     // bright in brick x=2
+    VolumeInfo vi;
+    vi.dims = {64, 16, 16};
+    auto src = memorySource(vi, std::as_bytes(std::span(v)));
+    WriteOptions wo;
+    wo.brickSize = 16;
+    wo.emptyThreshold = 5;
+    writeStore(*src, dir.file("s.vdb"), wo);
+    auto store = Store::open(dir.file("s.vdb"));
+    EXPECT_EQ(store->info().levels[0].storedBricks, 1u);
+    EXPECT_TRUE(store->stats({0, 2, 0, 0}).has_value());
+}
+
+TEST(Store, BudgetTooSmallIsRefusedBeforeAnyOutput) {
+    test::ScratchDir dir;
+    auto src = makeScene("phantom", 128);
+    WriteOptions wo;
+    wo.memoryBytes = 1 << 20;
+    EXPECT_THROW(writeStore(*src, dir.file("s.vdb"), wo), InputError);
+    EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+}
+
+namespace {
+/// A source that fails half way, as a truncated input would.
+class FailingSource : public SlabSource {
+public:
+    FailingSource() { info_.dims = {32, 32, 64}; }
+    const VolumeInfo& info() const override { return info_; }
+    void readSlices(uint64_t count, std::span<std::byte> out) override {
+        if (slicesRead_ >= 40) throw InputError("failing.raw", "data", "truncated");
+        std::memset(out.data(), 7, out.size());
+        slicesRead_ += count;
+    }
+    VolumeInfo info_;
+};
+}  // namespace
+
+TEST(Store, FailedConversionLeavesNoFile) {
+    test::ScratchDir dir;
+    FailingSource src;
+    EXPECT_THROW(writeStore(src, dir.file("s.vdb")), InputError);
+    EXPECT_TRUE(std::filesystem::is_empty(dir.path())) << "neither the store nor its partial file remains";
+}
+
+TEST(Store, ExistingStoreSurvivesAFailedOverwrite) {
+    test::ScratchDir dir;
+    auto good = makeScene("phantom", 32);
+    writeStore(*good, dir.file("s.vdb"));
+    const std::string before = test::readFile(dir.file("s.vdb"));
+    FailingSource bad;
+    EXPECT_THROW(writeStore(bad, dir.file("s.vdb")), InputError);
+    EXPECT_EQ(test::readFile(dir.file("s.vdb")), before);
+}
+
+TEST(Store, CorruptedBrickIsDetected) {
+    test::ScratchDir dir;
+    auto src = makeScene("cloud", 64);
+    WriteOptions wo;
+    wo.brickSize = 16;
+    writeStore(*src, dir.file("s.vdb"), wo);
+    std::string bytes = test::readFile(dir.file("s.vdb"));
+    // Flip bytes in the middle of the file: inside some chunk grid's leaf data.
+    for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) bytes[i] = char(bytes[i] ^ 0x5a);
+    test::writeFile(dir.file("bad.vdb"), bytes);
+    auto store = Store::open(dir.file("bad.vdb"));
+    std::vector<std::byte> brick(store->info().brickBytes());
+    int corrupt = 0, ok = 0;
+    for (uint32_t l = 0; l < store->info().levels.size(); ++l)
+        for (const auto& k : store->storedBricks(l)) {
+            try {
+                store->read(k, brick);
+                ++ok;
+            } catch (const CorruptBrick&) {
+                ++corrupt;
+            }
+        }
+    EXPECT_GT(corrupt, 0) << "the flipped bytes must be reported";
+    EXPECT_GT(ok, 0) << "other bricks still read";
+}
+
+TEST(Store, NotAStoreIsRefusedWithTheFileNamed) {
+    test::ScratchDir dir;
+    test::writeFile(dir.file("garbage.vdb"), std::string(1000, 'x'));
+    try {
+        Store::open(dir.file("garbage.vdb"));
+        FAIL() << "garbage accepted";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("garbage.vdb"), std::string::npos);
+    }
+    EXPECT_THROW(Store::open(dir.file("missing.vdb")), InputError);
+    // A truncated store (as if the writer had been killed) is refused too.
+    auto src = makeScene("phantom", 64);
+    writeStore(*src, dir.file("s.vdb"));
+    std::string bytes = test::readFile(dir.file("s.vdb"));
+    test::writeFile(dir.file("cut.vdb"), bytes.substr(0, bytes.size() / 2));
+    EXPECT_THROW(Store::open(dir.file("cut.vdb")), InputError);
+}
+
+TEST(Store, VdbPrintReadsTheStore) {
+    if (std::system("command -v vdb_print >/dev/null 2>&1") != 0) GTEST_SKIP() << "vdb_print (libopenvdb-tools) not installed";
+    test::ScratchDir dir;
+    auto src = makeScene("phantom", 64);
+    writeStore(*src, dir.file("s.vdb"));
+    const std::string cmd = "vdb_print -l '" + dir.file("s.vdb") + "' > '" + dir.file("out.txt") + "' 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << test::readFile(dir.file("out.txt"));
+    const std::string out = test::readFile(dir.file("out.txt"));
+    EXPECT_NE(out.find("L0.0.0.0"), std::string::npos) << out;
+    EXPECT_NE(out.find("svi.index"), std::string::npos) << out;
+}
+
+TEST(Store, MemoryBudgetDoesNotChangeTheStore) {
+    test::ScratchDir dir;
+    auto a = makeScene("cloud", 96);
+    auto b = makeScene("cloud", 96);
+    WriteOptions small, large;
+    small.memoryBytes = 8 << 20;
+    large.memoryBytes = uint64_t(1) << 32;
+    writeStore(*a, dir.file("a.vdb"), small);
+    writeStore(*b, dir.file("b.vdb"), large);
+    auto sa = Store::open(dir.file("a.vdb")), sb = Store::open(dir.file("b.vdb"));
+    EXPECT_EQ(firstDifference(*sa, *sb), std::nullopt);
+}
+
+TEST(Store, HistogramCountsEveryVoxel) {
+    test::ScratchDir dir;
+    auto src = makeScene("sparse", 80);
+    writeStore(*src, dir.file("s.vdb"));
+    auto store = Store::open(dir.file("s.vdb"));
+    for (uint32_t l = 0; l < store->info().levels.size(); ++l) {
+        uint64_t total = 0;
+        for (auto c : store->histogram(l, 64)) total += c;
+        EXPECT_EQ(total, voxelCount(store->info().levels[l].dims));
+    }
+}
