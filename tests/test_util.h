@@ -2,6 +2,7 @@
 // binary, locating the shared data sets.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -24,10 +25,11 @@ private:
 
 struct CommandResult {
     int exitCode = -1;
-    std::string output;  // stdout and stderr together
+    std::string output;       // stdout and stderr together
+    uint64_t peakRssBytes = 0;  // the process's maximum resident set (getrusage of that child alone)
 };
 
-/// Runs the built svi binary with the given arguments (quoted for the shell).
+/// Runs the built svi binary with the given arguments (no shell).
 CommandResult runSvi(const std::vector<std::string>& args);
 
 /// Path of a file below ../shared/data, or empty when the folder is absent.

@@ -357,3 +357,45 @@ TEST(Store, HistogramCountsEveryVoxel) {
         EXPECT_EQ(total, voxelCount(store->info().levels[l].dims));
     }
 }
+
+// Out-of-core conversion with a small budget standing in for a large one: a
+// 128 MiB raw file converts under a 32 MiB budget, with peak resident memory
+// below the budget plus the fixed overhead of the process (binary, OpenVDB,
+// TBB: about 20 MiB measured; 40 MiB allowed). Reading the file whole would
+// need 128 MiB.
+TEST(StoreCli, RawConvertsOutOfCoreWithinTheBudget) {
+    test::ScratchDir dir;
+    auto gen = test::runSvi({"generate", "sparse", dir.file("in.raw"), "--size", "512"});
+    ASSERT_EQ(gen.exitCode, 0) << gen.output;
+    constexpr uint64_t budget = 32ull << 20, overhead = 40ull << 20;
+    auto conv = test::runSvi({"convert", dir.file("in.raw"), dir.file("s.vdb"), "--dims", "512,512,512", "--type", "u8",
+                              "--brick", "16", "--memory", "32M"});
+    ASSERT_EQ(conv.exitCode, 0) << conv.output;
+    EXPECT_LT(conv.peakRssBytes, budget + overhead) << "peak RSS " << conv.peakRssBytes / 1048576 << " MiB";
+    auto ref = test::runSvi({"convert", dir.file("in.raw"), dir.file("m.vdb"), "--dims", "512,512,512", "--type", "u8",
+                             "--brick", "16", "--in-memory", "--memory", "1G"});
+    ASSERT_EQ(ref.exitCode, 0) << ref.output;
+    EXPECT_GT(ref.peakRssBytes, 128ull << 20) << "the in-memory path really holds the volume";
+    auto cmp = test::runSvi({"compare", dir.file("s.vdb"), dir.file("m.vdb")});
+    EXPECT_EQ(cmp.exitCode, 0) << cmp.output;
+}
+
+TEST(StoreCli, InfoJsonHasTheDocumentedKeys) {
+    test::ScratchDir dir;
+    ASSERT_EQ(test::runSvi({"generate", "phantom", dir.file("p.vdb"), "--size", "64"}).exitCode, 0);
+    auto info = test::runSvi({"info", dir.file("p.vdb"), "--json"});
+    ASSERT_EQ(info.exitCode, 0) << info.output;
+    for (const char* key : {"\"dims\"", "\"spacing\"", "\"value_type\"", "\"value_range\"", "\"brick_size\"",
+                            "\"levels\"", "\"stored_bricks\"", "\"total_bricks\"", "\"bytes\"", "\"histogram\""})
+        EXPECT_NE(info.output.find(key), std::string::npos) << key;
+    auto missing = test::runSvi({"info", dir.file("nope.vdb")});
+    EXPECT_EQ(missing.exitCode, 2);
+    EXPECT_NE(missing.output.find("nope.vdb"), std::string::npos) << missing.output;
+}
+
+TEST(StoreCli, UnknownSceneListsTheKnownOnes) {
+    test::ScratchDir dir;
+    auto r = test::runSvi({"generate", "teapot", dir.file("t.vdb")});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_NE(r.output.find("marschner-lobb"), std::string::npos) << r.output;
+}

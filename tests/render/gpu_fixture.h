@@ -1,0 +1,33 @@
+// One Vulkan context for the whole test executable, with the Khronos
+// validation layer on; a test fails when the layer reported anything during it.
+// Without any Vulkan device the GPU tests skip themselves with the reason.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+
+#include "render/context.h"
+#include "sparse/scenes.h"
+#include "sparse/store.h"
+#include "test_util.h"
+
+namespace svi::test {
+
+render::Context* sharedContext(std::string* whyNot = nullptr);
+
+class GpuTest : public ::testing::Test {
+protected:
+    void SetUp() override;
+    void TearDown() override;
+    render::Context& ctx() { return *ctx_; }
+    /// A generated scene converted into a store in the scratch folder.
+    std::unique_ptr<sparse::Store> sceneStore(const std::string& scene, uint64_t size, uint32_t brickSize = 32);
+
+    render::Context* ctx_ = nullptr;
+    size_t messagesBefore_ = 0;
+    ScratchDir scratch_;
+};
+
+}  // namespace svi::test

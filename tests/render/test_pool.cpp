@@ -1,0 +1,133 @@
+// Brick pool layout, slots, page table, atlas encoding and aprons (no Vulkan).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "reference_renderer.h"
+#include "shaders/shared/frame_params.h"
+#include "sparse/scenes.h"
+#include "streaming/brick_assembler.h"
+#include "streaming/brick_pool.h"
+#include "streaming/memory_budget.h"
+#include "test_util.h"
+
+namespace svi::streaming {
+namespace {
+
+TEST(PoolLayout, SplitsAcrossBindingsAtTheDeviceLimit) {
+    PoolLimits lim;  // lavapipe: 128 MiB per binding, 2 GiB per allocation, 8 bindings
+    auto l = computeLayout(32, AtlasFormat::U16, 5000, lim);
+    EXPECT_EQ(l.slotEdge, 34u);
+    EXPECT_EQ(l.slotStrideWords, 34u * 34 * 34 * 2 / 4);
+    EXPECT_EQ(l.capacity, 5000u);
+    EXPECT_EQ(l.slotsPerPart, uint32_t((128ull << 20) / l.slotBytes()));
+    EXPECT_EQ(l.parts, (5000 + l.slotsPerPart - 1) / l.slotsPerPart);
+    for (uint32_t p = 0; p < l.parts; ++p) EXPECT_LE(l.partBytes(p), 128ull << 20);
+    uint64_t sum = 0;
+    for (uint32_t p = 0; p < l.parts; ++p) sum += l.partBytes(p);
+    EXPECT_EQ(sum, l.totalBytes());
+}
+
+TEST(PoolLayout, BudgetAndBindingCountCapTheCapacity) {
+    PoolLimits lim;
+    lim.budgetBytes = 10 * 39304;  // ten u8 slots of 34^3
+    EXPECT_EQ(computeLayout(32, AtlasFormat::U8, 100, lim).capacity, 10u);
+    lim.budgetBytes = 0;
+    lim.maxBindings = 1;
+    lim.maxBindingBytes = 3 * 39304;
+    auto l = computeLayout(32, AtlasFormat::U8, 100, lim);
+    EXPECT_EQ(l.capacity, 3u);
+    EXPECT_EQ(l.parts, 1u);
+}
+
+TEST(BrickPool, SlotsAreReplaceableAndInvariantsHold) {
+    PoolLimits lim;
+    lim.maxBindingBytes = 2 * 39304;  // two slots per part
+    auto l = computeLayout(32, AtlasFormat::U8, 3, lim);
+    BrickPool pool(l, {4, 4, 4});
+    auto a = pool.acquire({0, 0, 0, 0});
+    auto b = pool.acquire({0, 1, 0, 0});
+    auto c = pool.acquire({1, 1, 1, 1});
+    ASSERT_TRUE(a && b && c);
+    EXPECT_FALSE(pool.acquire({0, 2, 0, 0})) << "full";
+    EXPECT_EQ(pool.address(*c).part, *c / 2);
+    pool.map({0, 0, 0, 0}, true);
+    pool.map({1, 1, 1, 1}, true);  // covers level-0 bricks 2..3 per axis
+    pool.checkInvariants();
+    uint32_t e = pool.pageTable()[2 + 4 * (3 + 4 * 2)];
+    EXPECT_EQ(e & gpu::kPageSlotMask, *c + 1);
+    EXPECT_EQ((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask, 1u);
+    EXPECT_TRUE(e & gpu::kPageVisibleBit);
+    pool.release({1, 1, 1, 1});
+    pool.checkInvariants();
+    EXPECT_EQ(pool.pageTable()[2 + 4 * (3 + 4 * 2)] & gpu::kPageSlotMask, 0u);
+    auto d = pool.acquire({0, 3, 3, 3});
+    ASSERT_TRUE(d);
+    EXPECT_EQ(*d, *c) << "the freed slot is reused";
+    EXPECT_NE(pool.dumpJson().find("\"resident\":3"), std::string::npos);
+    EXPECT_THROW(pool.acquire({0, 3, 3, 3}), std::logic_error);
+}
+
+TEST(AtlasEncoding, ExactForSmallIntegersNormalisedOtherwise) {
+    sparse::StoreInfo info;
+    info.type = sparse::ValueType::U8;
+    auto e = chooseEncoding(info);
+    EXPECT_EQ(e.format, AtlasFormat::U8);
+    EXPECT_EQ(e.decode(e.encode(200)), 200);
+    info.type = sparse::ValueType::I16;
+    e = chooseEncoding(info);
+    EXPECT_EQ(e.decode(e.encode(-1234)), -1234);
+    info.type = sparse::ValueType::F32;
+    info.valueRange = {-2, 6};
+    e = chooseEncoding(info);
+    EXPECT_EQ(e.format, AtlasFormat::U16);
+    EXPECT_NEAR(e.decode(e.encode(1.2345)), 1.2345, 8.0 / 65535);
+    EXPECT_EQ(e.encode(1e9), 65535u);
+    EXPECT_EQ(e.encode(std::nan("")), 0u);
+}
+
+TEST(MemoryBudget, RefusesBeyondTheLimitAndTracksThePeak) {
+    MemoryBudget b(100);
+    EXPECT_TRUE(b.tryAcquire(60, "atlas"));
+    EXPECT_FALSE(b.tryAcquire(50, "cache"));
+    EXPECT_TRUE(b.tryAcquire(40, "cache"));
+    b.release(60, "atlas");
+    EXPECT_EQ(b.used(), 40u);
+    EXPECT_EQ(b.peak(), 100u);
+    EXPECT_THROW(b.release(41, "cache"), std::logic_error);
+}
+
+// Every voxel of an assembled slot, apron included, equals the level's voxel
+// at that position clamped to the volume.
+TEST(BrickAssembler, ApronsComeFromNeighboursAndClampAtTheBorder) {
+    test::ScratchDir dir;
+    auto src = sparse::makeScene("phantom", 40);
+    sparse::WriteOptions wo;
+    wo.brickSize = 16;
+    sparse::writeStore(*src, dir.file("p.vdb"), wo);
+    auto store = sparse::Store::open(dir.file("p.vdb"));
+    auto dense = test::loadDense(*store);
+    auto enc = chooseEncoding(store->info());
+    BrickAssembler as(*store, enc, 64);
+    const int B = 16, E = 18;
+    std::vector<uint32_t> words(computeLayout(B, enc.format, 1, {}).slotStrideWords);
+    for (sparse::BrickKey k : {sparse::BrickKey{0, 0, 0, 0}, sparse::BrickKey{0, 1, 1, 1}, sparse::BrickKey{0, 2, 1, 2}}) {
+        as.assemble(k, words);
+        int bad = 0;
+        for (int z = 0; z < E; ++z)
+            for (int y = 0; y < E; ++y)
+                for (int x = 0; x < E; ++x) {
+                    size_t i = x + E * (y + E * z);
+                    uint32_t q = enc.format == AtlasFormat::U8 ? (words[i >> 2] >> ((i & 3) * 8)) & 0xFF
+                                                               : (words[i >> 1] >> ((i & 1) * 16)) & 0xFFFF;
+                    double want = dense.at(int64_t(k.x) * B + x - 1, int64_t(k.y) * B + y - 1, int64_t(k.z) * B + z - 1);
+                    if (std::abs(enc.decode(q) - want) > enc.scale * 0.5 + 1e-9) ++bad;
+                }
+        EXPECT_EQ(bad, 0) << "brick " << k.x << "," << k.y << "," << k.z;
+    }
+    auto r = as.neighbourhoodRange({0, 1, 1, 1});
+    EXPECT_LE(r[0], r[1]);
+}
+
+}  // namespace
+}  // namespace svi::streaming
