@@ -42,11 +42,10 @@ V requireMeta(const openvdb::MetaMap& meta, const std::string& file, const char*
 template <class T, class GridT>
 void decode(const GridT& grid, const StoreInfo& info, const BrickKey& key, T* out) {
     using LeafT = typename GridT::TreeType::LeafNodeType;
-    constexpr uint32_t D = LeafT::DIM;
+    constexpr uint32_t D = LeafT::DIM;  // OpenVDB leaves store z fastest: offset = x*64 + y*8 + z
     const uint32_t B = info.brickSize;
     const Dims& dims = info.levels[key.level].dims;
-    const T bg = T(info.background);
-    std::fill(out, out + size_t(B) * B * B, bg);
+    std::fill(out, out + size_t(B) * B * B, T(info.background));
     const auto& tree = grid.tree();
     for (uint32_t lz = 0; lz < B; lz += D)
         for (uint32_t ly = 0; ly < B; ly += D)
@@ -54,15 +53,17 @@ void decode(const GridT& grid, const StoreInfo& info, const BrickKey& key, T* ou
                 const openvdb::Coord origin(int(key.x * B + lx), int(key.y * B + ly), int(key.z * B + lz));
                 const LeafT* leaf = tree.probeConstLeaf(origin);
                 if (!leaf) continue;
-                for (uint32_t k = 0; k < D; ++k)
-                    for (uint32_t j = 0; j < D; ++j)
-                        for (uint32_t i = 0; i < D; ++i) {
-                            const uint64_t x = uint64_t(origin.x()) + i, y = uint64_t(origin.y()) + j,
-                                           z = uint64_t(origin.z()) + k;
-                            if (x >= dims[0] || y >= dims[1] || z >= dims[2]) continue;
-                            const auto v = leaf->getValue(LeafT::coordToOffset(origin.offsetBy(int(i), int(j), int(k))));
-                            out[(size_t(lz + k) * B + (ly + j)) * B + (lx + i)] = T(v);
-                        }
+                // buffer().data() loads a delay-loaded leaf once; per-voxel
+                // getValue would test for that on every voxel.
+                const auto* v = leaf->buffer().data();
+                const uint32_t nx = uint32_t(std::min<uint64_t>(D, dims[0] - uint64_t(origin.x())));
+                const uint32_t ny = uint32_t(std::min<uint64_t>(D, dims[1] - uint64_t(origin.y())));
+                const uint32_t nz = uint32_t(std::min<uint64_t>(D, dims[2] - uint64_t(origin.z())));
+                for (uint32_t k = 0; k < nz; ++k)
+                    for (uint32_t j = 0; j < ny; ++j) {
+                        T* row = out + (size_t(lz + k) * B + (ly + j)) * B + lx;
+                        for (uint32_t i = 0; i < nx; ++i) row[i] = T(v[i * D * D + j * D + k]);
+                    }
             }
 }
 
