@@ -21,6 +21,11 @@ find_package(ZLIB REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# Renderer dependencies (issue 3).
+find_package(Vulkan REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(PNG REQUIRED)
 
 # Warnings are an interface target so every svi target opts in the same way.
 add_library(svi_warnings INTERFACE)
@@ -33,6 +38,10 @@ if(SVI_SANITIZE)
 endif()
 
 add_subdirectory(sparse)
+add_subdirectory(shaders)
+add_subdirectory(streaming)
+add_subdirectory(illumination)
+add_subdirectory(render)
 add_subdirectory(tools)
 
 if(SVI_BUILD_TESTS)

@@ -12,6 +12,7 @@
 #include <openvdb/io/Archive.h>
 #include <openvdb/io/GridDescriptor.h>
 #include <openvdb/openvdb.h>
+#include <tbb/parallel_for.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,6 +21,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <type_traits>
 
 #include "sparse/errors.h"
@@ -37,6 +39,11 @@ namespace fs = std::filesystem;
 /// enough that one chunk tree (<= 64 MiB of int32 for 64-voxel bricks) fits
 /// any sensible --memory.
 constexpr uint32_t kChunkVoxels = 512;
+
+/// Chunk grids built at once. More would use more cores but hold more chunk
+/// trees in memory (each up to 512 x 512 x brickSize voxels); the working-set
+/// estimate below counts this many.
+constexpr size_t kParallelChunks = 2;
 
 /// OpenVDB grid type that holds a native type exactly. OpenVDB registers no
 /// 8- or 16-bit grids; integer voxels go to Int32/Int64 grids, whose leaf
@@ -154,7 +161,6 @@ public:
             li.totalBricks = uint64_t(li.bricks[0]) * li.bricks[1] * li.bricks[2];
             out_.levels.push_back(li);
         }
-        brick_.resize(size_t(B_) * B_ * B_);
     }
 
     uint32_t chunkBricks() const { return chunkBricks_; }
@@ -235,88 +241,111 @@ private:
         else return T(std::llround(mean));  // round half away from zero: stays in T's range
     }
 
-    /// Cuts the completed layer bz of level l into bricks and writes them as
-    /// chunk grids of chunkBricks_ x chunkBricks_ bricks.
-    void emitLayer(uint32_t l, uint32_t bz) {
-        const LevelInfo& li = out_.levels[l];
-        for (uint32_t cy = 0; cy * chunkBricks_ < li.bricks[1]; ++cy)
-            for (uint32_t cx = 0; cx * chunkBricks_ < li.bricks[0]; ++cx) {
-                typename GridT::Ptr grid;
-                for (uint32_t by = cy * chunkBricks_; by < std::min(li.bricks[1], (cy + 1) * chunkBricks_); ++by)
-                    for (uint32_t bx = cx * chunkBricks_; bx < std::min(li.bricks[0], (cx + 1) * chunkBricks_); ++bx)
-                        if (extractBrick(l, bx, by, bz)) {
-                            if (!grid) grid = newChunkGrid(l, cx, cy, bz);
-                            insertBrick(*grid, l, bx, by, bz);
-                        }
-                if (grid) {
-                    format::ChunkRecord rec = archive_.add(grid);
-                    rec.level = l;
-                    rec.cx = cx;
-                    rec.cy = cy;
-                    rec.cz = bz;
-                    chunks_.push_back(rec);
-                }
-            }
-    }
+    /// A chunk grid built from one tile of bricks, with the records of its
+    /// stored bricks, waiting to be written in order.
+    struct Tile {
+        uint32_t cx = 0, cy = 0;
+        typename GridT::Ptr grid;
+        std::vector<format::BrickRecord> records;
+    };
 
-    /// Copies brick (bx,by,bz) of level l into brick_ (background outside the
-    /// volume); returns whether it is stored, and if so records its stats.
-    bool extractBrick(uint32_t l, uint32_t bx, uint32_t by, uint32_t bz) {
-        const Level& lv = levels_[l];
-        const uint64_t nx = lv.dims[0], ny = lv.dims[1];
-        std::fill(brick_.begin(), brick_.end(), background_);
-        insideCount_ = 0;
-        T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
-        bool allBackground = true;
-        for (uint32_t k = 0; k < B_; ++k) {
-            const uint64_t z = uint64_t(bz) * B_ + k;
-            if (z >= lv.dims[2]) break;
-            for (uint32_t j = 0; j < B_; ++j) {
-                const uint64_t y = uint64_t(by) * B_ + j;
-                if (y >= ny) break;
-                const uint64_t x0 = uint64_t(bx) * B_;
-                const uint64_t n = std::min<uint64_t>(B_, nx - x0);
-                const T* row = lv.layer.data() + ((z % B_) * ny + y) * nx + x0;
-                T* dst = brick_.data() + (size_t(k) * B_ + j) * B_;
-                for (uint64_t i = 0; i < n; ++i) {
-                    const T v = row[i];
-                    dst[i] = v;
-                    lo = std::min(lo, v);
-                    hi = std::max(hi, v);
-                    allBackground &= (v == background_);
-                }
-                insideCount_ += n;
+    /// Cuts the completed layer bz of level l into bricks and writes them as
+    /// chunk grids of chunkBricks_ x chunkBricks_ bricks. Tiles are built in
+    /// parallel, a batch of kParallelChunks at a time (that bounds the chunk
+    /// trees alive at once), and written in tile order so the file does not
+    /// depend on thread timing.
+    void emitLayer(uint32_t l, uint32_t bz) {
+        LevelInfo& li = out_.levels[l];
+        std::vector<Tile> tiles;
+        for (uint32_t cy = 0; cy * chunkBricks_ < li.bricks[1]; ++cy)
+            for (uint32_t cx = 0; cx * chunkBricks_ < li.bricks[0]; ++cx) tiles.push_back({cx, cy, nullptr, {}});
+        for (size_t first = 0; first < tiles.size(); first += kParallelChunks) {
+            const size_t last = std::min(tiles.size(), first + kParallelChunks);
+            tbb::parallel_for(first, last, [&](size_t t) { buildTile(l, bz, tiles[t]); });
+            for (size_t t = first; t < last; ++t) {
+                Tile& tile = tiles[t];
+                if (!tile.grid) continue;
+                format::ChunkRecord rec = archive_.add(tile.grid);
+                rec.level = l;
+                rec.cx = tile.cx;
+                rec.cy = tile.cy;
+                rec.cz = bz;
+                chunks_.push_back(rec);
+                li.storedBricks += tile.records.size();
+                li.storedBytes += tile.records.size() * brickVoxels() * sizeof(T);
+                records_.insert(records_.end(), tile.records.begin(), tile.records.end());
+                tile = Tile{};  // frees the chunk tree
             }
         }
-        if (allBackground || (opt_.emptyThreshold && double(hi) <= *opt_.emptyThreshold)) return false;
+    }
+
+    size_t brickVoxels() const { return size_t(B_) * B_ * B_; }
+
+    void buildTile(uint32_t l, uint32_t bz, Tile& tile) const {
+        const LevelInfo& li = out_.levels[l];
+        std::vector<T> brick(brickVoxels());
+        for (uint32_t by = tile.cy * chunkBricks_; by < std::min(li.bricks[1], (tile.cy + 1) * chunkBricks_); ++by)
+            for (uint32_t bx = tile.cx * chunkBricks_; bx < std::min(li.bricks[0], (tile.cx + 1) * chunkBricks_); ++bx) {
+                const BrickKey key{l, bx, by, bz};
+                auto rec = extractBrick(key, brick);
+                if (!rec) continue;
+                if (!tile.grid) tile.grid = newChunkGrid(l, tile.cx, tile.cy, bz);
+                insertBrick(*tile.grid, key, brick);
+                tile.records.push_back(*rec);
+            }
+    }
+
+    /// Voxels of a brick that lie inside its level: [0, n) along each axis.
+    std::array<uint32_t, 3> insideExtent(const BrickKey& k) const {
+        const Dims& d = levels_[k.level].dims;
+        const uint64_t o[3] = {uint64_t(k.x) * B_, uint64_t(k.y) * B_, uint64_t(k.z) * B_};
+        std::array<uint32_t, 3> n;
+        for (int a = 0; a < 3; ++a) n[a] = uint32_t(std::min<uint64_t>(B_, d[a] - o[a]));
+        return n;
+    }
+
+    /// Copies a brick into `brick` (background outside the volume); returns
+    /// its record when it is stored.
+    std::optional<format::BrickRecord> extractBrick(const BrickKey& key, std::vector<T>& brick) const {
+        const Level& lv = levels_[key.level];
+        const uint64_t nx = lv.dims[0], ny = lv.dims[1];
+        const auto n = insideExtent(key);
+        std::fill(brick.begin(), brick.end(), background_);
+        T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
+        bool allBackground = true;
+        for (uint32_t k = 0; k < n[2]; ++k)
+            for (uint32_t j = 0; j < n[1]; ++j) {
+                const uint64_t z = uint64_t(key.z) * B_ + k, y = uint64_t(key.y) * B_ + j;
+                const T* row = lv.layer.data() + ((z % B_) * ny + y) * nx + uint64_t(key.x) * B_;
+                T* dst = brick.data() + (size_t(k) * B_ + j) * B_;
+                std::copy(row, row + n[0], dst);
+                for (uint32_t i = 0; i < n[0]; ++i) {
+                    lo = std::min(lo, row[i]);
+                    hi = std::max(hi, row[i]);
+                    allBackground &= (row[i] == background_);
+                }
+            }
+        if (allBackground || (opt_.emptyThreshold && double(hi) <= *opt_.emptyThreshold)) return std::nullopt;
 
         format::BrickRecord rec;
-        rec.key = BrickKey{l, bx, by, bz};
+        rec.key = key;
         rec.stats.min = double(lo);
         rec.stats.max = double(hi);
-        rec.stats.checksum = format::checksum(brick_.data(), brick_.size() * sizeof(T));
+        rec.stats.checksum = format::checksum(brick.data(), brick.size() * sizeof(T));
         const double span = rec.stats.max - rec.stats.min;
-        for (uint32_t k = 0; k < B_; ++k)
-            for (uint32_t j = 0; j < B_; ++j)
-                for (uint32_t i = 0; i < B_; ++i) {
-                    if (!inside(l, bx * B_ + i, by * B_ + j, bz * B_ + k)) continue;
-                    const double v = double(brick_[(size_t(k) * B_ + j) * B_ + i]);
-                    int bin = span > 0 ? int((v - rec.stats.min) / span * kHistogramBins) : 0;
-                    rec.stats.histogram[std::clamp(bin, 0, kHistogramBins - 1)]++;
+        const double scale = span > 0 ? kHistogramBins / span : 0.0;
+        for (uint32_t k = 0; k < n[2]; ++k)
+            for (uint32_t j = 0; j < n[1]; ++j) {
+                const T* row = brick.data() + (size_t(k) * B_ + j) * B_;
+                for (uint32_t i = 0; i < n[0]; ++i) {
+                    const int bin = int((double(row[i]) - rec.stats.min) * scale);
+                    rec.stats.histogram[std::min(bin, kHistogramBins - 1)]++;
                 }
-        records_.push_back(rec);
-        LevelInfo& li = out_.levels[l];
-        li.storedBricks++;
-        li.storedBytes += brick_.size() * sizeof(T);
-        return true;
+            }
+        return rec;
     }
 
-    bool inside(uint32_t l, uint64_t x, uint64_t y, uint64_t z) const {
-        const Dims& d = levels_[l].dims;
-        return x < d[0] && y < d[1] && z < d[2];
-    }
-
-    typename GridT::Ptr newChunkGrid(uint32_t l, uint32_t cx, uint32_t cy, uint32_t cz) {
+    typename GridT::Ptr newChunkGrid(uint32_t l, uint32_t cx, uint32_t cy, uint32_t cz) const {
         auto grid = GridT::create(GridValue(background_));
         grid->setName(format::chunkGridName(l, cx, cy, cz));
         grid->setTransform(levelTransform(info_, l));
@@ -325,25 +354,28 @@ private:
         return grid;
     }
 
-    /// Writes brick_ into the chunk grid leaf by leaf (a brick is a whole
+    /// Writes a brick into its chunk grid leaf by leaf (a brick is a whole
     /// number of 8^3 leaves), activating only voxels inside the volume.
-    void insertBrick(GridT& grid, uint32_t l, uint32_t bx, uint32_t by, uint32_t bz) {
+    void insertBrick(GridT& grid, const BrickKey& key, const std::vector<T>& brick) const {
         using LeafT = typename GridT::TreeType::LeafNodeType;
-        constexpr uint32_t D = LeafT::DIM;
+        constexpr uint32_t D = LeafT::DIM;  // leaves store z fastest: offset = x*64 + y*8 + z
+        const auto n = insideExtent(key);
         auto& tree = grid.tree();
-        for (uint32_t lz = 0; lz < B_; lz += D)
-            for (uint32_t ly = 0; ly < B_; ly += D)
-                for (uint32_t lx = 0; lx < B_; lx += D) {
-                    const openvdb::Coord origin(int(bx * B_ + lx), int(by * B_ + ly), int(bz * B_ + lz));
-                    if (!inside(l, origin.x(), origin.y(), origin.z())) continue;
+        for (uint32_t lz = 0; lz < n[2]; lz += D)
+            for (uint32_t ly = 0; ly < n[1]; ly += D)
+                for (uint32_t lx = 0; lx < n[0]; lx += D) {
+                    const openvdb::Coord origin(int(key.x * B_ + lx), int(key.y * B_ + ly), int(key.z * B_ + lz));
                     LeafT* leaf = tree.touchLeaf(origin);
-                    for (uint32_t i = 0; i < D; ++i)
-                        for (uint32_t j = 0; j < D; ++j)
-                            for (uint32_t k = 0; k < D; ++k) {
-                                const uint32_t x = lx + i, y = ly + j, z = lz + k;
-                                if (!inside(l, bx * B_ + x, by * B_ + y, bz * B_ + z)) continue;
-                                leaf->setValueOn(LeafT::coordToOffset(origin.offsetBy(int(i), int(j), int(k))),
-                                                 GridValue(brick_[(size_t(z) * B_ + y) * B_ + x]));
+                    auto* v = leaf->buffer().data();
+                    const uint32_t mx = std::min(D, n[0] - lx), my = std::min(D, n[1] - ly), mz = std::min(D, n[2] - lz);
+                    const bool whole = mx == D && my == D && mz == D;
+                    if (whole) leaf->setValuesOn();
+                    for (uint32_t i = 0; i < mx; ++i)
+                        for (uint32_t j = 0; j < my; ++j)
+                            for (uint32_t k = 0; k < mz; ++k) {
+                                const uint32_t offset = i * D * D + j * D + k;
+                                v[offset] = GridValue(brick[(size_t(lz + k) * B_ + (ly + j)) * B_ + (lx + i)]);
+                                if (!whole) leaf->setValueOn(offset);
                             }
                 }
     }
@@ -356,8 +388,6 @@ private:
     uint32_t B_ = 32, chunkBricks_ = 16;
     T background_{};
     std::vector<Level> levels_;
-    std::vector<T> brick_;
-    uint64_t insideCount_ = 0;
     std::vector<format::BrickRecord> records_;
     std::vector<format::ChunkRecord> chunks_;
     bool haveRange_ = false;
@@ -376,7 +406,7 @@ uint64_t workingBytes(const VolumeInfo& info, uint32_t B) {
     const uint64_t gridValueBytes = std::max<uint64_t>(4, bytesOf(info.type));
     const uint64_t chunk = uint64_t(std::min<uint64_t>(kChunkVoxels, info.dims[0])) *
                            std::min<uint64_t>(kChunkVoxels, info.dims[1]) * B * gridValueBytes;
-    return bytes + chunk + chunk / 10;
+    return bytes + kParallelChunks * (chunk + chunk / 10);
 }
 
 openvdb::MetaMap fileMetadata(const VolumeInfo& info, const WriteOptions& opt, uint32_t levels, uint32_t chunkBricks) {

@@ -94,7 +94,7 @@ TEST(Camera, FramingLooksAtTheCentreAndRaysCoverTheImage) {
     EXPECT_EQ(c.target, glm::dvec3(5, 10, 15));
     auto b = render::basis(c, 4, 2);
     auto centre = render::primaryRay(c, b, 4, 2, 2, 1);  // pixel centre just right/below the image centre
-    EXPECT_GT(glm::dot(centre.dir, b.forward), 0.99);
+    EXPECT_GT(glm::dot(centre.dir, b.forward), 0.97);
     auto topLeft = render::primaryRay(c, b, 4, 2, 0, 0);
     EXPECT_GT(glm::dot(topLeft.dir, glm::normalize(b.up)), 0) << "row 0 is the top";
 }

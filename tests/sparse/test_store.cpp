@@ -359,17 +359,17 @@ TEST(Store, HistogramCountsEveryVoxel) {
 }
 
 // Out-of-core conversion with a small budget standing in for a large one: a
-// 128 MiB raw file converts under a 32 MiB budget, with peak resident memory
-// below the budget plus the fixed overhead of the process (binary, OpenVDB,
-// TBB: about 20 MiB measured; 40 MiB allowed). Reading the file whole would
-// need 128 MiB.
+// 128 MiB raw file converts under a 48 MiB budget, with peak resident memory
+// below the budget plus the fixed overhead of the process (shared libraries,
+// OpenVDB, TBB: 36 MiB measured for `svi --version`; 40 MiB allowed). Reading
+// the file whole would need 128 MiB.
 TEST(StoreCli, RawConvertsOutOfCoreWithinTheBudget) {
     test::ScratchDir dir;
     auto gen = test::runSvi({"generate", "sparse", dir.file("in.raw"), "--size", "512"});
     ASSERT_EQ(gen.exitCode, 0) << gen.output;
-    constexpr uint64_t budget = 32ull << 20, overhead = 40ull << 20;
+    constexpr uint64_t budget = 48ull << 20, overhead = 40ull << 20;
     auto conv = test::runSvi({"convert", dir.file("in.raw"), dir.file("s.vdb"), "--dims", "512,512,512", "--type", "u8",
-                              "--brick", "16", "--memory", "32M"});
+                              "--brick", "16", "--memory", "48M"});
     ASSERT_EQ(conv.exitCode, 0) << conv.output;
     EXPECT_LT(conv.peakRssBytes, budget + overhead) << "peak RSS " << conv.peakRssBytes / 1048576 << " MiB";
     auto ref = test::runSvi({"convert", dir.file("in.raw"), dir.file("m.vdb"), "--dims", "512,512,512", "--type", "u8",

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
     addInfo(app, commands);
     addGenerate(app, commands);
     addCompare(app, commands);
+    addRender(app, commands);
 
     try {
         app.parse(argc, argv);

@@ -1,0 +1,27 @@
+// The technique registry: one line per technique.
+#include "illumination/technique.h"
+#include "sparse/errors.h"
+
+namespace svi::illumination {
+
+const std::vector<const Technique*>& techniques() {
+    static const std::vector<const Technique*> table = {
+        &eaTechnique(),
+        &phongTechnique(),
+    };
+    return table;
+}
+
+std::string techniqueNames() {
+    std::string s;
+    for (const Technique* t : techniques()) s += (s.empty() ? "" : ", ") + std::string(t->name());
+    return s;
+}
+
+const Technique& findTechnique(std::string_view name, const std::string& field) {
+    for (const Technique* t : techniques())
+        if (t->name() == name) return *t;
+    throw InputError("", field, "unknown technique '" + std::string(name) + "' (valid: " + techniqueNames() + ")");
+}
+
+}  // namespace svi::illumination

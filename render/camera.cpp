@@ -1,0 +1,75 @@
+#include "render/camera.h"
+
+#include <cmath>
+#include <glm/glm.hpp>
+#include <numbers>
+#include <sstream>
+
+#include "sparse/errors.h"
+
+namespace svi::render {
+
+void Camera::validate() const {
+    auto finite = [](const glm::dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); };
+    if (!finite(eye)) throw InputError("", "--eye", "not finite");
+    if (!finite(target)) throw InputError("", "--target", "not finite");
+    if (!finite(up) || glm::length(up) == 0) throw InputError("", "--up", "the up vector is zero");
+    glm::dvec3 d = target - eye;
+    double len = glm::length(d);
+    if (!(len > 1e-12 * std::max(1.0, glm::length(eye)))) throw InputError("", "--target", "the target is at the eye");
+    glm::dvec3 f = d / len;
+    if (glm::length(glm::cross(f, glm::normalize(up))) < 1e-9)
+        throw InputError("", "--up", "the up vector is parallel to the view direction");
+    if (projection == Projection::Perspective && !(vfovDegrees > 0 && vfovDegrees < 180))
+        throw InputError("", "--fov", std::to_string(vfovDegrees) + " is outside (0, 180) degrees");
+    if (projection == Projection::Orthographic && !(orthoHeight > 0 && std::isfinite(orthoHeight)))
+        throw InputError("", "--ortho-height", "must be positive");
+}
+
+std::string Camera::describe() const {
+    std::ostringstream o;
+    o.precision(6);
+    o << (projection == Projection::Perspective ? "perspective" : "orthographic") << " eye=" << eye.x << "," << eye.y
+      << "," << eye.z << " target=" << target.x << "," << target.y << "," << target.z << " up=" << up.x << "," << up.y
+      << "," << up.z;
+    if (projection == Projection::Perspective) o << " fov=" << vfovDegrees;
+    else o << " height=" << orthoHeight;
+    return o.str();
+}
+
+Camera frameBox(const glm::dvec3& lo, const glm::dvec3& hi, Projection projection, const glm::dvec3& from, double vfov) {
+    Camera c;
+    c.projection = projection;
+    c.vfovDegrees = vfov;
+    glm::dvec3 centre = 0.5 * (lo + hi);
+    double radius = 0.5 * glm::length(hi - lo);
+    double dist = radius / std::sin(0.5 * vfov * std::numbers::pi / 180.0);
+    c.eye = centre + glm::normalize(from) * dist;
+    c.target = centre;
+    c.up = {0, 1, 0};
+    c.orthoHeight = 2 * radius;
+    return c;
+}
+
+CameraBasis basis(const Camera& c, uint32_t width, uint32_t height) {
+    CameraBasis b;
+    b.forward = glm::normalize(c.target - c.eye);
+    glm::dvec3 right = glm::normalize(glm::cross(b.forward, c.up));
+    glm::dvec3 up = glm::cross(right, b.forward);
+    double aspect = double(width) / double(height);
+    double halfH = c.projection == Projection::Perspective ? std::tan(0.5 * c.vfovDegrees * std::numbers::pi / 180.0)
+                                                           : 0.5 * c.orthoHeight;
+    b.eye = c.eye;
+    b.right = right * (halfH * aspect);
+    b.up = up * halfH;
+    return b;
+}
+
+Ray primaryRay(const Camera& c, const CameraBasis& b, uint32_t width, uint32_t height, uint32_t i, uint32_t j) {
+    double sx = 2.0 * (i + 0.5) / width - 1.0;
+    double sy = 1.0 - 2.0 * (j + 0.5) / height;
+    if (c.projection == Projection::Orthographic) return {b.eye + sx * b.right + sy * b.up, b.forward};
+    return {b.eye, glm::normalize(b.forward + sx * b.right + sy * b.up)};
+}
+
+}  // namespace svi::render

@@ -1,0 +1,45 @@
+// Camera: perspective (vertical field of view) or orthographic (image-plane
+// height), from eye, target and up in world space (right-handed, +y up).
+// Pixel (i, j) of a W x H image, row 0 at the top, is sampled at its centre:
+//   sx = 2 (i + 0.5) / W - 1,   sy = 1 - 2 (j + 0.5) / H
+//   perspective:  origin = eye,                      dir = normalize(f + sx R + sy U)
+//   orthographic: origin = eye + sx R + sy U,        dir = f
+// with f the unit view direction and R, U right and up scaled to half the
+// image plane (at distance 1 for perspective). The shader uses the same formulas.
+#pragma once
+
+#include <glm/vec3.hpp>
+#include <string>
+
+namespace svi::render {
+
+enum class Projection { Perspective, Orthographic };
+
+struct Camera {
+    Projection projection = Projection::Perspective;
+    glm::dvec3 eye{0, 0, 1}, target{0, 0, 0}, up{0, 1, 0};
+    double vfovDegrees = 30;  // perspective
+    double orthoHeight = 1;   // orthographic: world height of the image
+
+    /// Throws InputError naming the field: zero up, target at the eye, up
+    /// parallel to the view, field of view outside (0, 180), height <= 0.
+    void validate() const;
+    std::string describe() const;
+};
+
+/// A camera looking at the box [lo, hi] from direction `from` (eye = centre +
+/// distance * normalize(from)) so that the box's bounding sphere fills the view.
+Camera frameBox(const glm::dvec3& lo, const glm::dvec3& hi, Projection projection,
+                const glm::dvec3& from = {0.55, 0.4, 1.0}, double vfovDegrees = 30);
+
+struct CameraBasis {
+    glm::dvec3 eye, forward, right, up;  // right and up scaled to half the image plane
+};
+CameraBasis basis(const Camera&, uint32_t width, uint32_t height);
+
+struct Ray {
+    glm::dvec3 origin, dir;
+};
+Ray primaryRay(const Camera& c, const CameraBasis& b, uint32_t width, uint32_t height, uint32_t i, uint32_t j);
+
+}  // namespace svi::render

@@ -1,0 +1,94 @@
+// Context: the Vulkan instance, one physical device chosen with reasons for
+// every device refused, its logical device, a compute queue and a command
+// pool. Headless: no surface, no window.
+//
+// Device choice: a device must support Vulkan 1.1 and have a compute queue;
+// among those a discrete GPU is preferred, then integrated, virtual, CPU
+// (lavapipe). An explicit index (--device N) overrides the preference.
+// Validation: SVI_VALIDATION=1 in the environment (or the option) enables
+// VK_LAYER_KHRONOS_validation; every message it reports is kept and counted.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+#include <vulkan/vulkan.h>
+
+#include "render/result.h"
+
+namespace svi::render {
+
+struct DeviceReport {
+    uint32_t index = 0;
+    std::string name, type, driver;
+    uint32_t apiVersion = 0;
+    bool suitable = false;
+    std::string reason;  // why it cannot be used, or why another was preferred
+    std::string describe() const;
+};
+
+struct ContextOptions {
+    std::optional<uint32_t> deviceIndex;
+    std::optional<bool> validation;  // unset: SVI_VALIDATION from the environment
+};
+
+class Context {
+public:
+    static Result<std::unique_ptr<Context>> create(const ContextOptions& = {});
+    /// Every device the loader reports, with suitability (no logical device is created).
+    static Result<std::vector<DeviceReport>> listDevices();
+    ~Context();
+    Context(const Context&) = delete;
+    Context& operator=(const Context&) = delete;
+
+    VkInstance instance() const { return instance_; }
+    VkPhysicalDevice physicalDevice() const { return physical_; }
+    VkDevice device() const { return device_; }
+    VkQueue queue() const { return queue_; }
+    const VkPhysicalDeviceProperties& properties() const { return props_; }
+    const VkPhysicalDeviceMemoryProperties& memoryProperties() const { return memProps_; }
+    uint64_t maxMemoryAllocationSize() const { return maxAllocation_; }
+    const DeviceReport& chosen() const { return chosen_; }
+    const std::vector<DeviceReport>& reports() const { return reports_; }
+    /// "llvmpipe (LLVM 15.0.6, 256 bits) [cpu, Mesa 22.3.6]"
+    std::string deviceDescription() const;
+
+    /// A memory type with all of `required` (and as many of `preferred` as
+    /// possible) among `typeBits`; nothing when none has `required`.
+    std::optional<uint32_t> findMemoryType(uint32_t typeBits, VkMemoryPropertyFlags required,
+                                           VkMemoryPropertyFlags preferred = 0) const;
+
+    /// Records commands with `record`, submits them and waits for completion.
+    void submitAndWait(const std::function<void(VkCommandBuffer)>& record);
+
+    bool validationEnabled() const { return validation_; }
+    std::vector<std::string> validationMessages() const;
+
+private:
+    Context() = default;
+    static VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT,
+                                                    VkDebugUtilsMessageTypeFlagsEXT,
+                                                    const VkDebugUtilsMessengerCallbackDataEXT*, void*);
+
+    VkInstance instance_ = VK_NULL_HANDLE;
+    VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+    VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+    VkDevice device_ = VK_NULL_HANDLE;
+    VkQueue queue_ = VK_NULL_HANDLE;
+    uint32_t queueFamily_ = 0;
+    VkCommandPool commandPool_ = VK_NULL_HANDLE;
+    VkFence fence_ = VK_NULL_HANDLE;
+    VkPhysicalDeviceProperties props_{};
+    VkPhysicalDeviceMemoryProperties memProps_{};
+    uint64_t maxAllocation_ = 0;
+    DeviceReport chosen_;
+    std::vector<DeviceReport> reports_;
+    bool validation_ = false;
+    mutable std::mutex messagesMutex_;
+    std::vector<std::string> messages_;
+};
+
+}  // namespace svi::render

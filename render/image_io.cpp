@@ -1,0 +1,79 @@
+#include "render/image_io.h"
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfStringAttribute.h>
+#include <algorithm>
+#include <cmath>
+#include <png.h>
+
+#include "sparse/errors.h"
+
+namespace svi::render {
+
+uint8_t toSrgb8(double v) {
+    if (!(v > 0)) return 0;
+    if (v >= 1) return 255;
+    double s = v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
+    return uint8_t(std::lround(s * 255.0));
+}
+
+void writeExr(const std::string& path, uint32_t w, uint32_t h, const std::vector<float>& rgba,
+              const std::map<std::string, std::string>& attributes) {
+    try {
+        Imf::Header header(static_cast<int>(w), static_cast<int>(h));
+        const char* names[4] = {"R", "G", "B", "A"};
+        for (const char* n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
+        for (const auto& [k, v] : attributes) header.insert(k, Imf::StringAttribute(v));
+        Imf::OutputFile file(path.c_str(), header);
+        Imf::FrameBuffer fb;
+        for (int c = 0; c < 4; ++c)
+            fb.insert(names[c], Imf::Slice(Imf::FLOAT, (char*)(rgba.data() + c), 16, size_t(16) * w));
+        file.setFrameBuffer(fb);
+        file.writePixels(int(h));
+    } catch (const std::exception& e) {
+        throw IoError(path + ": cannot write EXR: " + e.what());
+    }
+}
+
+std::vector<float> readExr(const std::string& path, uint32_t& w, uint32_t& h, std::map<std::string, std::string>* attrs) {
+    try {
+        Imf::InputFile file(path.c_str());
+        auto dw = file.header().dataWindow();
+        w = uint32_t(dw.max.x - dw.min.x + 1);
+        h = uint32_t(dw.max.y - dw.min.y + 1);
+        std::vector<float> rgba(size_t(w) * h * 4);
+        Imf::FrameBuffer fb;
+        const char* names[4] = {"R", "G", "B", "A"};
+        char* base = (char*)(rgba.data()) - (dw.min.x + size_t(dw.min.y) * w) * 16;
+        for (int c = 0; c < 4; ++c) fb.insert(names[c], Imf::Slice(Imf::FLOAT, base + 4 * c, 16, size_t(16) * w));
+        file.setFrameBuffer(fb);
+        file.readPixels(dw.min.y, dw.max.y);
+        if (attrs)
+            for (auto it = file.header().begin(); it != file.header().end(); ++it)
+                if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) (*attrs)[it.name()] = s->value();
+        return rgba;
+    } catch (const std::exception& e) {
+        throw IoError(path + ": cannot read EXR: " + e.what());
+    }
+}
+
+void writePng(const std::string& path, uint32_t w, uint32_t h, const std::vector<float>& rgba, const glm::dvec3& bg) {
+    std::vector<uint8_t> rgb(size_t(w) * h * 3);
+    for (size_t i = 0; i < size_t(w) * h; ++i) {
+        double t = 1.0 - rgba[4 * i + 3];
+        for (int c = 0; c < 3; ++c) rgb[3 * i + c] = toSrgb8(rgba[4 * i + c] + t * bg[c]);
+    }
+    png_image image{};
+    image.version = PNG_IMAGE_VERSION;
+    image.width = w;
+    image.height = h;
+    image.format = PNG_FORMAT_RGB;
+    if (!png_image_write_to_file(&image, path.c_str(), 0, rgb.data(), 0, nullptr))
+        throw IoError(path + ": cannot write PNG: " + image.message);
+}
+
+}  // namespace svi::render

@@ -1,0 +1,87 @@
+#include "render/pipeline.h"
+
+#include "shaders/shaders.h"
+
+namespace svi::render {
+
+ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings)
+    : ctx_(ctx), bindings_(std::move(bindings)) {
+    auto spirv = shaders::load(shaderName);
+    if (!spirv)
+        throw VulkanFailure("no shader module '" + shaderName + "' (embedded: " + shaders::embeddedNames() + ")",
+                            VK_ERROR_INITIALIZATION_FAILED);
+    origin_ = spirv->origin;
+    VkDevice dev = ctx.device();
+    VkShaderModuleCreateInfo mci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+    mci.codeSize = spirv->words.size() * 4;
+    mci.pCode = spirv->words.data();
+    check(vkCreateShaderModule(dev, &mci, nullptr, &module_), "vkCreateShaderModule");
+
+    std::vector<VkDescriptorSetLayoutBinding> lb;
+    uint32_t uniforms = 0, storage = 0;
+    for (const auto& b : bindings_) {
+        lb.push_back({b.binding, b.type, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
+        (b.type == VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER ? uniforms : storage)++;
+    }
+    VkDescriptorSetLayoutCreateInfo lci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+    lci.bindingCount = uint32_t(lb.size());
+    lci.pBindings = lb.data();
+    check(vkCreateDescriptorSetLayout(dev, &lci, nullptr, &setLayout_), "vkCreateDescriptorSetLayout");
+    VkPipelineLayoutCreateInfo plci{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+    plci.setLayoutCount = 1;
+    plci.pSetLayouts = &setLayout_;
+    check(vkCreatePipelineLayout(dev, &plci, nullptr, &layout_), "vkCreatePipelineLayout");
+
+    VkComputePipelineCreateInfo cpci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+    cpci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
+    cpci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+    cpci.stage.module = module_;
+    cpci.stage.pName = "main";
+    cpci.layout = layout_;
+    check(vkCreateComputePipelines(dev, VK_NULL_HANDLE, 1, &cpci, nullptr, &pipeline_), "vkCreateComputePipelines");
+
+    std::vector<VkDescriptorPoolSize> sizes;
+    if (uniforms) sizes.push_back({VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, uniforms});
+    if (storage) sizes.push_back({VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, storage});
+    VkDescriptorPoolCreateInfo dpci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+    dpci.maxSets = 1;
+    dpci.poolSizeCount = uint32_t(sizes.size());
+    dpci.pPoolSizes = sizes.data();
+    check(vkCreateDescriptorPool(dev, &dpci, nullptr, &pool_), "vkCreateDescriptorPool");
+    VkDescriptorSetAllocateInfo dsai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    dsai.descriptorPool = pool_;
+    dsai.descriptorSetCount = 1;
+    dsai.pSetLayouts = &setLayout_;
+    check(vkAllocateDescriptorSets(dev, &dsai, &set_), "vkAllocateDescriptorSets");
+}
+
+ComputePipeline::~ComputePipeline() {
+    VkDevice dev = ctx_.device();
+    if (pool_) vkDestroyDescriptorPool(dev, pool_, nullptr);
+    if (pipeline_) vkDestroyPipeline(dev, pipeline_, nullptr);
+    if (layout_) vkDestroyPipelineLayout(dev, layout_, nullptr);
+    if (setLayout_) vkDestroyDescriptorSetLayout(dev, setLayout_, nullptr);
+    if (module_) vkDestroyShaderModule(dev, module_, nullptr);
+}
+
+void ComputePipeline::bind(uint32_t binding, const Buffer& buffer) {
+    VkDescriptorType type = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    for (const auto& b : bindings_)
+        if (b.binding == binding) type = b.type;
+    VkDescriptorBufferInfo info{buffer.handle(), 0, VK_WHOLE_SIZE};
+    VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    w.dstSet = set_;
+    w.dstBinding = binding;
+    w.descriptorCount = 1;
+    w.descriptorType = type;
+    w.pBufferInfo = &info;
+    vkUpdateDescriptorSets(ctx_.device(), 1, &w, 0, nullptr);
+}
+
+void ComputePipeline::dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint32_t z) {
+    vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
+    vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
+    vkCmdDispatch(cb, x, y, z);
+}
+
+}  // namespace svi::render

@@ -1,0 +1,43 @@
+// ComputePipeline: one compute shader with one descriptor set whose bindings
+// are uniform or storage buffers, plus the descriptor pool that set lives in.
+#pragma once
+
+#include <string>
+#include <vector>
+#include <vulkan/vulkan.h>
+
+#include "render/buffer.h"
+#include "render/context.h"
+
+namespace svi::render {
+
+struct BindingSpec {
+    uint32_t binding;
+    VkDescriptorType type;  // UNIFORM_BUFFER or STORAGE_BUFFER
+};
+
+class ComputePipeline {
+public:
+    /// Loads SPIR-V module `shaderName` (svi::shaders). Throws VulkanFailure.
+    ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings);
+    ~ComputePipeline();
+    ComputePipeline(const ComputePipeline&) = delete;
+    ComputePipeline& operator=(const ComputePipeline&) = delete;
+
+    void bind(uint32_t binding, const Buffer& buffer);
+    void dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint32_t z);
+    const std::string& shaderOrigin() const { return origin_; }
+
+private:
+    Context& ctx_;
+    std::vector<BindingSpec> bindings_;
+    VkShaderModule module_ = VK_NULL_HANDLE;
+    VkDescriptorSetLayout setLayout_ = VK_NULL_HANDLE;
+    VkPipelineLayout layout_ = VK_NULL_HANDLE;
+    VkPipeline pipeline_ = VK_NULL_HANDLE;
+    VkDescriptorPool pool_ = VK_NULL_HANDLE;
+    VkDescriptorSet set_ = VK_NULL_HANDLE;
+    std::string origin_;
+};
+
+}  // namespace svi::render

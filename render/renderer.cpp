@@ -1,0 +1,158 @@
+#include "render/renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <cmath>
+#include <glm/glm.hpp>
+
+#include "render/pipeline.h"
+#include "shaders/shared/frame_params.h"
+#include "sparse/errors.h"
+
+namespace svi::render {
+
+namespace {
+gpu::vec4 v4(const glm::dvec3& v, float w = 0) { return {float(v.x), float(v.y), float(v.z), w}; }
+float bitsAsFloat(uint32_t u) { float f; std::memcpy(&f, &u, 4); return f; }
+}  // namespace
+
+VolumeGeometry geometryOf(const sparse::StoreInfo& info) {
+    VolumeGeometry g;
+    glm::dvec3 origin(info.origin[0], info.origin[1], info.origin[2]);
+    glm::dvec3 spacing(info.spacing[0], info.spacing[1], info.spacing[2]);
+    glm::dvec3 dims(double(info.dims[0]), double(info.dims[1]), double(info.dims[2]));
+    g.boxMin = origin - 0.5 * spacing;
+    g.boxMax = origin + (dims - 0.5) * spacing;
+    g.indexScale = 1.0 / spacing;
+    g.indexOffset = -origin / spacing;
+    g.deltaRef = std::min({spacing.x, spacing.y, spacing.z});
+    return g;
+}
+
+std::vector<illumination::Light> effectiveLights(const FrameSettings& s) {
+    if (!s.lights.empty() || !s.technique->usesLights()) return s.lights;
+    illumination::Light head;
+    head.kind = illumination::Light::Kind::Directional;
+    head.vector = glm::normalize(s.camera.target - s.camera.eye);
+    return {head};
+}
+
+Renderer::Renderer(Context& ctx) : ctx_(ctx) {}
+Renderer::~Renderer() = default;
+
+void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options) {
+    pool_.reset();
+    store_ = &store;
+    tf_ = tf;
+    pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);
+}
+
+FrameResult Renderer::render(const FrameSettings& s) {
+    if (!pool_) throw std::logic_error("Renderer::render before setVolume");
+    s.camera.validate();
+    if (s.width == 0 || s.height == 0) throw InputError("", "--size", "image size must be positive");
+    const uint64_t pixels = uint64_t(s.width) * s.height;
+    const uint64_t maxRange = ctx_.properties().limits.maxStorageBufferRange;
+    if (pixels * 16 > maxRange)
+        throw InputError("", "--size", std::to_string(s.width) + "x" + std::to_string(s.height) + " needs " +
+                                           std::to_string(pixels * 16) + " bytes of output, the device binds at most " +
+                                           std::to_string(maxRange));
+    if (!(s.stepVoxels > 0 && std::isfinite(s.stepVoxels))) throw InputError("", "--step", "must be positive");
+
+    const sparse::StoreInfo& info = store_->info();
+    const VolumeGeometry geo = geometryOf(info);
+    const CameraBasis cb = basis(s.camera, s.width, s.height);
+    const auto lights = effectiveLights(s);
+    const auto& enc = pool_->encoding();
+    const auto& layout = pool_->pool().layout();
+
+    gpu::FrameParams fp{};
+    fp.eye = v4(cb.eye);
+    fp.forward = v4(cb.forward, bitsAsFloat(s.camera.projection == Projection::Orthographic ? gpu::kProjectionOrthographic
+                                                                                              : gpu::kProjectionPerspective));
+    fp.right = v4(cb.right);
+    fp.up = v4(cb.up);
+    fp.indexScale = v4(geo.indexScale, float(geo.deltaRef));
+    fp.indexOffset = v4(geo.indexOffset);
+    fp.boxMin = v4(geo.boxMin);
+    fp.boxMax = v4(geo.boxMax);
+    fp.background = v4(s.background, 1);
+    fp.decode = {float(enc.offset), float(enc.scale), 0, 0};
+    fp.march = {float(s.stepVoxels * geo.deltaRef), float(s.terminateBelow), float(1u << pool_->level()), 0};
+    fp.material = {float(s.material.ka), float(s.material.kd), float(s.material.ks), float(s.material.shininess)};
+    fp.ambient = v4(s.ambient);
+    fp.image = {s.width, s.height, uint32_t(tf_.points().size()), uint32_t(lights.size())};
+    fp.volumeDims = {uint32_t(info.dims[0]), uint32_t(info.dims[1]), uint32_t(info.dims[2]), info.brickSize};
+    const auto& pd = pool_->pool().pageDims();
+    fp.pageDims = {pd[0], pd[1], pd[2], 0};
+    fp.atlasLayout = {std::max(layout.slotsPerPart, 1u), layout.slotStrideWords, layout.slotEdge, uint32_t(layout.format)};
+    for (size_t l = 0; l < info.levels.size() && l < gpu::kMaxLevels; ++l)
+        fp.levelDims[l] = {uint32_t(info.levels[l].dims[0]), uint32_t(info.levels[l].dims[1]),
+                           uint32_t(info.levels[l].dims[2]), 0};
+
+    std::vector<gpu::TfPoint> tfp;
+    for (const auto& p : tf_.points())
+        tfp.push_back({{float(p.rgba.r), float(p.rgba.g), float(p.rgba.b), float(p.rgba.a)}, {float(p.value), 0, 0, 0}});
+    std::vector<gpu::Light> lp;
+    for (const auto& l : lights)
+        lp.push_back({v4(l.vector, l.kind == illumination::Light::Kind::Point ? 1.0f : 0.0f), v4(l.color)});
+    if (lp.empty()) lp.push_back({});  // a binding must not be empty
+
+    const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, MemoryUse::Device);
+    params.upload(std::as_bytes(std::span(&fp, 1)));
+    Buffer tfBuf(ctx_, tfp.size() * sizeof(gpu::TfPoint), ssbo, MemoryUse::Device);
+    tfBuf.upload(std::as_bytes(std::span(tfp)));
+    Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, MemoryUse::Device);
+    lightBuf.upload(std::as_bytes(std::span(lp)));
+    Buffer out(ctx_, pixels * 16, ssbo, MemoryUse::Readback);
+    Buffer samples(ctx_, pixels * 4, ssbo, MemoryUse::Readback);
+
+    const std::string shader = s.technique->shaderName();
+    auto& pipe = pipelines_[shader];
+    if (!pipe) {
+        std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
+        for (uint32_t i : {1u, 2u, 3u, 4u, 5u}) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+        for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) b.push_back({8 + i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+        pipe = std::make_unique<ComputePipeline>(ctx_, shader, b);
+    }
+    pipe->bind(0, params);
+    pipe->bind(1, pool_->pageTable());
+    pipe->bind(2, tfBuf);
+    pipe->bind(3, lightBuf);
+    pipe->bind(4, out);
+    pipe->bind(5, samples);
+    for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) pipe->bind(8 + i, pool_->atlasPart(i));
+
+    auto t0 = std::chrono::steady_clock::now();
+    ctx_.submitAndWait([&](VkCommandBuffer cmd) {
+        pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
+                       (s.height + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
+        VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+        mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0,
+                             nullptr, 0, nullptr);
+    });
+    auto t1 = std::chrono::steady_clock::now();
+
+    FrameResult r;
+    r.width = s.width;
+    r.height = s.height;
+    r.rgba.resize(pixels * 4);
+    r.samples.resize(pixels);
+    out.download(std::as_writable_bytes(std::span(r.rgba)));
+    samples.download(std::as_writable_bytes(std::span(r.samples)));
+    for (uint32_t n : r.samples) r.samplesTotal += n;
+    r.frameSeconds = std::chrono::duration<double>(t1 - t0).count();
+    r.uploadSeconds = pool_->buildSeconds();
+    r.bricksResident = pool_->pool().resident();
+    r.deviceBytes = pool_->deviceBytes() + params.size() + tfBuf.size() + lightBuf.size() + out.size() + samples.size();
+    r.level = pool_->level();
+    r.device = ctx_.deviceDescription();
+    r.technique = std::string(s.technique->name());
+    return r;
+}
+
+}  // namespace svi::render

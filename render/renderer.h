@@ -1,0 +1,84 @@
+// Renderer: one ray-cast frame on the device. The volume (a DevicePool for one
+// store and transfer function) is prepared once; frames with other cameras,
+// lights or techniques reuse it. docs/rendering.md describes the model.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <glm/vec3.hpp>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "illumination/light.h"
+#include "illumination/technique.h"
+#include "render/camera.h"
+#include "render/context.h"
+#include "render/device_pool.h"
+#include "render/transfer_function.h"
+#include "sparse/store.h"
+
+namespace svi::render {
+
+class ComputePipeline;
+
+struct FrameSettings {
+    const illumination::Technique* technique = &illumination::eaTechnique();
+    Camera camera;
+    uint32_t width = 512, height = 512;
+    double stepVoxels = 0.5;              // march step in units of delta_ref
+    double terminateBelow = 1e-4;         // transmittance at which a ray stops (0: never)
+    std::vector<illumination::Light> lights;  // phong: none given -> one headlight
+    illumination::Material material;
+    glm::dvec3 ambient{1, 1, 1};
+    glm::dvec3 background{0, 0, 0};       // for the PNG composite; the EXR keeps alpha
+};
+
+struct FrameResult {
+    uint32_t width = 0, height = 0;
+    std::vector<float> rgba;          // premultiplied linear RGB, alpha = 1 - T; row 0 top
+    std::vector<uint32_t> samples;    // samples taken per pixel
+    uint64_t samplesTotal = 0;
+    double frameSeconds = 0;          // submit to completion of the ray-cast dispatch
+    double uploadSeconds = 0;         // building and uploading the pool (once per volume)
+    uint64_t bricksResident = 0;
+    uint64_t deviceBytes = 0;
+    uint32_t level = 0;
+    std::string device, technique;
+};
+
+/// World-space geometry of a store's level 0, shared with the CPU reference.
+struct VolumeGeometry {
+    glm::dvec3 boxMin, boxMax;   // voxel cells: origin - spacing/2 .. origin + (dims - 1/2) spacing
+    glm::dvec3 indexScale;       // 1 / spacing
+    glm::dvec3 indexOffset;      // -origin / spacing
+    double deltaRef = 1;         // smallest spacing
+};
+VolumeGeometry geometryOf(const sparse::StoreInfo&);
+
+/// The lights a frame uses: the given ones, or for lit techniques without any,
+/// one directional headlight along the view direction.
+std::vector<illumination::Light> effectiveLights(const FrameSettings&);
+
+class Renderer {
+public:
+    explicit Renderer(Context& ctx);
+    ~Renderer();
+    Renderer(const Renderer&) = delete;
+    Renderer& operator=(const Renderer&) = delete;
+
+    /// Builds the device pool for `store` under `tf`.
+    void setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options = {});
+    /// Renders one frame. Throws InputError for bad settings, VulkanFailure on device errors.
+    FrameResult render(const FrameSettings& settings);
+
+private:
+    Context& ctx_;
+    const sparse::Store* store_ = nullptr;
+    TransferFunction tf_;
+    std::unique_ptr<DevicePool> pool_;
+    std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
+};
+
+}  // namespace svi::render

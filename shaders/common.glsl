@@ -1,0 +1,121 @@
+// Pieces of the ray caster that every technique shares: bindings, the jitter
+// hash, the transfer function, volume sampling through the page table.
+// The CPU reference (tests/render/reference_renderer.cpp) mirrors each function.
+#extension GL_GOOGLE_include_directive : require
+// [[dont_unroll]] keeps the 8 voxel fetches and 6 gradient samples as loops:
+// unrolled, lavapipe spends seconds compiling the phong pipeline.
+#extension GL_EXT_control_flow_attributes : require
+#include "shared/frame_params.h"
+
+layout(std140, binding = 0) uniform FrameBlock { FrameParams frame; };
+layout(std430, binding = 1) readonly buffer PageTable { uint page[]; };
+layout(std430, binding = 2) readonly buffer TfBlock { TfPoint tf[]; };
+layout(std430, binding = 3) readonly buffer LightBlock { Light lights[]; };
+layout(std430, binding = 4) writeonly buffer OutBlock { vec4 outColor[]; };
+layout(std430, binding = 5) writeonly buffer SampleBlock { uint outSamples[]; };
+
+#define SVI_ATLAS(N) layout(std430, binding = 8 + N) readonly buffer Atlas##N { uint w[]; } atlas##N;
+SVI_ATLAS(0) SVI_ATLAS(1) SVI_ATLAS(2) SVI_ATLAS(3)
+SVI_ATLAS(4) SVI_ATLAS(5) SVI_ATLAS(6) SVI_ATLAS(7)
+
+uint atlasWord(uint part, uint word) {
+    switch (part) {
+    case 0u: return atlas0.w[word];
+    case 1u: return atlas1.w[word];
+    case 2u: return atlas2.w[word];
+    case 3u: return atlas3.w[word];
+    case 4u: return atlas4.w[word];
+    case 5u: return atlas5.w[word];
+    case 6u: return atlas6.w[word];
+    default: return atlas7.w[word];
+    }
+}
+
+// Per-pixel start offset in [0,1): a 32-bit integer hash (PCG output
+// permutation), so images are reproducible and the CPU reference gets the
+// same offsets bit for bit.
+float jitter(uint x, uint y) {
+    uint v = x * 1973u + y * 9277u + 26699u;
+    v = v * 747796405u + 2891336453u;
+    uint w = ((v >> ((v >> 28u) + 4u)) ^ v) * 277803737u;
+    w = (w >> 22u) ^ w;
+    return float(w >> 8u) * (1.0 / 16777216.0);
+}
+
+// Piecewise-linear transfer function; clamps outside the first/last point.
+vec4 transfer(float f) {
+    uint n = frame.image.z;
+    if (f <= tf[0].value.x) return tf[0].rgba;
+    for (uint i = 1u; i < n; ++i) {
+        float v1 = tf[i].value.x;
+        if (f <= v1) {
+            float v0 = tf[i - 1u].value.x;
+            float t = v1 > v0 ? (f - v0) / (v1 - v0) : 1.0;
+            return mix(tf[i - 1u].rgba, tf[i].rgba, t);
+        }
+    }
+    return tf[n - 1u].rgba;
+}
+
+float voxelAt(uint part, uint wordBase, uint edge, ivec3 v) {
+    uint idx = uint(v.x) + edge * (uint(v.y) + edge * uint(v.z));
+    if (frame.atlasLayout.w == kAtlasU8) {
+        uint word = atlasWord(part, wordBase + (idx >> 2u));
+        return float((word >> ((idx & 3u) * 8u)) & 0xFFu);
+    }
+    uint word = atlasWord(part, wordBase + (idx >> 1u));
+    return float((word >> ((idx & 1u) * 16u)) & 0xFFFFu);
+}
+
+// Page-table entry of the level-0 brick holding index position p (clamped).
+uint pageEntry(vec3 p, out vec3 pc, out uvec3 b0) {
+    vec3 hi = vec3(frame.volumeDims.xyz) - 1.0;
+    pc = clamp(p, vec3(0.0), hi);
+    b0 = min(uvec3(pc) / frame.volumeDims.w, frame.pageDims.xyz - 1u);
+    return page[b0.x + frame.pageDims.x * (b0.y + frame.pageDims.y * b0.z)];
+}
+
+// Data value at level-0 index position p; valid only where the entry is resident.
+float sampleResident(uint entry, vec3 pc, uvec3 b0) {
+    uint slot = (entry & kPageSlotMask) - 1u;
+    uint level = (entry >> kPageLevelShift) & kPageLevelMask;
+    float s = float(1u << level);
+    vec3 pl = clamp((pc - 0.5 * (s - 1.0)) / s, vec3(0.0), vec3(frame.levelDims[level].xyz) - 1.0);
+    uvec3 bl = b0 >> level;
+    vec3 u = pl - vec3(bl * frame.volumeDims.w) + 1.0;  // slot coordinates, apron at 0
+    uint edge = frame.atlasLayout.z;
+    ivec3 i0 = clamp(ivec3(floor(u)), ivec3(0), ivec3(int(edge) - 2));
+    vec3 t = u - vec3(i0);
+    uint part = slot / frame.atlasLayout.x;
+    uint wordBase = (slot % frame.atlasLayout.x) * frame.atlasLayout.y;
+    float c[8];
+    [[dont_unroll]] for (int i = 0; i < 8; ++i)
+        c[i] = voxelAt(part, wordBase, edge, i0 + ivec3(i & 1, (i >> 1) & 1, i >> 2));
+    float c00 = mix(c[0], c[1], t.x), c10 = mix(c[2], c[3], t.x);
+    float c01 = mix(c[4], c[5], t.x), c11 = mix(c[6], c[7], t.x);
+    float q = mix(mix(c00, c10, t.y), mix(c01, c11, t.y), t.z);
+    return frame.decode.x + frame.decode.y * q;
+}
+
+// Opacity alpha(f(p)); 0 in bricks the transfer function makes invisible.
+float opacityAt(vec3 p) {
+    vec3 pc; uvec3 b0;
+    uint e = pageEntry(p, pc, b0);
+    if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) return 0.0;
+    return transfer(sampleResident(e, pc, b0)).a;
+}
+
+// World-space gradient of alpha(f) by central differences of h level-0 voxels.
+vec3 opacityGradient(vec3 p) {
+    float h = frame.march.z;
+    vec3 g = vec3(0.0);
+    // g[a] = alpha(p + h e_a) - alpha(p - h e_a), the same sum as the CPU reference.
+    [[dont_unroll]] for (int i = 0; i < 6; ++i) {
+        int axis = i >> 1;
+        float sgn = (i & 1) == 0 ? 1.0 : -1.0;
+        vec3 offset = vec3(0.0);
+        offset[axis] = sgn * h;
+        g[axis] += sgn * opacityAt(p + offset);
+    }
+    return g * frame.indexScale.xyz / (2.0 * h);
+}

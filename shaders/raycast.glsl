@@ -1,0 +1,107 @@
+// The ray-cast template: one invocation per pixel marches the volume box in
+// segments of frame.march.x world units, samples each segment at a per-pixel
+// jittered position, skips bricks the transfer function makes invisible,
+// shades the sample with the technique's shade() (included before this file)
+// and composites front to back with the emission-absorption model of
+// docs/rendering.md. The build wraps it per technique (raycast_<name>.comp).
+layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_z = 1) in;
+
+// alpha = 1 would make sigma_t infinite; clamped here and in the CPU reference.
+const float kAlphaMax = 0.999999;
+
+// Ray against the volume box; false on a miss. Axis-parallel rays are handled
+// without dividing by zero (no NaN from 0 * inf).
+bool intersectBox(vec3 o, vec3 d, out float t0, out float t1) {
+    t0 = 0.0;
+    t1 = 3.0e38;
+    for (int a = 0; a < 3; ++a) {
+        float lo = frame.boxMin[a], hi = frame.boxMax[a];
+        if (abs(d[a]) < 1e-20) {
+            if (o[a] < lo || o[a] > hi) return false;
+            continue;
+        }
+        float ta = (lo - o[a]) / d[a], tb = (hi - o[a]) / d[a];
+        t0 = max(t0, min(ta, tb));
+        t1 = min(t1, max(ta, tb));
+    }
+    return t0 < t1;
+}
+
+// Ray parameter where the ray leaves the level-0 brick b0 (index space).
+float brickExit(vec3 p, vec3 dIdx, uvec3 b0) {
+    float B = float(frame.volumeDims.w);
+    vec3 lo = vec3(b0) * B, hi = lo + B;
+    vec3 dims = vec3(frame.volumeDims.xyz);
+    float t = 3.0e38;
+    for (int a = 0; a < 3; ++a) {
+        if (b0[a] == 0u) lo[a] = -0.5;
+        if (b0[a] == frame.pageDims[a] - 1u) hi[a] = dims[a] - 0.5;
+        if (dIdx[a] > 1e-20) t = min(t, (hi[a] - p[a]) / dIdx[a]);
+        else if (dIdx[a] < -1e-20) t = min(t, (lo[a] - p[a]) / dIdx[a]);
+    }
+    return max(t, 0.0);
+}
+
+void main() {
+    uvec2 pix = gl_GlobalInvocationID.xy;
+    uint W = frame.image.x, H = frame.image.y;
+    if (pix.x >= W || pix.y >= H) return;
+    uint outIndex = pix.y * W + pix.x;
+
+    float sx = 2.0 * (float(pix.x) + 0.5) / float(W) - 1.0;
+    float sy = 1.0 - 2.0 * (float(pix.y) + 0.5) / float(H);
+    vec3 o, d;
+    if (floatBitsToUint(frame.forward.w) == kProjectionOrthographic) {
+        o = frame.eye.xyz + sx * frame.right.xyz + sy * frame.up.xyz;
+        d = frame.forward.xyz;
+    } else {
+        o = frame.eye.xyz;
+        d = normalize(frame.forward.xyz + sx * frame.right.xyz + sy * frame.up.xyz);
+    }
+
+    float tNear, tFar;
+    if (!intersectBox(o, d, tNear, tFar)) {
+        outColor[outIndex] = vec4(0.0);
+        outSamples[outIndex] = 0u;
+        return;
+    }
+    float len = tFar - tNear;
+    float dt = frame.march.x;
+    float j = jitter(pix.x, pix.y);
+    vec3 dIdx = d * frame.indexScale.xyz;
+    float deltaRef = frame.indexScale.w;
+    uint segments = uint(ceil(len / dt));
+
+    float T = 1.0;
+    vec3 C = vec3(0.0);
+    uint samples = 0u;
+    for (uint k = 0u; k < segments;) {
+        float s0 = float(k) * dt;
+        float seg = min(dt, len - s0);
+        if (seg <= 0.0) break;
+        float t = tNear + s0 + j * seg;
+        vec3 xw = o + t * d;
+        vec3 p = xw * frame.indexScale.xyz + frame.indexOffset.xyz;
+        vec3 pc; uvec3 b0;
+        uint e = pageEntry(p, pc, b0);
+        if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) {
+            // Empty-space skip: resume at the segment holding the brick exit.
+            float tExit = t + brickExit(p, dIdx, b0);
+            uint next = uint(max(floor((tExit - tNear) / dt), 0.0));
+            k = max(k + 1u, next);
+            continue;
+        }
+        vec4 rgba = transfer(sampleResident(e, pc, b0));
+        ++samples;
+        if (rgba.a > 0.0) {
+            float sigma = -log(1.0 - min(rgba.a, kAlphaMax)) / deltaRef;
+            float a = 1.0 - exp(-sigma * seg);
+            C += T * a * shade(rgba.rgb, xw, p, -d);
+            T *= 1.0 - a;
+            if (T < frame.march.y) break;
+        }
+        ++k;
+    }
+    outColor[outIndex] = vec4(C, 1.0 - T);
+    outSamples[outIndex] = samples;
+}

@@ -1,0 +1,86 @@
+// Layouts shared by the ray-cast shader (GLSL 4.60) and the host (C++20).
+// This one file compiles as both: the C++ side defines vec4/uvec4 with the
+// 16-byte alignment std140/std430 give them, and every member is a vec4, a
+// uvec4 or an array of them, so the C++ offsets equal the GLSL ones.
+// tests/render/test_layout.cpp checks each offset against glslang's reflection
+// of the compiled shader.
+//
+// Bindings of the ray-cast pipeline (set 0):
+//   0  uniform  FrameParams (std140)
+//   1  buffer   page table: one uint per level-0 brick, x fastest (encoding below)
+//   2  buffer   TfPoint[]   transfer-function control points, sorted by value
+//   3  buffer   Light[]
+//   4  buffer   vec4[]      output: premultiplied linear RGB, alpha = 1 - T; row 0 top
+//   5  buffer   uint[]      samples taken per pixel
+//   8..8+kMaxAtlasBindings-1  buffer uint[]  atlas parts (slots of (B+2)^3 voxels)
+#ifndef SVI_SHADERS_SHARED_FRAME_PARAMS_H
+#define SVI_SHADERS_SHARED_FRAME_PARAMS_H
+
+#ifdef __cplusplus
+#include <cstdint>
+namespace svi::gpu {
+using uint = uint32_t;
+struct alignas(16) vec4 { float x = 0, y = 0, z = 0, w = 0; };
+struct alignas(16) uvec4 { uint32_t x = 0, y = 0, z = 0, w = 0; };
+#define SVI_CONST(type, name, value) constexpr type name = value
+#else
+#define SVI_CONST(type, name, value) const type name = value
+#endif
+
+// Atlas parts: one storage-buffer binding each. 8 x 128 MiB covers 1 GiB on
+// lavapipe; raising it needs as many more bindings in the shader.
+SVI_CONST(uint, kMaxAtlasBindings, 8u);
+// Levels the page table can point to (a 2^15 pyramid is far beyond any store).
+SVI_CONST(uint, kMaxLevels, 16u);
+SVI_CONST(uint, kWorkgroupSize, 8u);
+
+// Page-table entry: bits 0..23 slot + 1 (0: not resident), 24..28 level of the
+// brick in that slot, bit 31 visible (the transfer function gives some opacity
+// to a value the brick or its apron holds). Not visible: the ray skips it.
+SVI_CONST(uint, kPageSlotMask, 0x00FFFFFFu);
+SVI_CONST(uint, kPageLevelShift, 24u);
+SVI_CONST(uint, kPageLevelMask, 0x1Fu);
+SVI_CONST(uint, kPageVisibleBit, 0x80000000u);
+
+// Atlas voxel formats (atlasLayout.w).
+SVI_CONST(uint, kAtlasU8, 0u);   // 4 voxels per uint, byte 0 first
+SVI_CONST(uint, kAtlasU16, 1u);  // 2 voxels per uint, low half first
+
+SVI_CONST(uint, kProjectionPerspective, 0u);
+SVI_CONST(uint, kProjectionOrthographic, 1u);
+
+struct FrameParams {
+    vec4 eye;         // xyz: eye (perspective) or image-plane centre (ortho), world
+    vec4 forward;     // xyz: unit view direction; w: projection
+    vec4 right;       // xyz: right, scaled to half the image-plane width (at distance 1 or in world)
+    vec4 up;          // xyz: up, scaled to half the image-plane height
+    vec4 indexScale;  // xyz: 1/spacing (world -> level-0 index); w: delta_ref
+    vec4 indexOffset; // xyz: -origin/spacing
+    vec4 boxMin;      // xyz: world bounds of the volume (voxel cells, not centres)
+    vec4 boxMax;
+    vec4 background;  // rgba the image is composited over (host side only for PNG)
+    vec4 decode;      // x: offset, y: scale (data = x + y * atlas value)
+    vec4 march;       // x: step (world), y: transmittance at which rays stop, z: gradient step (level-0 voxels)
+    vec4 material;    // phong: ka, kd, ks, shininess
+    vec4 ambient;     // rgb: ambient light La
+    uvec4 image;      // x: width, y: height, z: tf points, w: lights
+    uvec4 volumeDims; // xyz: level-0 voxels; w: brick size B
+    uvec4 pageDims;   // xyz: level-0 bricks
+    uvec4 atlasLayout;// x: slots per binding, y: slot stride (uints), z: slot edge B+2, w: format
+    uvec4 levelDims[kMaxLevels];  // xyz: voxels of each level
+};
+
+struct TfPoint {
+    vec4 rgba;   // colour and opacity at the point
+    vec4 value;  // x: data value
+};
+
+struct Light {
+    vec4 position;  // w = 0: xyz the direction light travels; w = 1: xyz a world position
+    vec4 color;     // rgb: intensity L_l
+};
+
+#ifdef __cplusplus
+}  // namespace svi::gpu
+#endif
+#endif

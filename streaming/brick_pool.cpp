@@ -1,0 +1,140 @@
+#include "streaming/brick_pool.h"
+
+#include <algorithm>
+#include <sstream>
+#include <stdexcept>
+
+#include "shaders/shared/frame_params.h"
+
+namespace svi::streaming {
+
+uint64_t PoolLayout::partBytes(uint32_t part) const {
+    if (part >= parts) return 0;
+    uint32_t before = part * slotsPerPart;
+    return slotBytes() * std::min<uint64_t>(slotsPerPart, capacity - before);
+}
+
+PoolLayout computeLayout(uint32_t brickSize, AtlasFormat format, uint64_t wantedSlots, const PoolLimits& limits) {
+    PoolLayout l;
+    l.brickSize = brickSize;
+    l.slotEdge = brickSize + 2;
+    l.format = format;
+    uint64_t voxels = uint64_t(l.slotEdge) * l.slotEdge * l.slotEdge;
+    uint64_t bytes = voxels * (format == AtlasFormat::U8 ? 1 : 2);
+    l.slotStrideWords = uint32_t((bytes + 3) / 4);
+    uint64_t partLimit = std::min(limits.maxBindingBytes, limits.maxAllocationBytes);
+    uint64_t perPart = partLimit / l.slotBytes();
+    // The page table has 24 bits for a slot.
+    uint64_t slots = std::min<uint64_t>(wantedSlots, gpu::kPageSlotMask - 1);
+    slots = std::min<uint64_t>(slots, perPart * limits.maxBindings);
+    if (limits.budgetBytes) slots = std::min<uint64_t>(slots, limits.budgetBytes / l.slotBytes());
+    l.capacity = uint32_t(slots);
+    l.slotsPerPart = uint32_t(std::max<uint64_t>(1, std::min<uint64_t>(perPart, slots)));
+    l.parts = slots ? uint32_t((slots + l.slotsPerPart - 1) / l.slotsPerPart) : 0;
+    return l;
+}
+
+uint64_t brickKeyHash(const sparse::BrickKey& k) {
+    return (uint64_t(k.level) << 60) | (uint64_t(k.z) << 40) | (uint64_t(k.y) << 20) | uint64_t(k.x);
+}
+
+BrickPool::BrickPool(const PoolLayout& layout, std::array<uint32_t, 3> pageDims)
+    : layout_(layout), pageDims_(pageDims), page_(size_t(pageDims[0]) * pageDims[1] * pageDims[2], 0) {
+    freeSlots_.reserve(layout.capacity);
+    for (uint32_t s = layout.capacity; s-- > 0;) freeSlots_.push_back(s);
+}
+
+std::optional<uint32_t> BrickPool::acquire(const sparse::BrickKey& key) {
+    uint64_t h = brickKeyHash(key);
+    if (keySlots_.count(h)) throw std::logic_error("BrickPool::acquire: brick already resident");
+    if (freeSlots_.empty()) return std::nullopt;
+    uint32_t s = freeSlots_.back();
+    freeSlots_.pop_back();
+    keySlots_[h] = s;
+    slotKeys_[s] = key;
+    return s;
+}
+
+void BrickPool::release(const sparse::BrickKey& key) {
+    auto it = keySlots_.find(brickKeyHash(key));
+    if (it == keySlots_.end()) throw std::logic_error("BrickPool::release: brick not resident");
+    uint32_t s = it->second;
+    for (uint32_t& e : page_)
+        if ((e & gpu::kPageSlotMask) == s + 1) e &= ~gpu::kPageSlotMask;
+    slotKeys_.erase(s);
+    keySlots_.erase(it);
+    freeSlots_.push_back(s);
+}
+
+std::optional<uint32_t> BrickPool::slotOf(const sparse::BrickKey& key) const {
+    auto it = keySlots_.find(brickKeyHash(key));
+    if (it == keySlots_.end()) return std::nullopt;
+    return it->second;
+}
+
+SlotAddress BrickPool::address(uint32_t slot) const {
+    return {slot / layout_.slotsPerPart, uint64_t(slot % layout_.slotsPerPart) * layout_.slotStrideWords};
+}
+
+uint32_t BrickPool::entry(std::optional<uint32_t> slot, uint32_t level, bool visible) {
+    uint32_t e = (level & gpu::kPageLevelMask) << gpu::kPageLevelShift;
+    if (slot) e |= (*slot + 1) & gpu::kPageSlotMask;
+    if (visible) e |= gpu::kPageVisibleBit;
+    return e;
+}
+
+void BrickPool::map(const sparse::BrickKey& key, bool visible) {
+    uint32_t e = entry(slotOf(key), key.level, visible);
+    uint32_t n = 1u << key.level;
+    for (uint32_t z = key.z * n; z < std::min(pageDims_[2], (key.z + 1) * n); ++z)
+        for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
+            for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
+                page_[x + size_t(pageDims_[0]) * (y + size_t(pageDims_[1]) * z)] = e;
+}
+
+void BrickPool::checkInvariants() const {
+    auto fail = [](const std::string& what) { throw std::logic_error("BrickPool invariant: " + what); };
+    if (keySlots_.size() != slotKeys_.size()) fail("key and slot maps differ in size");
+    if (keySlots_.size() + freeSlots_.size() != layout_.capacity)
+        fail("resident (" + std::to_string(keySlots_.size()) + ") + free (" + std::to_string(freeSlots_.size()) +
+             ") != capacity (" + std::to_string(layout_.capacity) + ")");
+    for (const auto& [h, s] : keySlots_) {
+        auto it = slotKeys_.find(s);
+        if (it == slotKeys_.end() || brickKeyHash(it->second) != h) fail("slot " + std::to_string(s) + " maps back to another brick");
+    }
+    std::vector<bool> isFree(layout_.capacity, false);
+    for (uint32_t s : freeSlots_) {
+        if (s >= layout_.capacity || isFree[s]) fail("free list holds slot " + std::to_string(s) + " twice or out of range");
+        if (slotKeys_.count(s)) fail("slot " + std::to_string(s) + " is both free and resident");
+        isFree[s] = true;
+    }
+    for (size_t i = 0; i < page_.size(); ++i) {
+        uint32_t e = page_[i];
+        uint32_t s = e & gpu::kPageSlotMask;
+        if (!s) continue;
+        auto it = slotKeys_.find(s - 1);
+        if (it == slotKeys_.end()) fail("page entry " + std::to_string(i) + " points to free slot " + std::to_string(s - 1));
+        if (it->second.level != ((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask))
+            fail("page entry " + std::to_string(i) + " has the wrong level");
+    }
+}
+
+std::string BrickPool::dumpJson() const {
+    std::ostringstream o;
+    o << "{\"brickSize\":" << layout_.brickSize << ",\"slotEdge\":" << layout_.slotEdge
+      << ",\"format\":\"" << (layout_.format == AtlasFormat::U8 ? "u8" : "u16") << "\",\"slotBytes\":" << layout_.slotBytes()
+      << ",\"slotsPerPart\":" << layout_.slotsPerPart << ",\"parts\":" << layout_.parts
+      << ",\"capacity\":" << layout_.capacity << ",\"resident\":" << resident() << ",\"pageDims\":[" << pageDims_[0]
+      << "," << pageDims_[1] << "," << pageDims_[2] << "],\"slots\":[";
+    std::vector<std::pair<uint32_t, sparse::BrickKey>> slots(slotKeys_.begin(), slotKeys_.end());
+    std::sort(slots.begin(), slots.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (size_t i = 0; i < slots.size(); ++i) {
+        const auto& [s, k] = slots[i];
+        o << (i ? "," : "") << "{\"slot\":" << s << ",\"level\":" << k.level << ",\"brick\":[" << k.x << "," << k.y << ","
+          << k.z << "]}";
+    }
+    o << "]}";
+    return o.str();
+}
+
+}  // namespace svi::streaming

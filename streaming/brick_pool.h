@@ -1,0 +1,104 @@
+// BrickPool: the host-side bookkeeping of the device brick atlas.
+//
+// The atlas is an array of fixed-size slots, each holding one brick of any
+// level with a 1-voxel apron: (B+2)^3 voxels, x fastest, voxel (0,0,0) being
+// brick voxel (-1,-1,-1). Slots are split across several storage-buffer
+// bindings ("parts") because a device caps one binding (lavapipe: 128 MiB,
+// maxStorageBufferRange) and one allocation (maxMemoryAllocationSize); every
+// part holds a whole number of slots, so a slot never straddles two parts.
+// A slot's words start at part = slot / slotsPerPart, word offset
+// (slot % slotsPerPart) * slotStrideWords.
+//
+// The page table has one 32-bit entry per level-0 brick (x fastest; encoding
+// in shaders/shared/frame_params.h): which slot holds the data there, at
+// which level, and whether the transfer function makes it visible. A coarse
+// brick covers 2^level level-0 bricks per axis, all pointing to its slot.
+//
+// Slots are acquired and released independently, so the streaming layer can
+// replace bricks without rebuilding the pool. Nothing here knows Vulkan.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "sparse/store.h"
+#include "streaming/atlas_format.h"
+
+namespace svi::streaming {
+
+struct PoolLimits {
+    uint64_t maxBindingBytes = 128ull << 20;    // maxStorageBufferRange
+    uint64_t maxAllocationBytes = 2ull << 30;   // maxMemoryAllocationSize
+    uint32_t maxBindings = 8;                   // atlas bindings the shader declares
+    uint64_t budgetBytes = 0;                   // atlas byte budget; 0: limits only
+};
+
+struct PoolLayout {
+    uint32_t brickSize = 0;
+    uint32_t slotEdge = 0;           // brickSize + 2 (apron)
+    AtlasFormat format = AtlasFormat::U8;
+    uint32_t slotStrideWords = 0;    // uint32 words per slot
+    uint32_t slotsPerPart = 0;
+    uint32_t parts = 0;
+    uint32_t capacity = 0;           // slots in all parts
+
+    uint64_t slotBytes() const { return uint64_t(slotStrideWords) * 4; }
+    uint64_t partBytes(uint32_t part) const;  // the last part may hold fewer slots
+    uint64_t totalBytes() const { return slotBytes() * capacity; }
+};
+
+/// The layout for up to `wantedSlots` slots within `limits`. Capacity is
+/// smaller than wanted when the budget or the limits do not allow more (0 when
+/// not even one slot fits).
+PoolLayout computeLayout(uint32_t brickSize, AtlasFormat format, uint64_t wantedSlots, const PoolLimits& limits);
+
+struct SlotAddress {
+    uint32_t part = 0;
+    uint64_t wordOffset = 0;
+};
+
+uint64_t brickKeyHash(const sparse::BrickKey& k);
+
+class BrickPool {
+public:
+    BrickPool(const PoolLayout& layout, std::array<uint32_t, 3> pageDims);
+
+    const PoolLayout& layout() const { return layout_; }
+
+    /// A free slot for `key` (which must not be resident); nothing when full.
+    std::optional<uint32_t> acquire(const sparse::BrickKey& key);
+    /// Frees the slot of `key` and clears the page entries pointing to it.
+    void release(const sparse::BrickKey& key);
+    std::optional<uint32_t> slotOf(const sparse::BrickKey& key) const;
+    SlotAddress address(uint32_t slot) const;
+    uint32_t resident() const { return uint32_t(slotKeys_.size()); }
+
+    /// Points every level-0 page entry that `key` covers to its slot (when
+    /// resident) and sets their visible flag.
+    void map(const sparse::BrickKey& key, bool visible);
+
+    const std::array<uint32_t, 3>& pageDims() const { return pageDims_; }
+    const std::vector<uint32_t>& pageTable() const { return page_; }
+    static uint32_t entry(std::optional<uint32_t> slot, uint32_t level, bool visible);
+
+    /// Throws std::logic_error naming the broken invariant: slot maps are
+    /// inverse, free list and resident slots partition the capacity, page
+    /// entries point to resident slots of the right level.
+    void checkInvariants() const;
+    /// State as JSON text, for inspection.
+    std::string dumpJson() const;
+
+private:
+    PoolLayout layout_;
+    std::array<uint32_t, 3> pageDims_;
+    std::vector<uint32_t> page_;
+    std::vector<uint32_t> freeSlots_;  // popped from the back: low slots first
+    std::unordered_map<uint64_t, uint32_t> keySlots_;
+    std::unordered_map<uint32_t, sparse::BrickKey> slotKeys_;
+};
+
+}  // namespace svi::streaming
