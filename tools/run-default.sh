@@ -1,13 +1,12 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian 12 machine, builds svi and runs the main job on the
-# built-in default scene: the "phantom" head, written as raw voxels, converted
-# into a brick store, and described.
+# built-in default scene: `svi render` with no store generates the phantom
+# head, converts it into a brick store and renders it to out/default.png.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
 cmake --build build -j"$(nproc)" --target svi
 mkdir -p out
-build/tools/svi generate phantom out/phantom.raw --size 128
-build/tools/svi convert out/phantom.raw out/phantom.vdb --dims 128,128,128 --type u8
-build/tools/svi info out/phantom.vdb
+build/tools/svi render -o out/default.png --stats out/default-stats.json
+echo "rendered out/default.png (what it did: out/default-stats.json)"
