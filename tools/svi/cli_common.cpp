@@ -23,9 +23,11 @@ void Progress::update(uint64_t done) {
     const double left = rate > 0 ? double(total_ - done) / rate : 0;
     constexpr int width = 30;
     const int filled = int(frac * width);
+    // Byte counts show as MB so the rate reads as throughput of source data.
+    const bool bytes = unit_ == "B";
     std::fprintf(stderr, "\r%s [%.*s%*s] %3.0f%%  %.1f %s/s  %s left   ", what_.c_str(), filled,
-                 "##############################", width - filled, "", frac * 100, rate, unit_.c_str(),
-                 formatSeconds(left).c_str());
+                 "##############################", width - filled, "", frac * 100, bytes ? rate / 1e6 : rate,
+                 bytes ? "MB" : unit_.c_str(), formatSeconds(left).c_str());
     std::fflush(stderr);
 }
 

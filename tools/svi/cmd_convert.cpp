@@ -74,8 +74,9 @@ int runConvert(const ConvertArgs& a) {
         source->readSlices(vi.dims[2], whole);
         source = sparse::memorySource(vi, whole);
     }
-    Progress progress("converting", source->info().dims[2], "slices");
-    wo.progress = [&](uint64_t done, uint64_t) { progress.update(done); };
+    const uint64_t sliceBytes = source->info().dims[0] * source->info().dims[1] * sparse::bytesOf(source->info().type);
+    Progress progress("converting", source->info().dims[2] * sliceBytes, "B");
+    wo.progress = [&](uint64_t done, uint64_t) { progress.update(done * sliceBytes); };
     removeOnInterrupt(sparse::partialPathFor(a.output));
     const auto summary = sparse::writeStore(*source, a.output, wo);
     const auto& si = summary.info;
