@@ -88,6 +88,7 @@ public:
           in_(kInputBuffer) {
         // 15 + 32: a 32 KiB window, with zlib detecting gzip or zlib framing.
         if (inflateInit2(&z_, 15 + 32) != Z_OK) throw IoError("zlib: inflateInit2 failed");
+        zlib_.live = true;
         refill();
         // Name the framing in messages by what the data looks like; anything
         // that is not a zlib header is called gzip, the more common one.
@@ -96,7 +97,6 @@ public:
             throw streamError(spec_, spec_.field, "no " + kind_ + " data (the file ends here)");
         discard(spec.skipBefore, true);
     }
-    ~InflateStream() override { inflateEnd(&z_); }
 
     void read(std::span<std::byte> out) override {
         if (out.size() > remaining()) throw std::logic_error("read past the declared data");
@@ -216,7 +216,16 @@ private:
     bool finished_ = false;
     std::string kind_ = "gzip";
     std::vector<Bytef> in_;
-    z_stream z_{};
+    // Released by a member's destructor, which also runs when the
+    // constructor throws (a short stream ends there, before vox_offset).
+    struct ZStream {
+        z_stream stream{};
+        bool live = false;
+        ~ZStream() {
+            if (live) inflateEnd(&stream);
+        }
+    } zlib_;
+    z_stream& z_ = zlib_.stream;
 };
 
 class ConcatStream final : public ByteStream {
