@@ -2,3 +2,11 @@ find_package(benchmark REQUIRED)
 
 add_executable(svi_bench_store bench_store.cpp)
 target_link_libraries(svi_bench_store PRIVATE svi::sparse svi::warnings benchmark::benchmark)
+
+# A store's level 0 as one FloatGrid fog volume, for vdb_render (render-bench.sh).
+add_executable(svi_store_to_fog store_to_fog.cpp)
+target_link_libraries(svi_store_to_fog PRIVATE svi::sparse svi::render svi::warnings)
+
+# Tiles PNGs into a labelled contact sheet (gallery.sh), with libpng only.
+add_executable(svi_contact_sheet contact_sheet.cpp)
+target_link_libraries(svi_contact_sheet PRIVATE PNG::PNG svi::warnings)

@@ -27,10 +27,15 @@ struct Camera {
     std::string describe() const;
 };
 
+/// Direction from the volume centre to the default eye: a 3/4 view from the
+/// front-right and above (+z front, +x right, +y up), so a volume shows three
+/// faces and its depth instead of one flat side.
+inline constexpr glm::dvec3 kDefaultViewDirection{0.55, 0.4, 1.0};
+
 /// A camera looking at the box [lo, hi] from direction `from` (eye = centre +
 /// distance * normalize(from)) so that the box's bounding sphere fills the view.
 Camera frameBox(const glm::dvec3& lo, const glm::dvec3& hi, Projection projection,
-                const glm::dvec3& from = {0.55, 0.4, 1.0}, double vfovDegrees = 30);
+                const glm::dvec3& from = kDefaultViewDirection, double vfovDegrees = 30);
 
 struct CameraBasis {
     glm::dvec3 eye, forward, right, up;  // right and up scaled to half the image plane

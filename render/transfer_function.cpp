@@ -164,15 +164,30 @@ const std::vector<Preset>& presets() {
         {"mri",
          {{0.0, {0, 0, 0, 0}}, {0.1, {0.3, 0.2, 0.2, 0}}, {0.3, {0.7, 0.55, 0.5, 0.03}},
           {0.6, {0.95, 0.85, 0.75, 0.15}}, {1.0, {1, 1, 1, 0.4}}}},
+        // MRI heads (T1): an opaque skin surface from the scalp's signal, so
+        // gradient shading shows the face; deeper, brighter tissue stays behind it.
+        {"mri-skin",
+         {{0.0, {0, 0, 0, 0}}, {0.14, {0.9, 0.7, 0.6, 0}}, {0.24, {0.92, 0.75, 0.65, 0.35}},
+          {0.5, {0.95, 0.85, 0.78, 0.6}}, {1.0, {1, 0.95, 0.9, 0.8}}}},
+        // Simulated densities (fuel injection, electron density): black-body
+        // colours, dim red where thin, yellow-white and denser where high.
+        {"fire",
+         {{0.0, {0, 0, 0, 0}}, {0.1, {0.5, 0.05, 0.02, 0}}, {0.3, {0.85, 0.2, 0.05, 0.05}},
+          {0.6, {1.0, 0.6, 0.1, 0.25}}, {1.0, {1, 1, 0.8, 0.7}}}},
         {"cloud", {{0.0, {1, 1, 1, 0}}, {0.02, {0.92, 0.94, 1.0, 0.004}}, {1.0, {1, 1, 1, 0.12}}}},
-        // For the built-in phantom scene (sparse/scenes.cpp): bands at its
-        // tissue values, a faint skull so the inside shows.
+        // For the built-in phantom scene (sparse/scenes.cpp, values over
+        // [0, 250]): faint skin (50), a barely visible brain (100) whose
+        // opacity is flat over its ripple so gradient shading shows no
+        // speckle, blood-filled ventricles (140), an opaque bone skull (200)
+        // reaching full opacity within its edge so that shading comes from
+        // the surface and not from the flat inside, gold metal clips (250).
         {"phantom",
-         {{0.0, {0, 0, 0, 0}}, {0.09, {0.9, 0.2, 0.15, 0}}, {0.125, {0.9, 0.2, 0.15, 0.35}}, {0.16, {0.9, 0.2, 0.15, 0}},
-          {0.22, {1, 0.6, 0.2, 0}}, {0.25, {1, 0.6, 0.2, 0.012}}, {0.29, {1, 0.6, 0.2, 0}},
-          {0.34, {0.4, 0.55, 0.9, 0.008}}, {0.45, {0.5, 0.65, 1.0, 0.012}}, {0.5, {0.6, 0.7, 0.9, 0}},
-          {0.71, {1, 1, 0.3, 0}}, {0.75, {1, 1, 0.3, 0.5}}, {0.79, {1, 1, 0.3, 0}},
-          {0.88, {0.9, 0.9, 0.95, 0}}, {0.935, {0.9, 0.9, 0.95, 0.03}}, {1.0, {0.9, 0.9, 0.95, 0.03}}}},
+         {{0.0, {0, 0, 0, 0}}, {0.08, {0.95, 0.75, 0.6, 0}}, {0.2, {0.95, 0.75, 0.6, 0.03}},
+          {0.28, {0.95, 0.75, 0.6, 0}}, {0.34, {0.8, 0.7, 0.75, 0}}, {0.37, {0.8, 0.7, 0.75, 0.003}},
+          {0.43, {0.8, 0.7, 0.75, 0.003}}, {0.47, {0.8, 0.7, 0.75, 0}}, {0.51, {0.8, 0.1, 0.06, 0}},
+          {0.54, {0.8, 0.1, 0.06, 0.2}}, {0.59, {0.8, 0.1, 0.06, 0.2}}, {0.64, {0.95, 0.92, 0.85, 0}},
+          {0.74, {0.95, 0.92, 0.85, 0.95}}, {0.88, {0.95, 0.92, 0.85, 0.95}}, {0.92, {1, 0.75, 0.15, 0.3}},
+          {0.97, {1, 0.75, 0.15, 0.95}}, {1.0, {1, 0.75, 0.15, 0.95}}}},
     };
     return p;
 }

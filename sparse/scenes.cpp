@@ -73,30 +73,97 @@ protected:
     VolumeInfo info_;
 };
 
-/// CT-like head phantom: skin, skull, brain and ventricles as nested
-/// ellipsoid shells of distinct densities, with small dense inclusions and
-/// fine ripples in the brain (detail that only level 0 resolves).
+/// CT-like head phantom (u8), +y up, the face towards +z. Densities follow
+/// CT's order: air 0 < fat 30 < skin 50 < brain 100 < blood 140 < bone 200 <
+/// metal 250. The head: scalp, skull and brain; a lower face of fat with a
+/// mandible; a neck with a spine. The lateral ventricles hold blood
+/// (intraventricular haemorrhage, hyperdense as on CT), a right frontal
+/// craniotomy leaves a hole in the skull under the scalp, and four metal
+/// clips sit in the brain. Blood above brain matters for rendering: no
+/// boundary between two other tissues passes through the blood value, so a
+/// transfer function can show the ventricles without painting every skin or
+/// skull edge. Every boundary is a smooth ramp three voxels wide
+/// (smooth gradients for shading), and a fine ripple in the brain (period about 10
+/// voxels at 128^3) is detail that only level 0 resolves.
 class Phantom final : public FunctionSource<uint8_t> {
 public:
-    explicit Phantom(uint64_t n) : FunctionSource("phantom", n, ValueType::U8) {}
+    explicit Phantom(uint64_t n) : FunctionSource("phantom", n, ValueType::U8), h_(2.0 / double(n)) {}
 
 protected:
-    uint8_t value(double x, double y, double z) const override {
-        auto e = [&](double a, double b, double c, double cx = 0, double cy = 0, double cz = 0) {
-            const double u = (x - cx) / a, v = (y - cy) / b, w = (z - cz) / c;
-            return u * u + v * v + w * w;
-        };
-        if (e(0.92, 0.86, 0.88) > 1) return 0;                 // air
-        if (e(0.86, 0.80, 0.82) > 1) return 60;                // skin and fat
-        if (e(0.80, 0.74, 0.76) > 1) return 230;               // skull
-        double d = 100 + 12 * std::sin(40 * x) * std::sin(40 * y) * std::sin(40 * z);  // brain texture
-        if (e(0.18, 0.30, 0.22, -0.22, 0.05, 0.0) < 1 || e(0.18, 0.30, 0.22, 0.22, 0.05, 0.0) < 1) d = 30;  // ventricles
-        const double inclusions[][4] = {{0.35, -0.30, 0.25, 0.05}, {-0.40, -0.35, -0.20, 0.035},
-                                        {0.05, 0.45, -0.35, 0.06}, {-0.10, -0.50, 0.40, 0.025}};
-        for (const auto& c : inclusions)
-            if ((x - c[0]) * (x - c[0]) + (y - c[1]) * (y - c[1]) + (z - c[2]) * (z - c[2]) < c[3] * c[3]) d = 180;
-        return uint8_t(std::clamp(d, 0.0, 255.0));
+    // Approximate signed distances (negative inside), in unit coordinates.
+    static double ellipsoid(double x, double y, double z, double a, double b, double c, double cx, double cy,
+                            double cz) {
+        const double u = (x - cx) / a, v = (y - cy) / b, w = (z - cz) / c;
+        const double k = std::sqrt(u * u + v * v + w * w);
+        if (k < 1e-12) return -std::min({a, b, c});
+        const double gx = u / a, gy = v / b, gz = w / c;  // k * grad k
+        return (k - 1) * k / std::sqrt(gx * gx + gy * gy + gz * gz);
     }
+    static double capsule(double x, double y, double z, const double a[3], const double b[3], double r) {
+        const double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ap[3] = {x - a[0], y - a[1], z - a[2]};
+        const double t = std::clamp((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) /
+                                        (ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]), 0.0, 1.0);
+        const double dx = ap[0] - t * ab[0], dy = ap[1] - t * ab[1], dz = ap[2] - t * ab[2];
+        return std::sqrt(dx * dx + dy * dy + dz * dz) - r;
+    }
+    /// How much a voxel is inside the surface d = 0: a smoothstep three voxels
+    /// wide. Narrower or kinked ramps leave transitions that trilinear
+    /// interpolation and central differences resolve badly, and shaded
+    /// surfaces then show the voxel lattice as contour rings.
+    double cover(double d) const {
+        const double t = std::clamp(0.5 - d / (3 * h_), 0.0, 1.0);
+        return t * t * (3 - 2 * t);
+    }
+
+    uint8_t value(double x, double y, double z) const override {
+        constexpr double skin = 0.05, skull = 0.08;  // shell thicknesses
+        // The head's outline: cranium, lower face and neck.
+        const double cranium = ellipsoid(x, y, z, 0.70, 0.76, 0.82, 0, 0.18, 0);
+        const double face = ellipsoid(x, y, z, 0.50, 0.42, 0.58, 0, -0.40, 0.14);
+        const double neckA[3] = {0, -1.3, -0.08}, neckB[3] = {0, -0.45, -0.08};
+        const double neck = capsule(x, y, z, neckA, neckB, 0.30);
+        const double outline = std::min({cranium, face, neck});
+        if (outline > 1.5 * h_) return 0;  // air
+
+        double d = 50 * cover(outline);                     // skin
+        d += (30 - d) * cover(outline + skin);              // fat under it
+        // Skull, with a round craniotomy on the front right, top.
+        const double hole[3] = {0.50, 0.55, 0.67};          // unit axis from the cranium's centre
+        const double px = x, py = y - 0.18, pz = z;
+        const double along = px * hole[0] + py * hole[1] + pz * hole[2];
+        const double off = std::sqrt(std::max(0.0, px * px + py * py + pz * pz - along * along));
+        const double inHole = along > 0 ? cover(off - 0.26) : 0.0;
+        d += (200 - d) * cover(cranium + skin) * (1 - inHole);
+        // Mandible (a U of bone in the lower face) and the cervical spine.
+        {
+            const double R = 0.36, yj = -0.56, zj = 0.10;
+            const double rx = x, rz = z - zj, ring = std::sqrt(rx * rx + rz * rz);
+            double jaw = rz > 0 ? std::sqrt((ring - R) * (ring - R) + (y - yj) * (y - yj)) - 0.055 : 1e9;
+            const double l0[3] = {-R, yj, zj}, l1[3] = {-R * 0.92, yj + 0.30, zj - 0.16};
+            const double r0[3] = {R, yj, zj}, r1[3] = {R * 0.92, yj + 0.30, zj - 0.16};
+            jaw = std::min({jaw, capsule(x, y, z, l0, l1, 0.05), capsule(x, y, z, r0, r1, 0.05)});
+            const double s0[3] = {0, -1.3, -0.20}, s1[3] = {0, -0.52, -0.20};
+            d += (200 - d) * cover(std::min(jaw, capsule(x, y, z, s0, s1, 0.085)));
+        }
+        // Brain with a fine ripple, inside the skull.
+        const double brain = 100 + 6 * std::sin(40 * x) * std::sin(40 * y) * std::sin(40 * z);
+        d += (brain - d) * cover(cranium + skin + skull);
+        // Lateral ventricles, filled with blood.
+        const double vent = std::min(ellipsoid(x, y, z, 0.10, 0.17, 0.30, -0.14, 0.22, -0.02),
+                                     ellipsoid(x, y, z, 0.10, 0.17, 0.30, 0.14, 0.22, -0.02));
+        d += (140 - d) * cover(vent);
+        // Metal clips: small dense spheres.
+        const double clips[][4] = {{0.28, 0.42, 0.28, 0.05}, {-0.32, 0.02, 0.28, 0.04},
+                                   {0.08, 0.52, -0.32, 0.05}, {0.30, -0.02, -0.22, 0.035}};
+        for (const auto& c : clips) {
+            const double r = std::sqrt((x - c[0]) * (x - c[0]) + (y - c[1]) * (y - c[1]) + (z - c[2]) * (z - c[2]));
+            d += (250 - d) * cover(r - c[3]);
+        }
+        return uint8_t(std::clamp(std::lround(d), 0L, 255L));
+    }
+
+private:
+    double h_;  // one voxel in unit coordinates
 };
 
 /// Fractal-noise fog: fBm thresholded inside a soft sphere, densities in [0, 1].
@@ -210,7 +277,7 @@ private:
 
 const std::vector<SceneDescription>& scenes() {
     static const std::vector<SceneDescription> list = {
-        {"phantom", "CT-like head phantom: nested shells of distinct densities with fine detail (u8)", 128},
+        {"phantom", "CT-like head phantom: scalp, skull with a craniotomy, brain, blood-filled ventricles, metal clips, jaw and spine (u8)", 128},
         {"cloud", "fractal-noise fog in [0, 1] (f32)", 128},
         {"marschner-lobb", "the Marschner-Lobb test signal, fM = 6, alpha = 0.25 (f32)", 64},
         {"thin", "thin occluders: one-voxel plates and a wire grid (u8)", 128},

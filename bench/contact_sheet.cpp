@@ -1,0 +1,171 @@
+// svi_contact_sheet: tiles PNG images into one labelled grid, so the gallery
+// (bench/gallery.sh) needs nothing beyond what the project already links
+// (libpng); ImageMagick's montage is not a dependency.
+//
+//   svi_contact_sheet OUT.png COLUMNS [--tile N] LABEL=IN.png [LABEL=IN.png ...]
+//
+// Every tile takes the size of the first image, or N x N pixels with --tile
+// (box-filtered down, to keep the sheet small); each gets its label under it
+// in a built-in 5x7 pixel font (letters, digits, a few signs), white on black.
+#include <png.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct Image {
+    uint32_t width = 0, height = 0;
+    std::vector<uint8_t> rgb;
+};
+
+bool readPng(const std::string& path, Image& out) {
+    png_image img{};
+    img.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&img, path.c_str())) return false;
+    img.format = PNG_FORMAT_RGB;
+    out.width = img.width;
+    out.height = img.height;
+    out.rgb.resize(PNG_IMAGE_SIZE(img));
+    png_color black{0, 0, 0};  // transparent parts go over black, as svi render's default background
+    if (!png_image_finish_read(&img, &black, out.rgb.data(), 0, nullptr)) return false;
+    return true;
+}
+
+// 5x7 glyphs, one byte per row, bit 4 the leftmost column.
+struct Glyph {
+    char c;
+    uint8_t rows[7];
+};
+const Glyph kFont[] = {
+    {'A', {14, 17, 17, 31, 17, 17, 17}}, {'B', {30, 17, 17, 30, 17, 17, 30}}, {'C', {14, 17, 16, 16, 16, 17, 14}},
+    {'D', {30, 17, 17, 17, 17, 17, 30}}, {'E', {31, 16, 16, 30, 16, 16, 31}}, {'F', {31, 16, 16, 30, 16, 16, 16}},
+    {'G', {14, 17, 16, 23, 17, 17, 15}}, {'H', {17, 17, 17, 31, 17, 17, 17}}, {'I', {14, 4, 4, 4, 4, 4, 14}},
+    {'J', {7, 2, 2, 2, 2, 18, 12}},      {'K', {17, 18, 20, 24, 20, 18, 17}}, {'L', {16, 16, 16, 16, 16, 16, 31}},
+    {'M', {17, 27, 21, 21, 17, 17, 17}}, {'N', {17, 17, 25, 21, 19, 17, 17}}, {'O', {14, 17, 17, 17, 17, 17, 14}},
+    {'P', {30, 17, 17, 30, 16, 16, 16}}, {'Q', {14, 17, 17, 17, 21, 18, 13}}, {'R', {30, 17, 17, 30, 20, 18, 17}},
+    {'S', {15, 16, 16, 14, 1, 1, 30}},   {'T', {31, 4, 4, 4, 4, 4, 4}},       {'U', {17, 17, 17, 17, 17, 17, 14}},
+    {'V', {17, 17, 17, 17, 17, 10, 4}},  {'W', {17, 17, 17, 21, 21, 21, 10}}, {'X', {17, 17, 10, 4, 10, 17, 17}},
+    {'Y', {17, 17, 10, 4, 4, 4, 4}},     {'Z', {31, 1, 2, 4, 8, 16, 31}},     {'0', {14, 17, 19, 21, 25, 17, 14}},
+    {'1', {4, 12, 4, 4, 4, 4, 14}},      {'2', {14, 17, 1, 2, 4, 8, 31}},     {'3', {31, 2, 4, 2, 1, 17, 14}},
+    {'4', {2, 6, 10, 18, 31, 2, 2}},     {'5', {31, 16, 30, 1, 1, 17, 14}},   {'6', {6, 8, 16, 30, 17, 17, 14}},
+    {'7', {31, 1, 2, 4, 8, 8, 8}},       {'8', {14, 17, 17, 14, 17, 17, 14}}, {'9', {14, 17, 17, 15, 1, 2, 12}},
+    {'-', {0, 0, 0, 31, 0, 0, 0}},       {'_', {0, 0, 0, 0, 0, 0, 31}},       {'.', {0, 0, 0, 0, 0, 12, 12}},
+    {',', {0, 0, 0, 0, 12, 4, 8}},       {':', {0, 12, 12, 0, 12, 12, 0}},    {'/', {1, 1, 2, 4, 8, 16, 16}},
+    {'(', {2, 4, 8, 8, 8, 4, 2}},        {')', {8, 4, 2, 2, 2, 4, 8}},        {'+', {0, 4, 4, 31, 4, 4, 0}},
+};
+
+const uint8_t* glyph(char c) {
+    c = char(std::toupper(static_cast<unsigned char>(c)));
+    for (const auto& g : kFont)
+        if (g.c == c) return g.rows;
+    return nullptr;  // unknown characters (and space) draw nothing
+}
+
+void drawText(Image& img, uint32_t x0, uint32_t y0, const std::string& text) {
+    for (size_t k = 0; k < text.size(); ++k) {
+        const uint8_t* rows = glyph(text[k]);
+        if (!rows) continue;
+        for (uint32_t r = 0; r < 7; ++r)
+            for (uint32_t c = 0; c < 5; ++c) {
+                if (!(rows[r] & (16 >> c))) continue;
+                const uint32_t x = x0 + uint32_t(k) * 6 + c, y = y0 + r;
+                if (x >= img.width || y >= img.height) continue;
+                std::memset(&img.rgb[3 * (size_t(y) * img.width + x)], 230, 3);
+            }
+    }
+}
+
+/// Box filter: each output pixel averages the input pixels whose centres fall
+/// in its footprint (nearest one when enlarging).
+Image resize(const Image& in, uint32_t w, uint32_t h) {
+    Image out;
+    out.width = w;
+    out.height = h;
+    out.rgb.resize(size_t(w) * h * 3);
+    const double sx = double(in.width) / w, sy = double(in.height) / h;
+    for (uint32_t y = 0; y < h; ++y)
+        for (uint32_t x = 0; x < w; ++x) {
+            uint32_t x0 = uint32_t(x * sx), x1 = std::max(x0 + 1, uint32_t((x + 1) * sx));
+            uint32_t y0 = uint32_t(y * sy), y1 = std::max(y0 + 1, uint32_t((y + 1) * sy));
+            x1 = std::min(x1, in.width);
+            y1 = std::min(y1, in.height);
+            for (int c = 0; c < 3; ++c) {
+                double sum = 0;
+                for (uint32_t v = y0; v < y1; ++v)
+                    for (uint32_t u = x0; u < x1; ++u) sum += in.rgb[3 * (size_t(v) * in.width + u) + c];
+                out.rgb[3 * (size_t(y) * w + x) + c] = uint8_t(std::lround(sum / double((x1 - x0) * (y1 - y0))));
+            }
+        }
+    return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 4) {
+        std::fprintf(stderr, "usage: svi_contact_sheet OUT.png COLUMNS [--tile N] LABEL=IN.png [LABEL=IN.png ...]\n");
+        return 2;
+    }
+    const std::string out = argv[1];
+    const int columns = std::atoi(argv[2]);
+    if (columns < 1) {
+        std::fprintf(stderr, "svi_contact_sheet: COLUMNS: '%s' is not a positive number\n", argv[2]);
+        return 2;
+    }
+    std::vector<std::pair<std::string, Image>> tiles;
+    uint32_t tile = 0;
+    for (int i = 3; i < argc; ++i) {
+        std::string arg = argv[i];
+        if (arg == "--tile" && i + 1 < argc) {
+            tile = uint32_t(std::atoi(argv[++i]));
+            continue;
+        }
+        const size_t eq = arg.find('=');
+        std::string label = eq == std::string::npos ? "" : arg.substr(0, eq);
+        std::string path = eq == std::string::npos ? arg : arg.substr(eq + 1);
+        Image img;
+        if (!readPng(path, img)) {
+            std::fprintf(stderr, "svi_contact_sheet: %s: cannot read this PNG\n", path.c_str());
+            return 1;
+        }
+        if (tile > 0 && (img.width != tile || img.height != tile)) img = resize(img, tile, tile);
+        tiles.emplace_back(label, std::move(img));
+    }
+    if (tiles.empty()) {
+        std::fprintf(stderr, "svi_contact_sheet: no images given\n");
+        return 2;
+    }
+    const uint32_t tw = tiles[0].second.width, th = tiles[0].second.height, labelH = 12, gap = 2;
+    const uint32_t cols = std::min<uint32_t>(uint32_t(columns), uint32_t(tiles.size()));
+    const uint32_t rows = uint32_t((tiles.size() + cols - 1) / cols);
+    Image sheet;
+    sheet.width = cols * tw + (cols - 1) * gap;
+    sheet.height = rows * (th + labelH) + (rows - 1) * gap;
+    sheet.rgb.assign(size_t(sheet.width) * sheet.height * 3, 0);
+    for (size_t t = 0; t < tiles.size(); ++t) {
+        const uint32_t x0 = uint32_t(t % cols) * (tw + gap), y0 = uint32_t(t / cols) * (th + labelH + gap);
+        const Image& img = tiles[t].second;
+        for (uint32_t y = 0; y < std::min(th, img.height); ++y)
+            std::memcpy(&sheet.rgb[3 * (size_t(y0 + y) * sheet.width + x0)], &img.rgb[3 * size_t(y) * img.width],
+                        3 * size_t(std::min(tw, img.width)));
+        drawText(sheet, x0 + 3, y0 + th + 3, tiles[t].first);
+    }
+    png_image pi{};
+    pi.version = PNG_IMAGE_VERSION;
+    pi.width = sheet.width;
+    pi.height = sheet.height;
+    pi.format = PNG_FORMAT_RGB;
+    if (!png_image_write_to_file(&pi, out.c_str(), 0, sheet.rgb.data(), 0, nullptr)) {
+        std::fprintf(stderr, "svi_contact_sheet: %s: cannot write (%s)\n", out.c_str(), pi.message);
+        return 1;
+    }
+    return 0;
+}

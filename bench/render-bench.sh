@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# Render benchmark (not a test): svi render against OpenVDB's vdb_render.
+#
+#   bench/render-bench.sh [BUILD_DIR] [SIZES] [REPEAT]
+#
+# Scenes: the default scene (phantom 128^3, `phantom` preset, what `svi
+# render` draws without arguments) and ../shared/data/opensci/engine.nii.gz
+# (converted with `svi convert`, `ct-bone` preset). For each image size in
+# SIZES (default "512 1024") it runs
+#   svi render STORE --technique ea|phong --size NxN --repeat REPEAT --stats
+# on lavapipe with LP_NUM_THREADS=2, and reports the fastest of REPEAT frames
+# (default 2; the first frame on a fresh device can carry one-off costs)
+# with samples taken and samples per second; then
+#   vdb_render FOG.vdb OUT.ppm -res NxN -cpus 2 -step 0.5 ...
+# on the same data written as one FloatGrid fog volume by svi_store_to_fog
+# (density = the transfer function's extinction per voxel, so absorb +
+# scatter = 1 gives the same optical depth), with svi's default camera (eye,
+# target, up, 30 degree field of view). vdb_render's time is its own
+# "rendering" figure from -v, file reading excluded, the best of REPEAT runs.
+# The ratio is vdb_render time / svi frame time (> 1: svi is faster).
+#
+# vdb_render is not the same algorithm: it is a CPU ray marcher with one
+# shadow ray per sample (single scattering from one directional light, step
+# 3 voxels), so it does more work per sample than ea and about as much as a
+# shadowed phong; the comparison is "the same scene, the same image, each
+# renderer's natural way", not per-sample cost. Run from the repository root.
+set -euo pipefail
+build=${1:-build}
+sizes=${2:-"512 1024"}
+repeat=${3:-2}
+svi="$build/tools/svi"
+tofog="$build/bench/svi_store_to_fog"
+data=../shared/data
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+export LP_NUM_THREADS=2
+command -v vdb_render >/dev/null || { echo "render-bench.sh: vdb_render not found (apt-get install libopenvdb-tools)" >&2; exit 1; }
+
+json() { python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print(j$2)" "$1"; }
+# "perspective eye=X,Y,Z target=X,Y,Z up=X,Y,Z fov=F" -> the value of one key
+camfield() { tr ' ' '\n' <<<"$1" | sed -n "s/^$2=//p"; }
+
+echo "machine: $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')), $(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}' /proc/meminfo); LP_NUM_THREADS=$LP_NUM_THREADS; load average $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "vdb_render: $(vdb_render -version 2>&1 | head -1)"
+
+"$svi" generate phantom "$work/default.vdb" >/dev/null 2>&1
+scenes=("default|$work/default.vdb|phantom")
+if [ -f "$data/opensci/engine.nii.gz" ]; then
+  "$svi" convert "$data/opensci/engine.nii.gz" "$work/engine.vdb" >/dev/null 2>&1
+  scenes+=("engine|$work/engine.vdb|ct-bone")
+else
+  echo "render-bench.sh: $data/opensci/engine.nii.gz absent, default scene only" >&2
+fi
+
+printf "%-8s %-6s %-10s %10s %12s %10s   %12s %8s\n" scene tech size "svi s" "samples" "Msamp/s" "vdb_render s" "ratio"
+for s in "${scenes[@]}"; do
+  IFS='|' read -r name store tf <<<"$s"
+  "$tofog" "$store" "$work/$name-fog.vdb" --tf "$tf" >/dev/null
+  for n in $sizes; do
+    vdb_best=""
+    for t in ea phong; do
+      "$svi" render "$store" -o "$work/out.png" --tf "$tf" --technique "$t" --size "${n}x$n" --repeat "$repeat" \
+        --stats "$work/stats.json" 2>"$work/log" || { cat "$work/log" >&2; exit 1; }
+      secs=$(json "$work/stats.json" "['frame_seconds_min']")
+      samples=$(json "$work/stats.json" "['samples_taken']")
+      cam=$(json "$work/stats.json" "['camera']")
+      if [ -z "$vdb_best" ]; then
+        for _ in $(seq "$repeat"); do
+          vdb_render "$work/$name-fog.vdb" "$work/vdb.ppm" -res "${n}x$n" -cpus 2 -step 0.5 \
+            -translate "$(camfield "$cam" eye)" -lookat "$(camfield "$cam" target)" -up "$(camfield "$cam" up)" \
+            -fov "$(camfield "$cam" fov)" -absorb 0.1,0.1,0.1 -scatter 0.9,0.9,0.9 -v >"$work/vdb.log" 2>&1
+          v=$(sed -n 's/.*[Rr]endering.*: *\([0-9.]*\) *sec.*/\1/p' "$work/vdb.log" | tail -1)
+          [ -n "$v" ] || { cat "$work/vdb.log" >&2; echo "render-bench.sh: no timing in vdb_render -v output" >&2; exit 1; }
+          vdb_best=$(awk -v a="$v" -v b="$vdb_best" 'BEGIN { print (b == "" || a < b) ? a : b }')
+        done
+      fi
+      printf "%-8s %-6s %-10s %10.3f %12d %10.2f   %12.3f %8.2f\n" "$name" "$t" "${n}x$n" "$secs" "$samples" \
+        "$(awk -v a="$samples" -v b="$secs" 'BEGIN { print a / b / 1e6 }')" "$vdb_best" \
+        "$(awk -v a="$vdb_best" -v b="$secs" 'BEGIN { print a / b }')"
+    done
+  done
+done
