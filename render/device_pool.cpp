@@ -1,79 +1,351 @@
 #include "render/device_pool.h"
 
+#include <algorithm>
 #include <chrono>
+#include <sstream>
+#include <tuple>
+#include <unordered_set>
 
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
-#include "streaming/brick_assembler.h"
 
 namespace svi::render {
 
-DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options) {
+namespace {
+
+/// Reader cache under a byte limit: 1/6 of what the ledger has left (about
+/// three dense chunks at 64 MiB: a brick and its z neighbours), at least
+/// kMinReaderCacheBytes (below that, nearly every read re-opens its chunk:
+/// the topology of a dense 32^3-brick chunk alone is about 3 MiB).
+constexpr uint64_t kMinReaderCacheBytes = 4ull << 20;
+
+/// Host brick cache when the ledger is unlimited: enough bricks for two brick
+/// layers plus a row of the finest level (assembling in z, y, x order then
+/// decodes each brick about once), at most this many bricks.
+constexpr uint64_t kMaxDefaultCacheBricks = 8192;
+
+}  // namespace
+
+DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options)
+    : ctx_(ctx), store_(store), options_(options) {
     auto t0 = std::chrono::steady_clock::now();
     const sparse::StoreInfo& info = store.info();
+    if (options.level >= info.levels.size())
+        throw InputError(store.path(), "--level", std::to_string(options.level) + " but the store has levels 0.." +
+                                                      std::to_string(info.levels.size() - 1));
     encoding_ = streaming::chooseEncoding(info);
+    topLevel_ = uint32_t(info.levels.size() - 1);
+
+    // The ledgers: one for everything on a CPU device, else one for the host
+    // and one for the device, bounded by --device-memory.
+    const bool cpu = ctx.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+    if (!options.memory) ownMemory_ = std::make_unique<streaming::MemoryBudget>(0);
+    memory_ = options.memory ? options.memory : ownMemory_.get();
+    if (!cpu) ownDeviceMemory_ = std::make_unique<streaming::MemoryBudget>(options.budgetBytes);
+    deviceMemory_ = cpu ? memory_ : ownDeviceMemory_.get();
+    auto need = [&](streaming::MemoryBudget& b, uint64_t bytes, const std::string& owner) {
+        auto r = b.reserve(bytes, owner);
+        if (!r)
+            throw streaming::BudgetError(owner + " needs " + sparse::formatBytes(bytes) + ", the budget has " +
+                                         sparse::formatBytes(b.available()) + " of " + sparse::formatBytes(b.limit()) +
+                                         " left");
+        reservations_.push_back(std::move(*r));
+    };
+    auto hostLeft = [&] {
+        uint64_t a = memory_->available();
+        return a > options.reserveBytes ? a - options.reserveBytes : 0;
+    };
+
+    const auto& l0 = info.levels[0];
+    const std::array<uint32_t, 3> pageDims{l0.bricks[0], l0.bricks[1], l0.bricks[2]};
+    const uint64_t pages = uint64_t(pageDims[0]) * pageDims[1] * pageDims[2];
+    // Host: page table (4 B), targets (1 B), request read-back (4 B) per level-0 brick.
+    need(*memory_, pages * 9, "host page table");
+    need(*deviceMemory_, pages * 8, "device page table");  // page table + request buffer
+    const bool limited = memory_->limit() != 0;
+    const uint64_t reader =
+        limited ? std::clamp(hostLeft() / 6, kMinReaderCacheBytes, sparse::kDefaultReaderCacheBytes)
+                : sparse::kDefaultReaderCacheBytes;
+    need(*memory_, reader, "store reader cache");
+    store.setCacheLimit(reader);
+    const uint64_t brickBytes = info.brickBytes();
+    const auto& lf = info.levels[options.level];
+    uint64_t cacheBytes = std::min<uint64_t>(uint64_t(lf.bricks[0] + 2) * (lf.bricks[1] + 2) * 2 + 64,
+                                             kMaxDefaultCacheBricks) * brickBytes;
+    const uint64_t minCache = (streaming::HostCache::kMinSlots + 2) * brickBytes;
+    if (limited) cacheBytes = std::min(cacheBytes, std::max(hostLeft() / 8, minCache));
+    cacheBytes = std::max(cacheBytes, minCache);
+    cache_ = std::make_unique<streaming::HostCache>(store, *memory_, cacheBytes, options.loaderThreads);
+    assembler_ = std::make_unique<streaming::BrickAssembler>(*cache_, encoding_);
+
     streaming::PoolLimits limits;
     limits.maxBindingBytes = ctx.properties().limits.maxStorageBufferRange;
     limits.maxAllocationBytes = ctx.maxMemoryAllocationSize();
     limits.maxBindings = gpu::kMaxAtlasBindings;
-    limits.budgetBytes = options.budgetBytes;
-    if (options.level >= info.levels.size())
-        throw InputError(store.path(), "--level", std::to_string(options.level) + " but the store has levels 0.." +
-                                                      std::to_string(info.levels.size() - 1));
+    const uint64_t slotBytes = streaming::computeLayout(info.brickSize, encoding_.format, 1, limits).slotBytes();
+    need(*memory_, slotBytes, "upload staging");
+    staging_.resize(slotBytes / 4);
 
-    std::vector<sparse::BrickKey> needed;
+    tfColour_ = [tf](double v) {
+        auto c = tf.evaluate(v);
+        return std::array<double, 4>{c.r, c.g, c.b, c.a};
+    };
+    tfMaxOpacity_ = [tf](double lo, double hi) { return tf.maxOpacity(lo, hi); };
+
+    // Level selection. Resident: the finest level from options.level whose
+    // visible bricks, plus the top-level bricks standing in for them, fit
+    // the atlas. Streaming: the atlas is sized for the finest level's visible
+    // bricks (or what the budget allows) and select() mixes levels per brick.
+    std::vector<sparse::BrickKey> keys;
+    std::vector<uint8_t> targets;
     streaming::PoolLayout layout;
     for (level_ = options.level;; ++level_) {
         const sparse::LevelInfo& lv = info.levels[level_];
-        streaming::BrickAssembler ranges(store, encoding_, 27);
-        needed.clear();
+        targets.assign(pages, streaming::BrickPool::kInvisible);
+        std::vector<sparse::BrickKey> visible;
+        const uint32_t n = 1u << level_;
         for (uint32_t z = 0; z < lv.bricks[2]; ++z)
             for (uint32_t y = 0; y < lv.bricks[1]; ++y)
                 for (uint32_t x = 0; x < lv.bricks[0]; ++x) {
                     sparse::BrickKey k{level_, x, y, z};
-                    auto r = ranges.neighbourhoodRange(k);
-                    if (tf.maxOpacity(r[0], r[1]) > 0) needed.push_back(k);
+                    auto r = streaming::neighbourhoodRange(store, k);
+                    if (!(tf.maxOpacity(r[0], r[1]) > 0)) continue;
+                    visible.push_back(k);
+                    for (uint32_t pz = z * n; pz < std::min(pageDims[2], (z + 1) * n); ++pz)
+                        for (uint32_t py = y * n; py < std::min(pageDims[1], (y + 1) * n); ++py)
+                            for (uint32_t px = x * n; px < std::min(pageDims[0], (x + 1) * n); ++px)
+                                targets[px + size_t(pageDims[0]) * (py + size_t(pageDims[1]) * pz)] = uint8_t(level_);
                 }
-        layout = streaming::computeLayout(info.brickSize, encoding_.format, needed.size(), limits);
-        if (layout.capacity >= needed.size()) break;
-        std::string msg = "level " + std::to_string(level_) + " needs " + std::to_string(needed.size()) + " bricks (" +
-                          sparse::formatBytes(needed.size() * layout.slotBytes()) + "), the pool holds " +
-                          std::to_string(layout.capacity) + " (budget " + sparse::formatBytes(options.budgetBytes) +
-                          ", " + std::to_string(limits.maxBindings) + " bindings of at most " +
+        // Top-level bricks covering a visible brick: the stand-ins, loaded first.
+        keys.clear();
+        if (level_ != topLevel_) {
+            std::unordered_set<uint64_t> seen;
+            for (const auto& k : visible) {
+                const uint32_t d = topLevel_ - level_;
+                sparse::BrickKey t{topLevel_, k.x >> d, k.y >> d, k.z >> d};
+                if (seen.insert(streaming::brickKeyHash(t)).second) keys.push_back(t);
+            }
+        }
+        const uint64_t standIns = keys.size();
+        if (!options.stream) keys.insert(keys.end(), visible.begin(), visible.end());
+        uint64_t wanted = standIns + visible.size();
+        if (options.stream) {
+            // Full quality is the cut at the finest level everywhere it shows
+            // something (coarse bricks where no finer one is visible included).
+            streaming::LodRequest rq;
+            rq.finestLevel = options.level;
+            rq.slots = UINT64_MAX;
+            rq.tf = tfColour_;
+            rq.maxOpacity = tfMaxOpacity_;
+            wanted = standIns + streaming::selectLod(store, rq).bricks.size();
+        }
+        uint64_t atlasBytes = cpu ? hostLeft() : deviceMemory_->available();
+        if (options.budgetBytes) atlasBytes = std::min(atlasBytes, options.budgetBytes);
+        const bool bounded = (cpu && limited) || options.budgetBytes != 0;
+        limits.budgetBytes = bounded ? std::max<uint64_t>(atlasBytes, 1) : 0;  // 0: device limits only
+        layout = streaming::computeLayout(info.brickSize, encoding_.format, wanted, limits);
+        visible_ = visible.size();
+        if (layout.capacity >= wanted) break;
+        if (options.stream && layout.capacity >= standIns + 1) break;  // selectLod fits the rest
+        std::string msg = "level " + std::to_string(level_) + " needs " + std::to_string(wanted) + " bricks (" +
+                          sparse::formatBytes(wanted * layout.slotBytes()) + "), the atlas holds " +
+                          std::to_string(layout.capacity) + " (" + sparse::formatBytes(atlasBytes) + " left of the budget, " +
+                          std::to_string(limits.maxBindings) + " bindings of at most " +
                           sparse::formatBytes(std::min(limits.maxBindingBytes, limits.maxAllocationBytes)) + ")";
         if (level_ + 1 >= info.levels.size() || level_ + 1 >= gpu::kMaxLevels)
-            throw InputError(store.path(), "--budget", msg + "; no coarser level left");
+            throw streaming::BudgetError(store.path() + ": " + msg + "; no coarser level left");
         if (options.log) options.log(msg + "; using level " + std::to_string(level_ + 1));
     }
-    visible_ = needed.size();
+    need(*deviceMemory_, layout.totalBytes(), "device atlas");
 
-    const auto& l0 = info.levels[0];
-    pool_ = std::make_unique<streaming::BrickPool>(layout, std::array<uint32_t, 3>{l0.bricks[0], l0.bricks[1], l0.bricks[2]});
-    std::vector<std::vector<uint32_t>> host(layout.parts);
-    for (uint32_t p = 0; p < layout.parts; ++p) host[p].assign(layout.partBytes(p) / 4, 0u);
-    const auto& lv = info.levels[level_];
-    // Two brick layers in z plus a row: each neighbour is decoded about once.
-    size_t cache = std::min<size_t>(size_t(lv.bricks[0] + 2) * (lv.bricks[1] + 2) * 2 + 64, 8192);
-    streaming::BrickAssembler assembler(store, encoding_, cache);
-    for (const auto& key : needed) {
-        uint32_t slot = *pool_->acquire(key);
-        auto addr = pool_->address(slot);
-        assembler.assemble(key, std::span<uint32_t>(host[addr.part].data() + addr.wordOffset, layout.slotStrideWords));
-        pool_->map(key, true);
+    pool_ = std::make_unique<streaming::BrickPool>(layout, pageDims);
+    lastUsed_.assign(layout.capacity, 0);
+    apronSig_.assign(layout.capacity, 0);
+    if (options.stream) {
+        // Until the first view: every brick equally important.
+        streaming::LodRequest rq;
+        rq.finestLevel = options.level;
+        rq.slots = layout.capacity - keys.size();
+        rq.tf = tfColour_;
+        rq.maxOpacity = tfMaxOpacity_;
+        selection_ = streaming::selectLod(store, rq);
+        pool_->setTargets(selection_.targets);
+        level_ = options.level;
+    } else {
+        selection_.targets = targets;
+        selection_.bricksPerLevel.assign(info.levels.size(), 0);
+        selection_.regionsPerLevel.assign(info.levels.size(), 0);
+        selection_.bricksPerLevel[level_] = visible_;
+        for (uint8_t t : targets) if (t == level_) selection_.regionsPerLevel[level_]++;
+        selection_.limitedByBudget = level_ > options.level;
+        pool_->setTargets(std::move(targets));
     }
-    pool_->checkInvariants();
-
     const VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    for (uint32_t p = 0; p < layout.parts; ++p) {
-        parts_.emplace_back(ctx, layout.partBytes(p), storage, MemoryUse::Device);
-        parts_.back().upload(std::as_bytes(std::span(host[p])));
-        std::vector<uint32_t>().swap(host[p]);
-    }
+    for (uint32_t p = 0; p < layout.parts; ++p) parts_.emplace_back(ctx, layout.partBytes(p), storage, MemoryUse::Device);
     placeholder_ = Buffer(ctx, 16, storage, MemoryUse::Device);
-    const auto& page = pool_->pageTable();
-    pageTable_ = Buffer(ctx, page.size() * 4, storage, MemoryUse::Device);
-    pageTable_.upload(std::as_bytes(std::span(page)));
+    pageTable_ = Buffer(ctx, pages * 4, storage, MemoryUse::Device);
+    requests_ = Buffer(ctx, pages * 4, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::Readback);
+    load(std::move(keys));
+    pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
+    checkInvariants();
     buildSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+DevicePool::~DevicePool() = default;
+
+std::optional<uint32_t> DevicePool::slotFor(const sparse::BrickKey& key, FrameFeedback& fb) {
+    if (auto s = pool_->acquire(key)) return s;
+    if (!options_.stream) return std::nullopt;
+    // Least recently used first among bricks no ray touched in this frame;
+    // the top level stands in for everything and stays.
+    // Unselected bricks (left from an earlier view) go before selected ones.
+    uint32_t victim = UINT32_MAX;
+    std::pair<bool, uint64_t> best{true, frame_};
+    for (uint32_t s = 0; s < lastUsed_.size(); ++s)
+        if (lastUsed_[s] < frame_) {
+            auto k = pool_->keyOfSlot(s);
+            if (!k || k->level == topLevel_) continue;
+            std::pair<bool, uint64_t> rank{isSelected(*k), lastUsed_[s]};
+            if (rank < best) { best = rank; victim = s; }
+        }
+    if (victim == UINT32_MAX) return std::nullopt;
+    pool_->release(*pool_->keyOfSlot(victim));
+    fb.evicted++;
+    totals_.evictions++;
+    return pool_->acquire(key);
+}
+
+FrameFeedback DevicePool::load(std::vector<sparse::BrickKey> keys) {
+    FrameFeedback fb;
+    for (const auto& k : keys)
+        if (!pool_->slotOf(k)) cache_->prefetch(k);  // loaders read while this thread assembles
+    bool changed = false;
+    for (size_t i = 0; i < keys.size(); ++i) {
+        const sparse::BrickKey k = keys[i];
+        if (pool_->slotOf(k)) continue;
+        auto s = slotFor(k, fb);
+        if (!s) {
+            fb.budgetLimited = true;
+            break;
+        }
+        changed = true;
+        if (!assembleInto(*s, k)) {
+            // Corrupt: its region falls back to the parent level from now on.
+            pool_->release(k);
+            totals_.corrupt++;
+            if (options_.log)
+                options_.log("brick " + std::to_string(k.level) + "/" + std::to_string(k.x) + "," + std::to_string(k.y) +
+                             "," + std::to_string(k.z) + " is corrupt, rendering its region from level " +
+                             std::to_string(std::min(k.level + 1, topLevel_)));
+            if (k.level < topLevel_) {
+                auto t = pool_->targets();
+                const uint32_t n = 1u << k.level;
+                const auto& pd = pool_->pageDims();
+                for (uint32_t z = k.z * n; z < std::min(pd[2], (k.z + 1) * n); ++z)
+                    for (uint32_t y = k.y * n; y < std::min(pd[1], (k.y + 1) * n); ++y)
+                        for (uint32_t x = k.x * n; x < std::min(pd[0], (k.x + 1) * n); ++x) {
+                            uint8_t& e = t[pool_->pageIndex(x, y, z)];
+                            if (e == k.level) e = uint8_t(k.level + 1);
+                        }
+                pool_->setTargets(std::move(t));
+                if (!options_.stream) keys.push_back({k.level + 1, k.x / 2, k.y / 2, k.z / 2});
+            }
+            continue;
+        }
+        lastUsed_[*s] = frame_;
+        pool_->refresh(k);
+        fb.loaded++;
+        totals_.loads++;
+    }
+    if (changed) pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
+#ifndef NDEBUG
+    if (changed) checkInvariants();
+#endif
+    return fb;
+}
+
+bool DevicePool::assembleInto(uint32_t slot, const sparse::BrickKey& key) {
+    if (!assembler_->assemble(key, staging_, &pool_->targets())) return false;
+    const auto addr = pool_->address(slot);
+    parts_[addr.part].upload(std::as_bytes(std::span(staging_)), addr.wordOffset * 4);
+    apronSig_[slot] = streaming::BrickAssembler::apronSignature(store_.info(), key, pool_->targets());
+    return true;
+}
+
+bool DevicePool::isSelected(const sparse::BrickKey& key) const {
+    const auto& t = pool_->targets();
+    const auto& pd = pool_->pageDims();
+    const uint32_t n = 1u << key.level;
+    for (uint32_t z = key.z * n; z < std::min(pd[2], (key.z + 1) * n); ++z)
+        for (uint32_t y = key.y * n; y < std::min(pd[1], (key.y + 1) * n); ++y)
+            for (uint32_t x = key.x * n; x < std::min(pd[0], (key.x + 1) * n); ++x)
+                if (t[pool_->pageIndex(x, y, z)] == key.level) return true;
+    return false;
+}
+
+void DevicePool::select(const streaming::LodView& view) {
+    if (!options_.stream) return;
+    streaming::LodRequest rq;
+    rq.finestLevel = options_.level;
+    uint64_t standIns = 0;
+    for (uint32_t s = 0; s < lastUsed_.size(); ++s)
+        if (auto k = pool_->keyOfSlot(s); k && k->level == topLevel_) standIns++;
+    rq.slots = pool_->layout().capacity - std::max<uint64_t>(standIns, 1);
+    rq.tf = tfColour_;
+    rq.maxOpacity = tfMaxOpacity_;
+    rq.view = view;
+    selection_ = streaming::selectLod(store_, rq);
+    pool_->setTargets(selection_.targets);
+    // level(): the finest level the selection renders from.
+    for (level_ = 0; level_ + 1 < selection_.regionsPerLevel.size() && !selection_.regionsPerLevel[level_];) ++level_;
+    // Resident selected bricks whose neighbours changed level: their aprons
+    // must follow (the seam rule of BrickAssembler::assemble).
+    for (uint32_t s = 0; s < lastUsed_.size(); ++s) {
+        auto k = pool_->keyOfSlot(s);
+        if (!k || !isSelected(*k)) continue;
+        if (streaming::BrickAssembler::apronSignature(store_.info(), *k, pool_->targets()) != apronSig_[s])
+            assembleInto(s, *k);
+    }
+    pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
+#ifndef NDEBUG
+    checkInvariants();
+#endif
+}
+
+FrameFeedback DevicePool::service() {
+    const auto& page = pool_->pageTable();
+    std::vector<uint32_t> req(page.size());
+    requests_.download(std::as_writable_bytes(std::span(req)));
+    FrameFeedback fb0;
+    std::vector<sparse::BrickKey> wanted;
+    std::unordered_set<uint64_t> seen;
+    for (size_t i = 0; i < req.size(); ++i) {
+        if (!req[i]) continue;
+        const uint32_t e = page[i];
+        if (!(e & gpu::kPageVisibleBit)) continue;
+        fb0.touched++;
+        if (uint32_t s = e & gpu::kPageSlotMask) lastUsed_[s - 1] = frame_;
+        if (e & gpu::kPageRefineBit) {
+            auto k = pool_->targetKey(i);
+            if (!cache_->isCorrupt(k) && seen.insert(streaming::brickKeyHash(k)).second) wanted.push_back(k);
+        } else {
+            fb0.satisfied++;
+        }
+    }
+    fb0.wanted = wanted.size();
+    // z, y, x order: neighbouring bricks share chunks and host-cache neighbours.
+    std::sort(wanted.begin(), wanted.end(), [](const sparse::BrickKey& a, const sparse::BrickKey& b) {
+        return std::tie(a.level, a.z, a.y, a.x) < std::tie(b.level, b.z, b.y, b.x);
+    });
+    if (options_.maxLoadsPerFrame && wanted.size() > options_.maxLoadsPerFrame) wanted.resize(options_.maxLoadsPerFrame);
+    FrameFeedback fb = options_.stream ? load(std::move(wanted)) : FrameFeedback{};
+    fb.touched = fb0.touched;
+    fb.satisfied = fb0.satisfied;
+    fb.wanted = fb0.wanted;
+    totals_.touched += fb.touched;
+    totals_.satisfied += fb.satisfied;
+    ++frame_;
+    return fb;
 }
 
 const Buffer& DevicePool::atlasPart(uint32_t i) const {
@@ -82,9 +354,32 @@ const Buffer& DevicePool::atlasPart(uint32_t i) const {
 }
 
 uint64_t DevicePool::deviceBytes() const {
-    uint64_t b = pageTable_.size() + placeholder_.size();
+    uint64_t b = pageTable_.size() + requests_.size() + placeholder_.size();
     for (const auto& p : parts_) b += p.size();
     return b;
+}
+
+void DevicePool::checkInvariants() const {
+    pool_->checkInvariants();
+    cache_->checkInvariants();
+}
+
+std::string DevicePool::dumpJson() const {
+    std::ostringstream o;
+    const auto rc = store_.cacheStats();
+    o << "{\"level\":" << level_ << ",\"streaming\":" << (options_.stream ? "true" : "false")
+      << ",\"pool\":" << pool_->dumpJson() << ",\"hostCache\":" << cache_->dumpJson()
+      << ",\"readerCache\":{\"limitBytes\":" << rc.limitBytes << ",\"bytes\":" << rc.bytes << ",\"peakBytes\":"
+      << rc.peakBytes << ",\"chunksOpened\":" << rc.chunksOpened << ",\"chunksDropped\":" << rc.chunksDropped
+      << ",\"bytesRead\":" << rc.bytesRead << "},\"ledger\":{\"limit\":" << memory_->limit() << ",\"used\":"
+      << memory_->used() << ",\"peak\":" << memory_->peak() << ",\"owners\":{";
+    bool first = true;
+    for (const auto& [name, bytes] : memory_->byOwner()) {
+        o << (first ? "" : ",") << "\"" << name << "\":" << bytes;
+        first = false;
+    }
+    o << "}}}";
+    return o.str();
 }
 
 }  // namespace svi::render

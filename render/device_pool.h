@@ -1,9 +1,27 @@
-// DevicePool: the brick pool on the device. Decides which bricks the current
-// transfer function needs (every brick whose neighbourhood holds a value with
-// non-zero opacity), assembles them with aprons (streaming::BrickAssembler)
-// into the slots of a streaming::BrickPool and uploads the atlas parts and
-// the page table. Everything needed is resident in this version; when the
-// needed slots exceed the budget, the next coarser level is tried.
+// DevicePool: the brick pool on the device. Selects a level for every brick
+// (the finest level, from --level down, whose visible bricks fit the atlas;
+// a brick is visible when its neighbourhood holds a value with non-zero
+// opacity), assembles bricks with aprons (streaming::BrickAssembler, through
+// the streaming::HostCache) into the slots of a streaming::BrickPool, and
+// keeps the atlas parts and the page table on the device.
+//
+// Every byte it holds is reserved in one streaming::MemoryBudget (owners
+// "device atlas", "device page table", "host page table", "host brick cache",
+// "store reader cache", "upload staging"). On a CPU device (lavapipe) device
+// memory is host memory and goes into the same ledger as the host caches;
+// on a GPU the device buffers go into a device ledger bounded by budgetBytes.
+//
+// Two modes:
+//  - resident (default): every selected brick is loaded before the first frame;
+//  - streaming: the atlas gets what the ledger leaves (at most every visible
+//    brick of the finest level); select() picks a level per brick for a view
+//    (streaming::selectLod: TF distortion x screen footprint, within the
+//    atlas); only the top level (one brick covering the volume) is loaded up
+//    front; after each frame service() reads which bricks the rays entered
+//    (the request buffer), loads the selected level where an ancestor stood
+//    in, and evicts the least recently used bricks, unselected ones first.
+// Either way a corrupt brick is reported and its region falls back to the
+// coarser level (the page table points to the ancestor), never a crash.
 #pragma once
 
 #include <cstdint>
@@ -18,41 +36,116 @@
 #include "render/transfer_function.h"
 #include "sparse/store.h"
 #include "streaming/atlas_format.h"
+#include "streaming/brick_assembler.h"
 #include "streaming/brick_pool.h"
+#include "streaming/host_cache.h"
+#include "streaming/lod.h"
+#include "streaming/memory_budget.h"
 
 namespace svi::render {
 
 struct PoolOptions {
     uint32_t level = 0;          // finest level to use
-    uint64_t budgetBytes = 0;    // atlas bytes; 0: device limits only
+    uint64_t budgetBytes = 0;    // atlas bytes at most (--device-memory); 0: what the ledger leaves
+    /// The ledger (--memory); must outlive the pool. Null: the pool accounts
+    /// in an unlimited one of its own.
+    streaming::MemoryBudget* memory = nullptr;
+    /// Bytes the caller will still need from the ledger after the pool is
+    /// built (frame buffers): held back when sizing caches and the atlas.
+    uint64_t reserveBytes = 0;
+    bool stream = false;         // see the header comment
+    uint32_t maxLoadsPerFrame = 0;  // streaming: bricks loaded between two frames; 0: all requested
+    unsigned loaderThreads = 1;  // host cache loader threads
     std::function<void(const std::string&)> log;
+};
+
+/// What service() did after one frame.
+struct FrameFeedback {
+    uint64_t touched = 0;    // visible level-0 bricks rays entered
+    uint64_t satisfied = 0;  // of those, at their selected level already
+    uint64_t wanted = 0;     // distinct bricks requested (selected level missing)
+    uint64_t loaded = 0;     // bricks uploaded after the frame
+    uint64_t evicted = 0;
+    bool budgetLimited = false;  // some requested brick found no slot
+};
+
+struct PoolTotals {
+    uint64_t loads = 0, evictions = 0, corrupt = 0, touched = 0, satisfied = 0;
 };
 
 class DevicePool {
 public:
-    /// Throws InputError when not even the coarsest level fits the budget,
-    /// VulkanFailure when the device refuses a buffer.
+    /// Throws InputError for a bad level, streaming::BudgetError when the
+    /// budget cannot hold even the coarsest level, VulkanFailure when the
+    /// device refuses a buffer.
     DevicePool(Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options);
+    ~DevicePool();
 
     const streaming::BrickPool& pool() const { return *pool_; }
     const streaming::AtlasEncoding& encoding() const { return encoding_; }
+    /// Resident: the level of every visible brick. Streaming: the finest
+    /// level the current selection renders from (selection() has the mix).
     uint32_t level() const { return level_; }
     const Buffer& pageTable() const { return pageTable_; }
+    const Buffer& requests() const { return requests_; }
     /// Atlas part i, or part 0 (or a placeholder) for bindings beyond the parts.
     const Buffer& atlasPart(uint32_t i) const;
     uint64_t deviceBytes() const;
     double buildSeconds() const { return buildSeconds_; }
     uint64_t bricksVisible() const { return visible_; }
+    bool streaming() const { return options_.stream; }
+
+    /// After a frame: reads the requests and loads what they ask for.
+    FrameFeedback service();
+    /// Streaming: selects the level of every brick for this view (and
+    /// refreshes aprons whose neighbours' levels changed).
+    void select(const streaming::LodView& view);
+    /// The current selection: per level, bricks and visible level-0 regions.
+    const streaming::LodSelection& selection() const { return selection_; }
+    const PoolTotals& totals() const { return totals_; }
+    streaming::MemoryBudget& memory() { return *memory_; }
+    streaming::MemoryBudget& deviceMemory() { return *deviceMemory_; }
+    bool deviceIsHostMemory() const { return deviceMemory_ == memory_; }
+    const streaming::HostCache& hostCache() const { return *cache_; }
+    std::vector<std::string> corruptReports() const { return cache_->corruptReports(); }
+    /// Pool, page table and host cache state as JSON (--dump-cache).
+    std::string dumpJson() const;
+    /// Validates the pool and cache invariants (std::logic_error on failure).
+    void checkInvariants() const;
 
 private:
+    /// Loads `keys` (those not resident), evicting bricks unused in this
+    /// frame when the atlas is full. Uploads the page table when anything changed.
+    FrameFeedback load(std::vector<sparse::BrickKey> keys);
+    bool assembleInto(uint32_t slot, const sparse::BrickKey& key);
+    bool isSelected(const sparse::BrickKey& key) const;
+    std::optional<uint32_t> slotFor(const sparse::BrickKey& key, FrameFeedback& fb);
+
+    Context& ctx_;
+    const sparse::Store& store_;
+    PoolOptions options_;
+    std::unique_ptr<streaming::MemoryBudget> ownMemory_, ownDeviceMemory_;
+    streaming::MemoryBudget* memory_ = nullptr;
+    streaming::MemoryBudget* deviceMemory_ = nullptr;
+    std::vector<streaming::Reservation> reservations_;
+    std::unique_ptr<streaming::HostCache> cache_;
+    std::unique_ptr<streaming::BrickAssembler> assembler_;
     std::unique_ptr<streaming::BrickPool> pool_;
     streaming::AtlasEncoding encoding_;
-    uint32_t level_ = 0;
+    uint32_t level_ = 0, topLevel_ = 0;
     uint64_t visible_ = 0;
-    Buffer pageTable_;
+    uint64_t frame_ = 1;
+    std::vector<uint64_t> lastUsed_;  // per slot: frame a ray last touched it
+    std::vector<uint64_t> apronSig_;  // per slot: apronSignature when assembled
+    streaming::LodSelection selection_;
+    std::function<std::array<double, 4>(double)> tfColour_;
+    std::function<double(double, double)> tfMaxOpacity_;
+    std::vector<uint32_t> staging_;   // one slot's words
+    Buffer pageTable_, requests_;
     std::vector<Buffer> parts_;
     Buffer placeholder_;
     double buildSeconds_ = 0;
+    PoolTotals totals_;
 };
 
 }  // namespace svi::render

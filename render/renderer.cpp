@@ -43,6 +43,7 @@ Renderer::~Renderer() = default;
 
 void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options) {
     pool_.reset();
+    selectedView_.clear();
     store_ = &store;
     tf_ = tf;
     pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);
@@ -62,6 +63,27 @@ FrameResult Renderer::render(const FrameSettings& s) {
 
     const sparse::StoreInfo& info = store_->info();
     const VolumeGeometry geo = geometryOf(info);
+    if (pool_->streaming()) {
+        // A new view selects new levels (screen footprints changed).
+        const std::string view = s.camera.describe() + " " + std::to_string(s.width) + "x" + std::to_string(s.height);
+        if (view != selectedView_) {
+            streaming::LodView lv;
+            lv.eye = {s.camera.eye.x, s.camera.eye.y, s.camera.eye.z};
+            lv.orthographic = s.camera.projection == Projection::Orthographic;
+            lv.pixelsPerRadian = double(s.height) / (s.camera.vfovDegrees * M_PI / 180.0);
+            lv.pixelsPerWorld = double(s.height) / s.camera.orthoHeight;
+            lv.imagePixels = double(s.width) * s.height;
+            const glm::dvec3 fwd = glm::normalize(s.camera.target - s.camera.eye);
+            lv.forward = {fwd.x, fwd.y, fwd.z};
+            if (!lv.orthographic) {
+                const double halfH = std::tan(s.camera.vfovDegrees * M_PI / 360.0);
+                const double aspect = double(s.width) / double(s.height);
+                lv.halfDiagonalRadians = std::atan(halfH * std::sqrt(1.0 + aspect * aspect));
+            }
+            pool_->select(lv);
+            selectedView_ = view;
+        }
+    }
     const CameraBasis cb = basis(s.camera, s.width, s.height);
     const auto lights = effectiveLights(s);
     const auto& enc = pool_->encoding();
@@ -106,6 +128,15 @@ FrameResult Renderer::render(const FrameSettings& s) {
     tfBuf.upload(std::as_bytes(std::span(tfp)));
     Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, MemoryUse::Device);
     lightBuf.upload(std::as_bytes(std::span(lp)));
+    // The frame's buffers, accounted while they live (on a CPU device they
+    // are host memory like everything else). FrameResult copies rgba and
+    // samples too: 20 bytes per pixel on each side.
+    const uint64_t frameBytes = sizeof(fp) + tfBuf.size() + lightBuf.size() + 2 * pixels * 20;
+    auto frameRes = pool_->memory().reserve(frameBytes, "frame buffers");
+    if (!frameRes)
+        throw streaming::BudgetError("a " + std::to_string(s.width) + "x" + std::to_string(s.height) + " frame needs " +
+                                     sparse::formatBytes(frameBytes) + ", the memory budget has " +
+                                     sparse::formatBytes(pool_->memory().available()) + " left");
     Buffer out(ctx_, pixels * 16, ssbo, MemoryUse::Readback);
     Buffer samples(ctx_, pixels * 4, ssbo, MemoryUse::Readback);
 
@@ -113,7 +144,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     auto& pipe = pipelines_[shader];
     if (!pipe) {
         std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
-        for (uint32_t i : {1u, 2u, 3u, 4u, 5u}) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+        for (uint32_t i : {1u, 2u, 3u, 4u, 5u, 6u}) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
         for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) b.push_back({8 + i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
         pipe = std::make_unique<ComputePipeline>(ctx_, shader, b);
     }
@@ -123,10 +154,17 @@ FrameResult Renderer::render(const FrameSettings& s) {
     pipe->bind(3, lightBuf);
     pipe->bind(4, out);
     pipe->bind(5, samples);
+    pipe->bind(6, pool_->requests());
     for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) pipe->bind(8 + i, pool_->atlasPart(i));
 
     auto t0 = std::chrono::steady_clock::now();
     ctx_.submitAndWait([&](VkCommandBuffer cmd) {
+        vkCmdFillBuffer(cmd, pool_->requests().handle(), 0, VK_WHOLE_SIZE, 0);
+        VkMemoryBarrier clear{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        clear.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+        clear.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &clear, 0,
+                             nullptr, 0, nullptr);
         pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
                        (s.height + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
         VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
@@ -147,12 +185,37 @@ FrameResult Renderer::render(const FrameSettings& s) {
     for (uint32_t n : r.samples) r.samplesTotal += n;
     r.frameSeconds = std::chrono::duration<double>(t1 - t0).count();
     r.uploadSeconds = pool_->buildSeconds();
+    auto ts = std::chrono::steady_clock::now();
+    r.feedback = pool_->service();
+    r.serviceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
     r.bricksResident = pool_->pool().resident();
     r.deviceBytes = pool_->deviceBytes() + params.size() + tfBuf.size() + lightBuf.size() + out.size() + samples.size();
     r.level = pool_->level();
     r.device = ctx_.deviceDescription();
     r.technique = std::string(s.technique->name());
+    r.firstFrameSeconds = r.totalSeconds = r.frameSeconds;
+    r.converged = r.feedback.wanted == 0;
     return r;
+}
+
+FrameResult Renderer::renderConverged(const FrameSettings& s, uint32_t maxFrames,
+                                      const std::function<void(const FrameResult&)>& onFrame) {
+    auto t0 = std::chrono::steady_clock::now();
+    double first = 0;
+    for (uint32_t f = 1;; ++f) {
+        FrameResult r = render(s);
+        const double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (f == 1) first = now - r.serviceSeconds;  // the first image existed before its loads
+        r.frames = f;
+        r.firstFrameSeconds = first;
+        r.totalSeconds = now;
+        // Converged: every visible brick a ray entered was there at its
+        // selected level (nothing wanted); or nothing more can be loaded.
+        r.converged = r.feedback.wanted == 0;
+        const bool stuck = r.feedback.wanted > 0 && r.feedback.loaded == 0;
+        if (onFrame) onFrame(r);
+        if (r.converged || stuck || f >= maxFrames) return r;
+    }
 }
 
 }  // namespace svi::render

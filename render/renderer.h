@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <cstdint>
 #include <glm/vec3.hpp>
 #include <map>
@@ -46,6 +47,13 @@ struct FrameResult {
     uint64_t deviceBytes = 0;
     uint32_t level = 0;
     std::string device, technique;
+    FrameFeedback feedback;           // what the rays asked for and what was loaded after the frame
+    double serviceSeconds = 0;        // reading the requests and loading after the frame
+    // renderConverged(): frames rendered, whether the last one needed nothing
+    // it did not have, and seconds from the first submit to each milestone.
+    uint32_t frames = 1;
+    bool converged = false;
+    double firstFrameSeconds = 0, totalSeconds = 0;
 };
 
 /// World-space geometry of a store's level 0, shared with the CPU reference.
@@ -70,14 +78,24 @@ public:
 
     /// Builds the device pool for `store` under `tf`.
     void setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options = {});
-    /// Renders one frame. Throws InputError for bad settings, VulkanFailure on device errors.
+    /// Renders one frame, then (streaming) loads what its rays asked for.
+    /// Throws InputError for bad settings, VulkanFailure on device errors,
+    /// streaming::BudgetError when the frame's buffers do not fit the ledger.
     FrameResult render(const FrameSettings& settings);
+    /// Renders frames until one finds every brick its rays entered at its
+    /// selected level (converged: nothing was loaded after it, so it is the
+    /// final image) or maxFrames were rendered; returns the last frame.
+    /// Every frame is complete (coarser stand-ins where bricks are missing).
+    FrameResult renderConverged(const FrameSettings& settings, uint32_t maxFrames,
+                                const std::function<void(const FrameResult&)>& onFrame = {});
+    DevicePool& pool() { return *pool_; }
 
 private:
     Context& ctx_;
     const sparse::Store* store_ = nullptr;
     TransferFunction tf_;
     std::unique_ptr<DevicePool> pool_;
+    std::string selectedView_;  // the view the pool's level selection is for
     std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
 };
 

@@ -13,6 +13,7 @@ layout(std430, binding = 2) readonly buffer TfBlock { TfPoint tf[]; };
 layout(std430, binding = 3) readonly buffer LightBlock { Light lights[]; };
 layout(std430, binding = 4) writeonly buffer OutBlock { vec4 outColor[]; };
 layout(std430, binding = 5) writeonly buffer SampleBlock { uint outSamples[]; };
+layout(std430, binding = 6) writeonly buffer RequestBlock { uint requests[]; };
 
 #define SVI_ATLAS(N) layout(std430, binding = 8 + N) readonly buffer Atlas##N { uint w[]; } atlas##N;
 SVI_ATLAS(0) SVI_ATLAS(1) SVI_ATLAS(2) SVI_ATLAS(3)
@@ -67,12 +68,14 @@ float voxelAt(uint part, uint wordBase, uint edge, ivec3 v) {
     return float((word >> ((idx & 1u) * 16u)) & 0xFFFFu);
 }
 
+uint pageIndex(uvec3 b0) { return b0.x + frame.pageDims.x * (b0.y + frame.pageDims.y * b0.z); }
+
 // Page-table entry of the level-0 brick holding index position p (clamped).
 uint pageEntry(vec3 p, out vec3 pc, out uvec3 b0) {
     vec3 hi = vec3(frame.volumeDims.xyz) - 1.0;
     pc = clamp(p, vec3(0.0), hi);
     b0 = min(uvec3(pc) / frame.volumeDims.w, frame.pageDims.xyz - 1u);
-    return page[b0.x + frame.pageDims.x * (b0.y + frame.pageDims.y * b0.z)];
+    return page[pageIndex(b0)];
 }
 
 // Data value at level-0 index position p; valid only where the entry is resident.
@@ -102,6 +105,9 @@ float opacityAt(vec3 p) {
     vec3 pc; uvec3 b0;
     uint e = pageEntry(p, pc, b0);
     if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) return 0.0;
+    // Gradient samples may reach bricks the ray itself never enters: ask for
+    // those too, or the converged image would keep a coarse stand-in there.
+    if ((e & kPageRefineBit) != 0u) requests[pageIndex(b0)] = 1u;
     return transfer(sampleResident(e, pc, b0)).a;
 }
 

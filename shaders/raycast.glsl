@@ -75,6 +75,7 @@ void main() {
     float T = 1.0;
     vec3 C = vec3(0.0);
     uint samples = 0u;
+    uint lastPage = 0xFFFFFFFFu;  // request once per brick entered, not per sample
     for (uint k = 0u; k < segments;) {
         float s0 = float(k) * dt;
         float seg = min(dt, len - s0);
@@ -90,6 +91,11 @@ void main() {
             uint next = uint(max(floor((tExit - tNear) / dt), 0.0));
             k = max(k + 1u, next);
             continue;
+        }
+        uint pi = pageIndex(b0);
+        if (pi != lastPage) {
+            requests[pi] = 1u;
+            lastPage = pi;
         }
         vec4 rgba = transfer(sampleResident(e, pc, b0));
         ++samples;

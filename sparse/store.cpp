@@ -6,6 +6,11 @@
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
 
+#include <malloc.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -14,6 +19,7 @@
 #include <list>
 #include <mutex>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "sparse/errors.h"
 #include "sparse/store_format.h"
@@ -22,9 +28,24 @@ namespace svi::sparse {
 
 namespace {
 
-/// Chunk grids kept open after a read. Each holds at most the leaves read from
-/// it (delayed loading), so this bounds the reader's cache to a few chunks.
-constexpr size_t kOpenChunks = 4;
+/// Address ranges of this process's mappings of the file (OpenVDB maps the
+/// whole file for delayed loading), found by device and inode in /proc/self/maps.
+std::vector<std::pair<uintptr_t, size_t>> fileMappings(const std::string& path) {
+    std::vector<std::pair<uintptr_t, size_t>> out;
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) return out;
+    std::ifstream maps("/proc/self/maps");
+    std::string line;
+    while (std::getline(maps, line)) {
+        unsigned long lo = 0, hi = 0, off = 0, inode = 0;
+        unsigned major = 0, minor = 0;
+        char perms[8] = {};
+        if (std::sscanf(line.c_str(), "%lx-%lx %7s %lx %x:%x %lu", &lo, &hi, perms, &off, &major, &minor, &inode) != 7)
+            continue;
+        if (inode == st.st_ino && makedev(major, minor) == st.st_dev) out.emplace_back(uintptr_t(lo), size_t(hi - lo));
+    }
+    return out;
+}
 
 uint64_t packKey(const BrickKey& k) {
     return (uint64_t(k.level) << 57) | (uint64_t(k.z) << 38) | (uint64_t(k.y) << 19) | uint64_t(k.x);
@@ -39,8 +60,10 @@ V requireMeta(const openvdb::MetaMap& meta, const std::string& file, const char*
     return typed->value();
 }
 
+/// Returns the bytes of leaves this call loaded (delayed loading).
 template <class T, class GridT>
-void decode(const GridT& grid, const StoreInfo& info, const BrickKey& key, T* out) {
+uint64_t decode(const GridT& grid, const StoreInfo& info, const BrickKey& key, T* out) {
+    uint64_t loaded = 0;
     using LeafT = typename GridT::TreeType::LeafNodeType;
     constexpr uint32_t D = LeafT::DIM;  // OpenVDB leaves store z fastest: offset = x*64 + y*8 + z
     const uint32_t B = info.brickSize;
@@ -53,6 +76,7 @@ void decode(const GridT& grid, const StoreInfo& info, const BrickKey& key, T* ou
                 const openvdb::Coord origin(int(key.x * B + lx), int(key.y * B + ly), int(key.z * B + lz));
                 const LeafT* leaf = tree.probeConstLeaf(origin);
                 if (!leaf) continue;
+                if (leaf->buffer().isOutOfCore()) loaded += LeafT::SIZE * sizeof(typename LeafT::ValueType);
                 // buffer().data() loads a delay-loaded leaf once; per-voxel
                 // getValue would test for that on every voxel.
                 const auto* v = leaf->buffer().data();
@@ -65,6 +89,7 @@ void decode(const GridT& grid, const StoreInfo& info, const BrickKey& key, T* ou
                         for (uint32_t i = 0; i < nx; ++i) row[i] = T(v[i * D * D + j * D + k]);
                     }
             }
+    return loaded;
 }
 
 }  // namespace
@@ -105,24 +130,64 @@ struct Store::Impl {
 
     mutable std::mutex mutex;  // io::File and the chunk cache are not thread-safe
     std::unique_ptr<openvdb::io::File> file;
-    mutable std::list<std::pair<std::string, openvdb::GridBase::Ptr>> open;  // most recent first
+    struct OpenChunk {
+        std::string name;
+        openvdb::GridBase::Ptr grid;
+        uint64_t bytes = 0;  // topology at open + leaves loaded since
+    };
+    mutable std::list<OpenChunk> open;  // most recent first
+    mutable ReaderCacheStats cache{kDefaultReaderCacheBytes};
+    mutable std::unordered_set<std::string> verified;  // chunk grids whose checksum passed
+    std::vector<std::pair<uintptr_t, size_t>> mappings;
 
-    openvdb::GridBase::Ptr chunk(const std::string& name) const {
+    OpenChunk& chunk(const std::string& name) const {
         for (auto it = open.begin(); it != open.end(); ++it)
-            if (it->first == name) {
+            if (it->name == name) {
                 open.splice(open.begin(), open, it);
-                return open.front().second;
+                return open.front();
             }
-        verify(name);
+        // The whole chunk body is checked once per process: re-opening a
+        // dropped chunk then parses only its topology and the leaves a read
+        // touches (through OpenVDB's mapping of the file), instead of
+        // re-reading every byte. The store is read-only while open.
+        const bool first = verified.insert(name).second;
+        if (first) {
+            try {
+                verify(name);
+            } catch (...) {
+                verified.erase(name);
+                throw;
+            }
+        }
         openvdb::GridBase::Ptr g;
         try {
             g = file->readGrid(name);
         } catch (const openvdb::Exception& e) {
             throw CorruptBrick(path + ": chunk grid " + name + " cannot be read: " + e.what());
         }
-        open.emplace_front(name, g);
-        if (open.size() > kOpenChunks) open.pop_back();
-        return g;
+        cache.chunksOpened++;
+        if (first) cache.bytesRead += chunks.at(name).bytes;
+        const uint64_t topology = g->memUsage();
+        cache.bytes += topology;
+        open.push_front({name, g, topology});
+        return open.front();
+    }
+
+    /// Drops least recently used chunks until the cache holds at most its limit.
+    void trim() const {
+        bool dropped = false;
+        while (!open.empty() && cache.bytes > cache.limitBytes) {
+            cache.bytes -= open.back().bytes;
+            open.pop_back();
+            cache.chunksDropped++;
+            dropped = true;
+        }
+        if (!dropped) return;
+        // The leaves are freed; hand the heap pages back and unmap our view of
+        // the file pages read meanwhile (they stay in the page cache, outside
+        // this process's resident set; a later read faults them back in).
+        ::malloc_trim(0);
+        for (const auto& [addr, len] : mappings) ::madvise(reinterpret_cast<void*>(addr), len, MADV_DONTNEED);
     }
 };
 
@@ -206,6 +271,7 @@ std::unique_ptr<Store> Store::open(const std::string& path) {
         info.nonFiniteVoxels = uint64_t(nf->value());
     impl->records = std::move(table->bricks);
     info.fileBytes = fs::file_size(path, ec);
+    impl->mappings = fileMappings(path);
     for (const auto& c : table->chunks) {
         if (c.offset > info.fileBytes || c.bytes > info.fileBytes - c.offset)
             throw InputError(path, format::kIndexTable, "chunk record lies outside the file (truncated store?)");
@@ -266,6 +332,7 @@ void Store::read(const BrickKey& key, std::span<std::byte> out) const {
         case ValueType::F32: return f(float{});
         case ValueType::F64: return f(double{});
         }
+        return f(uint8_t{});  // unreachable: parseValueType admits only the cases above
     };
     if (it == impl_->byKey.end()) { dispatch(fill); return; }
 
@@ -273,17 +340,27 @@ void Store::read(const BrickKey& key, std::span<std::byte> out) const {
     const std::string name =
         format::chunkGridName(key.level, key.x / impl_->chunkBricks, key.y / impl_->chunkBricks, key.z);
     std::lock_guard lock(impl_->mutex);
-    auto grid = impl_->chunk(name);
+    auto& open = impl_->chunk(name);
+    auto grid = open.grid;
+    struct Trim {  // also when decoding throws
+        const Impl& impl;
+        ~Trim() {
+            impl.trim();
+            impl.cache.peakBytes = std::max(impl.cache.peakBytes, impl.cache.bytes);
+        }
+    } trimAfter{*impl_};
     try {
-        dispatch([&](auto tag) {
+        uint64_t loaded = dispatch([&](auto tag) -> uint64_t {
             using T = decltype(tag);
             T* p = reinterpret_cast<T*>(out.data());
-            if (auto g = openvdb::GridBase::grid<openvdb::Int32Grid>(grid)) decode<T>(*g, info, key, p);
-            else if (auto g = openvdb::GridBase::grid<openvdb::Int64Grid>(grid)) decode<T>(*g, info, key, p);
-            else if (auto g = openvdb::GridBase::grid<openvdb::FloatGrid>(grid)) decode<T>(*g, info, key, p);
-            else if (auto g = openvdb::GridBase::grid<openvdb::DoubleGrid>(grid)) decode<T>(*g, info, key, p);
-            else throw CorruptBrick(impl_->path + ": chunk grid " + name + " has unexpected type " + grid->type());
+            if (auto g = openvdb::GridBase::grid<openvdb::Int32Grid>(grid)) return decode<T>(*g, info, key, p);
+            if (auto g = openvdb::GridBase::grid<openvdb::Int64Grid>(grid)) return decode<T>(*g, info, key, p);
+            if (auto g = openvdb::GridBase::grid<openvdb::FloatGrid>(grid)) return decode<T>(*g, info, key, p);
+            if (auto g = openvdb::GridBase::grid<openvdb::DoubleGrid>(grid)) return decode<T>(*g, info, key, p);
+            throw CorruptBrick(impl_->path + ": chunk grid " + name + " has unexpected type " + grid->type());
         });
+        open.bytes += loaded;
+        impl_->cache.bytes += loaded;
     } catch (const openvdb::Exception& e) {
         throw CorruptBrick(impl_->path + ": brick " + std::to_string(key.level) + "/" + std::to_string(key.x) + "," +
                            std::to_string(key.y) + "," + std::to_string(key.z) + " cannot be decoded: " + e.what());
@@ -291,6 +368,17 @@ void Store::read(const BrickKey& key, std::span<std::byte> out) const {
     if (format::checksum(out.data(), out.size()) != rec.stats.checksum)
         throw CorruptBrick(impl_->path + ": brick " + std::to_string(key.level) + "/" + std::to_string(key.x) + "," +
                            std::to_string(key.y) + "," + std::to_string(key.z) + " fails its checksum");
+}
+
+void Store::setCacheLimit(uint64_t bytes) const {
+    std::lock_guard lock(impl_->mutex);
+    impl_->cache.limitBytes = bytes;
+    impl_->trim();
+}
+
+ReaderCacheStats Store::cacheStats() const {
+    std::lock_guard lock(impl_->mutex);
+    return impl_->cache;
 }
 
 std::vector<uint64_t> Store::histogram(uint32_t level, int bins) const {

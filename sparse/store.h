@@ -26,6 +26,11 @@ constexpr int kHistogramBins = 32;
 
 constexpr uint32_t kStoreFormatVersion = 1;
 
+/// Default bound of the reader's chunk cache. A dense chunk of 32^3 bricks
+/// holds about 3 MiB of topology and up to 32 MiB of int32 leaves; below a few
+/// MiB every read re-opens (re-reads and re-checks) its whole chunk.
+constexpr uint64_t kDefaultReaderCacheBytes = 64ull << 20;
+
 /// A brick of one level: brick coordinates at that level (voxel / brickSize).
 struct BrickKey {
     uint32_t level = 0;
@@ -64,6 +69,17 @@ struct StoreInfo {
     int histogramBin(double v) const;
 };
 
+/// What the reader's chunk-grid cache holds (see Store::setCacheLimit).
+struct ReaderCacheStats {
+    uint64_t limitBytes = 0;     // the bound set by setCacheLimit
+    uint64_t bytes = 0;          // held now: tree topology + decompressed leaves of the open chunks
+    uint64_t peakBytes = 0;      // most held at once, after any read returned
+    uint64_t chunksOpened = 0;   // chunk grids read (each re-verifies its bytes)
+    uint64_t chunksDropped = 0;  // chunk grids released (their leaves freed, the file mapping advised away)
+    uint64_t bytesRead = 0;      // file bytes read to check chunk bodies (each chunk once; re-opens
+                                 // read topology and touched leaves through the file mapping)
+};
+
 /// Read-only access to a store. Thread-safe.
 class Store {
 public:
@@ -90,6 +106,19 @@ public:
     /// histograms: each brick bin counts at its centre, so a bin edge may be
     /// off by up to one brick bin.
     std::vector<uint64_t> histogram(uint32_t level, int bins) const;
+
+    /// Bounds the reader's cache of open chunk grids. OpenVDB's delayed
+    /// loading keeps every leaf a read touched resident in its chunk's tree
+    /// until the grid is dropped, so the cache is bounded in bytes (topology +
+    /// decompressed leaves), not in grids: after a read returns, the open
+    /// chunks hold at most `bytes` (least recently used dropped first, the one
+    /// just read too when it alone is larger). Dropping a chunk frees its
+    /// leaves, returns freed heap to the system (malloc_trim) and drops this
+    /// process's pages of the file mapping (madvise), so the resident set
+    /// really shrinks. Default kDefaultReaderCacheBytes. Const like read():
+    /// it tunes the cache, not the store.
+    void setCacheLimit(uint64_t bytes) const;
+    ReaderCacheStats cacheStats() const;
 
     /// World-space transform of a level: voxel (i,j,k) of level l sits at
     /// origin + spacing * (2^l * (i,j,k) + (2^l - 1) / 2).

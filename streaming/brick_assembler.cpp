@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cstring>
+#include <cmath>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "streaming/brick_pool.h"
 
@@ -33,76 +35,204 @@ void decodeVoxels(sparse::ValueType type, std::span<const std::byte> in, std::sp
     }
 }
 
-BrickAssembler::BrickAssembler(const sparse::Store& store, AtlasEncoding encoding, size_t cacheBricks)
-    : store_(store), encoding_(encoding), capacity_(std::max<size_t>(cacheBricks, 27)),
-      scratch_(store.info().brickBytes()) {}
+BrickAssembler::BrickAssembler(HostCache& cache, AtlasEncoding encoding) : cache_(cache), encoding_(encoding) {}
 
-const std::vector<float>& BrickAssembler::brick(uint32_t level, uint32_t x, uint32_t y, uint32_t z) {
-    sparse::BrickKey key{level, x, y, z};
-    uint64_t h = brickKeyHash(key);
-    if (auto it = cache_.find(h); it != cache_.end()) {
-        lru_.splice(lru_.begin(), lru_, it->second.pos);
-        return it->second.voxels;
-    }
-    if (cache_.size() >= capacity_) {
-        cache_.erase(lru_.back());
-        lru_.pop_back();
-    }
-    uint32_t B = store_.info().brickSize;
-    std::vector<float> voxels(size_t(B) * B * B);
-    store_.read(key, scratch_);
-    decodeVoxels(store_.info().type, scratch_, voxels);
-    ++decoded_;
-    lru_.push_front(h);
-    return cache_.emplace(h, Entry{std::move(voxels), lru_.begin()}).first->second.voxels;
-}
-
-void BrickAssembler::assemble(const sparse::BrickKey& key, std::span<uint32_t> out) {
-    const sparse::StoreInfo& info = store_.info();
-    const sparse::LevelInfo& lv = info.levels.at(key.level);
-    const int B = int(info.brickSize), E = B + 2;
-    // Per axis and slot coordinate: which neighbour (0, 1, 2 for -1, 0, +1)
-    // and which voxel inside it, after clamping to the level.
-    std::array<std::array<int, 258>, 3> nb{}, local{};
-    if (E > 258) throw std::logic_error("BrickAssembler: brick size above 256");
-    const std::array<uint32_t, 3> kb{key.x, key.y, key.z};
-    for (int a = 0; a < 3; ++a) {
-        int64_t dim = int64_t(lv.dims[a]);
-        for (int i = 0; i < E; ++i) {
-            int64_t g = std::clamp<int64_t>(int64_t(kb[a]) * B + i - 1, 0, dim - 1);
-            int64_t b = g / B;
-            nb[a][i] = int(b - int64_t(kb[a]) + 1);
-            local[a][i] = int(g - b * B);
-        }
-    }
-    std::array<const std::vector<float>*, 27> bricks{};
-    for (int z = 0; z < 3; ++z)
-        for (int y = 0; y < 3; ++y)
-            for (int x = 0; x < 3; ++x) {
-                int64_t bx = int64_t(key.x) + x - 1, by = int64_t(key.y) + y - 1, bz = int64_t(key.z) + z - 1;
-                if (bx < 0 || by < 0 || bz < 0 || bx >= lv.bricks[0] || by >= lv.bricks[1] || bz >= lv.bricks[2]) continue;
-                bool used = false;  // only neighbours some slot voxel maps to
-                for (int i = 0; i < E && !used; ++i) used = nb[0][i] == x;
-                bool usedY = false, usedZ = false;
-                for (int i = 0; i < E; ++i) { usedY |= nb[1][i] == y; usedZ |= nb[2][i] == z; }
-                if (used && usedY && usedZ) bricks[x + 3 * (y + 3 * z)] = &brick(key.level, uint32_t(bx), uint32_t(by), uint32_t(bz));
-            }
+template <class T>
+void BrickAssembler::fill(const sparse::BrickKey&, const std::array<const std::byte*, 27>& bricks,
+                          const std::array<std::array<int, 258>, 3>& nb, const std::array<std::array<int, 258>, 3>& local,
+                          std::span<uint32_t> out) const {
+    const int B = int(cache_.store().info().brickSize), E = B + 2;
     std::fill(out.begin(), out.end(), 0u);
     const bool u8 = encoding_.format == AtlasFormat::U8;
     size_t idx = 0;
     for (int z = 0; z < E; ++z)
-        for (int y = 0; y < E; ++y) {
+        for (int y = 0; y < E; ++y)
             for (int x = 0; x < E; ++x, ++idx) {
-                const std::vector<float>* b = bricks[nb[0][x] + 3 * (nb[1][y] + 3 * nb[2][z])];
-                float v = (*b)[size_t(local[0][x]) + size_t(B) * (size_t(local[1][y]) + size_t(B) * size_t(local[2][z]))];
-                uint32_t q = encoding_.encode(v);
+                const std::byte* b = bricks[size_t(nb[0][x] + 3 * (nb[1][y] + 3 * nb[2][z]))];
+                T v;
+                std::memcpy(&v, b + sizeof(T) * (size_t(local[0][x]) + size_t(B) * (size_t(local[1][y]) + size_t(B) * size_t(local[2][z]))), sizeof(T));
+                uint32_t q = encoding_.encode(double(v));
                 if (u8) out[idx >> 2] |= q << ((idx & 3) * 8);
                 else out[idx >> 1] |= q << ((idx & 1) * 16);
             }
+}
+
+bool BrickAssembler::assemble(const sparse::BrickKey& key, std::span<uint32_t> out, const std::vector<uint8_t>* targets) {
+    const sparse::StoreInfo& info = cache_.store().info();
+    const sparse::LevelInfo& lv = info.levels.at(key.level);
+    const int B = int(info.brickSize), E = B + 2;
+    if (E > 258) throw std::logic_error("BrickAssembler: brick size above 256");
+    std::array<HostCache::Pin, 27> pins;
+    pins[13] = cache_.get(key);
+    if (!pins[13].ok()) return false;
+    // Which neighbours exist and are readable; a missing or corrupt one is
+    // replaced by clamping to this brick's edge, as at the volume border.
+    std::array<std::array<bool, 3>, 3> usable{};
+    for (int a = 0; a < 3; ++a) usable[a] = {true, true, true};
+    const std::array<uint32_t, 3> kb{key.x, key.y, key.z};
+    for (int z = 0; z < 3; ++z)
+        for (int y = 0; y < 3; ++y)
+            for (int x = 0; x < 3; ++x) {
+                if (x == 1 && y == 1 && z == 1) continue;
+                int64_t bx = int64_t(key.x) + x - 1, by = int64_t(key.y) + y - 1, bz = int64_t(key.z) + z - 1;
+                if (bx < 0 || by < 0 || bz < 0 || bx >= lv.bricks[0] || by >= lv.bricks[1] || bz >= lv.bricks[2]) continue;
+                auto& p = pins[size_t(x + 3 * (y + 3 * z))];
+                p = cache_.get({key.level, uint32_t(bx), uint32_t(by), uint32_t(bz)});
+                if (!p.ok()) {  // corrupt: clamp every axis along which it lies off-centre
+                    if (x != 1) usable[0][size_t(x)] = false;
+                    if (y != 1) usable[1][size_t(y)] = false;
+                    if (z != 1) usable[2][size_t(z)] = false;
+                }
+            }
+    // Per axis and slot coordinate: which neighbour (0, 1, 2 for -1, 0, +1)
+    // and which voxel inside it, after clamping to the level (and to this
+    // brick where the neighbour is unusable).
+    std::array<std::array<int, 258>, 3> nb{}, local{};
+    for (int a = 0; a < 3; ++a) {
+        int64_t dim = int64_t(lv.dims[a]);
+        int64_t lo = usable[a][0] ? 0 : int64_t(kb[a]) * B;
+        int64_t hi = usable[a][2] ? dim - 1 : std::min<int64_t>(dim - 1, int64_t(kb[a]) * B + B - 1);
+        for (int i = 0; i < E; ++i) {
+            int64_t g = std::clamp<int64_t>(int64_t(kb[a]) * B + i - 1, lo, hi);
+            int64_t b = g / B;
+            nb[a][size_t(i)] = int(b - int64_t(kb[a]) + 1);
+            local[a][size_t(i)] = int(g - b * B);
         }
+    }
+    std::array<const std::byte*, 27> bricks{};
+    for (size_t i = 0; i < 27; ++i) bricks[i] = pins[i].ok() ? pins[i].data().data() : nullptr;
+    using sparse::ValueType;
+    switch (info.type) {
+    case ValueType::U8: fill<uint8_t>(key, bricks, nb, local, out); break;
+    case ValueType::I8: fill<int8_t>(key, bricks, nb, local, out); break;
+    case ValueType::U16: fill<uint16_t>(key, bricks, nb, local, out); break;
+    case ValueType::I16: fill<int16_t>(key, bricks, nb, local, out); break;
+    case ValueType::U32: fill<uint32_t>(key, bricks, nb, local, out); break;
+    case ValueType::I32: fill<int32_t>(key, bricks, nb, local, out); break;
+    case ValueType::F32: fill<float>(key, bricks, nb, local, out); break;
+    case ValueType::F64: fill<double>(key, bricks, nb, local, out); break;
+    }
+    // The 27 pins go first: the coarse pass pins bricks of its own, and the
+    // cache guarantees only kMinSlots pinned at once.
+    for (auto& p : pins) p.reset();
+    if (targets && key.level + 1 < info.levels.size()) coarseAprons(key, *targets, out);
+    return true;
+}
+
+namespace {
+double valueAt(sparse::ValueType type, const std::byte* p, size_t i) {
+    using sparse::ValueType;
+    auto get = [&](auto tag) {
+        decltype(tag) v;
+        std::memcpy(&v, p + i * sizeof(v), sizeof(v));
+        return double(v);
+    };
+    switch (type) {
+    case ValueType::U8: return get(uint8_t{});
+    case ValueType::I8: return get(int8_t{});
+    case ValueType::U16: return get(uint16_t{});
+    case ValueType::I16: return get(int16_t{});
+    case ValueType::U32: return get(uint32_t{});
+    case ValueType::I32: return get(int32_t{});
+    case ValueType::F32: return get(float{});
+    case ValueType::F64: return get(double{});
+    }
+    return 0;
+}
+}  // namespace
+
+void BrickAssembler::coarseAprons(const sparse::BrickKey& key, const std::vector<uint8_t>& targets,
+                                  std::span<uint32_t> out) {
+    const sparse::StoreInfo& info = cache_.store().info();
+    const int B = int(info.brickSize), E = B + 2;
+    const auto& l0 = info.levels[0];
+    const auto& lv = info.levels[key.level];
+    const double s = double(1u << key.level);
+    const std::array<uint32_t, 3> kb{key.x, key.y, key.z};
+    std::unordered_map<uint64_t, HostCache::Pin> pins;  // the few coarse bricks the apron reaches
+    auto voxel = [&](uint32_t m, const std::array<int64_t, 3>& v, bool& ok) -> double {
+        sparse::BrickKey bk{m, uint32_t(v[0] / B), uint32_t(v[1] / B), uint32_t(v[2] / B)};
+        // At most kMaxCoarsePins held: far below HostCache::kMinSlots.
+        constexpr size_t kMaxCoarsePins = 8;
+        if (!pins.count(brickKeyHash(bk)) && pins.size() >= kMaxCoarsePins) pins.clear();
+        auto [it, fresh] = pins.try_emplace(brickKeyHash(bk));
+        if (fresh) it->second = cache_.get(bk);
+        if (!it->second.ok()) { ok = false; return 0; }
+        size_t i = size_t(v[0] % B) + size_t(B) * (size_t(v[1] % B) + size_t(B) * size_t(v[2] % B));
+        return valueAt(info.type, it->second.data().data(), i);
+    };
+    const bool u8 = encoding_.format == AtlasFormat::U8;
+    for (int z = 0; z < E; ++z)
+        for (int y = 0; y < E; ++y)
+            for (int x = 0; x < E; ++x) {
+                const bool apron = x == 0 || y == 0 || z == 0 || x == E - 1 || y == E - 1 || z == E - 1;
+                if (!apron) continue;
+                const std::array<int, 3> c{x, y, z};
+                std::array<double, 3> p0{};
+                std::array<uint32_t, 3> b0{};
+                for (int a = 0; a < 3; ++a) {
+                    const int64_t g = std::clamp<int64_t>(int64_t(kb[size_t(a)]) * B + c[size_t(a)] - 1, 0,
+                                                          int64_t(lv.dims[size_t(a)]) - 1);
+                    p0[size_t(a)] = s * double(g) + (s - 1) / 2;
+                    b0[size_t(a)] = uint32_t(std::min<double>(std::floor(p0[size_t(a)] / B), l0.bricks[size_t(a)] - 1));
+                }
+                const uint8_t m = targets[b0[0] + size_t(l0.bricks[0]) * (b0[1] + size_t(l0.bricks[1]) * b0[2])];
+                if (m == BrickPool::kInvisible || m <= key.level || m >= info.levels.size()) continue;
+                // Trilinear sample of level m at p0 (the shader's sampling rule).
+                const auto& lm = info.levels[m];
+                const double sm = double(1u << m);
+                std::array<int64_t, 3> i0{};
+                std::array<double, 3> t{};
+                for (int a = 0; a < 3; ++a) {
+                    const double hi = double(lm.dims[size_t(a)]) - 1;
+                    const double pm = std::clamp((p0[size_t(a)] - (sm - 1) / 2) / sm, 0.0, hi);
+                    i0[size_t(a)] = std::min<int64_t>(int64_t(std::floor(pm)), std::max<int64_t>(int64_t(hi) - 1, 0));
+                    t[size_t(a)] = hi > 0 ? pm - double(i0[size_t(a)]) : 0;
+                }
+                bool ok = true;
+                double v = 0;
+                for (int i = 0; i < 8 && ok; ++i) {
+                    std::array<int64_t, 3> q{};
+                    double w = 1;
+                    for (int a = 0; a < 3; ++a) {
+                        const int bit = (i >> a) & 1;
+                        q[size_t(a)] = std::min<int64_t>(i0[size_t(a)] + bit, int64_t(lm.dims[size_t(a)]) - 1);
+                        w *= bit ? t[size_t(a)] : 1 - t[size_t(a)];
+                    }
+                    if (w == 0) continue;
+                    v += w * voxel(m, q, ok);
+                }
+                if (!ok) continue;  // a corrupt coarse brick: keep this level's voxel
+                const size_t idx = size_t(x) + size_t(E) * (size_t(y) + size_t(E) * size_t(z));
+                const uint32_t qv = encoding_.encode(v);
+                if (u8) out[idx >> 2] = (out[idx >> 2] & ~(0xFFu << ((idx & 3) * 8))) | (qv << ((idx & 3) * 8));
+                else out[idx >> 1] = (out[idx >> 1] & ~(0xFFFFu << ((idx & 1) * 16))) | (qv << ((idx & 1) * 16));
+            }
+}
+
+uint64_t BrickAssembler::apronSignature(const sparse::StoreInfo& info, const sparse::BrickKey& key,
+                                        const std::vector<uint8_t>& targets) {
+    const auto& l0 = info.levels[0];
+    const int64_t n = int64_t(1) << key.level;
+    const std::array<int64_t, 3> lo{int64_t(key.x) * n - 1, int64_t(key.y) * n - 1, int64_t(key.z) * n - 1};
+    uint64_t h = 1469598103934665603ull;  // FNV-1a over (position, coarser level) of the shell
+    for (int64_t z = std::max<int64_t>(lo[2], 0); z <= std::min<int64_t>(lo[2] + n + 1, l0.bricks[2] - 1); ++z)
+        for (int64_t y = std::max<int64_t>(lo[1], 0); y <= std::min<int64_t>(lo[1] + n + 1, l0.bricks[1] - 1); ++y)
+            for (int64_t x = std::max<int64_t>(lo[0], 0); x <= std::min<int64_t>(lo[0] + n + 1, l0.bricks[0] - 1); ++x) {
+                const bool inside = x > lo[0] && x <= lo[0] + n && y > lo[1] && y <= lo[1] + n && z > lo[2] && z <= lo[2] + n;
+                if (inside) continue;
+                uint8_t t = targets[size_t(x) + size_t(l0.bricks[0]) * (size_t(y) + size_t(l0.bricks[1]) * size_t(z))];
+                if (t == BrickPool::kInvisible || t <= key.level) t = 0;
+                h = (h ^ (uint64_t(t) + 1315423911ull * uint64_t(x + 7 * y + 131 * z))) * 1099511628211ull;
+            }
+    return h;
 }
 
 std::array<double, 2> BrickAssembler::neighbourhoodRange(const sparse::BrickKey& key) const {
+    return streaming::neighbourhoodRange(cache_.store(), key);
+}
+
+std::array<double, 2> neighbourhoodRange(const sparse::Store& store_, const sparse::BrickKey& key) {
     const sparse::StoreInfo& info = store_.info();
     const sparse::LevelInfo& lv = info.levels.at(key.level);
     double lo = 1e300, hi = -1e300;

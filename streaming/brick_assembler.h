@@ -4,8 +4,11 @@
 // nearest voxel inside). Trilinear interpolation inside a slot then equals
 // interpolation of the whole level: no seams at brick borders.
 //
-// Neighbour bricks are decoded through a small LRU cache of decoded bricks, so
-// assembling a level in z, y, x order decodes each brick about once.
+// Neighbour bricks come from the HostCache (native type, pinned while a slot
+// is built), so assembling neighbouring bricks decodes each brick about once.
+// A corrupt neighbour is treated like the volume border (its side of the
+// apron repeats the brick's own edge); a corrupt brick itself is not
+// assembled (assemble() returns false) and the caller keeps a coarser level.
 #pragma once
 
 #include <array>
@@ -18,36 +21,50 @@
 
 #include "sparse/store.h"
 #include "streaming/atlas_format.h"
+#include "streaming/host_cache.h"
 
 namespace svi::streaming {
 
 class BrickAssembler {
 public:
-    /// cacheBricks: decoded bricks kept (each brickSize^3 floats).
-    BrickAssembler(const sparse::Store& store, AtlasEncoding encoding, size_t cacheBricks);
+    BrickAssembler(HostCache& cache, AtlasEncoding encoding);
 
-    /// Writes the slot words of `key` (slotStrideWords of them) into `out`.
-    void assemble(const sparse::BrickKey& key, std::span<uint32_t> out);
+    /// Writes the slot words of `key` (slotStrideWords of them) into `out`;
+    /// false (out untouched) when the brick itself is corrupt.
+    ///
+    /// With `targets` (the level selected per level-0 brick, BrickPool
+    /// targets), an apron voxel lying in a region selected at a coarser level
+    /// m holds the level-m field interpolated at the voxel's position instead
+    /// of this level's voxel: the fine side then meets the coarse side's
+    /// values at the brick border, so neighbouring bricks at different levels
+    /// show no seam (exactly continuous at level-0 borders; see docs/streaming.md).
+    bool assemble(const sparse::BrickKey& key, std::span<uint32_t> out, const std::vector<uint8_t>* targets = nullptr);
+
+    /// What the aprons of `key` depend on in `targets`: changes when a
+    /// neighbouring region's selected level changes relative to key's level.
+    static uint64_t apronSignature(const sparse::StoreInfo& info, const sparse::BrickKey& key,
+                                   const std::vector<uint8_t>& targets);
 
     /// Value range the samples in `key`'s region can take: the union of the
     /// [min, max] of the brick and its 26 neighbours of the same level
     /// (the background value for bricks that are not stored).
     std::array<double, 2> neighbourhoodRange(const sparse::BrickKey& key) const;
 
-    uint64_t decodedBricks() const { return decoded_; }
-
 private:
-    const std::vector<float>& brick(uint32_t level, uint32_t x, uint32_t y, uint32_t z);
+    template <class T>
+    void fill(const sparse::BrickKey& key, const std::array<const std::byte*, 27>& bricks,
+              const std::array<std::array<int, 258>, 3>& nb, const std::array<std::array<int, 258>, 3>& local,
+              std::span<uint32_t> out) const;
 
-    const sparse::Store& store_;
+    /// Overwrites apron voxels lying in coarser-selected regions (see assemble).
+    void coarseAprons(const sparse::BrickKey& key, const std::vector<uint8_t>& targets, std::span<uint32_t> out);
+
+    HostCache& cache_;
     AtlasEncoding encoding_;
-    size_t capacity_;
-    uint64_t decoded_ = 0;
-    std::list<uint64_t> lru_;
-    struct Entry { std::vector<float> voxels; std::list<uint64_t>::iterator pos; };
-    std::unordered_map<uint64_t, Entry> cache_;
-    std::vector<std::byte> scratch_;
 };
+
+/// Free form of BrickAssembler::neighbourhoodRange (store statistics only).
+std::array<double, 2> neighbourhoodRange(const sparse::Store& store, const sparse::BrickKey& key);
 
 /// Decodes native store voxels to float (x fastest), converting the store's type.
 void decodeVoxels(sparse::ValueType type, std::span<const std::byte> in, std::span<float> out);

@@ -40,6 +40,8 @@ uint64_t brickKeyHash(const sparse::BrickKey& k) {
 
 BrickPool::BrickPool(const PoolLayout& layout, std::array<uint32_t, 3> pageDims)
     : layout_(layout), pageDims_(pageDims), page_(size_t(pageDims[0]) * pageDims[1] * pageDims[2], 0) {
+    // Level l covers 2^l level-0 bricks per axis; the top level has one brick.
+    while ((1u << (levels_ - 1)) < std::max({pageDims[0], pageDims[1], pageDims[2]})) ++levels_;
     freeSlots_.reserve(layout.capacity);
     for (uint32_t s = layout.capacity; s-- > 0;) freeSlots_.push_back(s);
 }
@@ -59,16 +61,26 @@ void BrickPool::release(const sparse::BrickKey& key) {
     auto it = keySlots_.find(brickKeyHash(key));
     if (it == keySlots_.end()) throw std::logic_error("BrickPool::release: brick not resident");
     uint32_t s = it->second;
-    for (uint32_t& e : page_)
-        if ((e & gpu::kPageSlotMask) == s + 1) e &= ~gpu::kPageSlotMask;
     slotKeys_.erase(s);
     keySlots_.erase(it);
     freeSlots_.push_back(s);
+    if (!targets_.empty()) {
+        refresh(key);  // only the entries key covers can point at its slot
+        return;
+    }
+    for (uint32_t& e : page_)
+        if ((e & gpu::kPageSlotMask) == s + 1) e &= ~gpu::kPageSlotMask;
 }
 
 std::optional<uint32_t> BrickPool::slotOf(const sparse::BrickKey& key) const {
     auto it = keySlots_.find(brickKeyHash(key));
     if (it == keySlots_.end()) return std::nullopt;
+    return it->second;
+}
+
+std::optional<sparse::BrickKey> BrickPool::keyOfSlot(uint32_t slot) const {
+    auto it = slotKeys_.find(slot);
+    if (it == slotKeys_.end()) return std::nullopt;
     return it->second;
 }
 
@@ -90,6 +102,46 @@ void BrickPool::map(const sparse::BrickKey& key, bool visible) {
         for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
             for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
                 page_[x + size_t(pageDims_[0]) * (y + size_t(pageDims_[1]) * z)] = e;
+}
+
+void BrickPool::setTargets(std::vector<uint8_t> targets) {
+    if (targets.size() != page_.size()) throw std::logic_error("BrickPool::setTargets: one target per page entry");
+    targets_ = std::move(targets);
+    for (uint32_t z = 0; z < pageDims_[2]; ++z)
+        for (uint32_t y = 0; y < pageDims_[1]; ++y)
+            for (uint32_t x = 0; x < pageDims_[0]; ++x) page_[pageIndex(x, y, z)] = entryFor(x, y, z);
+}
+
+sparse::BrickKey BrickPool::targetKey(size_t i) const {
+    const uint32_t x = uint32_t(i % pageDims_[0]), y = uint32_t(i / pageDims_[0] % pageDims_[1]),
+                   z = uint32_t(i / (size_t(pageDims_[0]) * pageDims_[1]));
+    const uint32_t l = targets_.empty() || targets_[i] == kInvisible ? 0 : targets_[i];
+    return {l, x >> l, y >> l, z >> l};
+}
+
+std::optional<sparse::BrickKey> BrickPool::residentKey(size_t i) const {
+    uint32_t s = page_.at(i) & gpu::kPageSlotMask;
+    if (!s) return std::nullopt;
+    return slotKeys_.at(s - 1);
+}
+
+uint32_t BrickPool::entryFor(uint32_t x, uint32_t y, uint32_t z) const {
+    const uint8_t t = targets_[pageIndex(x, y, z)];
+    if (t == kInvisible) return entry(std::nullopt, 0, false);
+    for (uint32_t l = t; l < levels_ + 1; ++l) {
+        auto s = slotOf({l, x >> l, y >> l, z >> l});
+        if (s) return entry(s, l, true) | (l != t ? gpu::kPageRefineBit : 0u);
+    }
+    return entry(std::nullopt, t, true) | gpu::kPageRefineBit;  // nothing resident: the ray skips it
+}
+
+void BrickPool::refresh(const sparse::BrickKey& key) {
+    if (targets_.empty()) return;
+    const uint32_t n = 1u << key.level;
+    for (uint32_t z = key.z * n; z < std::min(pageDims_[2], (key.z + 1) * n); ++z)
+        for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
+            for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
+                page_[pageIndex(x, y, z)] = entryFor(x, y, z);
 }
 
 void BrickPool::checkInvariants() const {
@@ -117,6 +169,13 @@ void BrickPool::checkInvariants() const {
         if (it->second.level != ((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask))
             fail("page entry " + std::to_string(i) + " has the wrong level");
     }
+    if (targets_.empty()) return;
+    for (uint32_t z = 0; z < pageDims_[2]; ++z)
+        for (uint32_t y = 0; y < pageDims_[1]; ++y)
+            for (uint32_t x = 0; x < pageDims_[0]; ++x)
+                if (page_[pageIndex(x, y, z)] != entryFor(x, y, z))
+                    fail("page entry " + std::to_string(pageIndex(x, y, z)) +
+                         " is not the finest resident ancestor of its target");
 }
 
 std::string BrickPool::dumpJson() const {

@@ -16,6 +16,13 @@
 //
 // Slots are acquired and released independently, so the streaming layer can
 // replace bricks without rebuilding the pool. Nothing here knows Vulkan.
+//
+// Streaming: each level-0 brick has a target (the level selected for it, or
+// invisible). refresh(key) points every entry key covers at the finest
+// resident brick at or above the entry's target level, its ancestor, and
+// sets the refine bit while that is coarser than the target; so removing or
+// adding a brick never leaves an entry pointing at a free slot, and a frame
+// rendered at any moment is complete.
 #pragma once
 
 #include <array>
@@ -74,6 +81,7 @@ public:
     /// Frees the slot of `key` and clears the page entries pointing to it.
     void release(const sparse::BrickKey& key);
     std::optional<uint32_t> slotOf(const sparse::BrickKey& key) const;
+    std::optional<sparse::BrickKey> keyOfSlot(uint32_t slot) const;
     SlotAddress address(uint32_t slot) const;
     uint32_t resident() const { return uint32_t(slotKeys_.size()); }
 
@@ -81,13 +89,32 @@ public:
     /// resident) and sets their visible flag.
     void map(const sparse::BrickKey& key, bool visible);
 
+    /// Target of every level-0 brick (x fastest): the level wanted there, or
+    /// kInvisible (the transfer function makes it transparent: skipped, never
+    /// loaded). Rebuilds the whole page table.
+    static constexpr uint8_t kInvisible = 0xFF;
+    void setTargets(std::vector<uint8_t> targets);
+    const std::vector<uint8_t>& targets() const { return targets_; }
+    bool streaming() const { return !targets_.empty(); }
+    /// The brick the target asks for at level-0 page entry i.
+    sparse::BrickKey targetKey(size_t i) const;
+    /// The resident brick level-0 page entry i uses now, if any.
+    std::optional<sparse::BrickKey> residentKey(size_t i) const;
+    /// Recomputes the entries `key` covers (after acquiring or releasing it).
+    void refresh(const sparse::BrickKey& key);
+    size_t pageIndex(uint32_t x, uint32_t y, uint32_t z) const {
+        return x + size_t(pageDims_[0]) * (y + size_t(pageDims_[1]) * z);
+    }
+
     const std::array<uint32_t, 3>& pageDims() const { return pageDims_; }
     const std::vector<uint32_t>& pageTable() const { return page_; }
     static uint32_t entry(std::optional<uint32_t> slot, uint32_t level, bool visible);
 
     /// Throws std::logic_error naming the broken invariant: slot maps are
     /// inverse, free list and resident slots partition the capacity, page
-    /// entries point to resident slots of the right level.
+    /// entries point to resident slots of the right level; when streaming,
+    /// each entry uses the finest resident ancestor of its target and its
+    /// refine and visible bits say so.
     void checkInvariants() const;
     /// State as JSON text, for inspection.
     std::string dumpJson() const;
@@ -95,7 +122,11 @@ public:
 private:
     PoolLayout layout_;
     std::array<uint32_t, 3> pageDims_;
+    uint32_t entryFor(uint32_t x, uint32_t y, uint32_t z) const;
+
     std::vector<uint32_t> page_;
+    std::vector<uint8_t> targets_;
+    uint32_t levels_ = 1;  // levels above which no ancestor exists (from the page dims)
     std::vector<uint32_t> freeSlots_;  // popped from the back: low slots first
     std::unordered_map<uint64_t, uint32_t> keySlots_;
     std::unordered_map<uint32_t, sparse::BrickKey> slotKeys_;

@@ -5,13 +5,39 @@
 
 namespace svi::streaming {
 
+Reservation& Reservation::operator=(Reservation&& o) noexcept {
+    if (this != &o) {
+        release();
+        budget_ = o.budget_;
+        bytes_ = o.bytes_;
+        owner_ = std::move(o.owner_);
+        o.budget_ = nullptr;
+        o.bytes_ = 0;
+    }
+    return *this;
+}
+
+void Reservation::release() {
+    if (budget_ && bytes_) budget_->release(bytes_, owner_);
+    budget_ = nullptr;
+    bytes_ = 0;
+}
+
 bool MemoryBudget::tryAcquire(uint64_t bytes, const std::string& owner) {
     std::lock_guard lock(mutex_);
     if (limit_ != 0 && used_ + bytes > limit_) return false;
     used_ += bytes;
-    owners_[owner] += bytes;
+    uint64_t& o = owners_[owner];
+    o += bytes;
+    uint64_t& op = ownerPeaks_[owner];
+    if (o > op) op = o;
     if (used_ > peak_) peak_ = used_;
     return true;
+}
+
+std::optional<Reservation> MemoryBudget::reserve(uint64_t bytes, const std::string& owner) {
+    if (!tryAcquire(bytes, owner)) return std::nullopt;
+    return Reservation(*this, bytes, owner);
 }
 
 void MemoryBudget::release(uint64_t bytes, const std::string& owner) {
@@ -32,5 +58,6 @@ uint64_t MemoryBudget::available() const {
     return limit_ == 0 ? std::numeric_limits<uint64_t>::max() : limit_ - used_;
 }
 std::map<std::string, uint64_t> MemoryBudget::byOwner() const { std::lock_guard lock(mutex_); return owners_; }
+std::map<std::string, uint64_t> MemoryBudget::peakByOwner() const { std::lock_guard lock(mutex_); return ownerPeaks_; }
 
 }  // namespace svi::streaming

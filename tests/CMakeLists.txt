@@ -24,3 +24,35 @@ target_compile_definitions(svi_render_tests PRIVATE
 add_dependencies(svi_render_tests svi svi_shaders)
 gtest_discover_tests(svi_render_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS render ENVIRONMENT "SVI_VALIDATION=1")
+
+# Streaming tests (issue 4): the ledger, host cache, reader cache, ray-guided
+# streaming on the device. Budget tests (label budget) run `svi render` as a
+# child under small budgets and assert its ledger peak and measured peak RSS.
+file(GLOB STREAMING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/streaming/test_*.cpp)
+add_executable(svi_streaming_tests ${STREAMING_TEST_SOURCES} render/gpu_fixture.cpp render/reference_renderer.cpp test_util.cpp)
+target_include_directories(svi_streaming_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/render)
+target_link_libraries(svi_streaming_tests PRIVATE svi::render svi::warnings GTest::gtest_main)
+target_compile_definitions(svi_streaming_tests PRIVATE
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>" SVI_SPIRV_DIR="${SVI_SPIRV_DIR}")
+add_dependencies(svi_streaming_tests svi svi_shaders)
+gtest_discover_tests(svi_streaming_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS streaming ENVIRONMENT "SVI_VALIDATION=1")
+
+file(GLOB BUDGET_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/streaming/budget_*.cpp)
+add_executable(svi_budget_tests ${BUDGET_TEST_SOURCES} test_util.cpp)
+target_include_directories(svi_budget_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(svi_budget_tests PRIVATE svi::render svi::warnings GTest::gtest_main)
+target_compile_definitions(svi_budget_tests PRIVATE
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
+add_dependencies(svi_budget_tests svi)
+gtest_discover_tests(svi_budget_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS budget)
+
+# Opt-in (label heavy): the issue's must-show at full size; see the file.
+file(GLOB HEAVY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/streaming/heavy_*.cpp)
+add_executable(svi_heavy_tests ${HEAVY_TEST_SOURCES} test_util.cpp)
+target_include_directories(svi_heavy_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(svi_heavy_tests PRIVATE svi::sparse svi::warnings GTest::gtest_main)
+target_compile_definitions(svi_heavy_tests PRIVATE
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
+add_dependencies(svi_heavy_tests svi)
+gtest_discover_tests(svi_heavy_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS heavy TIMEOUT 3600)

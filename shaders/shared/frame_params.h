@@ -12,6 +12,10 @@
 //   3  buffer   Light[]
 //   4  buffer   vec4[]      output: premultiplied linear RGB, alpha = 1 - T; row 0 top
 //   5  buffer   uint[]      samples taken per pixel
+//   6  buffer   uint[]      requests: one uint per level-0 brick, x fastest; a ray
+//                           sets it to 1 where it entered a visible brick (the host
+//                           stamps the slot used and loads the target level where
+//                           the entry's refine bit says it is not there yet)
 //   8..8+kMaxAtlasBindings-1  buffer uint[]  atlas parts (slots of (B+2)^3 voxels)
 #ifndef SVI_SHADERS_SHARED_FRAME_PARAMS_H
 #define SVI_SHADERS_SHARED_FRAME_PARAMS_H
@@ -35,11 +39,14 @@ SVI_CONST(uint, kMaxLevels, 16u);
 SVI_CONST(uint, kWorkgroupSize, 8u);
 
 // Page-table entry: bits 0..23 slot + 1 (0: not resident), 24..28 level of the
-// brick in that slot, bit 31 visible (the transfer function gives some opacity
-// to a value the brick or its apron holds). Not visible: the ray skips it.
+// brick in that slot, bit 30 refine (the slot holds a coarser level than the
+// one selected for this brick: an ancestor standing in until the brick
+// arrives), bit 31 visible (the transfer function gives some opacity to a
+// value the brick or its apron holds). Not visible: the ray skips it.
 SVI_CONST(uint, kPageSlotMask, 0x00FFFFFFu);
 SVI_CONST(uint, kPageLevelShift, 24u);
 SVI_CONST(uint, kPageLevelMask, 0x1Fu);
+SVI_CONST(uint, kPageRefineBit, 0x40000000u);
 SVI_CONST(uint, kPageVisibleBit, 0x80000000u);
 
 // Atlas voxel formats (atlasLayout.w).

@@ -108,11 +108,13 @@ TEST(BrickAssembler, ApronsComeFromNeighboursAndClampAtTheBorder) {
     auto store = sparse::Store::open(dir.file("p.vdb"));
     auto dense = test::loadDense(*store);
     auto enc = chooseEncoding(store->info());
-    BrickAssembler as(*store, enc, 64);
+    MemoryBudget budget;
+    HostCache cache(*store, budget, 64 * store->info().brickBytes());
+    BrickAssembler as(cache, enc);
     const int B = 16, E = 18;
     std::vector<uint32_t> words(computeLayout(B, enc.format, 1, {}).slotStrideWords);
     for (sparse::BrickKey k : {sparse::BrickKey{0, 0, 0, 0}, sparse::BrickKey{0, 1, 1, 1}, sparse::BrickKey{0, 2, 1, 2}}) {
-        as.assemble(k, words);
+        ASSERT_TRUE(as.assemble(k, words));
         int bad = 0;
         for (int z = 0; z < E; ++z)
             for (int y = 0; y < E; ++y)

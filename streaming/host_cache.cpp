@@ -1,0 +1,294 @@
+#include "streaming/host_cache.h"
+
+#include <algorithm>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+#include "sparse/errors.h"
+#include "streaming/brick_pool.h"
+
+namespace svi::streaming {
+
+namespace {
+template <class T>
+void fillAs(double v, std::span<std::byte> out) {
+    const T t = T(v);
+    for (size_t i = 0; i + sizeof(T) <= out.size(); i += sizeof(T)) std::memcpy(out.data() + i, &t, sizeof(T));
+}
+}  // namespace
+
+void fillBackground(const sparse::StoreInfo& info, std::span<std::byte> out) {
+    using sparse::ValueType;
+    const double v = info.background;
+    switch (info.type) {
+    case ValueType::U8: fillAs<uint8_t>(v, out); break;
+    case ValueType::I8: fillAs<int8_t>(v, out); break;
+    case ValueType::U16: fillAs<uint16_t>(v, out); break;
+    case ValueType::I16: fillAs<int16_t>(v, out); break;
+    case ValueType::U32: fillAs<uint32_t>(v, out); break;
+    case ValueType::I32: fillAs<int32_t>(v, out); break;
+    case ValueType::F32: fillAs<float>(v, out); break;
+    case ValueType::F64: fillAs<double>(v, out); break;
+    }
+}
+
+HostCache::Pin& HostCache::Pin::operator=(Pin&& o) noexcept {
+    if (this != &o) {
+        reset();
+        cache_ = o.cache_;
+        slot_ = o.slot_;
+        data_ = o.data_;
+        o.cache_ = nullptr;
+        o.slot_ = -1;
+        o.data_ = {};
+    }
+    return *this;
+}
+
+void HostCache::Pin::reset() {
+    if (cache_ && slot_ >= 0) cache_->unpin(slot_);
+    cache_ = nullptr;
+    slot_ = -1;
+    data_ = {};
+}
+
+HostCache::HostCache(const sparse::Store& store, MemoryBudget& budget, uint64_t bytes, unsigned loaderThreads)
+    : store_(store), brickBytes_(store.info().brickBytes()) {
+    // One brick more than the slots: the shared background brick.
+    const uint64_t slots = bytes / brickBytes_ > 0 ? bytes / brickBytes_ - 1 : 0;
+    if (slots < kMinSlots)
+        throw BudgetError("host brick cache: " + sparse::formatBytes(bytes) + " holds " + std::to_string(slots) +
+                          " bricks of " + sparse::formatBytes(brickBytes_) + ", at least " +
+                          std::to_string(kMinSlots) + " are needed");
+    const uint64_t total = (slots + 1) * brickBytes_;
+    auto r = budget.reserve(total, "host brick cache");
+    if (!r)
+        throw BudgetError("host brick cache: " + sparse::formatBytes(total) + " do not fit the memory budget (" +
+                          sparse::formatBytes(budget.available()) + " of " + sparse::formatBytes(budget.limit()) +
+                          " left)");
+    reservation_ = std::move(*r);
+    // Not value-initialised: pages become resident as slots fill, never
+    // beyond the reservation.
+    storage_.reset(new std::byte[size_t(slots) * brickBytes_]);
+    background_.resize(brickBytes_);
+    fillBackground(store.info(), background_);
+    slots_.resize(size_t(slots));
+    for (uint32_t s = uint32_t(slots); s-- > 0;) free_.push_back(s);
+    stats_.capacity = uint32_t(slots);
+    for (unsigned i = 0; i < loaderThreads; ++i) loaders_.emplace_back([this] { loaderLoop(); });
+}
+
+HostCache::~HostCache() {
+    {
+        std::lock_guard lock(mutex_);
+        stop_ = true;
+        queue_.clear();
+        queued_.clear();
+    }
+    changed_.notify_all();
+    for (auto& t : loaders_) t.join();
+}
+
+int32_t HostCache::claimLocked(const sparse::BrickKey& key) {
+    uint32_t s;
+    if (!free_.empty()) {
+        s = free_.back();
+        free_.pop_back();
+    } else {
+        auto it = std::find_if(lru_.rbegin(), lru_.rend(), [&](uint32_t c) {
+            return slots_[c].pins == 0 && slots_[c].state == State::Ready;
+        });
+        if (it == lru_.rend()) return -1;
+        s = *it;
+        bySlotKey_.erase(brickKeyHash(slots_[s].key));
+        lru_.erase(slots_[s].lru);
+        stats_.evictions++;
+    }
+    Slot& slot = slots_[s];
+    slot.key = key;
+    slot.state = State::Loading;
+    slot.pins = 0;
+    lru_.push_front(s);
+    slot.lru = lru_.begin();
+    bySlotKey_[brickKeyHash(key)] = s;
+    return int32_t(s);
+}
+
+bool HostCache::load(uint32_t s, const sparse::BrickKey& key) {
+    std::string error;
+    try {
+        store_.read(key, std::span<std::byte>(slotData(s), brickBytes_));
+    } catch (const CorruptBrick& e) {
+        error = e.what();
+    }
+    std::lock_guard lock(mutex_);
+    Slot& slot = slots_[s];
+    if (error.empty()) {
+        slot.state = State::Ready;
+        stats_.loads++;
+        stats_.bytesLoaded += brickBytes_;
+    } else {
+        bySlotKey_.erase(brickKeyHash(key));
+        lru_.erase(slot.lru);
+        slot.state = State::Empty;
+        slot.pins = 0;
+        free_.push_back(s);
+        if (corrupt_.insert(brickKeyHash(key)).second) {
+            reports_.push_back(error);
+            stats_.corrupt++;
+        }
+    }
+    changed_.notify_all();
+    return error.empty();
+}
+
+HostCache::Pin HostCache::get(const sparse::BrickKey& key) {
+    Pin pin;
+    if (!store_.stats(key)) {
+        pin.data_ = background_;  // immutable after construction
+        return pin;
+    }
+    const uint64_t h = brickKeyHash(key);
+    std::unique_lock lock(mutex_);
+    for (;;) {
+        if (corrupt_.count(h)) return pin;
+        auto it = bySlotKey_.find(h);
+        if (it != bySlotKey_.end()) {
+            Slot& slot = slots_[it->second];
+            if (slot.state == State::Ready) {
+                slot.pins++;
+                lru_.splice(lru_.begin(), lru_, slot.lru);
+                stats_.hits++;
+                pin.cache_ = this;
+                pin.slot_ = int32_t(it->second);
+                pin.data_ = std::span<const std::byte>(slotData(it->second), brickBytes_);
+                return pin;
+            }
+            changed_.wait(lock);  // a loader is reading it
+            continue;
+        }
+        int32_t s = claimLocked(key);
+        if (s < 0) {
+            changed_.wait(lock);  // every slot pinned or loading: wait for one
+            continue;
+        }
+        stats_.misses++;
+        slots_[size_t(s)].pins = 1;  // pinned while loading, so no one evicts it
+        lock.unlock();
+        bool ok = load(uint32_t(s), key);
+        lock.lock();
+        if (!ok) return pin;
+        pin.cache_ = this;
+        pin.slot_ = s;
+        pin.data_ = std::span<const std::byte>(slotData(uint32_t(s)), brickBytes_);
+        return pin;
+    }
+}
+
+void HostCache::unpin(int32_t s) {
+    std::lock_guard lock(mutex_);
+    Slot& slot = slots_[size_t(s)];
+    if (slot.pins == 0) throw std::logic_error("HostCache: unpinning an unpinned slot");
+    slot.pins--;
+    changed_.notify_all();
+}
+
+void HostCache::prefetch(const sparse::BrickKey& key) {
+    if (!store_.stats(key)) return;
+    const uint64_t h = brickKeyHash(key);
+    {
+        std::lock_guard lock(mutex_);
+        if (stop_ || loaders_.empty() || corrupt_.count(h) || bySlotKey_.count(h) || !queued_.insert(h).second) return;
+        queue_.push_back(key);
+    }
+    changed_.notify_all();
+}
+
+void HostCache::loaderLoop() {
+    std::unique_lock lock(mutex_);
+    for (;;) {
+        changed_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+        if (stop_) return;
+        sparse::BrickKey key = queue_.front();
+        queue_.pop_front();
+        queued_.erase(brickKeyHash(key));
+        if (bySlotKey_.count(brickKeyHash(key)) || corrupt_.count(brickKeyHash(key))) continue;
+        int32_t s = claimLocked(key);
+        if (s < 0) continue;  // all slots in use: a prefetch is only a hint
+        stats_.misses++;
+        ++busy_;
+        lock.unlock();
+        load(uint32_t(s), key);
+        lock.lock();
+        --busy_;
+        changed_.notify_all();
+    }
+}
+
+void HostCache::drain() {
+    std::unique_lock lock(mutex_);
+    changed_.wait(lock, [&] { return stop_ || (queue_.empty() && busy_ == 0); });
+}
+
+bool HostCache::cached(const sparse::BrickKey& key) const {
+    std::lock_guard lock(mutex_);
+    auto it = bySlotKey_.find(brickKeyHash(key));
+    return it != bySlotKey_.end() && slots_[it->second].state == State::Ready;
+}
+
+bool HostCache::isCorrupt(const sparse::BrickKey& key) const {
+    std::lock_guard lock(mutex_);
+    return corrupt_.count(brickKeyHash(key)) != 0;
+}
+
+HostCacheStats HostCache::stats() const {
+    std::lock_guard lock(mutex_);
+    HostCacheStats s = stats_;
+    s.used = uint32_t(bySlotKey_.size());
+    return s;
+}
+
+std::vector<std::string> HostCache::corruptReports() const {
+    std::lock_guard lock(mutex_);
+    return reports_;
+}
+
+void HostCache::checkInvariants() const {
+    std::lock_guard lock(mutex_);
+    auto fail = [](const std::string& w) { throw std::logic_error("HostCache invariant: " + w); };
+    if (bySlotKey_.size() + free_.size() != slots_.size())
+        fail("cached (" + std::to_string(bySlotKey_.size()) + ") + free (" + std::to_string(free_.size()) +
+             ") != slots (" + std::to_string(slots_.size()) + ")");
+    if (lru_.size() != bySlotKey_.size()) fail("LRU list and key map differ in size");
+    for (const auto& [h, s] : bySlotKey_) {
+        if (s >= slots_.size() || slots_[s].state == State::Empty) fail("key maps to empty slot " + std::to_string(s));
+        if (brickKeyHash(slots_[s].key) != h) fail("slot " + std::to_string(s) + " holds another brick");
+    }
+    std::vector<bool> seen(slots_.size(), false);
+    for (uint32_t s : free_) {
+        if (s >= slots_.size() || seen[s] || slots_[s].state != State::Empty)
+            fail("free list holds slot " + std::to_string(s) + " twice or in use");
+        seen[s] = true;
+    }
+}
+
+std::string HostCache::dumpJson() const {
+    std::lock_guard lock(mutex_);
+    std::ostringstream o;
+    o << "{\"brickBytes\":" << brickBytes_ << ",\"capacity\":" << slots_.size() << ",\"cached\":" << bySlotKey_.size()
+      << ",\"hits\":" << stats_.hits << ",\"misses\":" << stats_.misses << ",\"evictions\":" << stats_.evictions
+      << ",\"corrupt\":" << stats_.corrupt << ",\"lru\":[";
+    bool first = true;
+    for (uint32_t s : lru_) {
+        const Slot& sl = slots_[s];
+        o << (first ? "" : ",") << "{\"slot\":" << s << ",\"level\":" << sl.key.level << ",\"brick\":[" << sl.key.x
+          << "," << sl.key.y << "," << sl.key.z << "],\"pins\":" << sl.pins
+          << ",\"state\":\"" << (sl.state == State::Ready ? "ready" : "loading") << "\"}";
+        first = false;
+    }
+    o << "]}";
+    return o.str();
+}
+
+}  // namespace svi::streaming

@@ -1,0 +1,165 @@
+// Memory-budget regression tests (label budget): `svi render --memory` as a
+// child process on generated stores larger than the budget, from outside and
+// from inside the volume. Each asserts the ledger's peak (from --stats) and
+// the child's measured peak resident set (getrusage of that child): above
+// the fixed overhead of the same command on a tiny store (Vulkan, lavapipe
+// and its JIT, the binary), the resident set grows by no more than the budget.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "render/image_io.h"
+#include "sparse/scenes.h"
+#include "sparse/store.h"
+#include "test_util.h"
+
+namespace svi::test {
+namespace {
+
+/// Resident memory no ledger sees beyond the fixed overhead: allocator slack,
+/// the CLI's own strings and JSON, OpenVDB's metadata of the open file. A
+/// leak of a cache's worth (a few MiB per chunk or brick batch) exceeds it.
+constexpr uint64_t kUnaccountedSlack = 16ull << 20;
+
+class Budget : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        dir_ = new ScratchDir();
+        // 320^3 u8: 32 MiB at level 0 (37 MiB with the pyramid), 555 stored
+        // bricks; the atlas alone would need 31.7 MiB for the visible ones.
+        generate("phantom", 320, "big.vdb");
+        generate("phantom", 16, "tiny.vdb");
+        // The fixed overhead, measured like every render below.
+        auto r = runSvi({"render", dir_->file("tiny.vdb"), "-o", dir_->file("tiny.png"), "--size", "96x96",
+                         "--technique", "phong", "--memory", "8M"});
+        ASSERT_EQ(r.exitCode, 0) << r.output;
+        overhead_ = r.peakRssBytes;
+        std::printf("[ figures ] fixed overhead (tiny store, 96x96 phong): peak RSS %.1f MiB\n", overhead_ / 1048576.0);
+    }
+    static void TearDownTestSuite() { delete dir_; }
+    /// Generated once per build (each ctest process runs one test): kept in
+    /// the working folder and remade when older than the svi binary. The
+    /// writer renames a finished file into place, so parallel tests that
+    /// both generate it race harmlessly.
+    static void generate(const std::string& scene, int size, const std::string& name) {
+        namespace fs = std::filesystem;
+        const fs::path p = fs::current_path() / ("budget-fixture-" + name);
+        std::error_code ec;
+        if (!fs::exists(p) || fs::last_write_time(p, ec) < fs::last_write_time(SVI_BINARY, ec)) {
+            auto r = runSvi({"generate", scene, p.string(), "--size", std::to_string(size)});
+            ASSERT_EQ(r.exitCode, 0) << r.output;
+        }
+        fs::copy_file(p, dir_->file(name), fs::copy_options::overwrite_existing);
+    }
+
+    /// Renders big.vdb under `budget` MiB with extra arguments; returns the stats.
+    nlohmann::json render(uint64_t budgetMiB, const std::vector<std::string>& extra, uint64_t* rss = nullptr) {
+        std::vector<std::string> args = {"render", dir_->file("big.vdb"), "-o", dir_->file("o.png"), "--size", "96x96",
+                                         "--tf", "ct-soft", "--memory", std::to_string(budgetMiB) + "M", "--stats",
+                                         dir_->file("s.json")};
+        args.insert(args.end(), extra.begin(), extra.end());
+        auto r = runSvi(args);
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        if (r.exitCode != 0) return {};
+        auto j = nlohmann::json::parse(readFile(dir_->file("s.json")));
+        const uint64_t peak = j["memory"]["peak_accounted_bytes"];
+        std::printf("[ figures ] --memory %lluM %s: ledger peak %.1f MiB, peak RSS %.1f MiB (overhead %.1f), level %d, "
+                    "%d frames, converged %d\n",
+                    (unsigned long long)budgetMiB, extra.empty() ? "" : extra[1].c_str(), peak / 1048576.0,
+                    r.peakRssBytes / 1048576.0, overhead_ / 1048576.0, int(j["level"]), int(j["frames"]),
+                    int(bool(j["converged"])));
+        EXPECT_LE(peak, budgetMiB << 20) << "the ledger never exceeds --memory";
+        EXPECT_GT(peak, 0u);
+        EXPECT_LE(r.peakRssBytes, overhead_ + (budgetMiB << 20) + kUnaccountedSlack)
+            << "resident memory above the fixed overhead stays within the budget";
+        EXPECT_TRUE(bool(j["converged"])) << r.output;
+        if (rss) *rss = r.peakRssBytes;
+        return j;
+    }
+
+    static ScratchDir* dir_;
+    static uint64_t overhead_;
+};
+ScratchDir* Budget::dir_ = nullptr;
+uint64_t Budget::overhead_ = 0;
+
+// 320^3 is centred at (159.5, 159.5, 159.5) with unit spacing.
+TEST_F(Budget, OutsideAt32And64MiB) {
+    auto a = render(32, {"--eye", "700,500,900"});
+    auto b = render(64, {"--eye", "700,500,900"});
+    if (a.is_null() || b.is_null()) return;
+    const auto& qa = a["quality"];
+    const auto& qb = b["quality"];
+    EXPECT_TRUE(bool(qb["full_quality"])) << "64 MiB holds the level-0 bricks: " << qb.dump();
+    EXPECT_FALSE(bool(qa["full_quality"])) << "32 MiB does not, and says so: " << qa.dump();
+    EXPECT_TRUE(bool(qa["limited_by_budget"]));
+    const double fa = qa["fraction_of_visible_regions_per_level"].value("0", 0.0);
+    EXPECT_GT(fa, 0.3) << "but renders much of it at level 0";
+    EXPECT_LT(fa, 1.0);
+}
+
+TEST_F(Budget, InsideTheVolume) {
+    for (const char* eye : {"159,159,159", "60,200,100"}) {
+        auto j = render(32, {"--eye", eye, "--target", "300,150,250", "--fov", "70"});
+        if (j.is_null()) return;
+        EXPECT_GT(uint64_t(j["bricks_loaded"]), 0u) << eye;
+    }
+}
+
+// --max-loads spreads the loading over frames; every frame is complete and
+// the last one is converged.
+TEST_F(Budget, LoadsSpreadOverFramesStillConverge) {
+    auto j = render(32, {"--eye", "700,500,900", "--max-loads", "100"});
+    if (j.is_null()) return;
+    EXPECT_GE(int(j["frames"]), 5) << "about 500 bricks at 100 a frame";
+    EXPECT_LE(double(j["first_frame_seconds"]), double(j["total_seconds"]));
+}
+
+TEST_F(Budget, SmallAtlasEvictsAndStaysWithinBoth) {
+    // The atlas capped below the working set of level 1: bricks are replaced.
+    auto j = render(48, {"--device-memory", "3M", "--eye", "159,159,159", "--target", "300,150,250", "--fov", "90",
+                         "--dump-cache", dir_->file("cache.json")});
+    if (j.is_null()) return;
+    EXPECT_LE(uint64_t(j["memory"]["peak_accounted_by_owner"]["device atlas"]), 3ull << 20);
+    // --dump-cache: pool slots, host cache LRU, reader cache and ledger.
+    auto d = nlohmann::json::parse(readFile(dir_->file("cache.json")));
+    EXPECT_LE(uint64_t(d["pool"]["resident"]), uint64_t(d["pool"]["capacity"]));
+    EXPECT_EQ(d["pool"]["slots"].size(), size_t(d["pool"]["resident"]));
+    EXPECT_LE(uint64_t(d["readerCache"]["bytes"]), uint64_t(d["readerCache"]["limitBytes"]));
+    EXPECT_LE(uint64_t(d["ledger"]["peak"]), 48ull << 20);
+}
+
+// Must show 2 through the command: a budget holding the working set gives
+// the image of the fully resident pool (no --memory), bit for bit.
+TEST_F(Budget, StreamedEqualsResidentWhenTheBudgetHoldsIt) {
+    std::vector<std::string> common = {"--size", "64x64", "--tf", "ct-soft", "--technique", "ea", "--eye", "700,500,900"};
+    auto run = [&](const std::string& out, std::vector<std::string> extra) {
+        std::vector<std::string> args = {"render", dir_->file("big.vdb"), "-o", dir_->file(out)};
+        args.insert(args.end(), common.begin(), common.end());
+        args.insert(args.end(), extra.begin(), extra.end());
+        auto r = runSvi(args);
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        return r;
+    };
+    run("resident.exr", {});
+    auto s = run("streamed.exr", {"--memory", "96M"});
+    EXPECT_NE(s.output.find("converged"), std::string::npos) << s.output;
+    // Same pixels: compare the decoded images (headers differ in timings).
+    uint32_t w1 = 0, h1 = 0, w2 = 0, h2 = 0;
+    auto a = render::readExr(dir_->file("resident.exr"), w1, h1);
+    auto b = render::readExr(dir_->file("streamed.exr"), w2, h2);
+    ASSERT_EQ(w1, w2);
+    ASSERT_EQ(h1, h2);
+    EXPECT_EQ(a, b) << "streamed and resident images differ";
+}
+
+TEST_F(Budget, TooSmallForTheFrameIsBadInputNamingMemory) {
+    auto r = runSvi({"render", dir_->file("big.vdb"), "-o", dir_->file("o.png"), "--size", "2048x2048",
+                     "--memory", "4M"});
+    EXPECT_EQ(r.exitCode, 2) << r.output;
+    EXPECT_NE(r.output.find("--memory"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace svi::test

@@ -1,0 +1,281 @@
+// Streaming layer (issue 4): the ledger, the host brick cache, the store
+// reader's bounded chunk cache (released memory measured in the resident
+// set), and on the device: ray-guided loading that refines to the image of
+// the fully resident pool, replacement under a small atlas, corrupt bricks.
+#include <gtest/gtest.h>
+#include <malloc.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <thread>
+
+#include "gpu_fixture.h"
+#include "reference_renderer.h"
+#include "render/renderer.h"
+#include "shaders/shared/frame_params.h"
+#include "sparse/errors.h"
+#include "streaming/host_cache.h"
+#include "streaming/memory_budget.h"
+
+namespace svi::test {
+namespace {
+
+using streaming::HostCache;
+using streaming::MemoryBudget;
+
+/// Resident set of this process now (/proc/self/statm: anonymous and file pages).
+uint64_t residentBytes() {
+    std::ifstream f("/proc/self/statm");
+    uint64_t size = 0, resident = 0;
+    f >> size >> resident;
+    return resident * uint64_t(::sysconf(_SC_PAGESIZE));
+}
+
+std::unique_ptr<sparse::Store> writeScene(const ScratchDir& dir, const std::string& scene, uint64_t size,
+                                          uint32_t brick = 32, const std::string& name = "s.vdb") {
+    auto src = sparse::makeScene(scene, size);
+    sparse::WriteOptions wo;
+    wo.brickSize = brick;
+    sparse::writeStore(*src, dir.file(name), wo);
+    return sparse::Store::open(dir.file(name));
+}
+
+TEST(MemoryBudget, ReservationsReleaseOnDestructionAndTrackOwnerPeaks) {
+    MemoryBudget b(100);
+    {
+        auto r = b.reserve(60, "atlas");
+        ASSERT_TRUE(r);
+        EXPECT_FALSE(b.reserve(41, "cache")) << "60 + 41 exceeds 100";
+        auto moved = std::move(*r);
+        EXPECT_EQ(b.used(), 60u);
+    }
+    EXPECT_EQ(b.used(), 0u);
+    EXPECT_EQ(b.peak(), 60u);
+    EXPECT_EQ(b.peakByOwner().at("atlas"), 60u);
+}
+
+TEST(HostCache, EvictsLeastRecentlyUsedAndKeepsPinned) {
+    ScratchDir dir;
+    auto store = writeScene(dir, "phantom", 64, 16);
+    const uint64_t bb = store->info().brickBytes();
+    MemoryBudget ledger(64 * bb);
+    EXPECT_THROW(HostCache(*store, ledger, 10 * bb), streaming::BudgetError) << "fewer than kMinSlots";
+    HostCache cache(*store, ledger, (HostCache::kMinSlots + 1) * bb, 1);
+    EXPECT_EQ(ledger.byOwner().at("host brick cache"), (HostCache::kMinSlots + 1) * bb);
+    auto keys = store->storedBricks(0);
+    ASSERT_GT(keys.size(), HostCache::kMinSlots + 4);
+    std::vector<std::byte> direct(bb);
+    auto pinned = cache.get(keys[0]);
+    ASSERT_TRUE(pinned.ok());
+    for (size_t i = 1; i < keys.size(); ++i) {
+        auto p = cache.get(keys[i]);
+        ASSERT_TRUE(p.ok());
+        store->read(keys[i], direct);
+        ASSERT_TRUE(std::equal(direct.begin(), direct.end(), p.data().begin())) << "brick " << i;
+        cache.checkInvariants();
+    }
+    EXPECT_TRUE(cache.cached(keys[0])) << "a pinned brick is never evicted";
+    EXPECT_FALSE(cache.cached(keys[1])) << "the least recently used brick went first";
+    EXPECT_TRUE(cache.cached(keys.back()));
+    EXPECT_GE(cache.stats().evictions, keys.size() - HostCache::kMinSlots);
+    // Asynchronous loaders: prefetched bricks arrive without a get().
+    pinned.reset();
+    cache.prefetch(keys[1]);
+    cache.prefetch(keys[2]);
+    cache.drain();
+    EXPECT_TRUE(cache.cached(keys[1]) && cache.cached(keys[2]));
+    cache.checkInvariants();
+    EXPECT_NE(cache.dumpJson().find("\"lru\""), std::string::npos);
+}
+
+TEST(HostCache, CorruptBrickIsReportedOnceAndMissing) {
+    ScratchDir dir;
+    writeScene(dir, "cloud", 64, 16, "good.vdb");
+    std::string bytes = readFile(dir.file("good.vdb"));
+    for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) bytes[i] = char(bytes[i] ^ 0x5a);
+    writeFile(dir.file("bad.vdb"), bytes);
+    auto store = sparse::Store::open(dir.file("bad.vdb"));
+    MemoryBudget ledger;
+    HostCache cache(*store, ledger, 64 * store->info().brickBytes(), 2);
+    int bad = 0, good = 0;
+    for (uint32_t l = 0; l < store->info().levels.size(); ++l)
+        for (const auto& k : store->storedBricks(l)) {
+            auto p = cache.get(k);
+            (p.ok() ? good : bad)++;
+            auto again = cache.get(k);
+            EXPECT_EQ(again.ok(), p.ok());
+        }
+    EXPECT_GT(bad, 0);
+    EXPECT_GT(good, 0);
+    EXPECT_EQ(cache.corruptReports().size(), size_t(bad)) << "one report per corrupt brick";
+    EXPECT_NE(cache.corruptReports()[0].find("bad.vdb"), std::string::npos) << "the report names the file";
+    cache.checkInvariants();
+}
+
+// The reader's chunk cache holds at most its limit after every read, and
+// dropping chunks shrinks the resident set for real (delayed-loaded leaves
+// stay in a chunk's tree until the grid goes).
+TEST(StoreReaderCache, BoundedInBytesAndReleasesResidentMemory) {
+    ScratchDir dir;
+    // Noise-like data: every leaf is loaded and decompressed (int32 leaves:
+    // 4 bytes a voxel, 64 MiB for the 256^3 level 0).
+    auto store = writeScene(dir, "marschner-lobb", 256, 32);
+    std::vector<std::byte> brick(store->info().brickBytes());
+    auto keys = store->storedBricks(0);
+    ASSERT_GE(keys.size(), 400u);
+
+    store->setCacheLimit(1ull << 30);
+    ::malloc_trim(0);
+    const uint64_t before = residentBytes();
+    for (const auto& k : keys) store->read(k, brick);
+    const uint64_t full = residentBytes();
+    const auto unbounded = store->cacheStats();
+    EXPECT_GE(unbounded.bytes, 48ull << 20) << "the leaves of level 0 are held";
+    EXPECT_GE(full - before, 40ull << 20) << "and resident";
+
+    store->setCacheLimit(4ull << 20);
+    const uint64_t released = residentBytes();
+    EXPECT_LE(store->cacheStats().bytes, 4ull << 20);
+    std::printf("[ figures ] reader cache: %.1f MiB held, resident +%.1f MiB; after limit 4 MiB: +%.1f MiB\n",
+                unbounded.bytes / 1048576.0, (full - before) / 1048576.0,
+                (double(released) - double(before)) / 1048576.0);
+    EXPECT_LE(released, before + (12ull << 20)) << "dropping the chunks returns their memory to the system";
+
+    // Reading everything again under the 4 MiB limit: the resident set never
+    // grows by more than the limit plus one chunk's topology and slack.
+    uint64_t worst = 0;
+    for (const auto& k : keys) {
+        store->read(k, brick);
+        worst = std::max(worst, residentBytes());
+        ASSERT_LE(store->cacheStats().bytes, 4ull << 20);
+    }
+    std::printf("[ figures ] reader cache 4 MiB: worst resident +%.1f MiB over the start\n",
+                (double(worst) - double(before)) / 1048576.0);
+    EXPECT_LE(worst, before + (16ull << 20));
+    EXPECT_GT(store->cacheStats().chunksDropped, 0u);
+}
+
+class StreamingGpu : public GpuTest {
+protected:
+    render::FrameSettings settings(const sparse::Store& store, uint32_t w, uint32_t h) {
+        render::FrameSettings fs;
+        fs.technique = &illumination::eaTechnique();
+        fs.width = w;
+        fs.height = h;
+        auto g = render::geometryOf(store.info());
+        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        return fs;
+    }
+};
+
+// Must show 2: when the budget holds the working set, the streamed image
+// equals the fully resident one bit for bit (same jitter, same level, every
+// brick a ray enters at its selected level once converged).
+TEST_F(StreamingGpu, ConvergedStreamEqualsResidentImage) {
+    auto store = sceneStore("phantom", 96, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    for (const auto* tech : {&illumination::eaTechnique(), &illumination::phongTechnique()}) {
+        auto fs = settings(*store, 80, 64);
+        fs.technique = tech;
+        MemoryBudget ledger(48ull << 20);  // outlives the renderers, whose pools hold reservations in it
+        render::Renderer resident(ctx()), streamed(ctx());
+        resident.setVolume(*store, tf);
+        render::PoolOptions po;
+        po.stream = true;
+        po.memory = &ledger;
+        streamed.setVolume(*store, tf, po);
+        auto a = resident.render(fs);
+        std::vector<render::FrameResult> frames;
+        auto b = streamed.renderConverged(fs, 16, [&](const render::FrameResult& f) { frames.push_back(f); });
+        ASSERT_TRUE(b.converged) << tech->name();
+        EXPECT_GE(b.frames, 2u) << "the first frame has only the top level";
+        EXPECT_GT(frames[0].feedback.loaded, 0u);
+        EXPECT_LE(b.bricksResident, a.bricksResident) << "ray-guided: no more than the rays entered";
+        EXPECT_EQ(a.rgba, b.rgba) << tech->name() << ": streamed and resident images differ";
+        EXPECT_LE(ledger.peak(), 48ull << 20);
+        // Every frame was complete: the first (top level only) already covers
+        // the volume's silhouette.
+        size_t covered0 = 0, covered = 0;
+        for (size_t i = 0; i < b.rgba.size(); i += 4) {
+            covered0 += frames[0].rgba[i + 3] > 0;
+            covered += b.rgba[i + 3] > 0;
+        }
+        EXPECT_GE(double(covered0), 0.9 * double(covered)) << "the coarse first frame covers the image";
+        streamed.pool().checkInvariants();
+    }
+}
+
+// A small atlas and a camera flying through the volume: bricks come and go,
+// the page table stays consistent, every frame renders, nothing exceeds the
+// ledger.
+TEST_F(StreamingGpu, ReplacementKeepsPageTableConsistentInsideTheVolume) {
+    auto store = sceneStore("phantom", 128, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    MemoryBudget ledger(40ull << 20);
+    render::PoolOptions po;
+    po.stream = true;
+    po.memory = &ledger;
+    po.budgetBytes = 512ull << 10;  // 89 slots of 18^3 u8; the phantom has ~480 visible 16^3 bricks
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    auto fs = settings(*store, 64, 64);
+    fs.camera.vfovDegrees = 60;
+    auto g = render::geometryOf(store->info());
+    const glm::dvec3 c = 0.5 * (g.boxMin + g.boxMax);
+    uint64_t evictions = 0;
+    for (int i = 0; i < 4; ++i) {
+        // From outside to the centre, looking along +x, -z, ...
+        fs.camera.eye = c + glm::dvec3(0, 0, 1) * (g.boxMax.z - c.z) * (1.5 - 0.5 * i);
+        fs.camera.target = c + glm::dvec3(i % 2 ? 40 : -40, 0, -60);
+        auto f = r.renderConverged(fs, 8);
+        r.pool().checkInvariants();
+        const auto& sel = r.pool().selection();
+        std::printf("[ figures ] view %d: %u frames, converged %d, %zu bricks selected, %u resident, %llu evictions\n", i,
+                    f.frames, int(f.converged), sel.bricks.size(), r.pool().pool().resident(),
+                    (unsigned long long)r.pool().totals().evictions);
+        EXPECT_TRUE(f.converged) << "the selection fits the atlas, so every view converges";
+        evictions += r.pool().totals().evictions;
+        bool finite = std::all_of(f.rgba.begin(), f.rgba.end(), [](float v) { return std::isfinite(v); });
+        EXPECT_TRUE(finite);
+    }
+    EXPECT_LE(ledger.peak(), 40ull << 20);
+    EXPECT_LE(ledger.peakByOwner().at("device atlas"), 512ull << 10);
+    EXPECT_GT(r.pool().totals().evictions, 0u) << "the atlas is smaller than the visible bricks: some were replaced";
+    EXPECT_NE(r.pool().dumpJson().find("\"pool\""), std::string::npos);
+}
+
+// Must show 5: a corrupted store renders, the corrupt bricks are reported and
+// their regions come from the coarser level.
+TEST_F(StreamingGpu, CorruptBricksRenderFromTheCoarserLevel) {
+    auto good = sceneStore("cloud", 64, 16);
+    const std::string path = good->path();
+    std::string bytes = readFile(path);
+    for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) bytes[i] = char(bytes[i] ^ 0x5a);
+    writeFile(path + ".bad.vdb", bytes);
+    auto bad = sparse::Store::open(path + ".bad.vdb");
+    auto tf = render::TransferFunction::preset("ct-soft", good->info().valueRange);
+    auto fs = settings(*good, 64, 64);
+    for (bool stream : {false, true}) {
+        render::PoolOptions po;
+        po.stream = stream;
+        render::Renderer a(ctx()), b(ctx());
+        a.setVolume(*good, tf);
+        b.setVolume(*bad, tf, po);
+        auto ia = a.render(fs);
+        auto ib = b.renderConverged(fs, 16);
+        EXPECT_GT(b.pool().totals().corrupt, 0u) << "stream " << stream;
+        EXPECT_FALSE(b.pool().corruptReports().empty());
+        std::vector<double> ref(ia.rgba.begin(), ia.rgba.end());
+        auto e = compare(ib.rgba, ref);
+        std::printf("[ figures ] corrupt store (stream %d): relative RMSE %.3g against the intact one\n", int(stream),
+                    e.relativeRmse);
+        EXPECT_TRUE(e.finite);
+        EXPECT_LT(e.relativeRmse, 0.5) << "the coarser level stands in, the image is not blank";
+        b.pool().checkInvariants();
+    }
+}
+
+}  // namespace
+}  // namespace svi::test
