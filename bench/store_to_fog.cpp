@@ -27,25 +27,6 @@
 
 namespace {
 
-double decode(const std::byte* p, svi::sparse::ValueType t) {
-    using svi::sparse::ValueType;
-    auto get = [p]<class T>(T) {
-        T v;
-        std::memcpy(&v, p, sizeof(T));
-        return double(v);
-    };
-    switch (t) {
-    case ValueType::U8: return get(uint8_t{});
-    case ValueType::I8: return get(int8_t{});
-    case ValueType::U16: return get(uint16_t{});
-    case ValueType::I16: return get(int16_t{});
-    case ValueType::U32: return get(uint32_t{});
-    case ValueType::I32: return get(int32_t{});
-    case ValueType::F32: return get(float{});
-    case ValueType::F64: return get(double{});
-    }
-    return 0;
-}
 
 }  // namespace
 
@@ -96,7 +77,6 @@ int main(int argc, char** argv) {
         // uniform spacing, the smallest axis otherwise.
         const double indexLength = deltaRef * scale;
         const uint32_t B = info.brickSize;
-        const size_t vb = svi::sparse::bytesOf(info.type);
         std::vector<std::byte> brick(info.brickBytes());
         uint64_t active = 0;
         for (const auto& k : store->storedBricks(level)) {
@@ -106,7 +86,7 @@ int main(int argc, char** argv) {
                     for (uint32_t x = 0; x < B; ++x) {
                         const uint64_t gx = uint64_t(k.x) * B + x, gy = uint64_t(k.y) * B + y, gz = uint64_t(k.z) * B + z;
                         if (gx >= dims[0] || gy >= dims[1] || gz >= dims[2]) continue;
-                        const double f = decode(&brick[vb * (x + size_t(B) * (y + size_t(B) * z))], info.type);
+                        const double f = svi::sparse::valueAt(info.type, brick.data(), x + size_t(B) * (y + size_t(B) * z));
                         const double alpha = std::min(tf.evaluate(f).a, 1.0 - 1e-6);
                         if (!(alpha > 0)) continue;
                         const double density = -std::log1p(-alpha) * indexLength / deltaRef;

@@ -34,6 +34,10 @@ using Vec3d = std::array<double, 3>;
 
 inline uint64_t voxelCount(const Dims& d) { return d[0] * d[1] * d[2]; }
 
+/// Voxel `index` of a buffer of native-type voxels, as a double (exact for
+/// every type but the largest 64-bit magnitudes, which no type here has).
+double valueAt(ValueType type, const std::byte* voxels, size_t index);
+
 /// What an importer knows about its source before reading any voxel.
 struct VolumeInfo {
     Dims dims{0, 0, 0};              // voxels along x, y, z

@@ -119,27 +119,7 @@ bool BrickAssembler::assemble(const sparse::BrickKey& key, std::span<uint32_t> o
     return true;
 }
 
-namespace {
-double valueAt(sparse::ValueType type, const std::byte* p, size_t i) {
-    using sparse::ValueType;
-    auto get = [&](auto tag) {
-        decltype(tag) v;
-        std::memcpy(&v, p + i * sizeof(v), sizeof(v));
-        return double(v);
-    };
-    switch (type) {
-    case ValueType::U8: return get(uint8_t{});
-    case ValueType::I8: return get(int8_t{});
-    case ValueType::U16: return get(uint16_t{});
-    case ValueType::I16: return get(int16_t{});
-    case ValueType::U32: return get(uint32_t{});
-    case ValueType::I32: return get(int32_t{});
-    case ValueType::F32: return get(float{});
-    case ValueType::F64: return get(double{});
-    }
-    return 0;
-}
-}  // namespace
+using sparse::valueAt;
 
 void BrickAssembler::coarseAprons(const sparse::BrickKey& key, const std::vector<uint8_t>& targets,
                                   std::span<uint32_t> out) {
