@@ -16,7 +16,7 @@
 # (density = the transfer function's extinction per voxel, so absorb +
 # scatter = 1 gives the same optical depth), with svi's default camera (eye,
 # target, up, 30 degree field of view). vdb_render's time is its own
-# "rendering" figure from -v, file reading excluded, the best of REPEAT runs.
+# ray-tracing time from -v, file reading excluded, the best of REPEAT runs.
 # The ratio is vdb_render time / svi frame time (> 1: svi is faster).
 #
 # vdb_render is not the same algorithm: it is a CPU ray marcher with one
@@ -69,7 +69,8 @@ for s in "${scenes[@]}"; do
           vdb_render "$work/$name-fog.vdb" "$work/vdb.ppm" -res "${n}x$n" -cpus 2 -step 0.5 \
             -translate "$(camfield "$cam" eye)" -lookat "$(camfield "$cam" target)" -up "$(camfield "$cam" up)" \
             -fov "$(camfield "$cam" fov)" -absorb 0.1,0.1,0.1 -scatter 0.9,0.9,0.9 -v >"$work/vdb.log" 2>&1
-          v=$(sed -n 's/.*[Rr]endering.*: *\([0-9.]*\) *sec.*/\1/p' "$work/vdb.log" | tail -1)
+          # -v prints "ray-tracing density..." then "...completed in T sec".
+          v=$(awk '/ray-tracing/ { f = 1; next } f && /completed in/ { for (i = 1; i <= NF; i++) if ($i == "in") print $(i + 1); exit }' "$work/vdb.log")
           [ -n "$v" ] || { cat "$work/vdb.log" >&2; echo "render-bench.sh: no timing in vdb_render -v output" >&2; exit 1; }
           vdb_best=$(awk -v a="$v" -v b="$vdb_best" 'BEGIN { print (b == "" || a < b) ? a : b }')
         done
