@@ -160,7 +160,6 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
 
     pool_ = std::make_unique<streaming::BrickPool>(layout, pageDims);
     lastUsed_.assign(layout.capacity, 0);
-    apronSig_.assign(layout.capacity, 0);
     if (options.stream) {
         // Until the first view: every brick equally important.
         streaming::LodRequest rq;
@@ -265,10 +264,9 @@ FrameFeedback DevicePool::load(std::vector<sparse::BrickKey> keys) {
 }
 
 bool DevicePool::assembleInto(uint32_t slot, const sparse::BrickKey& key) {
-    if (!assembler_->assemble(key, staging_, &pool_->targets())) return false;
+    if (!assembler_->assemble(key, staging_)) return false;
     const auto addr = pool_->address(slot);
     parts_[addr.part].upload(std::as_bytes(std::span(staging_)), addr.wordOffset * 4);
-    apronSig_[slot] = streaming::BrickAssembler::apronSignature(store_.info(), key, pool_->targets());
     return true;
 }
 
@@ -298,14 +296,6 @@ void DevicePool::select(const streaming::LodView& view) {
     pool_->setTargets(selection_.targets);
     // level(): the finest level the selection renders from.
     for (level_ = 0; level_ + 1 < selection_.regionsPerLevel.size() && !selection_.regionsPerLevel[level_];) ++level_;
-    // Resident selected bricks whose neighbours changed level: their aprons
-    // must follow (the seam rule of BrickAssembler::assemble).
-    for (uint32_t s = 0; s < lastUsed_.size(); ++s) {
-        auto k = pool_->keyOfSlot(s);
-        if (!k || !isSelected(*k)) continue;
-        if (streaming::BrickAssembler::apronSignature(store_.info(), *k, pool_->targets()) != apronSig_[s])
-            assembleInto(s, *k);
-    }
     pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
 #ifndef NDEBUG
     checkInvariants();

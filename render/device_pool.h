@@ -97,8 +97,7 @@ public:
 
     /// After a frame: reads the requests and loads what they ask for.
     FrameFeedback service();
-    /// Streaming: selects the level of every brick for this view (and
-    /// refreshes aprons whose neighbours' levels changed).
+    /// Streaming: selects the level of every brick for this view.
     void select(const streaming::LodView& view);
     /// The current selection: per level, bricks and visible level-0 regions.
     const streaming::LodSelection& selection() const { return selection_; }
@@ -136,7 +135,6 @@ private:
     uint64_t visible_ = 0;
     uint64_t frame_ = 1;
     std::vector<uint64_t> lastUsed_;  // per slot: frame a ray last touched it
-    std::vector<uint64_t> apronSig_;  // per slot: apronSignature when assembled
     streaming::LodSelection selection_;
     std::function<std::array<double, 4>(double)> tfColour_;
     std::function<double(double, double)> tfMaxOpacity_;

@@ -86,8 +86,6 @@ FrameResult Renderer::render(const FrameSettings& s) {
     }
     const CameraBasis cb = basis(s.camera, s.width, s.height);
     const auto lights = effectiveLights(s);
-    const auto& enc = pool_->encoding();
-    const auto& layout = pool_->pool().layout();
 
     gpu::FrameParams fp{};
     fp.eye = v4(cb.eye);
@@ -100,18 +98,11 @@ FrameResult Renderer::render(const FrameSettings& s) {
     fp.boxMin = v4(geo.boxMin);
     fp.boxMax = v4(geo.boxMax);
     fp.background = v4(s.background, 1);
-    fp.decode = {float(enc.offset), float(enc.scale), 0, 0};
     fp.march = {float(s.stepVoxels * geo.deltaRef), float(s.terminateBelow), float(1u << pool_->level()), 0};
     fp.material = {float(s.material.ka), float(s.material.kd), float(s.material.ks), float(s.material.shininess)};
     fp.ambient = v4(s.ambient);
     fp.image = {s.width, s.height, uint32_t(tf_.points().size()), uint32_t(lights.size())};
-    fp.volumeDims = {uint32_t(info.dims[0]), uint32_t(info.dims[1]), uint32_t(info.dims[2]), info.brickSize};
-    const auto& pd = pool_->pool().pageDims();
-    fp.pageDims = {pd[0], pd[1], pd[2], 0};
-    fp.atlasLayout = {std::max(layout.slotsPerPart, 1u), layout.slotStrideWords, layout.slotEdge, uint32_t(layout.format)};
-    for (size_t l = 0; l < info.levels.size() && l < gpu::kMaxLevels; ++l)
-        fp.levelDims[l] = {uint32_t(info.levels[l].dims[0]), uint32_t(info.levels[l].dims[1]),
-                           uint32_t(info.levels[l].dims[2]), 0};
+    volumeParams(fp);
 
     std::vector<gpu::TfPoint> tfp;
     for (const auto& p : tf_.points())
@@ -140,14 +131,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     Buffer out(ctx_, pixels * 16, ssbo, MemoryUse::Readback);
     Buffer samples(ctx_, pixels * 4, ssbo, MemoryUse::Readback);
 
-    const std::string shader = s.technique->shaderName();
-    auto& pipe = pipelines_[shader];
-    if (!pipe) {
-        std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
-        for (uint32_t i : {1u, 2u, 3u, 4u, 5u, 6u}) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
-        for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) b.push_back({8 + i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
-        pipe = std::make_unique<ComputePipeline>(ctx_, shader, b);
-    }
+    ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 2, 3, 4, 5, 6});
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
     pipe->bind(2, tfBuf);
@@ -196,6 +180,67 @@ FrameResult Renderer::render(const FrameSettings& s) {
     r.firstFrameSeconds = r.totalSeconds = r.frameSeconds;
     r.converged = r.feedback.wanted == 0;
     return r;
+}
+
+void Renderer::volumeParams(gpu::FrameParams& fp) const {
+    const sparse::StoreInfo& info = store_->info();
+    const auto& enc = pool_->encoding();
+    const auto& layout = pool_->pool().layout();
+    fp.decode = {float(enc.offset), float(enc.scale), 0, 0};
+    fp.volumeDims = {uint32_t(info.dims[0]), uint32_t(info.dims[1]), uint32_t(info.dims[2]), info.brickSize};
+    const auto& pd = pool_->pool().pageDims();
+    fp.pageDims = {pd[0], pd[1], pd[2], 0};
+    fp.atlasLayout = {std::max(layout.slotsPerPart, 1u), layout.slotStrideWords, layout.slotEdge, uint32_t(layout.format)};
+    for (size_t l = 0; l < info.levels.size() && l < gpu::kMaxLevels; ++l)
+        fp.levelDims[l] = {uint32_t(info.levels[l].dims[0]), uint32_t(info.levels[l].dims[1]),
+                           uint32_t(info.levels[l].dims[2]), 0};
+}
+
+ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings) {
+    auto& pipe = pipelines_[shader];
+    if (!pipe) {
+        std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
+        for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+        for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) b.push_back({8 + i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+        pipe = std::make_unique<ComputePipeline>(ctx_, shader, b);
+    }
+    return *pipe;
+}
+
+std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {
+    if (!pool_) throw std::logic_error("Renderer::probe before setVolume");
+    std::vector<float> values(positions.size());
+    if (positions.empty()) return values;
+    gpu::FrameParams fp{};
+    volumeParams(fp);
+    fp.image = {uint32_t(positions.size()), 1, uint32_t(tf_.points().size()), 0};
+    std::vector<gpu::vec4> pts;
+    for (const auto& p : positions) pts.push_back({p.x, p.y, p.z, 0});
+    const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, MemoryUse::Device);
+    params.upload(std::as_bytes(std::span(&fp, 1)));
+    Buffer in(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, MemoryUse::Device);
+    in.upload(std::as_bytes(std::span(pts)));
+    Buffer out(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, MemoryUse::Readback);
+    ComputePipeline& pipe = pipeline("probe", {1, 4, 6, 7});
+    pipe.bind(0, params);
+    pipe.bind(1, pool_->pageTable());
+    pipe.bind(4, out);
+    pipe.bind(6, pool_->requests());
+    pipe.bind(7, in);
+    for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) pipe.bind(8 + i, pool_->atlasPart(i));
+    ctx_.submitAndWait([&](VkCommandBuffer cmd) {
+        pipe.dispatch(cmd, uint32_t((positions.size() + 63) / 64), 1, 1);
+        VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+        mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0,
+                             nullptr, 0, nullptr);
+    });
+    std::vector<gpu::vec4> res(pts.size());
+    out.download(std::as_writable_bytes(std::span(res)));
+    for (size_t i = 0; i < res.size(); ++i) values[i] = res[i].z > 0 ? res[i].x : std::nanf("");
+    return values;
 }
 
 FrameResult Renderer::renderConverged(const FrameSettings& s, uint32_t maxFrames,

@@ -9,6 +9,7 @@
 #include <glm/vec3.hpp>
 #include <map>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,8 @@
 #include "render/device_pool.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
+
+namespace svi::gpu { struct FrameParams; }
 
 namespace svi::render {
 
@@ -88,6 +91,12 @@ public:
     /// Every frame is complete (coarser stand-ins where bricks are missing).
     FrameResult renderConverged(const FrameSettings& settings, uint32_t maxFrames,
                                 const std::function<void(const FrameResult&)>& onFrame = {});
+    /// The data value the ray caster samples at each level-0 index position
+    /// with the pool as it is now (sampleVolume in shaders/common.glsl:
+    /// the resident slots, blended across bricks of different levels), NaN
+    /// where the brick there is invisible or not resident. For tests and
+    /// diagnostics of the sampled field.
+    std::vector<float> probe(std::span<const glm::vec3> indexPositions);
     DevicePool& pool() { return *pool_; }
 
 private:
@@ -95,6 +104,10 @@ private:
     const sparse::Store* store_ = nullptr;
     TransferFunction tf_;
     std::unique_ptr<DevicePool> pool_;
+    /// FrameParams members that describe the volume and the pool.
+    void volumeParams(gpu::FrameParams& fp) const;
+    ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings);
+
     std::string selectedView_;  // the view the pool's level selection is for
     std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
 };

@@ -100,6 +100,47 @@ float sampleResident(uint entry, vec3 pc, uvec3 b0) {
     return frame.decode.x + frame.decode.y * q;
 }
 
+// The field the volume shows at pc inside level-0 brick b0 (entry e, visible
+// and resident). Inside a brick it is the resident slot's trilinear sample.
+// Bricks of one level agree at their faces through the aprons; where a
+// neighbour renders from another level (the level-of-detail selection, or an
+// ancestor standing in) the two fields differ, and a plain lookup would show
+// a seam. So in the last level-0 voxel before each +x/+y/+z face the value
+// blends linearly towards the neighbours' own samples, reaching theirs at the
+// face: the field is continuous (C0) across any mix of levels. This is
+// interblock interpolation after Ljung et al. (2006) with a transition one
+// level-0 voxel wide, the widest that every slot's 1-voxel apron can serve
+// (a level-l slot reaches (2^l + 1)/2 voxels below its brick). Up to 8
+// bricks take part at a corner; weights are trilinear and renormalised over
+// the visible ones. Neighbours of the same level hold the same field there,
+// so they cost a page-table read and no fetch, and with one level everywhere
+// the value is exactly the slot's sample.
+float sampleVolume(uint e, vec3 pc, uvec3 b0) {
+    float v = sampleResident(e, pc, b0);
+    float B = float(frame.volumeDims.w);
+    uvec3 zone = uvec3(greaterThan(pc, vec3(b0) * B + (B - 1.0))) & uvec3(lessThan(b0 + 1u, frame.pageDims.xyz));
+    if (zone == uvec3(0u)) return v;
+    vec3 w = (pc - (vec3(b0) * B + (B - 1.0))) * vec3(zone);  // weight of the +side per axis
+    uint level = (e >> kPageLevelShift) & kPageLevelMask;
+    float own = (1.0 - w.x) * (1.0 - w.y) * (1.0 - w.z);
+    float sum = 0.0, wsum = own;
+    [[dont_unroll]] for (uint c = 1u; c < 8u; ++c) {
+        uvec3 d = uvec3(c & 1u, (c >> 1u) & 1u, c >> 2u);
+        if (any(greaterThan(d, zone))) continue;
+        uvec3 bn = b0 + d;
+        uint en = page[pageIndex(bn)];
+        if ((en & kPageVisibleBit) == 0u || (en & kPageSlotMask) == 0u) continue;
+        // The neighbour's brick serves this sample: stamp it used, and ask
+        // for its selected level where an ancestor stands in.
+        requests[pageIndex(bn)] = 1u;
+        vec3 wd = mix(1.0 - w, w, vec3(d));
+        float wc = wd.x * wd.y * wd.z;
+        wsum += wc;
+        if (((en >> kPageLevelShift) & kPageLevelMask) != level) sum += wc * (sampleResident(en, pc, bn) - v);
+    }
+    return v + sum / wsum;
+}
+
 // Opacity alpha(f(p)); 0 in bricks the transfer function makes invisible.
 float opacityAt(vec3 p) {
     vec3 pc; uvec3 b0;
@@ -108,7 +149,7 @@ float opacityAt(vec3 p) {
     // Gradient samples may reach bricks the ray itself never enters: ask for
     // those too, or the converged image would keep a coarse stand-in there.
     if ((e & kPageRefineBit) != 0u) requests[pageIndex(b0)] = 1u;
-    return transfer(sampleResident(e, pc, b0)).a;
+    return transfer(sampleVolume(e, pc, b0)).a;
 }
 
 // World-space gradient of alpha(f) by central differences of h level-0 voxels.

@@ -97,7 +97,7 @@ void main() {
             requests[pi] = 1u;
             lastPage = pi;
         }
-        vec4 rgba = transfer(sampleResident(e, pc, b0));
+        vec4 rgba = transfer(sampleVolume(e, pc, b0));
         ++samples;
         if (rgba.a > 0.0) {
             float sigma = -log(1.0 - min(rgba.a, kAlphaMax)) / deltaRef;

@@ -4,9 +4,6 @@
 #include <cstring>
 #include <cmath>
 #include <stdexcept>
-#include <unordered_map>
-
-#include "streaming/brick_pool.h"
 
 namespace svi::streaming {
 
@@ -57,7 +54,7 @@ void BrickAssembler::fill(const sparse::BrickKey&, const std::array<const std::b
             }
 }
 
-bool BrickAssembler::assemble(const sparse::BrickKey& key, std::span<uint32_t> out, const std::vector<uint8_t>* targets) {
+bool BrickAssembler::assemble(const sparse::BrickKey& key, std::span<uint32_t> out) {
     const sparse::StoreInfo& info = cache_.store().info();
     const sparse::LevelInfo& lv = info.levels.at(key.level);
     const int B = int(info.brickSize), E = B + 2;
@@ -112,100 +109,7 @@ bool BrickAssembler::assemble(const sparse::BrickKey& key, std::span<uint32_t> o
     case ValueType::F32: fill<float>(key, bricks, nb, local, out); break;
     case ValueType::F64: fill<double>(key, bricks, nb, local, out); break;
     }
-    // The 27 pins go first: the coarse pass pins bricks of its own, and the
-    // cache guarantees only kMinSlots pinned at once.
-    for (auto& p : pins) p.reset();
-    if (targets && key.level + 1 < info.levels.size()) coarseAprons(key, *targets, out);
     return true;
-}
-
-using sparse::valueAt;
-
-void BrickAssembler::coarseAprons(const sparse::BrickKey& key, const std::vector<uint8_t>& targets,
-                                  std::span<uint32_t> out) {
-    const sparse::StoreInfo& info = cache_.store().info();
-    const int B = int(info.brickSize), E = B + 2;
-    const auto& l0 = info.levels[0];
-    const auto& lv = info.levels[key.level];
-    const double s = double(1u << key.level);
-    const std::array<uint32_t, 3> kb{key.x, key.y, key.z};
-    std::unordered_map<uint64_t, HostCache::Pin> pins;  // the few coarse bricks the apron reaches
-    auto voxel = [&](uint32_t m, const std::array<int64_t, 3>& v, bool& ok) -> double {
-        sparse::BrickKey bk{m, uint32_t(v[0] / B), uint32_t(v[1] / B), uint32_t(v[2] / B)};
-        // At most kMaxCoarsePins held: far below HostCache::kMinSlots.
-        constexpr size_t kMaxCoarsePins = 8;
-        if (!pins.count(brickKeyHash(bk)) && pins.size() >= kMaxCoarsePins) pins.clear();
-        auto [it, fresh] = pins.try_emplace(brickKeyHash(bk));
-        if (fresh) it->second = cache_.get(bk);
-        if (!it->second.ok()) { ok = false; return 0; }
-        size_t i = size_t(v[0] % B) + size_t(B) * (size_t(v[1] % B) + size_t(B) * size_t(v[2] % B));
-        return valueAt(info.type, it->second.data().data(), i);
-    };
-    const bool u8 = encoding_.format == AtlasFormat::U8;
-    for (int z = 0; z < E; ++z)
-        for (int y = 0; y < E; ++y)
-            for (int x = 0; x < E; ++x) {
-                const bool apron = x == 0 || y == 0 || z == 0 || x == E - 1 || y == E - 1 || z == E - 1;
-                if (!apron) continue;
-                const std::array<int, 3> c{x, y, z};
-                std::array<double, 3> p0{};
-                std::array<uint32_t, 3> b0{};
-                for (int a = 0; a < 3; ++a) {
-                    const int64_t g = std::clamp<int64_t>(int64_t(kb[size_t(a)]) * B + c[size_t(a)] - 1, 0,
-                                                          int64_t(lv.dims[size_t(a)]) - 1);
-                    p0[size_t(a)] = s * double(g) + (s - 1) / 2;
-                    b0[size_t(a)] = uint32_t(std::min<double>(std::floor(p0[size_t(a)] / B), l0.bricks[size_t(a)] - 1));
-                }
-                const uint8_t m = targets[b0[0] + size_t(l0.bricks[0]) * (b0[1] + size_t(l0.bricks[1]) * b0[2])];
-                if (m == BrickPool::kInvisible || m <= key.level || m >= info.levels.size()) continue;
-                // Trilinear sample of level m at p0 (the shader's sampling rule).
-                const auto& lm = info.levels[m];
-                const double sm = double(1u << m);
-                std::array<int64_t, 3> i0{};
-                std::array<double, 3> t{};
-                for (int a = 0; a < 3; ++a) {
-                    const double hi = double(lm.dims[size_t(a)]) - 1;
-                    const double pm = std::clamp((p0[size_t(a)] - (sm - 1) / 2) / sm, 0.0, hi);
-                    i0[size_t(a)] = std::min<int64_t>(int64_t(std::floor(pm)), std::max<int64_t>(int64_t(hi) - 1, 0));
-                    t[size_t(a)] = hi > 0 ? pm - double(i0[size_t(a)]) : 0;
-                }
-                bool ok = true;
-                double v = 0;
-                for (int i = 0; i < 8 && ok; ++i) {
-                    std::array<int64_t, 3> q{};
-                    double w = 1;
-                    for (int a = 0; a < 3; ++a) {
-                        const int bit = (i >> a) & 1;
-                        q[size_t(a)] = std::min<int64_t>(i0[size_t(a)] + bit, int64_t(lm.dims[size_t(a)]) - 1);
-                        w *= bit ? t[size_t(a)] : 1 - t[size_t(a)];
-                    }
-                    if (w == 0) continue;
-                    v += w * voxel(m, q, ok);
-                }
-                if (!ok) continue;  // a corrupt coarse brick: keep this level's voxel
-                const size_t idx = size_t(x) + size_t(E) * (size_t(y) + size_t(E) * size_t(z));
-                const uint32_t qv = encoding_.encode(v);
-                if (u8) out[idx >> 2] = (out[idx >> 2] & ~(0xFFu << ((idx & 3) * 8))) | (qv << ((idx & 3) * 8));
-                else out[idx >> 1] = (out[idx >> 1] & ~(0xFFFFu << ((idx & 1) * 16))) | (qv << ((idx & 1) * 16));
-            }
-}
-
-uint64_t BrickAssembler::apronSignature(const sparse::StoreInfo& info, const sparse::BrickKey& key,
-                                        const std::vector<uint8_t>& targets) {
-    const auto& l0 = info.levels[0];
-    const int64_t n = int64_t(1) << key.level;
-    const std::array<int64_t, 3> lo{int64_t(key.x) * n - 1, int64_t(key.y) * n - 1, int64_t(key.z) * n - 1};
-    uint64_t h = 1469598103934665603ull;  // FNV-1a over (position, coarser level) of the shell
-    for (int64_t z = std::max<int64_t>(lo[2], 0); z <= std::min<int64_t>(lo[2] + n + 1, l0.bricks[2] - 1); ++z)
-        for (int64_t y = std::max<int64_t>(lo[1], 0); y <= std::min<int64_t>(lo[1] + n + 1, l0.bricks[1] - 1); ++y)
-            for (int64_t x = std::max<int64_t>(lo[0], 0); x <= std::min<int64_t>(lo[0] + n + 1, l0.bricks[0] - 1); ++x) {
-                const bool inside = x > lo[0] && x <= lo[0] + n && y > lo[1] && y <= lo[1] + n && z > lo[2] && z <= lo[2] + n;
-                if (inside) continue;
-                uint8_t t = targets[size_t(x) + size_t(l0.bricks[0]) * (size_t(y) + size_t(l0.bricks[1]) * size_t(z))];
-                if (t == BrickPool::kInvisible || t <= key.level) t = 0;
-                h = (h ^ (uint64_t(t) + 1315423911ull * uint64_t(x + 7 * y + 131 * z))) * 1099511628211ull;
-            }
-    return h;
 }
 
 std::array<double, 2> BrickAssembler::neighbourhoodRange(const sparse::BrickKey& key) const {

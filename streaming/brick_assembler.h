@@ -13,10 +13,8 @@
 
 #include <array>
 #include <cstdint>
-#include <list>
 #include <memory>
 #include <span>
-#include <unordered_map>
 #include <vector>
 
 #include "sparse/store.h"
@@ -30,20 +28,11 @@ public:
     BrickAssembler(HostCache& cache, AtlasEncoding encoding);
 
     /// Writes the slot words of `key` (slotStrideWords of them) into `out`;
-    /// false (out untouched) when the brick itself is corrupt.
-    ///
-    /// With `targets` (the level selected per level-0 brick, BrickPool
-    /// targets), an apron voxel lying in a region selected at a coarser level
-    /// m holds the level-m field interpolated at the voxel's position instead
-    /// of this level's voxel: the fine side then meets the coarse side's
-    /// values at the brick border, so neighbouring bricks at different levels
-    /// show no seam (exactly continuous at level-0 borders; see docs/streaming.md).
-    bool assemble(const sparse::BrickKey& key, std::span<uint32_t> out, const std::vector<uint8_t>* targets = nullptr);
-
-    /// What the aprons of `key` depend on in `targets`: changes when a
-    /// neighbouring region's selected level changes relative to key's level.
-    static uint64_t apronSignature(const sparse::StoreInfo& info, const sparse::BrickKey& key,
-                                   const std::vector<uint8_t>& targets);
+    /// false (out untouched) when the brick itself is corrupt. Aprons always
+    /// hold this level's voxels: where a neighbouring region renders from
+    /// another level, the ray caster blends the two (sampleVolume in
+    /// shaders/common.glsl), so a slot does not depend on the selection.
+    bool assemble(const sparse::BrickKey& key, std::span<uint32_t> out);
 
     /// Value range the samples in `key`'s region can take: the union of the
     /// [min, max] of the brick and its 26 neighbours of the same level
@@ -55,9 +44,6 @@ private:
     void fill(const sparse::BrickKey& key, const std::array<const std::byte*, 27>& bricks,
               const std::array<std::array<int, 258>, 3>& nb, const std::array<std::array<int, 258>, 3>& local,
               std::span<uint32_t> out) const;
-
-    /// Overwrites apron voxels lying in coarser-selected regions (see assemble).
-    void coarseAprons(const sparse::BrickKey& key, const std::vector<uint8_t>& targets, std::span<uint32_t> out);
 
     HostCache& cache_;
     AtlasEncoding encoding_;

@@ -16,6 +16,7 @@
 //                           sets it to 1 where it entered a visible brick (the host
 //                           stamps the slot used and loads the target level where
 //                           the entry's refine bit says it is not there yet)
+//   7  buffer   vec4[]      probe.comp only: level-0 index positions to sample
 //   8..8+kMaxAtlasBindings-1  buffer uint[]  atlas parts (slots of (B+2)^3 voxels)
 #ifndef SVI_SHADERS_SHARED_FRAME_PARAMS_H
 #define SVI_SHADERS_SHARED_FRAME_PARAMS_H

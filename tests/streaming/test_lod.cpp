@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <random>
 #include <glm/glm.hpp>
 
 #include "gpu_fixture.h"
 #include "reference_renderer.h"
 #include "render/renderer.h"
+#include "shaders/shared/frame_params.h"
 #include "streaming/brick_assembler.h"
 #include "streaming/host_cache.h"
 #include "streaming/lod.h"
@@ -120,94 +123,202 @@ TEST_F(Lod, TransparentBricksAreNeverLoaded) {
     EXPECT_TRUE(drawn) << "and shows the rest";
 }
 
-// Seams: a level-0 brick next to a region selected at level 1 has its apron
-// filled from level 1, interpolated at the apron voxels' positions: at the
-// shared border the fine brick's samples equal the coarse field (dense
-// level-1 reference, read brick by brick from the store).
-TEST_F(Lod, FineApronFollowsTheCoarserNeighbour) {
-    auto store = sceneStore("marschner-lobb", 64, 16);
-    const auto& info = store->info();
-    const int B = 16, E = 18;
-    // Level 1, dense.
-    const auto& l1 = info.levels[1];
-    std::vector<double> dense1(l1.dims[0] * l1.dims[1] * l1.dims[2]);
-    std::vector<std::byte> buf(info.brickBytes());
-    for (uint32_t z = 0; z < l1.bricks[2]; ++z)
-        for (uint32_t y = 0; y < l1.bricks[1]; ++y)
-            for (uint32_t x = 0; x < l1.bricks[0]; ++x) {
-                store->read({1, x, y, z}, buf);
-                std::vector<float> v(size_t(B) * B * B);
-                streaming::decodeVoxels(info.type, buf, v);
-                for (int k = 0; k < B; ++k)
-                    for (int j = 0; j < B; ++j)
-                        for (int i = 0; i < B; ++i) {
-                            uint64_t gx = x * B + i, gy = y * B + j, gz = z * B + k;
-                            if (gx < l1.dims[0] && gy < l1.dims[1] && gz < l1.dims[2])
-                                dense1[gx + l1.dims[0] * (gy + l1.dims[1] * gz)] = v[i + B * (j + B * k)];
-                        }
-            }
-    auto at1 = [&](int64_t x, int64_t y, int64_t z) {
-        x = std::clamp<int64_t>(x, 0, l1.dims[0] - 1);
-        y = std::clamp<int64_t>(y, 0, l1.dims[1] - 1);
-        z = std::clamp<int64_t>(z, 0, l1.dims[2] - 1);
-        return dense1[x + l1.dims[0] * (y + l1.dims[1] * z)];
-    };
-    auto coarse = [&](double x0, double y0, double z0) {  // level-1 field at level-0 position
-        double p[3] = {(x0 - 0.5) / 2, (y0 - 0.5) / 2, (z0 - 0.5) / 2};
+// Every level of a store, dense, with the field a slot of that level shows:
+// trilinear at level-0 index positions, clamped to the level's voxel centres
+// (the sampling rule of sampleResident in shaders/common.glsl).
+struct DenseLevels {
+    const sparse::StoreInfo* info = nullptr;
+    std::vector<std::vector<double>> voxels;
+
+    explicit DenseLevels(const sparse::Store& store) : info(&store.info()) {
+        const uint32_t B = info->brickSize;
+        std::vector<std::byte> buf(info->brickBytes());
+        std::vector<float> v(size_t(B) * B * B);
+        for (const auto& lv : info->levels) {
+            auto& d = voxels.emplace_back(lv.dims[0] * lv.dims[1] * lv.dims[2]);
+            const uint32_t level = uint32_t(voxels.size() - 1);
+            for (uint32_t z = 0; z < lv.bricks[2]; ++z)
+                for (uint32_t y = 0; y < lv.bricks[1]; ++y)
+                    for (uint32_t x = 0; x < lv.bricks[0]; ++x) {
+                        store.read({level, x, y, z}, buf);
+                        streaming::decodeVoxels(info->type, buf, v);
+                        for (uint32_t k = 0; k < B; ++k)
+                            for (uint32_t j = 0; j < B; ++j)
+                                for (uint32_t i = 0; i < B; ++i) {
+                                    const uint64_t gx = x * B + i, gy = y * B + j, gz = z * B + k;
+                                    if (gx < lv.dims[0] && gy < lv.dims[1] && gz < lv.dims[2])
+                                        d[gx + lv.dims[0] * (gy + lv.dims[1] * gz)] = v[i + B * (j + B * k)];
+                                }
+                    }
+        }
+    }
+
+    double field(uint32_t m, const glm::dvec3& p0) const {
+        const auto& lv = info->levels[m];
+        const double s = double(1u << m);
         int64_t i0[3];
         double t[3];
         for (int a = 0; a < 3; ++a) {
-            p[a] = std::clamp(p[a], 0.0, double(l1.dims[a] - 1));
-            i0[a] = std::min<int64_t>(int64_t(std::floor(p[a])), int64_t(l1.dims[a]) - 2);
-            t[a] = p[a] - double(i0[a]);
+            const double hi = double(lv.dims[a]) - 1;
+            const double pl = std::clamp((std::clamp(p0[a], 0.0, double(info->dims[a]) - 1) - (s - 1) / 2) / s, 0.0, hi);
+            i0[a] = std::min<int64_t>(int64_t(std::floor(pl)), std::max<int64_t>(int64_t(hi) - 1, 0));
+            t[a] = pl - double(i0[a]);
         }
         double v = 0;
-        for (int i = 0; i < 8; ++i) {
+        for (int c = 0; c < 8; ++c) {
             double w = 1;
-            for (int a = 0; a < 3; ++a) w *= (i >> a & 1) ? t[a] : 1 - t[a];
-            v += w * at1(i0[0] + (i & 1), i0[1] + (i >> 1 & 1), i0[2] + (i >> 2 & 1));
+            int64_t q[3];
+            for (int a = 0; a < 3; ++a) {
+                const int bit = (c >> a) & 1;
+                q[a] = std::min<int64_t>(i0[a] + bit, int64_t(lv.dims[a]) - 1);
+                w *= bit ? t[a] : 1 - t[a];
+            }
+            if (w != 0) v += w * voxels[m][size_t(q[0] + int64_t(lv.dims[0]) * (q[1] + int64_t(lv.dims[1]) * q[2]))];
         }
         return v;
-    };
-    // Targets: x < 32 at level 0, x >= 32 at level 1 (level-0 bricks 2, 3).
-    const auto& l0 = info.levels[0];
-    std::vector<uint8_t> targets(size_t(l0.bricks[0]) * l0.bricks[1] * l0.bricks[2]);
-    for (size_t i = 0; i < targets.size(); ++i) targets[i] = (i % l0.bricks[0]) >= 2 ? 1 : 0;
+    }
+};
+
+// Seams. With a budget that mixes levels 0 to 3, the field the ray caster
+// samples (Renderer::probe runs the shader's sampleVolume) is continuous
+// across every face between bricks rendered from different levels, where
+// each side's own level would jump; and everywhere it equals a CPU mirror of
+// the blending rule on the dense levels (so the blend is what it claims).
+TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
+    auto store = sceneStore("marschner-lobb", 128, 16);
+    const auto& info = store->info();
+    const uint32_t B = info.brickSize;
+    const double range = info.valueRange[1] - info.valueRange[0];
+    auto tf = render::TransferFunction::preset("ct-soft", info.valueRange);
     streaming::MemoryBudget ledger;
-    streaming::HostCache cache(*store, ledger, 128 * info.brickBytes());
-    auto enc = streaming::chooseEncoding(info);
-    streaming::BrickAssembler as(cache, enc);
-    std::vector<uint32_t> words(streaming::computeLayout(B, enc.format, 1, {}).slotStrideWords);
-    auto decodeAt = [&](int x, int y, int z) {
-        size_t i = size_t(x) + E * (size_t(y) + E * size_t(z));
-        uint32_t q = enc.format == streaming::AtlasFormat::U8 ? (words[i >> 2] >> ((i & 3) * 8)) & 0xFF
-                                                              : (words[i >> 1] >> ((i & 1) * 16)) & 0xFFFF;
-        return enc.decode(q);
+    render::PoolOptions po;
+    po.stream = true;
+    po.memory = &ledger;
+    po.budgetBytes = 110 * 2 * 5832;  // 110 slots of 18^3 u16: a fifth of the 512 level-0 bricks
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    render::FrameSettings fs;
+    fs.width = fs.height = 64;
+    auto g = render::geometryOf(info);
+    fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+    fs.camera.eye = g.boxMin - 20.0;  // near one corner: levels fall off with distance
+    ASSERT_TRUE(r.renderConverged(fs, 32).converged);
+
+    // Resident level per visible level-0 brick (-1: not sampled).
+    const auto& page = r.pool().pool().pageTable();
+    const auto pd = r.pool().pool().pageDims();
+    auto levelAt = [&](uint32_t x, uint32_t y, uint32_t z) -> int {
+        const uint32_t e = page[x + pd[0] * (y + pd[1] * z)];
+        if (!(e & gpu::kPageVisibleBit) || !(e & gpu::kPageSlotMask)) return -1;
+        return int((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask);
     };
-    ASSERT_TRUE(as.assemble({0, 1, 1, 1}, words, &targets));
-    int bad = 0, checked = 0;
-    double worstSameLevel = 0;
-    auto dense0 = loadDense(*store);
-    for (int z = 1; z < E - 1; ++z)
-        for (int y = 1; y < E - 1; ++y) {
-            // +x apron face at level-0 x = 32: the border with the level-1 region.
-            const double x0 = 32, y0 = 16 + y - 1, z0 = 16 + z - 1;
-            const double want = coarse(x0, y0, z0);
-            if (std::abs(decodeAt(E - 1, y, z) - want) > enc.scale * 0.5 + 1e-9) ++bad;
-            worstSameLevel = std::max(worstSameLevel, std::abs(dense0.at(32, int64_t(y0), int64_t(z0)) - want));
-            ++checked;
-            // The -x apron (level-0 neighbour) keeps level-0 data.
-            if (std::abs(decodeAt(0, y, z) - dense0.at(15, int64_t(y0), int64_t(z0))) > enc.scale * 0.5 + 1e-9) ++bad;
+    const DenseLevels dense(*store);
+
+    // The blending rule, mirrored: the last level-0 voxel before a +face
+    // blends towards the neighbours' levels.
+    auto mirror = [&](glm::dvec3 p) {
+        for (int a = 0; a < 3; ++a) p[a] = std::clamp(p[a], 0.0, double(info.dims[a]) - 1);
+        uint32_t b0[3];
+        for (int a = 0; a < 3; ++a) b0[a] = std::min(uint32_t(p[a]) / B, pd[a] - 1);
+        const int own = levelAt(b0[0], b0[1], b0[2]);
+        const double v = dense.field(uint32_t(own), p);
+        double w[3];
+        for (int a = 0; a < 3; ++a) {
+            const double r0 = p[a] - double(b0[a] * B) - (B - 1);
+            w[a] = r0 > 0 && b0[a] + 1 < pd[a] ? r0 : 0;
         }
-    EXPECT_EQ(bad, 0) << "of " << checked;
-    std::printf("[ figures ] seam: largest jump a same-level apron would leave at the border: %.3g (data range %.3g)\n",
-                worstSameLevel, info.valueRange[1] - info.valueRange[0]);
-    EXPECT_GT(worstSameLevel, 2 * enc.scale) << "the test field differs between the levels at the border";
-    // The signature notices the neighbour's level.
-    auto same = targets;
-    std::fill(same.begin(), same.end(), 0);
-    EXPECT_NE(streaming::BrickAssembler::apronSignature(info, {0, 1, 1, 1}, targets),
-              streaming::BrickAssembler::apronSignature(info, {0, 1, 1, 1}, same));
+        double sum = 0, wsum = (1 - w[0]) * (1 - w[1]) * (1 - w[2]);
+        for (int c = 1; c < 8; ++c) {
+            double wc = 1;
+            uint32_t bn[3];
+            bool skip = false;
+            for (int a = 0; a < 3; ++a) {
+                const int d = (c >> a) & 1;
+                if (d && w[a] == 0) skip = true;
+                bn[a] = b0[a] + uint32_t(d);
+                wc *= d ? w[a] : 1 - w[a];
+            }
+            if (skip) continue;
+            const int ln = levelAt(bn[0], bn[1], bn[2]);
+            if (ln < 0) continue;
+            wsum += wc;
+            if (ln != own) sum += wc * (dense.field(uint32_t(ln), p) - v);
+        }
+        return v + sum / wsum;
+    };
+
+    // Faces between visible bricks of different resident levels, by pair.
+    std::map<std::pair<int, int>, int> pairs;
+    std::vector<glm::vec3> pts;
+    std::vector<double> ownJump;  // what each side's own level would leave at the face
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    const double eps = 1e-3;
+    for (uint32_t z = 0; z < pd[2]; ++z)
+        for (uint32_t y = 0; y < pd[1]; ++y)
+            for (uint32_t x = 0; x < pd[0]; ++x)
+                for (int a = 0; a < 3; ++a) {
+                    uint32_t n[3] = {x, y, z};
+                    if (++n[a] >= pd[a]) continue;
+                    const int la = levelAt(x, y, z), lb = levelAt(n[0], n[1], n[2]);
+                    if (la < 0 || lb < 0 || la == lb) continue;
+                    pairs[{std::min(la, lb), std::max(la, lb)}]++;
+                    for (int k = 0; k < 6; ++k) {
+                        glm::dvec3 q(x * B + u01(rng) * B, y * B + u01(rng) * B, z * B + u01(rng) * B);
+                        q[a] = double(n[a] * B);
+                        glm::dvec3 lo = q, hi = q;
+                        lo[a] -= eps;
+                        hi[a] += eps;
+                        pts.push_back(glm::vec3(lo));
+                        pts.push_back(glm::vec3(hi));
+                        ownJump.push_back(std::abs(dense.field(uint32_t(la), lo) - dense.field(uint32_t(lb), hi)));
+                    }
+                }
+    for (const auto& [pr, count] : pairs)
+        std::printf("[ figures ] faces between levels %d and %d: %d\n", pr.first, pr.second, count);
+    ASSERT_TRUE(pairs.count({0, 1})) << "the budget mixes levels 0 and 1";
+    bool coarsePair = false;  // a face between voxel centres on both sides
+    for (const auto& [pr, count] : pairs) coarsePair |= pr.first >= 1;
+    ASSERT_TRUE(coarsePair) << "and levels above 0 with each other";
+
+    const auto probed = r.probe(pts);
+    double worstJump = 0, worstOwn = 0;
+    for (size_t i = 0; i < ownJump.size(); ++i) {
+        ASSERT_FALSE(std::isnan(probed[2 * i]) || std::isnan(probed[2 * i + 1]));
+        worstJump = std::max(worstJump, std::abs(double(probed[2 * i + 1]) - double(probed[2 * i])));
+        worstOwn = std::max(worstOwn, ownJump[i]);
+    }
+    std::printf("[ figures ] %zu points across level borders: largest jump of the sampled field %.3g, of the sides' own "
+                "levels %.3g (data range %.3g)\n", ownJump.size(), worstJump, worstOwn, range);
+    EXPECT_GT(worstOwn, 0.05 * range) << "the levels differ at these faces: a plain lookup would show seams";
+    // Across 2 eps the blended field moves by at most its slope (the levels'
+    // difference per level-0 voxel plus the gradient) times 2 eps.
+    EXPECT_LT(worstJump, 0.01 * range);
+
+    // The sampled field equals the mirror at random points (zones included)
+    // to within the atlas quantisation.
+    std::vector<glm::vec3> rnd;
+    for (int i = 0; i < 4000; ++i) {
+        glm::dvec3 q(u01(rng) * 127, u01(rng) * 127, u01(rng) * 127);
+        // Half of them in a transition slab.
+        if (i % 2) q[i % 3] = std::floor(q[i % 3] / B) * B + B - 1 + u01(rng);
+        rnd.push_back(glm::vec3(q));
+    }
+    const auto got = r.probe(rnd);
+    const double tol = r.pool().encoding().scale + 1e-5 * range;
+    int bad = 0, sampled = 0;
+    double worst = 0;
+    for (size_t i = 0; i < rnd.size(); ++i) {
+        if (std::isnan(got[i])) continue;
+        ++sampled;
+        const double want = mirror(glm::dvec3(rnd[i]));
+        worst = std::max(worst, std::abs(got[i] - want));
+        if (std::abs(got[i] - want) > tol) ++bad;
+    }
+    std::printf("[ figures ] probe vs CPU mirror: %d points sampled, largest difference %.3g (quantum %.3g)\n", sampled,
+                worst, r.pool().encoding().scale);
+    EXPECT_GT(sampled, 1000);
+    EXPECT_EQ(bad, 0);
 }
 
 // On the device: a budget too small for level 0 everywhere mixes levels; the
