@@ -1,5 +1,7 @@
 #include "test_util.h"
 
+#include "sparse/scenes.h"
+
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -79,6 +81,15 @@ std::string readFile(const std::string& path) {
     std::ostringstream ss;
     ss << f.rdbuf();
     return ss.str();
+}
+
+std::unique_ptr<sparse::Store> writeScene(const ScratchDir& dir, const std::string& scene, uint64_t size, uint32_t brick,
+                                          const std::string& name) {
+    auto src = sparse::makeScene(scene, size);
+    sparse::WriteOptions wo;
+    wo.brickSize = brick;
+    sparse::writeStore(*src, dir.file(name), wo);
+    return sparse::Store::open(dir.file(name));
 }
 
 }  // namespace svi::test

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "sparse/store.h"
+
 namespace svi::test {
 
 /// A fresh folder removed (with its contents) when the object goes away.
@@ -37,5 +39,10 @@ std::string sharedData(const std::string& relative);
 
 void writeFile(const std::string& path, const std::string& bytes);
 std::string readFile(const std::string& path);
+
+/// Writes scene `scene` (sparse::makeScene) at size^3 as a store `name` in
+/// `dir` with the given brick size, and opens it.
+std::unique_ptr<sparse::Store> writeScene(const ScratchDir& dir, const std::string& scene, uint64_t size,
+                                          uint32_t brick = 32, const std::string& name = "s.vdb");
 
 }  // namespace svi::test

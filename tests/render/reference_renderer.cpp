@@ -33,6 +33,56 @@ double DenseVolume::sample(double x, double y, double z) const {
     return lerp(lerp(c00, c10, ty), lerp(c01, c11, ty), tz);
 }
 
+DenseLevels::DenseLevels(const sparse::Store& store) : info(&store.info()) {
+    const uint32_t B = info->brickSize;
+    std::vector<std::byte> buf(info->brickBytes());
+    for (const auto& lv : info->levels) {
+        auto& d = voxels.emplace_back(lv.dims[0] * lv.dims[1] * lv.dims[2]);
+        const uint32_t level = uint32_t(voxels.size() - 1);
+        for (uint32_t z = 0; z < lv.bricks[2]; ++z)
+            for (uint32_t y = 0; y < lv.bricks[1]; ++y)
+                for (uint32_t x = 0; x < lv.bricks[0]; ++x) {
+                    store.read({level, x, y, z}, buf);
+                    for (uint32_t k = 0; k < B; ++k)
+                        for (uint32_t j = 0; j < B; ++j)
+                            for (uint32_t i = 0; i < B; ++i) {
+                                const uint64_t gx = x * B + i, gy = y * B + j, gz = z * B + k;
+                                if (gx < lv.dims[0] && gy < lv.dims[1] && gz < lv.dims[2])
+                                    d[gx + lv.dims[0] * (gy + lv.dims[1] * gz)] =
+                                        sparse::valueAt(info->type, buf.data(), i + B * (j + B * size_t(k)));
+                            }
+                }
+    }
+}
+
+double DenseLevels::at(uint32_t m, int64_t x, int64_t y, int64_t z) const {
+    const auto& lv = info->levels[m];
+    x = std::clamp<int64_t>(x, 0, int64_t(lv.dims[0]) - 1);
+    y = std::clamp<int64_t>(y, 0, int64_t(lv.dims[1]) - 1);
+    z = std::clamp<int64_t>(z, 0, int64_t(lv.dims[2]) - 1);
+    return voxels[m][size_t(x + int64_t(lv.dims[0]) * (y + int64_t(lv.dims[1]) * z))];
+}
+
+double DenseLevels::field(uint32_t m, const glm::dvec3& p0) const {
+    const auto& lv = info->levels[m];
+    const double s = double(1u << m);
+    int64_t i0[3];
+    double t[3];
+    for (int a = 0; a < 3; ++a) {
+        const double hi = double(lv.dims[a]) - 1;
+        const double pl = std::clamp((std::clamp(p0[a], 0.0, double(info->dims[a]) - 1) - (s - 1) / 2) / s, 0.0, hi);
+        i0[a] = std::min<int64_t>(int64_t(std::floor(pl)), std::max<int64_t>(int64_t(hi) - 1, 0));
+        t[a] = pl - double(i0[a]);
+    }
+    double v = 0;
+    for (int c = 0; c < 8; ++c) {
+        double w = 1;
+        for (int a = 0; a < 3; ++a) w *= ((c >> a) & 1) ? t[a] : 1 - t[a];
+        if (w != 0) v += w * at(m, i0[0] + (c & 1), i0[1] + ((c >> 1) & 1), i0[2] + ((c >> 2) & 1));
+    }
+    return v;
+}
+
 DenseVolume loadDense(const sparse::Store& store) {
     DenseVolume v;
     v.info = store.info();

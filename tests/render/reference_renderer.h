@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <vector>
+#include <glm/vec3.hpp>
 
 #include "render/renderer.h"
 #include "render/transfer_function.h"
@@ -20,6 +21,20 @@ struct DenseVolume {
     double at(int64_t x, int64_t y, int64_t z) const;
     /// Trilinear at level-0 index position p, clamped to the voxel centres.
     double sample(double x, double y, double z) const;
+};
+
+/// Every level of a store, dense, read brick by brick.
+struct DenseLevels {
+    const sparse::StoreInfo* info = nullptr;
+    std::vector<std::vector<double>> voxels;  // per level, x fastest
+
+    explicit DenseLevels(const sparse::Store& store);
+    /// Voxel of level m, coordinates clamped to the level.
+    double at(uint32_t m, int64_t x, int64_t y, int64_t z) const;
+    /// The field a slot of level m shows at level-0 index position p:
+    /// trilinear, clamped to the level's voxel centres (the sampling rule of
+    /// sampleResident in shaders/common.glsl).
+    double field(uint32_t m, const glm::dvec3& p) const;
 };
 
 DenseVolume loadDense(const sparse::Store& store);

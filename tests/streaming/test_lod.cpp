@@ -123,62 +123,6 @@ TEST_F(Lod, TransparentBricksAreNeverLoaded) {
     EXPECT_TRUE(drawn) << "and shows the rest";
 }
 
-// Every level of a store, dense, with the field a slot of that level shows:
-// trilinear at level-0 index positions, clamped to the level's voxel centres
-// (the sampling rule of sampleResident in shaders/common.glsl).
-struct DenseLevels {
-    const sparse::StoreInfo* info = nullptr;
-    std::vector<std::vector<double>> voxels;
-
-    explicit DenseLevels(const sparse::Store& store) : info(&store.info()) {
-        const uint32_t B = info->brickSize;
-        std::vector<std::byte> buf(info->brickBytes());
-        std::vector<float> v(size_t(B) * B * B);
-        for (const auto& lv : info->levels) {
-            auto& d = voxels.emplace_back(lv.dims[0] * lv.dims[1] * lv.dims[2]);
-            const uint32_t level = uint32_t(voxels.size() - 1);
-            for (uint32_t z = 0; z < lv.bricks[2]; ++z)
-                for (uint32_t y = 0; y < lv.bricks[1]; ++y)
-                    for (uint32_t x = 0; x < lv.bricks[0]; ++x) {
-                        store.read({level, x, y, z}, buf);
-                        streaming::decodeVoxels(info->type, buf, v);
-                        for (uint32_t k = 0; k < B; ++k)
-                            for (uint32_t j = 0; j < B; ++j)
-                                for (uint32_t i = 0; i < B; ++i) {
-                                    const uint64_t gx = x * B + i, gy = y * B + j, gz = z * B + k;
-                                    if (gx < lv.dims[0] && gy < lv.dims[1] && gz < lv.dims[2])
-                                        d[gx + lv.dims[0] * (gy + lv.dims[1] * gz)] = v[i + B * (j + B * k)];
-                                }
-                    }
-        }
-    }
-
-    double field(uint32_t m, const glm::dvec3& p0) const {
-        const auto& lv = info->levels[m];
-        const double s = double(1u << m);
-        int64_t i0[3];
-        double t[3];
-        for (int a = 0; a < 3; ++a) {
-            const double hi = double(lv.dims[a]) - 1;
-            const double pl = std::clamp((std::clamp(p0[a], 0.0, double(info->dims[a]) - 1) - (s - 1) / 2) / s, 0.0, hi);
-            i0[a] = std::min<int64_t>(int64_t(std::floor(pl)), std::max<int64_t>(int64_t(hi) - 1, 0));
-            t[a] = pl - double(i0[a]);
-        }
-        double v = 0;
-        for (int c = 0; c < 8; ++c) {
-            double w = 1;
-            int64_t q[3];
-            for (int a = 0; a < 3; ++a) {
-                const int bit = (c >> a) & 1;
-                q[a] = std::min<int64_t>(i0[a] + bit, int64_t(lv.dims[a]) - 1);
-                w *= bit ? t[a] : 1 - t[a];
-            }
-            if (w != 0) v += w * voxels[m][size_t(q[0] + int64_t(lv.dims[0]) * (q[1] + int64_t(lv.dims[1]) * q[2]))];
-        }
-        return v;
-    }
-};
-
 // Seams. With a budget that mixes levels 0 to 3, the field the ray caster
 // samples (Renderer::probe runs the shader's sampleVolume) is continuous
 // across every face between bricks rendered from different levels, where

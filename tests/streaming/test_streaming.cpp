@@ -33,15 +33,6 @@ uint64_t residentBytes() {
     return resident * uint64_t(::sysconf(_SC_PAGESIZE));
 }
 
-std::unique_ptr<sparse::Store> writeScene(const ScratchDir& dir, const std::string& scene, uint64_t size,
-                                          uint32_t brick = 32, const std::string& name = "s.vdb") {
-    auto src = sparse::makeScene(scene, size);
-    sparse::WriteOptions wo;
-    wo.brickSize = brick;
-    sparse::writeStore(*src, dir.file(name), wo);
-    return sparse::Store::open(dir.file(name));
-}
-
 TEST(MemoryBudget, ReservationsReleaseOnDestructionAndTrackOwnerPeaks) {
     MemoryBudget b(100);
     {
