@@ -112,11 +112,12 @@ float sampleResident(uint entry, vec3 pc, uvec3 b0) {
 // level-0 voxel wide, the widest that every slot's 1-voxel apron can serve
 // (a level-l slot reaches (2^l + 1)/2 voxels below its brick). Up to 8
 // bricks take part at a corner; weights are trilinear and renormalised over
-// the visible ones. Neighbours of the same level hold the same field there,
-// so they cost a page-table read and no fetch, and with one level everywhere
-// the value is exactly the slot's sample.
+// the visible ones. Neighbours of the same level hold the same field there
+// and cost no fetch; where all of them do, the entry's blend bit is clear and
+// the value is exactly the slot's sample (one level everywhere: no cost).
 float sampleVolume(uint e, vec3 pc, uvec3 b0) {
     float v = sampleResident(e, pc, b0);
+    if ((e & kPageBlendBit) == 0u) return v;  // every +side neighbour has this level
     float B = float(frame.volumeDims.w);
     uvec3 zone = uvec3(greaterThan(pc, vec3(b0) * B + (B - 1.0))) & uvec3(lessThan(b0 + 1u, frame.pageDims.xyz));
     if (zone == uvec3(0u)) return v;

@@ -70,6 +70,38 @@ void BrickPool::release(const sparse::BrickKey& key) {
     }
     for (uint32_t& e : page_)
         if ((e & gpu::kPageSlotMask) == s + 1) e &= ~gpu::kPageSlotMask;
+    updateBlend({0, 0, 0}, pageDims_);
+}
+
+bool BrickPool::needsBlend(uint32_t x, uint32_t y, uint32_t z) const {
+    const uint32_t levelBits = gpu::kPageLevelMask << gpu::kPageLevelShift;
+    const uint32_t e = page_[pageIndex(x, y, z)];
+    for (uint32_t c = 1; c < 8; ++c) {
+        const uint32_t nx = x + (c & 1), ny = y + ((c >> 1) & 1), nz = z + (c >> 2);
+        if (nx >= pageDims_[0] || ny >= pageDims_[1] || nz >= pageDims_[2]) continue;
+        const uint32_t n = page_[pageIndex(nx, ny, nz)];
+        if (!(n & gpu::kPageVisibleBit) || !(n & gpu::kPageSlotMask)) continue;
+        if ((n & levelBits) != (e & levelBits)) return true;
+    }
+    return false;
+}
+
+void BrickPool::updateBlend(std::array<uint32_t, 3> lo, std::array<uint32_t, 3> hi) {
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = lo[a] > 0 ? lo[a] - 1 : 0;
+        hi[a] = std::min(hi[a], pageDims_[a]);
+    }
+    for (uint32_t z = lo[2]; z < hi[2]; ++z)
+        for (uint32_t y = lo[1]; y < hi[1]; ++y)
+            for (uint32_t x = lo[0]; x < hi[0]; ++x) {
+                uint32_t& e = page_[pageIndex(x, y, z)];
+                e = needsBlend(x, y, z) ? e | gpu::kPageBlendBit : e & ~gpu::kPageBlendBit;
+            }
+}
+
+void BrickPool::updateBlend(const sparse::BrickKey& key) {
+    const uint32_t n = 1u << key.level;
+    updateBlend({key.x * n, key.y * n, key.z * n}, {(key.x + 1) * n, (key.y + 1) * n, (key.z + 1) * n});
 }
 
 std::optional<uint32_t> BrickPool::slotOf(const sparse::BrickKey& key) const {
@@ -102,6 +134,7 @@ void BrickPool::map(const sparse::BrickKey& key, bool visible) {
         for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
             for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
                 page_[x + size_t(pageDims_[0]) * (y + size_t(pageDims_[1]) * z)] = e;
+    updateBlend(key);
 }
 
 void BrickPool::setTargets(std::vector<uint8_t> targets) {
@@ -110,6 +143,7 @@ void BrickPool::setTargets(std::vector<uint8_t> targets) {
     for (uint32_t z = 0; z < pageDims_[2]; ++z)
         for (uint32_t y = 0; y < pageDims_[1]; ++y)
             for (uint32_t x = 0; x < pageDims_[0]; ++x) page_[pageIndex(x, y, z)] = entryFor(x, y, z);
+    updateBlend({0, 0, 0}, pageDims_);
 }
 
 sparse::BrickKey BrickPool::targetKey(size_t i) const {
@@ -142,6 +176,7 @@ void BrickPool::refresh(const sparse::BrickKey& key) {
         for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
             for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
                 page_[pageIndex(x, y, z)] = entryFor(x, y, z);
+    updateBlend(key);
 }
 
 void BrickPool::checkInvariants() const {
@@ -169,11 +204,16 @@ void BrickPool::checkInvariants() const {
         if (it->second.level != ((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask))
             fail("page entry " + std::to_string(i) + " has the wrong level");
     }
+    for (uint32_t z = 0; z < pageDims_[2]; ++z)
+        for (uint32_t y = 0; y < pageDims_[1]; ++y)
+            for (uint32_t x = 0; x < pageDims_[0]; ++x)
+                if (((page_[pageIndex(x, y, z)] & gpu::kPageBlendBit) != 0) != needsBlend(x, y, z))
+                    fail("page entry " + std::to_string(pageIndex(x, y, z)) + " has the wrong blend bit");
     if (targets_.empty()) return;
     for (uint32_t z = 0; z < pageDims_[2]; ++z)
         for (uint32_t y = 0; y < pageDims_[1]; ++y)
             for (uint32_t x = 0; x < pageDims_[0]; ++x)
-                if (page_[pageIndex(x, y, z)] != entryFor(x, y, z))
+                if ((page_[pageIndex(x, y, z)] & ~gpu::kPageBlendBit) != entryFor(x, y, z))
                     fail("page entry " + std::to_string(pageIndex(x, y, z)) +
                          " is not the finest resident ancestor of its target");
 }

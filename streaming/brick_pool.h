@@ -112,9 +112,10 @@ public:
 
     /// Throws std::logic_error naming the broken invariant: slot maps are
     /// inverse, free list and resident slots partition the capacity, page
-    /// entries point to resident slots of the right level; when streaming,
-    /// each entry uses the finest resident ancestor of its target and its
-    /// refine and visible bits say so.
+    /// entries point to resident slots of the right level, blend bits mark
+    /// exactly the entries with a +side neighbour of another level; when
+    /// streaming, each entry uses the finest resident ancestor of its target
+    /// and its refine and visible bits say so.
     void checkInvariants() const;
     /// State as JSON text, for inspection.
     std::string dumpJson() const;
@@ -123,6 +124,12 @@ private:
     PoolLayout layout_;
     std::array<uint32_t, 3> pageDims_;
     uint32_t entryFor(uint32_t x, uint32_t y, uint32_t z) const;
+    /// Whether entry (x, y, z) needs kPageBlendBit, from the entries now.
+    bool needsBlend(uint32_t x, uint32_t y, uint32_t z) const;
+    /// Sets the blend bits of the entries in [lo, hi) per axis and of those
+    /// one below (whose +side neighbours these are).
+    void updateBlend(std::array<uint32_t, 3> lo, std::array<uint32_t, 3> hi);
+    void updateBlend(const sparse::BrickKey& key);
 
     std::vector<uint32_t> page_;
     std::vector<uint8_t> targets_;

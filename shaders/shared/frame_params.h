@@ -40,13 +40,17 @@ SVI_CONST(uint, kMaxLevels, 16u);
 SVI_CONST(uint, kWorkgroupSize, 8u);
 
 // Page-table entry: bits 0..23 slot + 1 (0: not resident), 24..28 level of the
-// brick in that slot, bit 30 refine (the slot holds a coarser level than the
-// one selected for this brick: an ancestor standing in until the brick
-// arrives), bit 31 visible (the transfer function gives some opacity to a
-// value the brick or its apron holds). Not visible: the ray skips it.
+// brick in that slot, bit 29 blend (one of the 7 bricks at +x, +y, +z, their
+// edges and the corner is visible and resident at another level: sampleVolume
+// blends towards it in this brick's last voxel slab; without the bit it
+// skips the neighbour reads), bit 30 refine (the slot holds a coarser level
+// than the one selected for this brick: an ancestor standing in until the
+// brick arrives), bit 31 visible (the transfer function gives some opacity
+// to a value the brick or its apron holds). Not visible: the ray skips it.
 SVI_CONST(uint, kPageSlotMask, 0x00FFFFFFu);
 SVI_CONST(uint, kPageLevelShift, 24u);
 SVI_CONST(uint, kPageLevelMask, 0x1Fu);
+SVI_CONST(uint, kPageBlendBit, 0x20000000u);
 SVI_CONST(uint, kPageRefineBit, 0x40000000u);
 SVI_CONST(uint, kPageVisibleBit, 0x80000000u);
 

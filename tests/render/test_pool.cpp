@@ -58,9 +58,16 @@ TEST(BrickPool, SlotsAreReplaceableAndInvariantsHold) {
     EXPECT_EQ(e & gpu::kPageSlotMask, *c + 1);
     EXPECT_EQ((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask, 1u);
     EXPECT_TRUE(e & gpu::kPageVisibleBit);
+    // Blend bits: (1,1,1) has the level-1 brick at its +x+y+z corner; (0,0,0)
+    // has no resident neighbour of another level; (2,2,2) is inside level 1.
+    auto at = [&](uint32_t x, uint32_t y, uint32_t z) { return pool.pageTable()[x + 4 * (y + 4 * z)]; };
+    EXPECT_TRUE(at(1, 1, 1) & gpu::kPageBlendBit);
+    EXPECT_FALSE(at(0, 0, 0) & gpu::kPageBlendBit);
+    EXPECT_FALSE(at(2, 2, 2) & gpu::kPageBlendBit);
     pool.release({1, 1, 1, 1});
     pool.checkInvariants();
     EXPECT_EQ(pool.pageTable()[2 + 4 * (3 + 4 * 2)] & gpu::kPageSlotMask, 0u);
+    EXPECT_FALSE(at(1, 1, 1) & gpu::kPageBlendBit) << "the neighbour went";
     auto d = pool.acquire({0, 3, 3, 3});
     ASSERT_TRUE(d);
     EXPECT_EQ(*d, *c) << "the freed slot is reused";
