@@ -125,17 +125,24 @@ std::vector<DeviceReport> assess(VkInstance instance, std::vector<VkPhysicalDevi
         d.type = typeName(p.deviceType);
         d.apiVersion = p.apiVersion;
         VkPhysicalDeviceDriverProperties drv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+        VkPhysicalDeviceSubgroupProperties sub{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
         VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
-        if (p.apiVersion >= VK_API_VERSION_1_2) {
-            p2.pNext = &drv;
+        if (p.apiVersion >= VK_API_VERSION_1_1) {
+            p2.pNext = &sub;
+            if (p.apiVersion >= VK_API_VERSION_1_2) sub.pNext = &drv;
             vkGetPhysicalDeviceProperties2(devices[i], &p2);
-            d.driver = std::string(drv.driverName) + " " + drv.driverInfo;
+            if (p.apiVersion >= VK_API_VERSION_1_2) d.driver = std::string(drv.driverName) + " " + drv.driverInfo;
         }
         d.suitable = true;
         if (p.apiVersion < VK_API_VERSION_1_1) {
             d.suitable = false;
             d.reason = "supports Vulkan " + std::to_string(VK_API_VERSION_MAJOR(p.apiVersion)) + "." +
                        std::to_string(VK_API_VERSION_MINOR(p.apiVersion)) + ", svi needs 1.1";
+        } else if (!(sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) ||
+                   !(sub.supportedOperations & VK_SUBGROUP_FEATURE_VOTE_BIT)) {
+            // The ray caster skips the interblock blend per subgroup (subgroupAny).
+            d.suitable = false;
+            d.reason = "has no subgroup vote operations in compute shaders";
         } else if (!computeFamily(devices[i])) {
             d.suitable = false;
             d.reason = "has no compute queue";

@@ -4,7 +4,8 @@
 
 namespace svi::render {
 
-ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings)
+ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings,
+                                 std::vector<uint32_t> specialization)
     : ctx_(ctx), bindings_(std::move(bindings)) {
     auto spirv = shaders::load(shaderName);
     if (!spirv)
@@ -37,6 +38,10 @@ ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, st
     cpci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
     cpci.stage.module = module_;
     cpci.stage.pName = "main";
+    std::vector<VkSpecializationMapEntry> entries;
+    for (uint32_t i = 0; i < specialization.size(); ++i) entries.push_back({i, i * 4, 4});
+    VkSpecializationInfo spec{uint32_t(entries.size()), entries.data(), specialization.size() * 4, specialization.data()};
+    if (!specialization.empty()) cpci.stage.pSpecializationInfo = &spec;
     cpci.layout = layout_;
     check(vkCreateComputePipelines(dev, VK_NULL_HANDLE, 1, &cpci, nullptr, &pipeline_), "vkCreateComputePipelines");
 

@@ -18,8 +18,11 @@ struct BindingSpec {
 
 class ComputePipeline {
 public:
-    /// Loads SPIR-V module `shaderName` (svi::shaders). Throws VulkanFailure.
-    ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings);
+    /// Loads SPIR-V module `shaderName` (svi::shaders). `specialization`:
+    /// values of the shader's uint/bool specialization constants 0, 1, ...
+    /// (empty: the shader's defaults). Throws VulkanFailure.
+    ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings,
+                    std::vector<uint32_t> specialization = {});
     ~ComputePipeline();
     ComputePipeline(const ComputePipeline&) = delete;
     ComputePipeline& operator=(const ComputePipeline&) = delete;

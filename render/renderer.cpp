@@ -131,7 +131,11 @@ FrameResult Renderer::render(const FrameSettings& s) {
     Buffer out(ctx_, pixels * 16, ssbo, MemoryUse::Readback);
     Buffer samples(ctx_, pixels * 4, ssbo, MemoryUse::Readback);
 
-    ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 2, 3, 4, 5, 6});
+    // A resident pool with one level everywhere has no blend bits: the blend
+    // code is compiled out. A streaming pool keeps one variant (its levels
+    // change every frame; a second JIT compile would cost more).
+    const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
+    ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 2, 3, 4, 5, 6}, blend);
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
     pipe->bind(2, tfBuf);
@@ -196,13 +200,13 @@ void Renderer::volumeParams(gpu::FrameParams& fp) const {
                            uint32_t(info.levels[l].dims[2]), 0};
 }
 
-ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings) {
-    auto& pipe = pipelines_[shader];
+ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend) {
+    auto& pipe = pipelines_[shader + (blend ? "" : " (no blend)")];
     if (!pipe) {
         std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
         for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
         for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) b.push_back({8 + i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
-        pipe = std::make_unique<ComputePipeline>(ctx_, shader, b);
+        pipe = std::make_unique<ComputePipeline>(ctx_, shader, b, std::vector<uint32_t>{blend ? 1u : 0u});
     }
     return *pipe;
 }
@@ -222,7 +226,7 @@ std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {
     Buffer in(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, MemoryUse::Device);
     in.upload(std::as_bytes(std::span(pts)));
     Buffer out(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, MemoryUse::Readback);
-    ComputePipeline& pipe = pipeline("probe", {1, 4, 6, 7});
+    ComputePipeline& pipe = pipeline("probe", {1, 4, 6, 7}, true);
     pipe.bind(0, params);
     pipe.bind(1, pool_->pageTable());
     pipe.bind(4, out);

@@ -106,7 +106,9 @@ private:
     std::unique_ptr<DevicePool> pool_;
     /// FrameParams members that describe the volume and the pool.
     void volumeParams(gpu::FrameParams& fp) const;
-    ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings);
+    /// The pipeline of `shader`, built on first use; `blend`: the value of
+    /// kInterblockBlend (shaders/common.glsl).
+    ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend);
 
     std::string selectedView_;  // the view the pool's level selection is for
     std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;

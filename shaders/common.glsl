@@ -5,6 +5,7 @@
 // [[dont_unroll]] keeps the 8 voxel fetches and 6 gradient samples as loops:
 // unrolled, lavapipe spends seconds compiling the phong pipeline.
 #extension GL_EXT_control_flow_attributes : require
+#extension GL_KHR_shader_subgroup_vote : require
 #include "shared/frame_params.h"
 
 layout(std140, binding = 0) uniform FrameBlock { FrameParams frame; };
@@ -68,6 +69,9 @@ float voxelAt(uint part, uint wordBase, uint edge, ivec3 v) {
     return float((word >> ((idx & 1u) * 16u)) & 0xFFFFu);
 }
 
+// Specialisation constant 0: whether sampleVolume blends across levels.
+layout(constant_id = 0) const bool kInterblockBlend = true;
+
 uint pageIndex(uvec3 b0) { return b0.x + frame.pageDims.x * (b0.y + frame.pageDims.y * b0.z); }
 
 // Page-table entry of the level-0 brick holding index position p (clamped).
@@ -117,7 +121,12 @@ float sampleResident(uint entry, vec3 pc, uvec3 b0) {
 // the value is exactly the slot's sample (one level everywhere: no cost).
 float sampleVolume(uint e, vec3 pc, uvec3 b0) {
     float v = sampleResident(e, pc, b0);
-    if ((e & kPageBlendBit) == 0u) return v;  // every +side neighbour has this level
+    // Decided per subgroup (lanes without the bit that go on find no
+    // neighbour of another level and return v unchanged). Even so, on
+    // lavapipe the code's presence costs 17% of an ea frame and 27% of a
+    // phong one, so resident pools without blend bits build their pipelines
+    // with kInterblockBlend false and the compiler drops it.
+    if (!kInterblockBlend || !subgroupAny((e & kPageBlendBit) != 0u)) return v;
     float B = float(frame.volumeDims.w);
     uvec3 zone = uvec3(greaterThan(pc, vec3(b0) * B + (B - 1.0))) & uvec3(lessThan(b0 + 1u, frame.pageDims.xyz));
     if (zone == uvec3(0u)) return v;

@@ -73,6 +73,11 @@ void BrickPool::release(const sparse::BrickKey& key) {
     updateBlend({0, 0, 0}, pageDims_);
 }
 
+void BrickPool::keepBlendBit(uint32_t& entry, uint32_t fresh) {
+    // updateBlend, which always follows, sets the bit and keeps the count.
+    entry = fresh | (entry & gpu::kPageBlendBit);
+}
+
 bool BrickPool::needsBlend(uint32_t x, uint32_t y, uint32_t z) const {
     const uint32_t levelBits = gpu::kPageLevelMask << gpu::kPageLevelShift;
     const uint32_t e = page_[pageIndex(x, y, z)];
@@ -95,7 +100,9 @@ void BrickPool::updateBlend(std::array<uint32_t, 3> lo, std::array<uint32_t, 3> 
         for (uint32_t y = lo[1]; y < hi[1]; ++y)
             for (uint32_t x = lo[0]; x < hi[0]; ++x) {
                 uint32_t& e = page_[pageIndex(x, y, z)];
-                e = needsBlend(x, y, z) ? e | gpu::kPageBlendBit : e & ~gpu::kPageBlendBit;
+                const bool was = e & gpu::kPageBlendBit, now = needsBlend(x, y, z);
+                blendEntries_ += uint64_t(now) - uint64_t(was);
+                e = now ? e | gpu::kPageBlendBit : e & ~gpu::kPageBlendBit;
             }
 }
 
@@ -133,7 +140,7 @@ void BrickPool::map(const sparse::BrickKey& key, bool visible) {
     for (uint32_t z = key.z * n; z < std::min(pageDims_[2], (key.z + 1) * n); ++z)
         for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
             for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
-                page_[x + size_t(pageDims_[0]) * (y + size_t(pageDims_[1]) * z)] = e;
+                keepBlendBit(page_[x + size_t(pageDims_[0]) * (y + size_t(pageDims_[1]) * z)], e);
     updateBlend(key);
 }
 
@@ -142,7 +149,7 @@ void BrickPool::setTargets(std::vector<uint8_t> targets) {
     targets_ = std::move(targets);
     for (uint32_t z = 0; z < pageDims_[2]; ++z)
         for (uint32_t y = 0; y < pageDims_[1]; ++y)
-            for (uint32_t x = 0; x < pageDims_[0]; ++x) page_[pageIndex(x, y, z)] = entryFor(x, y, z);
+            for (uint32_t x = 0; x < pageDims_[0]; ++x) keepBlendBit(page_[pageIndex(x, y, z)], entryFor(x, y, z));
     updateBlend({0, 0, 0}, pageDims_);
 }
 
@@ -175,7 +182,7 @@ void BrickPool::refresh(const sparse::BrickKey& key) {
     for (uint32_t z = key.z * n; z < std::min(pageDims_[2], (key.z + 1) * n); ++z)
         for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
             for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
-                page_[pageIndex(x, y, z)] = entryFor(x, y, z);
+                keepBlendBit(page_[pageIndex(x, y, z)], entryFor(x, y, z));
     updateBlend(key);
 }
 
@@ -204,11 +211,16 @@ void BrickPool::checkInvariants() const {
         if (it->second.level != ((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask))
             fail("page entry " + std::to_string(i) + " has the wrong level");
     }
+    uint64_t blend = 0;
     for (uint32_t z = 0; z < pageDims_[2]; ++z)
         for (uint32_t y = 0; y < pageDims_[1]; ++y)
-            for (uint32_t x = 0; x < pageDims_[0]; ++x)
-                if (((page_[pageIndex(x, y, z)] & gpu::kPageBlendBit) != 0) != needsBlend(x, y, z))
+            for (uint32_t x = 0; x < pageDims_[0]; ++x) {
+                const bool bit = page_[pageIndex(x, y, z)] & gpu::kPageBlendBit;
+                blend += bit;
+                if (bit != needsBlend(x, y, z))
                     fail("page entry " + std::to_string(pageIndex(x, y, z)) + " has the wrong blend bit");
+            }
+    if (blend != blendEntries_) fail("blend count " + std::to_string(blendEntries_) + ", bits " + std::to_string(blend));
     if (targets_.empty()) return;
     for (uint32_t z = 0; z < pageDims_[2]; ++z)
         for (uint32_t y = 0; y < pageDims_[1]; ++y)

@@ -108,6 +108,8 @@ public:
 
     const std::array<uint32_t, 3>& pageDims() const { return pageDims_; }
     const std::vector<uint32_t>& pageTable() const { return page_; }
+    /// Entries with kPageBlendBit set now.
+    uint64_t blendEntries() const { return blendEntries_; }
     static uint32_t entry(std::optional<uint32_t> slot, uint32_t level, bool visible);
 
     /// Throws std::logic_error naming the broken invariant: slot maps are
@@ -124,6 +126,8 @@ private:
     PoolLayout layout_;
     std::array<uint32_t, 3> pageDims_;
     uint32_t entryFor(uint32_t x, uint32_t y, uint32_t z) const;
+    /// entry = fresh, with entry's blend bit kept until updateBlend.
+    static void keepBlendBit(uint32_t& entry, uint32_t fresh);
     /// Whether entry (x, y, z) needs kPageBlendBit, from the entries now.
     bool needsBlend(uint32_t x, uint32_t y, uint32_t z) const;
     /// Sets the blend bits of the entries in [lo, hi) per axis and of those
@@ -133,6 +137,7 @@ private:
 
     std::vector<uint32_t> page_;
     std::vector<uint8_t> targets_;
+    uint64_t blendEntries_ = 0;
     uint32_t levels_ = 1;  // levels above which no ancestor exists (from the page dims)
     std::vector<uint32_t> freeSlots_;  // popped from the back: low slots first
     std::unordered_map<uint64_t, uint32_t> keySlots_;
