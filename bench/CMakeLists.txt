@@ -1,7 +1,7 @@
 find_package(benchmark REQUIRED)
 
 add_executable(svi_bench_store bench_store.cpp)
-target_link_libraries(svi_bench_store PRIVATE svi::sparse svi::warnings benchmark::benchmark)
+target_link_libraries(svi_bench_store PRIVATE svi::sparse svi::streaming svi::warnings benchmark::benchmark)
 
 # A store's level 0 as one FloatGrid fog volume, for vdb_render (render-bench.sh).
 add_executable(svi_store_to_fog store_to_fog.cpp)

@@ -26,9 +26,10 @@ constexpr int kHistogramBins = 32;
 
 constexpr uint32_t kStoreFormatVersion = 1;
 
-/// Default bound of the reader's chunk cache. A dense chunk of 32^3 bricks
-/// holds about 3 MiB of topology and up to 32 MiB of int32 leaves; below a few
-/// MiB every read re-opens (re-reads and re-checks) its whole chunk.
+/// Default bound of the reader's chunk cache. The cache holds where each leaf
+/// buffer of an open chunk lies (8 bytes a leaf: 512 bytes per 32^3 brick,
+/// 130 KiB for a dense chunk of 16 x 16 bricks); a read of a chunk that is
+/// not open first parses the chunk's topology again.
 constexpr uint64_t kDefaultReaderCacheBytes = 64ull << 20;
 
 /// A brick of one level: brick coordinates at that level (voxel / brickSize).
@@ -72,12 +73,12 @@ struct StoreInfo {
 /// What the reader's chunk-grid cache holds (see Store::setCacheLimit).
 struct ReaderCacheStats {
     uint64_t limitBytes = 0;     // the bound set by setCacheLimit
-    uint64_t bytes = 0;          // held now: tree topology + decompressed leaves of the open chunks
+    uint64_t bytes = 0;          // held now: the leaf indexes of the open chunks
     uint64_t peakBytes = 0;      // most held at once, after any read returned
-    uint64_t chunksOpened = 0;   // chunk grids read (each re-verifies its bytes)
-    uint64_t chunksDropped = 0;  // chunk grids released (their leaves freed, the file mapping advised away)
+    uint64_t chunksOpened = 0;   // chunk grids indexed (each parses the chunk's topology)
+    uint64_t chunksDropped = 0;  // chunk indexes released
     uint64_t bytesRead = 0;      // file bytes read to check chunk bodies (each chunk once; re-opens
-                                 // read topology and touched leaves through the file mapping)
+                                 // read the topology and leaf headers again, reads the leaves a brick needs)
 };
 
 /// Read-only access to a store. Thread-safe.
@@ -99,6 +100,8 @@ public:
     /// Decodes a brick into `out` (brickBytes(): brickSize^3 voxels, x fastest,
     /// native type). Voxels outside the volume and unstored bricks read as
     /// background. Throws CorruptBrick when the payload fails its checksum.
+    /// Reads of different threads decode concurrently (the lock is held only
+    /// to find, or index, the brick's chunk).
     void read(const BrickKey&, std::span<std::byte> out) const;
 
     /// Histogram of all voxels of a level (unstored ones count as background)
@@ -107,16 +110,14 @@ public:
     /// off by up to one brick bin.
     std::vector<uint64_t> histogram(uint32_t level, int bins) const;
 
-    /// Bounds the reader's cache of open chunk grids. OpenVDB's delayed
-    /// loading keeps every leaf a read touched resident in its chunk's tree
-    /// until the grid is dropped, so the cache is bounded in bytes (topology +
-    /// decompressed leaves), not in grids: after a read returns, the open
-    /// chunks hold at most `bytes` (least recently used dropped first, the one
-    /// just read too when it alone is larger). Dropping a chunk frees its
-    /// leaves, returns freed heap to the system (malloc_trim) and drops this
-    /// process's pages of the file mapping (madvise), so the resident set
-    /// really shrinks. Default kDefaultReaderCacheBytes. Const like read():
-    /// it tunes the cache, not the store.
+    /// Bounds the reader's cache of open chunk grids in bytes. A read decodes
+    /// its brick's leaf buffers straight from the file (pread: the file's
+    /// pages stay in the page cache, outside this process) into `out`; per
+    /// open chunk the cache keeps only where each leaf buffer lies, parsed
+    /// once from the chunk's topology. After a read returns, the open chunks
+    /// hold at most `bytes` (least recently used dropped first, the one just
+    /// read too when it alone is larger). Default kDefaultReaderCacheBytes.
+    /// Const like read(): it tunes the cache, not the store.
     void setCacheLimit(uint64_t bytes) const;
     ReaderCacheStats cacheStats() const;
 

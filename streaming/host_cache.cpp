@@ -76,6 +76,9 @@ HostCache::HostCache(const sparse::Store& store, MemoryBudget& budget, uint64_t 
     slots_.resize(size_t(slots));
     for (uint32_t s = uint32_t(slots); s-- > 0;) free_.push_back(s);
     stats_.capacity = uint32_t(slots);
+    // An eighth of the slots: enough to keep the loaders busy while a reader
+    // assembles, small against the neighbourhoods a reader keeps using.
+    maxAhead_ = std::clamp<uint32_t>(uint32_t(slots / 8), 2, 256);
     for (unsigned i = 0; i < loaderThreads; ++i) loaders_.emplace_back([this] { loaderLoop(); });
 }
 
@@ -84,9 +87,11 @@ HostCache::~HostCache() {
         std::lock_guard lock(mutex_);
         stop_ = true;
         queue_.clear();
+        urgent_.clear();
         queued_.clear();
     }
     changed_.notify_all();
+    work_.notify_all();
     for (auto& t : loaders_) t.join();
 }
 
@@ -103,6 +108,7 @@ int32_t HostCache::claimLocked(const sparse::BrickKey& key) {
         s = *it;
         bySlotKey_.erase(brickKeyHash(slots_[s].key));
         lru_.erase(slots_[s].lru);
+        clearAhead(slots_[s]);
         stats_.evictions++;
     }
     Slot& slot = slots_[s];
@@ -131,6 +137,7 @@ bool HostCache::load(uint32_t s, const sparse::BrickKey& key) {
     } else {
         bySlotKey_.erase(brickKeyHash(key));
         lru_.erase(slot.lru);
+        clearAhead(slot);
         slot.state = State::Empty;
         slot.pins = 0;
         free_.push_back(s);
@@ -139,7 +146,7 @@ bool HostCache::load(uint32_t s, const sparse::BrickKey& key) {
             stats_.corrupt++;
         }
     }
-    changed_.notify_all();
+    notifyWaiters();
     return error.empty();
 }
 
@@ -159,18 +166,22 @@ HostCache::Pin HostCache::get(const sparse::BrickKey& key) {
             if (slot.state == State::Ready) {
                 slot.pins++;
                 lru_.splice(lru_.begin(), lru_, slot.lru);
+                clearAhead(slot);
                 stats_.hits++;
                 pin.cache_ = this;
                 pin.slot_ = int32_t(it->second);
                 pin.data_ = std::span<const std::byte>(slotData(it->second), brickBytes_);
                 return pin;
             }
-            changed_.wait(lock);  // a loader is reading it
+            // A loader is reading it: read a queued brick meanwhile (one
+            // the caller wants next, else one within the lookahead), so
+            // that this thread's core keeps reading too; else wait.
+            if (!loadQueued(lock, /*hintsToo=*/true)) waitForChange(lock);
             continue;
         }
         int32_t s = claimLocked(key);
         if (s < 0) {
-            changed_.wait(lock);  // every slot pinned or loading: wait for one
+            waitForChange(lock);  // every slot pinned or loading: wait for one
             continue;
         }
         stats_.misses++;
@@ -191,7 +202,19 @@ void HostCache::unpin(int32_t s) {
     Slot& slot = slots_[size_t(s)];
     if (slot.pins == 0) throw std::logic_error("HostCache: unpinning an unpinned slot");
     slot.pins--;
-    changed_.notify_all();
+    if (slot.pins == 0) notifyWaiters();
+}
+
+void HostCache::waitForChange(std::unique_lock<std::mutex>& lock) {
+    ++waiting_;
+    changed_.wait(lock);
+    --waiting_;
+}
+
+void HostCache::clearAhead(Slot& slot) {
+    if (!slot.ahead) return;
+    slot.ahead = false;
+    if (ahead_-- == maxAhead_) work_.notify_all();  // the lookahead has room again
 }
 
 void HostCache::prefetch(const sparse::BrickKey& key) {
@@ -202,33 +225,70 @@ void HostCache::prefetch(const sparse::BrickKey& key) {
         if (stop_ || loaders_.empty() || corrupt_.count(h) || bySlotKey_.count(h) || !queued_.insert(h).second) return;
         queue_.push_back(key);
     }
-    changed_.notify_all();
+    work_.notify_one();
 }
 
-void HostCache::loaderLoop() {
-    std::unique_lock lock(mutex_);
-    for (;;) {
-        changed_.wait(lock, [&] { return stop_ || !queue_.empty(); });
-        if (stop_) return;
-        sparse::BrickKey key = queue_.front();
-        queue_.pop_front();
-        queued_.erase(brickKeyHash(key));
-        if (bySlotKey_.count(brickKeyHash(key)) || corrupt_.count(brickKeyHash(key))) continue;
-        int32_t s = claimLocked(key);
+void HostCache::prefetchNow(std::span<const sparse::BrickKey> keys) {
+    bool queued = false;
+    {
+        std::lock_guard lock(mutex_);
+        if (stop_ || loaders_.empty()) return;
+        for (const auto& key : keys) {
+            const uint64_t h = brickKeyHash(key);
+            if (corrupt_.count(h) || bySlotKey_.count(h) || !store_.stats(key)) continue;
+            queued_.insert(h);  // may also wait in queue_: whichever is taken first reads it
+            urgent_.push_front(key);
+            queued = true;
+        }
+    }
+    if (queued) work_.notify_all();
+}
+
+bool HostCache::loadQueued(std::unique_lock<std::mutex>& lock, bool hintsToo) {
+    while (!urgent_.empty() || (hintsToo && !queue_.empty() && (ahead_ < maxAhead_ || draining_ > 0))) {
+        const bool hint = urgent_.empty();
+        auto& q = hint ? queue_ : urgent_;
+        const sparse::BrickKey key = q.front();
+        q.pop_front();
+        const uint64_t h = brickKeyHash(key);
+        if (!queued_.erase(h)) continue;  // taken from the other queue already
+        if (bySlotKey_.count(h) || corrupt_.count(h)) continue;
+        const int32_t s = claimLocked(key);
         if (s < 0) continue;  // all slots in use: a prefetch is only a hint
         stats_.misses++;
+        if (hint) {
+            slots_[size_t(s)].ahead = true;
+            ++ahead_;
+        }
         ++busy_;
         lock.unlock();
         load(uint32_t(s), key);
         lock.lock();
         --busy_;
-        changed_.notify_all();
+        notifyWaiters();
+        return true;
+    }
+    return false;
+}
+
+void HostCache::loaderLoop() {
+    std::unique_lock lock(mutex_);
+    for (;;) {
+        work_.wait(lock, [&] {
+            return stop_ || !urgent_.empty() || (!queue_.empty() && (ahead_ < maxAhead_ || draining_ > 0));
+        });
+        if (stop_) return;
+        // Nothing due (every queued brick cached meanwhile): drain() may be waiting.
+        if (!loadQueued(lock, /*hintsToo=*/true)) notifyWaiters();
     }
 }
 
 void HostCache::drain() {
     std::unique_lock lock(mutex_);
-    changed_.wait(lock, [&] { return stop_ || (queue_.empty() && busy_ == 0); });
+    ++draining_;
+    work_.notify_all();
+    while (!stop_ && !(queue_.empty() && urgent_.empty() && busy_ == 0)) waitForChange(lock);
+    --draining_;
 }
 
 bool HostCache::cached(const sparse::BrickKey& key) const {
@@ -261,6 +321,12 @@ void HostCache::checkInvariants() const {
         fail("cached (" + std::to_string(bySlotKey_.size()) + ") + free (" + std::to_string(free_.size()) +
              ") != slots (" + std::to_string(slots_.size()) + ")");
     if (lru_.size() != bySlotKey_.size()) fail("LRU list and key map differ in size");
+    uint32_t ahead = 0;
+    for (const Slot& s : slots_) {
+        if (s.ahead && s.state == State::Empty) fail("an empty slot is marked as read ahead");
+        ahead += s.ahead ? 1 : 0;
+    }
+    if (ahead != ahead_) fail("read-ahead count " + std::to_string(ahead_) + " but " + std::to_string(ahead) + " slots");
     for (const auto& [h, s] : bySlotKey_) {
         if (s >= slots_.size() || slots_[s].state == State::Empty) fail("key maps to empty slot " + std::to_string(s));
         if (brickKeyHash(slots_[s].key) != h) fail("slot " + std::to_string(s) + " holds another brick");

@@ -6,6 +6,12 @@
 //
 // A brick in use is pinned (Pin): a pinned slot is never evicted, so a reader
 // can hold the 27 bricks of a neighbourhood while the loaders keep working.
+// Prefetching is a bounded lookahead: the loaders hold at most maxAhead()
+// bricks nobody has asked for yet, so reading ahead never evicts the bricks a
+// reader is still using (which it would then read again). prefetchNow()
+// queues bricks a reader is about to get() ahead of that lookahead, so that
+// the loaders read some of them while the reader reads the others; a reader
+// waiting for a brick a loader is reading meanwhile reads such a brick too.
 // Bricks that are not stored read as one shared background brick (no slot).
 // A brick failing its checksum (svi::CorruptBrick) is reported once, counted
 // and remembered as missing: get() returns a Pin with ok() false and callers
@@ -82,9 +88,16 @@ public:
     Pin get(const sparse::BrickKey& key);
     /// Queues `key` for the loader threads unless cached, queued or corrupt.
     void prefetch(const sparse::BrickKey& key);
+    /// Queues those of `keys` that are stored and neither cached, being
+    /// loaded nor corrupt ahead of every prefetch(), for bricks the caller is
+    /// about to get() in this order: the loaders take them from the back.
+    void prefetchNow(std::span<const sparse::BrickKey> keys);
+    /// Most bricks the loaders read ahead of get() (prefetched, not asked for yet).
+    uint32_t maxAhead() const { return maxAhead_; }
     bool cached(const sparse::BrickKey& key) const;
     bool isCorrupt(const sparse::BrickKey& key) const;
-    /// Blocks until the prefetch queue is empty and no loader is busy.
+    /// Blocks until everything queued is read (the lookahead bound lifted
+    /// meanwhile) and no loader is busy.
     void drain();
 
     const sparse::Store& store() const { return store_; }
@@ -102,6 +115,7 @@ private:
         sparse::BrickKey key;
         State state = State::Empty;
         uint32_t pins = 0;
+        bool ahead = false;  // read by prefetch(), not asked for by get() yet
         std::list<uint32_t>::iterator lru;  // valid when not Empty
     };
     std::byte* slotData(uint32_t s) { return storage_.get() + size_t(s) * brickBytes_; }
@@ -110,6 +124,15 @@ private:
     /// Reads into a claimed slot (unlocked), then marks it Ready or frees it.
     bool load(uint32_t slot, const sparse::BrickKey& key);
     void unpin(int32_t slot);
+    void clearAhead(Slot& slot);
+    /// Waits on changed_ (the lock held), counted so that notifiers know.
+    void waitForChange(std::unique_lock<std::mutex>& lock);
+    void notifyWaiters() {
+        if (waiting_) changed_.notify_all();
+    }
+    /// Takes the next queued brick (prefetchNow() first, prefetch() while the
+    /// lookahead allows) and reads it on this thread; false when none is due.
+    bool loadQueued(std::unique_lock<std::mutex>& lock, bool hintsToo);
     void loaderLoop();
 
     const sparse::Store& store_;
@@ -118,15 +141,23 @@ private:
     std::unique_ptr<std::byte[]> storage_;
     std::vector<std::byte> background_;
     mutable std::mutex mutex_;
-    std::condition_variable changed_;
+    // Two conditions, so that the frequent pin and unpin calls wake no
+    // thread that is not waiting for them (a wake-up is a system call).
+    std::condition_variable changed_;  // a slot became ready or unpinned, a load ended
+    std::condition_variable work_;     // loaders: something to read, or stop
+    unsigned waiting_ = 0;             // threads waiting on changed_
     std::vector<Slot> slots_;
     std::vector<uint32_t> free_;
     std::list<uint32_t> lru_;  // most recent first
     std::unordered_map<uint64_t, uint32_t> bySlotKey_;
     std::unordered_set<uint64_t> corrupt_;
     std::vector<std::string> reports_;
-    std::deque<sparse::BrickKey> queue_;
-    std::unordered_set<uint64_t> queued_;
+    std::deque<sparse::BrickKey> queue_;   // prefetch(), oldest first
+    std::deque<sparse::BrickKey> urgent_;  // prefetchNow(), next to take first
+    std::unordered_set<uint64_t> queued_;  // in either queue (a key may sit in both)
+    uint32_t ahead_ = 0;                   // slots with Slot::ahead
+    uint32_t maxAhead_ = 0;
+    unsigned draining_ = 0;                // drain() calls lifting the lookahead bound
     unsigned busy_ = 0;
     bool stop_ = false;
     HostCacheStats stats_;

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <thread>
 
 #include "sparse/errors.h"
 #include "sparse/scenes.h"
@@ -301,6 +302,42 @@ TEST(Store, CorruptedBrickIsDetected) {
         }
     EXPECT_GT(corrupt, 0) << "the flipped bytes must be reported";
     EXPECT_GT(ok, 0) << "other bricks still read";
+}
+
+// Store::read is thread-safe and decodes without holding the reader's lock.
+// Two threads reading every brick of every level, in opposite orders, under
+// a cache bound below one chunk's leaf index (so a chunk is dropped while the
+// other thread may still decode from it), get the bytes one thread gets.
+TEST(Store, ConcurrentReadsUnderATinyCacheAgree) {
+    test::ScratchDir dir;
+    auto src = makeScene("marschner-lobb", 96);
+    WriteOptions wo;
+    wo.brickSize = 16;
+    writeStore(*src, dir.file("s.vdb"), wo);
+    auto store = Store::open(dir.file("s.vdb"));
+    std::vector<BrickKey> keys;
+    for (uint32_t l = 0; l < store->info().levels.size(); ++l)
+        for (const auto& k : store->storedBricks(l)) keys.push_back(k);
+    const size_t bb = store->info().brickBytes();
+    std::vector<std::byte> reference(keys.size() * bb);
+    for (size_t i = 0; i < keys.size(); ++i) store->read(keys[i], std::span(reference).subspan(i * bb, bb));
+
+    store->setCacheLimit(1024);
+    auto readAll = [&](bool backwards, std::vector<std::byte>& out) {
+        out.resize(reference.size());
+        for (size_t n = 0; n < keys.size(); ++n) {
+            const size_t i = backwards ? keys.size() - 1 - n : n;
+            store->read(keys[i], std::span(out).subspan(i * bb, bb));
+        }
+    };
+    std::vector<std::byte> a, b;
+    std::thread other([&] { readAll(true, b); });
+    readAll(false, a);
+    other.join();
+    EXPECT_TRUE(a == reference);
+    EXPECT_TRUE(b == reference);
+    EXPECT_LE(store->cacheStats().bytes, 1024u);
+    EXPECT_GT(store->cacheStats().chunksDropped, 0u);
 }
 
 TEST(Store, NotAStoreIsRefusedWithTheFileNamed) {

@@ -7,8 +7,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <thread>
 
 #include "gpu_fixture.h"
@@ -16,6 +18,9 @@
 #include "render/renderer.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
+#include "sparse/slab_source.h"
+#include "streaming/brick_assembler.h"
+#include "streaming/brick_pool.h"
 #include "streaming/host_cache.h"
 #include "streaming/memory_budget.h"
 
@@ -105,13 +110,116 @@ TEST(HostCache, CorruptBrickIsReportedOnceAndMissing) {
     cache.checkInvariants();
 }
 
-// The reader's chunk cache holds at most its limit after every read, and
-// dropping chunks shrinks the resident set for real (delayed-loaded leaves
-// stay in a chunk's tree until the grid goes).
+// Prefetching is a bounded lookahead: with every brick prefetched the
+// loaders read maxAhead() of them and wait until get() asks for one;
+// drain() reads the rest. prefetchNow() bricks are read at once and equal
+// direct reads.
+TEST(HostCache, PrefetchReadsABoundedLookahead) {
+    ScratchDir dir;
+    auto store = writeScene(dir, "phantom", 128, 16);
+    const uint64_t bb = store->info().brickBytes();
+    MemoryBudget ledger;
+    HostCache cache(*store, ledger, 257 * bb, 1);
+    const auto keys = store->storedBricks(0);
+    ASSERT_GT(keys.size(), 2 * size_t(cache.maxAhead()) + 8);
+    for (const auto& k : keys) cache.prefetch(k);
+    auto loadsSettle = [&](uint64_t expected) {
+        for (int i = 0; i < 500 && cache.stats().loads < expected; ++i)
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));  // and no more than that
+        return cache.stats().loads;
+    };
+    EXPECT_EQ(loadsSettle(cache.maxAhead()), cache.maxAhead()) << "the loaders stop at the lookahead";
+    {
+        auto p = cache.get(keys[0]);
+        ASSERT_TRUE(p.ok());
+    }
+    EXPECT_EQ(loadsSettle(cache.maxAhead() + 1), cache.maxAhead() + 1) << "one asked for, one more read ahead";
+    cache.checkInvariants();
+    cache.drain();
+    EXPECT_EQ(cache.stats().loads, keys.size()) << "drain() reads everything queued";
+
+    HostCache fresh(*store, ledger, 64 * bb, 1);
+    const std::vector<sparse::BrickKey> next(keys.end() - 20, keys.end());
+    fresh.prefetchNow(next);
+    std::vector<std::byte> direct(bb);
+    for (const auto& k : next) {
+        auto p = fresh.get(k);
+        ASSERT_TRUE(p.ok());
+        store->read(k, direct);
+        EXPECT_TRUE(std::equal(direct.begin(), direct.end(), p.data().begin()));
+    }
+    fresh.checkInvariants();
+}
+
+namespace {
+/// Every code of every assembled slot of a store of type T (random values,
+/// dims not a multiple of the brick) equals AtlasEncoding::encode of the
+/// level-0 voxel at that position clamped to the volume, and the slot's
+/// padding is zero: the row-wise fill is exactly the per-voxel definition.
+template <class T>
+void expectSlotsEncodeEveryVoxel(sparse::ValueType type, double lo, double hi) {
+    ScratchDir dir;
+    sparse::VolumeInfo vi;
+    vi.dims = {37, 29, 23};
+    vi.type = type;
+    std::vector<T> v(sparse::voxelCount(vi.dims));
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(lo, hi);
+    for (auto& x : v) x = T(u(rng));
+    auto src = sparse::memorySource(vi, std::as_bytes(std::span(v)));
+    sparse::WriteOptions wo;
+    wo.brickSize = 16;
+    sparse::writeStore(*src, dir.file("t.vdb"), wo);
+    auto store = sparse::Store::open(dir.file("t.vdb"));
+    const auto enc = streaming::chooseEncoding(store->info());
+    MemoryBudget ledger;
+    HostCache cache(*store, ledger, 64 * store->info().brickBytes(), 1);
+    streaming::BrickAssembler assembler(cache, enc);
+    const int B = 16, E = B + 2;
+    const auto& d = vi.dims;
+    std::vector<uint32_t> words(streaming::computeLayout(B, enc.format, 1, {}).slotStrideWords);
+    const size_t used = size_t(E) * E * E * enc.bytesPerVoxel();
+    for (const auto& k : store->storedBricks(0)) {
+        std::fill(words.begin(), words.end(), 0xFFFFFFFFu);
+        ASSERT_TRUE(assembler.assemble(k, words));
+        const auto* bytes = reinterpret_cast<const unsigned char*>(words.data());
+        int bad = 0;
+        for (int z = 0; z < E; ++z)
+            for (int y = 0; y < E; ++y)
+                for (int x = 0; x < E; ++x) {
+                    auto at = [](int64_t g, uint64_t n) { return uint64_t(std::clamp<int64_t>(g, 0, int64_t(n) - 1)); };
+                    const uint64_t gx = at(int64_t(k.x) * B + x - 1, d[0]), gy = at(int64_t(k.y) * B + y - 1, d[1]),
+                                   gz = at(int64_t(k.z) * B + z - 1, d[2]);
+                    const uint32_t want = enc.encode(double(v[gx + d[0] * (gy + d[1] * gz)]));
+                    const size_t i = size_t(x) + size_t(E) * (size_t(y) + size_t(E) * size_t(z));
+                    const uint32_t got = enc.format == streaming::AtlasFormat::U8 ? bytes[i] : bytes[2 * i] | bytes[2 * i + 1] << 8;
+                    bad += got != want;
+                }
+        for (size_t b = used; b < words.size() * 4; ++b) bad += bytes[b] != 0;
+        ASSERT_EQ(bad, 0) << "brick " << k.x << "," << k.y << "," << k.z;
+    }
+}
+}  // namespace
+
+TEST(BrickAssembler, SlotsEncodeEveryVoxelForEveryType) {
+    expectSlotsEncodeEveryVoxel<uint8_t>(sparse::ValueType::U8, 0, 255);
+    expectSlotsEncodeEveryVoxel<int8_t>(sparse::ValueType::I8, -128, 127);
+    expectSlotsEncodeEveryVoxel<uint16_t>(sparse::ValueType::U16, 0, 65535);
+    expectSlotsEncodeEveryVoxel<int16_t>(sparse::ValueType::I16, -32768, 32767);
+    expectSlotsEncodeEveryVoxel<uint32_t>(sparse::ValueType::U32, 0, 4.0e9);
+    expectSlotsEncodeEveryVoxel<int32_t>(sparse::ValueType::I32, -2.0e9, 2.0e9);
+    expectSlotsEncodeEveryVoxel<float>(sparse::ValueType::F32, -3.5, 100.25);
+    expectSlotsEncodeEveryVoxel<double>(sparse::ValueType::F64, -1e10, 1e10);
+}
+
+// The reader keeps no voxels: a read decodes the brick's leaf buffers from
+// the file (pread, no mapping) into the caller's buffer, and the cache holds
+// per open chunk only where each leaf lies, bounded in bytes after every
+// read. Reading all of level 0 (64 MiB of int32 leaves once decoded, noise
+// that compresses badly) leaves the resident set where it was.
 TEST(StoreReaderCache, BoundedInBytesAndReleasesResidentMemory) {
     ScratchDir dir;
-    // Noise-like data: every leaf is loaded and decompressed (int32 leaves:
-    // 4 bytes a voxel, 64 MiB for the 256^3 level 0).
     auto store = writeScene(dir, "marschner-lobb", 256, 32);
     std::vector<std::byte> brick(store->info().brickBytes());
     auto keys = store->storedBricks(0);
@@ -120,32 +228,33 @@ TEST(StoreReaderCache, BoundedInBytesAndReleasesResidentMemory) {
     store->setCacheLimit(1ull << 30);
     ::malloc_trim(0);
     const uint64_t before = residentBytes();
-    for (const auto& k : keys) store->read(k, brick);
-    const uint64_t full = residentBytes();
-    const auto unbounded = store->cacheStats();
-    EXPECT_GE(unbounded.bytes, 48ull << 20) << "the leaves of level 0 are held";
-    EXPECT_GE(full - before, 40ull << 20) << "and resident";
-
-    store->setCacheLimit(4ull << 20);
-    const uint64_t released = residentBytes();
-    EXPECT_LE(store->cacheStats().bytes, 4ull << 20);
-    std::printf("[ figures ] reader cache: %.1f MiB held, resident +%.1f MiB; after limit 4 MiB: +%.1f MiB\n",
-                unbounded.bytes / 1048576.0, (full - before) / 1048576.0,
-                (double(released) - double(before)) / 1048576.0);
-    EXPECT_LE(released, before + (12ull << 20)) << "dropping the chunks returns their memory to the system";
-
-    // Reading everything again under the 4 MiB limit: the resident set never
-    // grows by more than the limit plus one chunk's topology and slack.
-    uint64_t worst = 0;
+    uint64_t worst = before;
     for (const auto& k : keys) {
         store->read(k, brick);
         worst = std::max(worst, residentBytes());
-        ASSERT_LE(store->cacheStats().bytes, 4ull << 20);
     }
-    std::printf("[ figures ] reader cache 4 MiB: worst resident +%.1f MiB over the start\n",
-                (double(worst) - double(before)) / 1048576.0);
-    EXPECT_LE(worst, before + (16ull << 20));
+    const auto unbounded = store->cacheStats();
+    std::printf("[ figures ] reader cache unbounded: %.2f MiB held for %zu bricks, resident at most +%.1f MiB\n",
+                unbounded.bytes / 1048576.0, keys.size(), (double(worst) - double(before)) / 1048576.0);
+    EXPECT_LE(unbounded.bytes, 1ull << 20) << "leaf positions only, no leaves";
+    EXPECT_EQ(unbounded.chunksDropped, 0u);
+    EXPECT_LE(worst, before + (8ull << 20)) << "no decoded leaves and no file pages stay resident";
+
+    // A bound of about two of the eight chunks: reading everything again
+    // drops and re-indexes chunks, never holding more than the bound, and
+    // checks no chunk body a second time.
+    const uint64_t limit = unbounded.bytes / 4;
+    store->setCacheLimit(limit);
+    EXPECT_LE(store->cacheStats().bytes, limit);
+    std::vector<std::byte> again(brick.size());
+    for (const auto& k : keys) {
+        store->read(k, again);
+        ASSERT_LE(store->cacheStats().bytes, limit);
+    }
     EXPECT_GT(store->cacheStats().chunksDropped, 0u);
+    EXPECT_GT(store->cacheStats().chunksOpened, unbounded.chunksOpened);
+    EXPECT_EQ(store->cacheStats().bytesRead, unbounded.bytesRead) << "each chunk body is checked once";
+    EXPECT_EQ(again, brick) << "the last brick reads the same after re-indexing";
 }
 
 class StreamingGpu : public GpuTest {
