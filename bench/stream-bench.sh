@@ -41,7 +41,10 @@ PY
 
 data=$(( size * size * size ))
 extra=$(( 16 << 20 ))  # page tables, reader and host caches, frame: beyond the atlas
-printf "%-8s %9s %9s %7s %10s %10s %9s %10s %9s  %s\n" budget first_s conv_s frames file_MiB decod_MiB MiB/s ledger_MiB rss_MiB quality
+# frames_s: the ray-cast dispatches; rest_s = conv_s - frames_s: loading
+# (read, decode, assemble, upload), level selection and the pipeline's JIT
+# compile; MiB/s: file bytes over conv_s, dec_MiB/s: decoded bytes over rest_s.
+printf "%-8s %8s %8s %7s %9s %7s %9s %10s %7s %10s %10s %9s  %s\n" budget first_s conv_s frames frames_s rest_s file_MiB decod_MiB MiB/s dec_MiB/s ledger_MiB rss_MiB quality
 for div in 1 4 16; do
   mem=$(( data / div + extra ))
   "$svi" render "$work/store.vdb" -o "$work/o.png" "${common[@]}" --memory "$mem" --stats "$work/s.json" >/dev/null 2>&1
@@ -51,8 +54,10 @@ j = json.load(open(sys.argv[1]))
 br = j["bytes_read"]
 io = (br["file_bytes"]) / 2**20 / max(j["total_seconds"], 1e-9)
 q = ", ".join(f"{100*f:.0f}%@L{l}" for l, f in j["quality"]["fraction_of_visible_regions_per_level"].items())
-print(f"{sys.argv[2]:<8} {j['first_frame_seconds']:9.2f} {j['total_seconds']:9.2f} {j['frames']:7d} "
-      f"{br['file_bytes']/2**20:10.1f} {br['decoded_brick_bytes']/2**20:10.1f} {io:9.1f} "
+fs = sum(j["frame_seconds_all"])
+rest = max(j["total_seconds"] - fs, 1e-9)
+print(f"{sys.argv[2]:<8} {j['first_frame_seconds']:8.2f} {j['total_seconds']:8.2f} {j['frames']:7d} {fs:9.2f} {rest:7.2f} "
+      f"{br['file_bytes']/2**20:9.1f} {br['decoded_brick_bytes']/2**20:10.1f} {io:7.1f} {br['decoded_brick_bytes']/2**20/rest:10.1f} "
       f"{j['memory']['peak_accounted_bytes']/2**20:10.1f} {j['memory']['peak_rss_bytes']/2**20:9.1f}  {q}")
 PY
 done

@@ -13,11 +13,13 @@ namespace svi::render {
 
 namespace {
 
-/// Reader cache under a byte limit: 1/6 of what the ledger has left (about
-/// three dense chunks at 64 MiB: a brick and its z neighbours), at least
-/// kMinReaderCacheBytes (below that, nearly every read re-opens its chunk:
-/// the topology of a dense 32^3-brick chunk alone is about 3 MiB).
-constexpr uint64_t kMinReaderCacheBytes = 4ull << 20;
+/// Reader cache under a byte limit: 1/32 of what the ledger has left, from
+/// kMinReaderCacheBytes to kMaxReaderCacheBytes. It holds leaf indexes, about
+/// 130 KiB per dense chunk of 16 x 16 bricks of 32^3: 1 MiB keeps the chunks
+/// around a brick layer and its z neighbours open; more is better spent on
+/// host-cache slots, which save decoding bricks twice.
+constexpr uint64_t kMinReaderCacheBytes = 1ull << 20;
+constexpr uint64_t kMaxReaderCacheBytes = 16ull << 20;
 
 /// Host brick cache when the ledger is unlimited: enough bricks for two brick
 /// layers plus a row of the finest level (assembling in z, y, x order then
@@ -64,7 +66,7 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
     need(*deviceMemory_, pages * 8, "device page table");  // page table + request buffer
     const bool limited = memory_->limit() != 0;
     const uint64_t reader =
-        limited ? std::clamp(hostLeft() / 6, kMinReaderCacheBytes, sparse::kDefaultReaderCacheBytes)
+        limited ? std::clamp(hostLeft() / 32, kMinReaderCacheBytes, kMaxReaderCacheBytes)
                 : sparse::kDefaultReaderCacheBytes;
     need(*memory_, reader, "store reader cache");
     store.setCacheLimit(reader);
