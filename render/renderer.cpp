@@ -15,6 +15,15 @@ namespace svi::render {
 namespace {
 gpu::vec4 v4(const glm::dvec3& v, float w = 0) { return {float(v.x), float(v.y), float(v.z), w}; }
 float bitsAsFloat(uint32_t u) { float f; std::memcpy(&f, &u, 4); return f; }
+
+/// Makes a dispatch's buffer writes visible to the host's reads after the wait.
+void shaderWritesToHost(VkCommandBuffer cmd) {
+    VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0,
+                         nullptr);
+}
 }  // namespace
 
 VolumeGeometry geometryOf(const sparse::StoreInfo& info) {
@@ -155,11 +164,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
                              nullptr, 0, nullptr);
         pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
                        (s.height + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
-        VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-        mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-        mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0,
-                             nullptr, 0, nullptr);
+        shaderWritesToHost(cmd);
     });
     auto t1 = std::chrono::steady_clock::now();
 
@@ -235,11 +240,7 @@ std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {
     for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) pipe.bind(8 + i, pool_->atlasPart(i));
     ctx_.submitAndWait([&](VkCommandBuffer cmd) {
         pipe.dispatch(cmd, uint32_t((positions.size() + 63) / 64), 1, 1);
-        VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-        mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-        mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0,
-                             nullptr, 0, nullptr);
+        shaderWritesToHost(cmd);
     });
     std::vector<gpu::vec4> res(pts.size());
     out.download(std::as_writable_bytes(std::span(res)));

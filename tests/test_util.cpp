@@ -83,6 +83,13 @@ std::string readFile(const std::string& path) {
     return ss.str();
 }
 
+std::unique_ptr<sparse::Store> corruptCopy(const std::string& from, const std::string& to) {
+    std::string bytes = readFile(from);
+    for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) bytes[i] = char(bytes[i] ^ 0x5a);
+    writeFile(to, bytes);
+    return sparse::Store::open(to);
+}
+
 std::unique_ptr<sparse::Store> writeScene(const ScratchDir& dir, const std::string& scene, uint64_t size, uint32_t brick,
                                           const std::string& name) {
     auto src = sparse::makeScene(scene, size);

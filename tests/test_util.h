@@ -40,6 +40,10 @@ std::string sharedData(const std::string& relative);
 void writeFile(const std::string& path, const std::string& bytes);
 std::string readFile(const std::string& path);
 
+/// Copies store `from` to `to` with 64 bytes flipped a third into the file
+/// (inside some chunk grid's leaf data) and opens the copy.
+std::unique_ptr<sparse::Store> corruptCopy(const std::string& from, const std::string& to);
+
 /// Writes scene `scene` (sparse::makeScene) at size^3 as a store `name` in
 /// `dir` with the given brick size, and opens it.
 std::unique_ptr<sparse::Store> writeScene(const ScratchDir& dir, const std::string& scene, uint64_t size,

@@ -121,10 +121,7 @@ TEST(BrickWalk, NeighbourhoodBufferIsInTheLedger) {
 TEST(BrickWalk, CorruptBricksAreSkippedAndCounted) {
     ScratchDir dir;
     writeScene(dir, "cloud", 64, 16, "good.vdb");
-    std::string bytes = readFile(dir.file("good.vdb"));
-    for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) bytes[i] = char(bytes[i] ^ 0x5a);
-    writeFile(dir.file("bad.vdb"), bytes);
-    auto store = sparse::Store::open(dir.file("bad.vdb"));
+    auto store = corruptCopy(dir.file("good.vdb"), dir.file("bad.vdb"));
     MemoryBudget ledger;
     HostCache cache(*store, ledger, 64 * store->info().brickBytes());
     std::set<std::tuple<uint32_t, uint32_t, uint32_t>> seen;

@@ -89,10 +89,7 @@ TEST(HostCache, EvictsLeastRecentlyUsedAndKeepsPinned) {
 TEST(HostCache, CorruptBrickIsReportedOnceAndMissing) {
     ScratchDir dir;
     writeScene(dir, "cloud", 64, 16, "good.vdb");
-    std::string bytes = readFile(dir.file("good.vdb"));
-    for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) bytes[i] = char(bytes[i] ^ 0x5a);
-    writeFile(dir.file("bad.vdb"), bytes);
-    auto store = sparse::Store::open(dir.file("bad.vdb"));
+    auto store = corruptCopy(dir.file("good.vdb"), dir.file("bad.vdb"));
     MemoryBudget ledger;
     HostCache cache(*store, ledger, 64 * store->info().brickBytes(), 2);
     int bad = 0, good = 0;
@@ -351,10 +348,7 @@ TEST_F(StreamingGpu, ReplacementKeepsPageTableConsistentInsideTheVolume) {
 TEST_F(StreamingGpu, CorruptBricksRenderFromTheCoarserLevel) {
     auto good = sceneStore("cloud", 64, 16);
     const std::string path = good->path();
-    std::string bytes = readFile(path);
-    for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) bytes[i] = char(bytes[i] ^ 0x5a);
-    writeFile(path + ".bad.vdb", bytes);
-    auto bad = sparse::Store::open(path + ".bad.vdb");
+    auto bad = corruptCopy(path, path + ".bad.vdb");
     auto tf = render::TransferFunction::preset("ct-soft", good->info().valueRange);
     auto fs = settings(*good, 64, 64);
     for (bool stream : {false, true}) {
