@@ -28,7 +28,11 @@ private:
 struct CommandResult {
     int exitCode = -1;
     std::string output;       // stdout and stderr together
-    uint64_t peakRssBytes = 0;  // the process's maximum resident set (getrusage of that child alone)
+    // The child's maximum resident set (wait4). Linux carries ru_maxrss across
+    // execve, so this is at least the test process's own peak when it spawned
+    // the child: an upper bound, tight when the test holds little (one test
+    // per process under ctest).
+    uint64_t peakRssBytes = 0;
 };
 
 /// Runs the built svi binary with the given arguments (no shell).

@@ -51,4 +51,9 @@ void removeOnInterrupt(const std::string& path);
 /// "1.5 s", "2 min 3 s".
 std::string formatSeconds(double s);
 
+/// Peak resident set of this process image: VmHWM of /proc/self/status.
+/// Not getrusage's ru_maxrss, which Linux carries across execve: a process
+/// spawned by a large one would report its parent's peak.
+uint64_t peakResidentBytes();
+
 }  // namespace svi::cli

@@ -1,6 +1,5 @@
 // svi render [STORE] -o out.png|out.exr: ray-casts a store (or, without one,
 // the built-in default scene) on a Vulkan device. docs/rendering.md is the manual.
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -317,8 +316,6 @@ int runRender(const RenderArgs& a) {
             {"transfer_function", tfArg},
             {"store", a.store},
         };
-        struct rusage ru {};
-        ::getrusage(RUSAGE_SELF, &ru);
         const auto rc = store->cacheStats();
         const auto hc = pool.hostCache().stats();
         const auto& tot = pool.totals();
@@ -334,7 +331,7 @@ int runRender(const RenderArgs& a) {
                        {"device_counts_as_host", pool.deviceIsHostMemory()},
                        {"peak_accounted_bytes", ledger.peak()},
                        {"peak_accounted_by_owner", owners},
-                       {"peak_rss_bytes", uint64_t(ru.ru_maxrss) * 1024}};
+                       {"peak_rss_bytes", peakResidentBytes()}};
         j["bytes_read"] = {{"file_bytes", rc.bytesRead}, {"decoded_brick_bytes", hc.bytesLoaded},
                            {"chunks_opened", rc.chunksOpened}, {"chunks_dropped", rc.chunksDropped}};
         j["requests"] = {{"bricks_entered", tot.touched}, {"at_selected_level", tot.satisfied},
