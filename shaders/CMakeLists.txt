@@ -15,6 +15,25 @@ file(MAKE_DIRECTORY ${SPIRV_DIR})
 set(EMBEDDED_HEADERS "")
 set(TABLE_INCLUDES "")
 set(TABLE_ENTRIES "")
+set(REFLECTIONS "")
+
+# Compiles SOURCE to SPIR-V module NAME (a .spv for developer mode and a
+# header embedding it) and lists it in the embedded table; extra arguments
+# are further dependencies.
+macro(svi_embed_shader name source)
+  set(glslang_args -V --target-env vulkan1.1 -I${CMAKE_CURRENT_SOURCE_DIR} ${source})
+  add_custom_command(
+    OUTPUT ${SPIRV_DIR}/${name}.spv ${SPIRV_DIR}/${name}.h
+    COMMAND ${GLSLANG_VALIDATOR} -s ${glslang_args} -o ${SPIRV_DIR}/${name}.spv
+    COMMAND ${GLSLANG_VALIDATOR} -s ${glslang_args} --vn spirv_${name} -o ${SPIRV_DIR}/${name}.h
+    DEPENDS ${SHADER_SOURCES} ${source} ${ARGN}
+    COMMENT "glslang: ${name}"
+    VERBATIM)
+  list(APPEND EMBEDDED_HEADERS ${SPIRV_DIR}/${name}.h)
+  string(APPEND TABLE_INCLUDES "#include \"${name}.h\"\n")
+  string(APPEND TABLE_ENTRIES "    {\"${name}\", spirv_${name}, sizeof(spirv_${name}) / sizeof(uint32_t)},\n")
+endmacro()
+
 foreach(tech IN LISTS SVI_TECHNIQUE_SHADERS)
   set(name raycast_${tech})
   set(wrapper ${SPIRV_DIR}/${name}.comp)
@@ -25,37 +44,23 @@ foreach(tech IN LISTS SVI_TECHNIQUE_SHADERS)
 #include \"techniques/${tech}.glsl\"
 #include \"raycast.glsl\"
 " @ONLY)
-  set(glslang_args -V --target-env vulkan1.1 -I${CMAKE_CURRENT_SOURCE_DIR} ${wrapper})
+  svi_embed_shader(${name} ${wrapper} ${CMAKE_CURRENT_SOURCE_DIR}/techniques/${tech}.glsl)
+  # glslang's reflection of the ray caster, for the layout test.
   add_custom_command(
-    OUTPUT ${SPIRV_DIR}/${name}.spv ${SPIRV_DIR}/${name}.h ${SPIRV_DIR}/${name}.reflect.txt
-    COMMAND ${GLSLANG_VALIDATOR} -s ${glslang_args} -o ${SPIRV_DIR}/${name}.spv
-    COMMAND ${GLSLANG_VALIDATOR} -s ${glslang_args} --vn spirv_${name} -o ${SPIRV_DIR}/${name}.h
+    OUTPUT ${SPIRV_DIR}/${name}.reflect.txt
     COMMAND ${CMAKE_COMMAND} -DGLSLANG=${GLSLANG_VALIDATOR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
             -DINPUT=${wrapper} -DOUTPUT=${SPIRV_DIR}/${name}.reflect.txt
             -P ${CMAKE_CURRENT_SOURCE_DIR}/reflect.cmake
     DEPENDS ${SHADER_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/techniques/${tech}.glsl ${wrapper}
             ${CMAKE_CURRENT_SOURCE_DIR}/reflect.cmake
-    COMMENT "glslang: ${name}"
+    COMMENT "glslang reflection: ${name}"
     VERBATIM)
-  list(APPEND EMBEDDED_HEADERS ${SPIRV_DIR}/${name}.h)
-  string(APPEND TABLE_INCLUDES "#include \"${name}.h\"\n")
-  string(APPEND TABLE_ENTRIES "    {\"${name}\", spirv_${name}, sizeof(spirv_${name}) / sizeof(uint32_t)},\n")
+  list(APPEND REFLECTIONS ${SPIRV_DIR}/${name}.reflect.txt)
 endforeach()
 
 # Shaders other than the ray caster: shaders/<name>.comp.
-set(SVI_PLAIN_SHADERS probe)
-foreach(name IN LISTS SVI_PLAIN_SHADERS)
-  set(glslang_args -V --target-env vulkan1.1 -I${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.comp)
-  add_custom_command(
-    OUTPUT ${SPIRV_DIR}/${name}.spv ${SPIRV_DIR}/${name}.h
-    COMMAND ${GLSLANG_VALIDATOR} -s ${glslang_args} -o ${SPIRV_DIR}/${name}.spv
-    COMMAND ${GLSLANG_VALIDATOR} -s ${glslang_args} --vn spirv_${name} -o ${SPIRV_DIR}/${name}.h
-    DEPENDS ${SHADER_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.comp
-    COMMENT "glslang: ${name}"
-    VERBATIM)
-  list(APPEND EMBEDDED_HEADERS ${SPIRV_DIR}/${name}.h)
-  string(APPEND TABLE_INCLUDES "#include \"${name}.h\"\n")
-  string(APPEND TABLE_ENTRIES "    {\"${name}\", spirv_${name}, sizeof(spirv_${name}) / sizeof(uint32_t)},\n")
+foreach(name IN ITEMS probe)
+  svi_embed_shader(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.comp)
 endforeach()
 
 file(CONFIGURE OUTPUT ${SPIRV_DIR}/embedded_table.cpp CONTENT
@@ -72,7 +77,7 @@ const size_t kEmbeddedShaderCount = sizeof(kEmbeddedShaders) / sizeof(kEmbeddedS
 }  // namespace svi::shaders
 " @ONLY)
 
-add_library(svi_shaders shaders.cpp ${SPIRV_DIR}/embedded_table.cpp ${EMBEDDED_HEADERS})
+add_library(svi_shaders shaders.cpp ${SPIRV_DIR}/embedded_table.cpp ${EMBEDDED_HEADERS} ${REFLECTIONS})
 add_library(svi::shaders ALIAS svi_shaders)
 target_include_directories(svi_shaders PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${SPIRV_DIR})
 target_link_libraries(svi_shaders PRIVATE svi::warnings)
