@@ -2,7 +2,7 @@
 # pipelines, the ray-cast frame, device brick pool), camera, transfer
 # function and image output.
 add_library(svi_render
-  context.cpp buffer.cpp pipeline.cpp device_pool.cpp renderer.cpp
+  context.cpp buffer.cpp image.cpp pipeline.cpp device_pool.cpp renderer.cpp
   camera.cpp transfer_function.cpp image_io.cpp)
 add_library(svi::render ALIAS svi_render)
 target_include_directories(svi_render PUBLIC ${PROJECT_SOURCE_DIR})

@@ -26,6 +26,7 @@ std::string VkError::text() const {
 }
 
 namespace {
+
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
 std::string typeName(VkPhysicalDeviceType t) {

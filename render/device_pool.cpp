@@ -26,6 +26,12 @@ constexpr uint64_t kMaxReaderCacheBytes = 16ull << 20;
 /// decodes each brick about once), at most this many bricks.
 constexpr uint64_t kMaxDefaultCacheBricks = 8192;
 
+/// Staging ring for atlas uploads: at most this many slots and bytes. Too few
+/// and every brick waits on its own fence (a submission per brick on a GPU);
+/// more costs ledger bytes that the caches could use.
+constexpr uint32_t kMaxStagingSlots = 32;
+constexpr uint64_t kMaxStagingBytes = 4ull << 20;
+
 }  // namespace
 
 DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options)
@@ -81,12 +87,14 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
     assembler_ = std::make_unique<streaming::BrickAssembler>(*cache_, encoding_);
 
     streaming::PoolLimits limits;
-    limits.maxBindingBytes = ctx.properties().limits.maxStorageBufferRange;
+    limits.maxImageDim = ctx.properties().limits.maxImageDimension3D;
     limits.maxAllocationBytes = ctx.maxMemoryAllocationSize();
-    limits.maxBindings = gpu::kMaxAtlasBindings;
-    const uint64_t slotBytes = streaming::computeLayout(info.brickSize, encoding_.format, 1, limits).slotBytes();
-    need(*memory_, slotBytes, "upload staging");
-    staging_.resize(slotBytes / 4);
+    const streaming::PoolLayout one = streaming::computeLayout(info.brickSize, encoding_.format, 1, limits);
+    const uint64_t slotBytes = uint64_t(one.slotStrideWords) * 4;
+    stagingSlots_ = uint32_t(std::clamp<uint64_t>(kMaxStagingBytes / slotBytes, 1, kMaxStagingSlots));
+    need(*memory_, slotBytes * (stagingSlots_ + 1), "upload staging");
+    assembled_.resize(slotBytes / 4);
+    staging_ = Buffer(ctx, slotBytes * stagingSlots_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::Readback);
 
     tfColour_ = [tf](double v) {
         auto c = tf.evaluate(v);
@@ -101,6 +109,7 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
     std::vector<sparse::BrickKey> keys;
     std::vector<uint8_t> targets;
     streaming::PoolLayout layout;
+    const VkFormat atlasFormat = encoding_.format == streaming::AtlasFormat::U8 ? VK_FORMAT_R8_UNORM : VK_FORMAT_R16_UNORM;
     for (level_ = options.level;; ++level_) {
         const sparse::LevelInfo& lv = info.levels[level_];
         targets.assign(pages, streaming::BrickPool::kInvisible);
@@ -146,14 +155,24 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
         const bool bounded = (cpu && limited) || options.budgetBytes != 0;
         limits.budgetBytes = bounded ? std::max<uint64_t>(atlasBytes, 1) : 0;  // 0: device limits only
         layout = streaming::computeLayout(info.brickSize, encoding_.format, wanted, limits);
+        // The driver pads the image (rows, slices): under a budget, fewer
+        // slots until what it really takes fits.
+        for (uint64_t real; bounded && layout.capacity > 0 &&
+                            (real = Image::requiredBytes(ctx, VK_IMAGE_TYPE_3D, atlasFormat, layout.extent())) > limits.budgetBytes;) {
+            streaming::PoolLimits fewer = limits;
+            fewer.budgetBytes = layout.totalBytes() > real - limits.budgetBytes
+                                    ? layout.totalBytes() - (real - limits.budgetBytes) : 0;
+            if (fewer.budgetBytes == 0) { layout.capacity = 0; break; }
+            layout = streaming::computeLayout(info.brickSize, encoding_.format, wanted, fewer);
+        }
         visible_ = visible.size();
         if (layout.capacity >= wanted) break;
         if (options.stream && layout.capacity >= standIns + 1) break;  // selectLod fits the rest
         std::string msg = "level " + std::to_string(level_) + " needs " + std::to_string(wanted) + " bricks (" +
                           sparse::formatBytes(wanted * layout.slotBytes()) + "), the atlas holds " +
-                          std::to_string(layout.capacity) + " (" + sparse::formatBytes(atlasBytes) + " left of the budget, " +
-                          std::to_string(limits.maxBindings) + " bindings of at most " +
-                          sparse::formatBytes(std::min(limits.maxBindingBytes, limits.maxAllocationBytes)) + ")";
+                          std::to_string(layout.capacity) + " (" + sparse::formatBytes(atlasBytes) +
+                          " left of the budget, one image of at most " + sparse::formatBytes(limits.maxAllocationBytes) +
+                          " and " + std::to_string(limits.maxImageDim) + " voxels per axis)";
         if (level_ + 1 >= info.levels.size() || level_ + 1 >= gpu::kMaxLevels)
             throw streaming::BudgetError(store.path() + ": " + msg + "; no coarser level left");
         if (options.log) options.log(msg + "; using level " + std::to_string(level_ + 1));
@@ -182,8 +201,12 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
         pool_->setTargets(std::move(targets));
     }
     const VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    for (uint32_t p = 0; p < layout.parts; ++p) parts_.emplace_back(ctx, layout.partBytes(p), storage, MemoryUse::Device);
-    placeholder_ = Buffer(ctx, 16, storage, MemoryUse::Device);
+    // A pool with no slot (nothing visible) still binds a one-slot image.
+    auto extent = layout.extent();
+    extent[2] = std::max(extent[2], layout.slotEdge);
+    atlas_ = Image(ctx, VK_IMAGE_TYPE_3D, atlasFormat, extent);
+    // The driver may pad the image (tiling): the ledger holds what it really takes.
+    if (atlas_.bytes() > layout.totalBytes()) need(*deviceMemory_, atlas_.bytes() - layout.totalBytes(), "device atlas");
     pageTable_ = Buffer(ctx, pages * 4, storage, MemoryUse::Device);
     requests_ = Buffer(ctx, pages * 4, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::Readback);
     load(std::move(keys));
@@ -258,6 +281,7 @@ FrameFeedback DevicePool::load(std::vector<sparse::BrickKey> keys) {
         fb.loaded++;
         totals_.loads++;
     }
+    flushUploads();
     if (changed) pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
 #ifndef NDEBUG
     if (changed) checkInvariants();
@@ -266,10 +290,25 @@ FrameFeedback DevicePool::load(std::vector<sparse::BrickKey> keys) {
 }
 
 bool DevicePool::assembleInto(uint32_t slot, const sparse::BrickKey& key) {
-    if (!assembler_->assemble(key, staging_)) return false;
+    if (!assembler_->assemble(key, assembled_)) return false;
+    if (pendingCopies_.size() == stagingSlots_) flushUploads();
+    const uint64_t offset = pendingCopies_.size() * assembled_.size() * 4;
+    staging_.upload(std::as_bytes(std::span(assembled_)), offset);
     const auto addr = pool_->address(slot);
-    parts_[addr.part].upload(std::as_bytes(std::span(staging_)), addr.wordOffset * 4);
+    const uint32_t E = pool_->layout().slotEdge;
+    VkBufferImageCopy region{};
+    region.bufferOffset = offset;
+    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    region.imageOffset = {int32_t(addr.x), int32_t(addr.y), int32_t(addr.z)};
+    region.imageExtent = {E, E, E};
+    pendingCopies_.push_back(region);
     return true;
+}
+
+void DevicePool::flushUploads() {
+    if (pendingCopies_.empty()) return;
+    ctx_.submitAndWait([&](VkCommandBuffer cb) { atlas_.copy(cb, staging_, pendingCopies_); });
+    pendingCopies_.clear();
 }
 
 bool DevicePool::isSelected(const sparse::BrickKey& key) const {
@@ -340,15 +379,8 @@ FrameFeedback DevicePool::service() {
     return fb;
 }
 
-const Buffer& DevicePool::atlasPart(uint32_t i) const {
-    if (i < parts_.size()) return parts_[i];
-    return parts_.empty() ? placeholder_ : parts_[0];
-}
-
 uint64_t DevicePool::deviceBytes() const {
-    uint64_t b = pageTable_.size() + requests_.size() + placeholder_.size();
-    for (const auto& p : parts_) b += p.size();
-    return b;
+    return pageTable_.size() + requests_.size() + atlas_.bytes();
 }
 
 void DevicePool::checkInvariants() const {

@@ -33,6 +33,7 @@
 
 #include "render/buffer.h"
 #include "render/context.h"
+#include "render/image.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
 #include "streaming/atlas_format.h"
@@ -88,8 +89,8 @@ public:
     uint32_t level() const { return level_; }
     const Buffer& pageTable() const { return pageTable_; }
     const Buffer& requests() const { return requests_; }
-    /// Atlas part i, or part 0 (or a placeholder) for bindings beyond the parts.
-    const Buffer& atlasPart(uint32_t i) const;
+    /// The atlas image (streaming/brick_pool.h has its layout).
+    const Image& atlas() const { return atlas_; }
     uint64_t deviceBytes() const;
     double buildSeconds() const { return buildSeconds_; }
     uint64_t bricksVisible() const { return visible_; }
@@ -116,7 +117,10 @@ private:
     /// Loads `keys` (those not resident), evicting bricks unused in this
     /// frame when the atlas is full. Uploads the page table when anything changed.
     FrameFeedback load(std::vector<sparse::BrickKey> keys);
+    /// Assembles `key` into the staging ring for `slot`; false when corrupt.
     bool assembleInto(uint32_t slot, const sparse::BrickKey& key);
+    /// Copies the staged bricks into the atlas (one submission).
+    void flushUploads();
     bool isSelected(const sparse::BrickKey& key) const;
     std::optional<uint32_t> slotFor(const sparse::BrickKey& key, FrameFeedback& fb);
 
@@ -138,10 +142,16 @@ private:
     streaming::LodSelection selection_;
     std::function<std::array<double, 4>(double)> tfColour_;
     std::function<double(double, double)> tfMaxOpacity_;
-    std::vector<uint32_t> staging_;   // one slot's words
+    // Uploads go through a ring of staged slots, copied into the atlas in
+    // one submission when it fills and after each load(): one fence wait per
+    // kStagingSlots bricks rather than per brick (on a discrete GPU the atlas
+    // is not host-visible; on lavapipe the copy is a memcpy).
+    std::vector<uint32_t> assembled_;  // one slot's words
+    Buffer staging_;
+    uint32_t stagingSlots_ = 0;
+    std::vector<VkBufferImageCopy> pendingCopies_;
     Buffer pageTable_, requests_;
-    std::vector<Buffer> parts_;
-    Buffer placeholder_;
+    Image atlas_;
     double buildSeconds_ = 0;
     PoolTotals totals_;
 };

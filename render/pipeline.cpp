@@ -1,5 +1,7 @@
 #include "render/pipeline.h"
 
+#include <algorithm>
+
 #include "shaders/shaders.h"
 
 namespace svi::render {
@@ -19,10 +21,12 @@ ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, st
     check(vkCreateShaderModule(dev, &mci, nullptr, &module_), "vkCreateShaderModule");
 
     std::vector<VkDescriptorSetLayoutBinding> lb;
-    uint32_t uniforms = 0, storage = 0;
+    std::vector<VkDescriptorPoolSize> sizes;
     for (const auto& b : bindings_) {
         lb.push_back({b.binding, b.type, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
-        (b.type == VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER ? uniforms : storage)++;
+        auto it = std::find_if(sizes.begin(), sizes.end(), [&](const auto& ps) { return ps.type == b.type; });
+        if (it == sizes.end()) sizes.push_back({b.type, 1});
+        else it->descriptorCount++;
     }
     VkDescriptorSetLayoutCreateInfo lci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
     lci.bindingCount = uint32_t(lb.size());
@@ -45,9 +49,6 @@ ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, st
     cpci.layout = layout_;
     check(vkCreateComputePipelines(dev, VK_NULL_HANDLE, 1, &cpci, nullptr, &pipeline_), "vkCreateComputePipelines");
 
-    std::vector<VkDescriptorPoolSize> sizes;
-    if (uniforms) sizes.push_back({VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, uniforms});
-    if (storage) sizes.push_back({VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, storage});
     VkDescriptorPoolCreateInfo dpci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     dpci.maxSets = 1;
     dpci.poolSizeCount = uint32_t(sizes.size());
@@ -80,6 +81,17 @@ void ComputePipeline::bind(uint32_t binding, const Buffer& buffer) {
     w.descriptorCount = 1;
     w.descriptorType = type;
     w.pBufferInfo = &info;
+    vkUpdateDescriptorSets(ctx_.device(), 1, &w, 0, nullptr);
+}
+
+void ComputePipeline::bind(uint32_t binding, const Image& image) {
+    VkDescriptorImageInfo info{image.sampler(), image.view(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
+    VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    w.dstSet = set_;
+    w.dstBinding = binding;
+    w.descriptorCount = 1;
+    w.descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+    w.pImageInfo = &info;
     vkUpdateDescriptorSets(ctx_.device(), 1, &w, 0, nullptr);
 }
 

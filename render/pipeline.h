@@ -1,5 +1,6 @@
 // ComputePipeline: one compute shader with one descriptor set whose bindings
-// are uniform or storage buffers, plus the descriptor pool that set lives in.
+// are uniform or storage buffers or sampled images, plus the descriptor pool
+// that set lives in.
 #pragma once
 
 #include <string>
@@ -7,13 +8,14 @@
 #include <vulkan/vulkan.h>
 
 #include "render/buffer.h"
+#include "render/image.h"
 #include "render/context.h"
 
 namespace svi::render {
 
 struct BindingSpec {
     uint32_t binding;
-    VkDescriptorType type;  // UNIFORM_BUFFER or STORAGE_BUFFER
+    VkDescriptorType type;  // UNIFORM_BUFFER, STORAGE_BUFFER or COMBINED_IMAGE_SAMPLER
 };
 
 class ComputePipeline {
@@ -28,6 +30,7 @@ public:
     ComputePipeline& operator=(const ComputePipeline&) = delete;
 
     void bind(uint32_t binding, const Buffer& buffer);
+    void bind(uint32_t binding, const Image& image);
     void dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint32_t z);
     const std::string& shaderOrigin() const { return origin_; }
 

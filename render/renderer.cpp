@@ -56,6 +56,27 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
     store_ = &store;
     tf_ = tf;
     pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);
+
+    // The table spans the control points: outside them the function is
+    // constant, and the clamp-to-edge sampler gives the end entries there.
+    tfTable_ = Image();
+    tfTableBytes_ = {};
+    const auto& pts = tf.points();
+    tfLo_ = pts.front().value;
+    tfHi_ = pts.back().value;
+    std::vector<float> texels(size_t(gpu::kTfTableSize) * 4);
+    for (uint32_t i = 0; i < gpu::kTfTableSize; ++i) {
+        const double v = tfLo_ + (tfHi_ - tfLo_) * i / double(gpu::kTfTableSize - 1);
+        const glm::dvec4 c = tf.evaluate(v);
+        for (int k = 0; k < 4; ++k) texels[i * 4 + k] = float(c[k]);
+    }
+    auto r = pool_->memory().reserve(texels.size() * sizeof(float), "transfer-function table");
+    if (!r)
+        throw streaming::BudgetError("the transfer-function table needs " + sparse::formatBytes(texels.size() * 4) +
+                                     ", the memory budget has " + sparse::formatBytes(pool_->memory().available()) + " left");
+    tfTableBytes_ = std::move(*r);
+    tfTable_ = Image(ctx_, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {gpu::kTfTableSize, 1, 1});
+    tfTable_.uploadAll(std::as_bytes(std::span(texels)));
 }
 
 FrameResult Renderer::render(const FrameSettings& s) {
@@ -113,9 +134,6 @@ FrameResult Renderer::render(const FrameSettings& s) {
     fp.image = {s.width, s.height, uint32_t(tf_.points().size()), uint32_t(lights.size())};
     volumeParams(fp);
 
-    std::vector<gpu::TfPoint> tfp;
-    for (const auto& p : tf_.points())
-        tfp.push_back({{float(p.rgba.r), float(p.rgba.g), float(p.rgba.b), float(p.rgba.a)}, {float(p.value), 0, 0, 0}});
     std::vector<gpu::Light> lp;
     for (const auto& l : lights)
         lp.push_back({v4(l.vector, l.kind == illumination::Light::Kind::Point ? 1.0f : 0.0f), v4(l.color)});
@@ -124,14 +142,12 @@ FrameResult Renderer::render(const FrameSettings& s) {
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
     Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, MemoryUse::Device);
     params.upload(std::as_bytes(std::span(&fp, 1)));
-    Buffer tfBuf(ctx_, tfp.size() * sizeof(gpu::TfPoint), ssbo, MemoryUse::Device);
-    tfBuf.upload(std::as_bytes(std::span(tfp)));
     Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, MemoryUse::Device);
     lightBuf.upload(std::as_bytes(std::span(lp)));
     // The frame's buffers, accounted while they live (on a CPU device they
     // are host memory like everything else). FrameResult copies rgba and
     // samples too: 20 bytes per pixel on each side.
-    const uint64_t frameBytes = sizeof(fp) + tfBuf.size() + lightBuf.size() + 2 * pixels * 20;
+    const uint64_t frameBytes = sizeof(fp) + lightBuf.size() + 2 * pixels * 20;
     auto frameRes = pool_->memory().reserve(frameBytes, "frame buffers");
     if (!frameRes)
         throw streaming::BudgetError("a " + std::to_string(s.width) + "x" + std::to_string(s.height) + " frame needs " +
@@ -144,15 +160,15 @@ FrameResult Renderer::render(const FrameSettings& s) {
     // code is compiled out. A streaming pool keeps one variant (its levels
     // change every frame; a second JIT compile would cost more).
     const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
-    ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 2, 3, 4, 5, 6}, blend);
+    ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend);
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
-    pipe->bind(2, tfBuf);
+    pipe->bind(2, tfTable_);
     pipe->bind(3, lightBuf);
     pipe->bind(4, out);
     pipe->bind(5, samples);
     pipe->bind(6, pool_->requests());
-    for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) pipe->bind(8 + i, pool_->atlasPart(i));
+    pipe->bind(8, pool_->atlas());
 
     auto t0 = std::chrono::steady_clock::now();
     ctx_.submitAndWait([&](VkCommandBuffer cmd) {
@@ -182,7 +198,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     r.feedback = pool_->service();
     r.serviceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
     r.bricksResident = pool_->pool().resident();
-    r.deviceBytes = pool_->deviceBytes() + params.size() + tfBuf.size() + lightBuf.size() + out.size() + samples.size();
+    r.deviceBytes = pool_->deviceBytes() + tfTable_.bytes() + params.size() + lightBuf.size() + out.size() + samples.size();
     r.level = pool_->level();
     r.device = ctx_.deviceDescription();
     r.technique = std::string(s.technique->name());
@@ -195,11 +211,17 @@ void Renderer::volumeParams(gpu::FrameParams& fp) const {
     const sparse::StoreInfo& info = store_->info();
     const auto& enc = pool_->encoding();
     const auto& layout = pool_->pool().layout();
-    fp.decode = {float(enc.offset), float(enc.scale), 0, 0};
+    // The atlas is UNORM: a texel fetch returns code / maxCode.
+    fp.decode = {float(enc.offset), float(enc.scale * enc.maxCode()), 0, 0};
+    // Table coordinate of data value v: entry i (value tfLo + i * (tfHi - tfLo) / (N - 1))
+    // has its texel centre at (i + 0.5) / N.
+    const double n = gpu::kTfTableSize;
+    const double tfScale = tfHi_ > tfLo_ ? (n - 1) / (n * (tfHi_ - tfLo_)) : 0.0;
+    fp.tfMap = {float(tfScale), float(0.5 / n - tfLo_ * tfScale), 0, 0};
     fp.volumeDims = {uint32_t(info.dims[0]), uint32_t(info.dims[1]), uint32_t(info.dims[2]), info.brickSize};
     const auto& pd = pool_->pool().pageDims();
     fp.pageDims = {pd[0], pd[1], pd[2], 0};
-    fp.atlasLayout = {std::max(layout.slotsPerPart, 1u), layout.slotStrideWords, layout.slotEdge, uint32_t(layout.format)};
+    fp.atlasLayout = {layout.log2GridX, layout.log2GridY, layout.slotEdge, uint32_t(layout.format)};
     for (size_t l = 0; l < info.levels.size() && l < gpu::kMaxLevels; ++l)
         fp.levelDims[l] = {uint32_t(info.levels[l].dims[0]), uint32_t(info.levels[l].dims[1]),
                            uint32_t(info.levels[l].dims[2]), 0};
@@ -208,9 +230,10 @@ void Renderer::volumeParams(gpu::FrameParams& fp) const {
 ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend) {
     auto& pipe = pipelines_[shader + (blend ? "" : " (no blend)")];
     if (!pipe) {
-        std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
+        std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                      {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
+                                      {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
         for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
-        for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) b.push_back({8 + i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
         pipe = std::make_unique<ComputePipeline>(ctx_, shader, b, std::vector<uint32_t>{blend ? 1u : 0u});
     }
     return *pipe;
@@ -237,7 +260,8 @@ std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {
     pipe.bind(4, out);
     pipe.bind(6, pool_->requests());
     pipe.bind(7, in);
-    for (uint32_t i = 0; i < gpu::kMaxAtlasBindings; ++i) pipe.bind(8 + i, pool_->atlasPart(i));
+    pipe.bind(2, tfTable_);
+    pipe.bind(8, pool_->atlas());
     ctx_.submitAndWait([&](VkCommandBuffer cmd) {
         pipe.dispatch(cmd, uint32_t((positions.size() + 63) / 64), 1, 1);
         shaderWritesToHost(cmd);

@@ -18,6 +18,7 @@
 #include "render/camera.h"
 #include "render/context.h"
 #include "render/device_pool.h"
+#include "render/image.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
 
@@ -104,6 +105,11 @@ private:
     const sparse::Store* store_ = nullptr;
     TransferFunction tf_;
     std::unique_ptr<DevicePool> pool_;
+    /// The transfer function as a table (shaders/shared/frame_params.h:
+    /// kTfTableSize), sampled with linear filtering; built with the pool.
+    Image tfTable_;
+    streaming::Reservation tfTableBytes_;
+    double tfLo_ = 0, tfHi_ = 0;  // data values of the table's first and last entries
     /// FrameParams members that describe the volume and the pool.
     void volumeParams(gpu::FrameParams& fp) const;
     /// The pipeline of `shader`, built on first use; `blend`: the value of

@@ -1,8 +1,13 @@
 // Pieces of the ray caster that every technique shares: bindings, the jitter
 // hash, the transfer function, volume sampling through the page table.
+// On lavapipe every branch of a SIMD lane group runs with a mask (both sides
+// of an if, every case of a switch), so what counts per sample is all the
+// code on the path, taken or not: the atlas is read with texel fetches from
+// one image (no switch over bindings) and the transfer function with one
+// filtered lookup in its table.
 // The CPU reference (tests/render/reference_renderer.cpp) mirrors each function.
 #extension GL_GOOGLE_include_directive : require
-// [[dont_unroll]] keeps the 8 voxel fetches and 6 gradient samples as loops:
+// [[dont_unroll]] keeps the blend neighbours and 6 gradient samples as loops:
 // unrolled, lavapipe spends seconds compiling the phong pipeline.
 #extension GL_EXT_control_flow_attributes : require
 #extension GL_KHR_shader_subgroup_vote : require
@@ -10,28 +15,13 @@
 
 layout(std140, binding = 0) uniform FrameBlock { FrameParams frame; };
 layout(std430, binding = 1) readonly buffer PageTable { uint page[]; };
-layout(std430, binding = 2) readonly buffer TfBlock { TfPoint tf[]; };
+layout(binding = 2) uniform sampler1D tfTable;
 layout(std430, binding = 3) readonly buffer LightBlock { Light lights[]; };
 layout(std430, binding = 4) writeonly buffer OutBlock { vec4 outColor[]; };
 layout(std430, binding = 5) writeonly buffer SampleBlock { uint outSamples[]; };
 layout(std430, binding = 6) writeonly buffer RequestBlock { uint requests[]; };
 
-#define SVI_ATLAS(N) layout(std430, binding = 8 + N) readonly buffer Atlas##N { uint w[]; } atlas##N;
-SVI_ATLAS(0) SVI_ATLAS(1) SVI_ATLAS(2) SVI_ATLAS(3)
-SVI_ATLAS(4) SVI_ATLAS(5) SVI_ATLAS(6) SVI_ATLAS(7)
-
-uint atlasWord(uint part, uint word) {
-    switch (part) {
-    case 0u: return atlas0.w[word];
-    case 1u: return atlas1.w[word];
-    case 2u: return atlas2.w[word];
-    case 3u: return atlas3.w[word];
-    case 4u: return atlas4.w[word];
-    case 5u: return atlas5.w[word];
-    case 6u: return atlas6.w[word];
-    default: return atlas7.w[word];
-    }
-}
+layout(binding = 8) uniform sampler3D atlas;
 
 // Per-pixel start offset in [0,1): a 32-bit integer hash (PCG output
 // permutation), so images are reproducible and the CPU reference gets the
@@ -44,29 +34,10 @@ float jitter(uint x, uint y) {
     return float(w >> 8u) * (1.0 / 16777216.0);
 }
 
-// Piecewise-linear transfer function; clamps outside the first/last point.
+// Piecewise-linear transfer function, read from its table (frame_params.h:
+// kTfTableSize); clamps outside the first/last point.
 vec4 transfer(float f) {
-    uint n = frame.image.z;
-    if (f <= tf[0].value.x) return tf[0].rgba;
-    for (uint i = 1u; i < n; ++i) {
-        float v1 = tf[i].value.x;
-        if (f <= v1) {
-            float v0 = tf[i - 1u].value.x;
-            float t = v1 > v0 ? (f - v0) / (v1 - v0) : 1.0;
-            return mix(tf[i - 1u].rgba, tf[i].rgba, t);
-        }
-    }
-    return tf[n - 1u].rgba;
-}
-
-float voxelAt(uint part, uint wordBase, uint edge, ivec3 v) {
-    uint idx = uint(v.x) + edge * (uint(v.y) + edge * uint(v.z));
-    if (frame.atlasLayout.w == kAtlasU8) {
-        uint word = atlasWord(part, wordBase + (idx >> 2u));
-        return float((word >> ((idx & 3u) * 8u)) & 0xFFu);
-    }
-    uint word = atlasWord(part, wordBase + (idx >> 1u));
-    return float((word >> ((idx & 1u) * 16u)) & 0xFFFFu);
+    return textureLod(tfTable, f * frame.tfMap.x + frame.tfMap.y, 0.0);
 }
 
 // Specialisation constant 0: whether sampleVolume blends across levels.
@@ -89,18 +60,25 @@ float sampleResident(uint entry, vec3 pc, uvec3 b0) {
     float s = float(1u << level);
     vec3 pl = clamp((pc - 0.5 * (s - 1.0)) / s, vec3(0.0), vec3(frame.levelDims[level].xyz) - 1.0);
     uvec3 bl = b0 >> level;
-    vec3 u = pl - vec3(bl * frame.volumeDims.w) + 1.0;  // slot coordinates, apron at 0
     uint edge = frame.atlasLayout.z;
-    ivec3 i0 = clamp(ivec3(floor(u)), ivec3(0), ivec3(int(edge) - 2));
-    vec3 t = u - vec3(i0);
-    uint part = slot / frame.atlasLayout.x;
-    uint wordBase = (slot % frame.atlasLayout.x) * frame.atlasLayout.y;
-    float c[8];
-    [[dont_unroll]] for (int i = 0; i < 8; ++i)
-        c[i] = voxelAt(part, wordBase, edge, i0 + ivec3(i & 1, (i >> 1) & 1, i >> 2));
-    float c00 = mix(c[0], c[1], t.x), c10 = mix(c[2], c[3], t.x);
-    float c01 = mix(c[4], c[5], t.x), c11 = mix(c[6], c[7], t.x);
-    float q = mix(mix(c00, c10, t.y), mix(c01, c11, t.y), t.z);
+    // Slot coordinates, apron at 0, kept inside the slot.
+    vec3 u = clamp(pl - vec3(bl * frame.volumeDims.w) + 1.0, vec3(0.0), vec3(float(edge - 1u)));
+    uvec3 cell = uvec3(slot & ((1u << frame.atlasLayout.x) - 1u), (slot >> frame.atlasLayout.x) & ((1u << frame.atlasLayout.y) - 1u),
+                       slot >> (frame.atlasLayout.x + frame.atlasLayout.y));
+    // Trilinear by hand from eight texel fetches at integer coordinates, not
+    // the sampler's filter: the weights then do not depend on where in the
+    // atlas the slot sits, so a brick samples bit for bit the same in any
+    // slot (streamed equals resident, bricked equals dense), and on lavapipe
+    // it costs the same as textureLod (measured; llvmpipe's 8-bit filter path
+    // would also round u8 results to whole codes).
+    vec3 fl = min(floor(u), vec3(float(edge) - 2.0));
+    vec3 t = u - fl;
+    ivec3 i0 = ivec3(cell * edge) + ivec3(fl);
+    float c000 = texelFetch(atlas, i0, 0).r, c100 = texelFetch(atlas, i0 + ivec3(1,0,0), 0).r;
+    float c010 = texelFetch(atlas, i0 + ivec3(0,1,0), 0).r, c110 = texelFetch(atlas, i0 + ivec3(1,1,0), 0).r;
+    float c001 = texelFetch(atlas, i0 + ivec3(0,0,1), 0).r, c101 = texelFetch(atlas, i0 + ivec3(1,0,1), 0).r;
+    float c011 = texelFetch(atlas, i0 + ivec3(0,1,1), 0).r, c111 = texelFetch(atlas, i0 + ivec3(1,1,1), 0).r;
+    float q = mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
     return frame.decode.x + frame.decode.y * q;
 }
 

@@ -8,29 +8,45 @@
 
 namespace svi::streaming {
 
-uint64_t PoolLayout::partBytes(uint32_t part) const {
-    if (part >= parts) return 0;
-    uint32_t before = part * slotsPerPart;
-    return slotBytes() * std::min<uint64_t>(slotsPerPart, capacity - before);
-}
-
 PoolLayout computeLayout(uint32_t brickSize, AtlasFormat format, uint64_t wantedSlots, const PoolLimits& limits) {
     PoolLayout l;
     l.brickSize = brickSize;
     l.slotEdge = brickSize + 2;
     l.format = format;
-    uint64_t voxels = uint64_t(l.slotEdge) * l.slotEdge * l.slotEdge;
-    uint64_t bytes = voxels * (format == AtlasFormat::U8 ? 1 : 2);
-    l.slotStrideWords = uint32_t((bytes + 3) / 4);
-    uint64_t partLimit = std::min(limits.maxBindingBytes, limits.maxAllocationBytes);
-    uint64_t perPart = partLimit / l.slotBytes();
+    l.slotStrideWords = uint32_t((l.slotBytes() + 3) / 4);
+    const uint32_t perAxis = limits.maxImageDim / l.slotEdge;
+    if (perAxis == 0) return l;
+    uint32_t maxLog2 = 0;
+    while ((2u << maxLog2) <= perAxis) ++maxLog2;
     // The page table has 24 bits for a slot.
     uint64_t slots = std::min<uint64_t>(wantedSlots, gpu::kPageSlotMask - 1);
-    slots = std::min<uint64_t>(slots, perPart * limits.maxBindings);
-    if (limits.budgetBytes) slots = std::min<uint64_t>(slots, limits.budgetBytes / l.slotBytes());
-    l.capacity = uint32_t(slots);
-    l.slotsPerPart = uint32_t(std::max<uint64_t>(1, std::min<uint64_t>(perPart, slots)));
-    l.parts = slots ? uint32_t((slots + l.slotsPerPart - 1) / l.slotsPerPart) : 0;
+    uint64_t bytesLimit = limits.maxAllocationBytes;
+    if (limits.budgetBytes) bytesLimit = std::min(bytesLimit, limits.budgetBytes);
+    slots = std::min<uint64_t>(slots, bytesLimit / l.slotBytes());
+    slots = std::min<uint64_t>(slots, (uint64_t(1) << (2 * maxLog2)) * perAxis);
+    if (slots == 0) return l;
+    // Rows of 32 bytes of slots or more along x: drivers pad image rows
+    // (lavapipe: to 64 bytes, slot edges are even), so narrow rows waste
+    // memory. Then layers as small as the z axis allows: the last layer is
+    // where slots are wasted.
+    const uint32_t bpv = format == AtlasFormat::U8 ? 1 : 2;
+    uint32_t lx = 0;
+    while (lx < maxLog2 && (1u << lx) * bpv < 32 && (uint64_t(1) << lx) < slots) ++lx;
+    uint32_t ly = 0;
+    while (ly < maxLog2 && (uint64_t(1) << (lx + ly)) * perAxis < slots) ++ly;
+    while (lx < maxLog2 && (uint64_t(1) << (lx + ly)) * perAxis < slots) ++lx;
+    // Under a budget too small for one such layer, smaller layers.
+    while (lx + ly > 0 && bytesLimit / ((uint64_t(1) << (lx + ly)) * l.slotBytes()) == 0) {
+        if (ly) --ly;
+        else --lx;
+    }
+    l.log2GridX = lx;
+    l.log2GridY = ly;
+    const uint64_t layer = uint64_t(1) << (lx + ly);
+    uint64_t gz = (slots + layer - 1) / layer;
+    if (gz * layer * l.slotBytes() > bytesLimit) gz = bytesLimit / (layer * l.slotBytes());
+    l.gridZ = uint32_t(gz);
+    l.capacity = uint32_t(gz * layer);
     return l;
 }
 
@@ -124,7 +140,9 @@ std::optional<sparse::BrickKey> BrickPool::keyOfSlot(uint32_t slot) const {
 }
 
 SlotAddress BrickPool::address(uint32_t slot) const {
-    return {slot / layout_.slotsPerPart, uint64_t(slot % layout_.slotsPerPart) * layout_.slotStrideWords};
+    const uint32_t E = layout_.slotEdge;
+    return {(slot & (layout_.gridX() - 1)) * E, ((slot >> layout_.log2GridX) & (layout_.gridY() - 1)) * E,
+            (slot >> (layout_.log2GridX + layout_.log2GridY)) * E};
 }
 
 uint32_t BrickPool::entry(std::optional<uint32_t> slot, uint32_t level, bool visible) {
@@ -234,7 +252,7 @@ std::string BrickPool::dumpJson() const {
     std::ostringstream o;
     o << "{\"brickSize\":" << layout_.brickSize << ",\"slotEdge\":" << layout_.slotEdge
       << ",\"format\":\"" << (layout_.format == AtlasFormat::U8 ? "u8" : "u16") << "\",\"slotBytes\":" << layout_.slotBytes()
-      << ",\"slotsPerPart\":" << layout_.slotsPerPart << ",\"parts\":" << layout_.parts
+      << ",\"grid\":[" << layout_.gridX() << "," << layout_.gridY() << "," << layout_.gridZ << "]"
       << ",\"capacity\":" << layout_.capacity << ",\"resident\":" << resident() << ",\"pageDims\":[" << pageDims_[0]
       << "," << pageDims_[1] << "," << pageDims_[2] << "],\"slots\":[";
     std::vector<std::pair<uint32_t, sparse::BrickKey>> slots(slotKeys_.begin(), slotKeys_.end());

@@ -1,14 +1,14 @@
 // BrickPool: the host-side bookkeeping of the device brick atlas.
 //
-// The atlas is an array of fixed-size slots, each holding one brick of any
-// level with a 1-voxel apron: (B+2)^3 voxels, x fastest, voxel (0,0,0) being
-// brick voxel (-1,-1,-1). Slots are split across several storage-buffer
-// bindings ("parts") because a device caps one binding (lavapipe: 128 MiB,
-// maxStorageBufferRange) and one allocation (maxMemoryAllocationSize); every
-// part holds a whole number of slots, so a slot never straddles two parts.
-// A slot's words start at part = slot / slotsPerPart, word offset
-// (slot % slotsPerPart) * slotStrideWords.
-//
+// The atlas is one 3D image of fixed-size slots, each holding one brick of
+// any level with a 1-voxel apron: (B+2)^3 voxels, voxel (0,0,0) of a slot
+// being brick voxel (-1,-1,-1). Slots sit in a grid of gx x gy x gz slots,
+// slot s at grid cell (s % gx, (s / gx) % gy, s / (gx * gy)). gx and gy are
+// powers of two, so the shader finds a slot's cell with shifts and masks;
+// gz takes the rest, so a pool wastes less than one layer of gx * gy slots.
+// One image is bounded by the device's maxImageDimension3D per axis and its
+// maxMemoryAllocationSize (lavapipe: 4096 and 2 GiB).
+
 // The page table has one 32-bit entry per level-0 brick (x fastest; encoding
 // in shaders/shared/frame_params.h): which slot holds the data there, at
 // which level, and whether the transfer function makes it visible. A coarse
@@ -38,9 +38,8 @@
 namespace svi::streaming {
 
 struct PoolLimits {
-    uint64_t maxBindingBytes = 128ull << 20;    // maxStorageBufferRange
+    uint32_t maxImageDim = 4096;                // maxImageDimension3D
     uint64_t maxAllocationBytes = 2ull << 30;   // maxMemoryAllocationSize
-    uint32_t maxBindings = 8;                   // atlas bindings the shader declares
     uint64_t budgetBytes = 0;                   // atlas byte budget; 0: limits only
 };
 
@@ -48,24 +47,28 @@ struct PoolLayout {
     uint32_t brickSize = 0;
     uint32_t slotEdge = 0;           // brickSize + 2 (apron)
     AtlasFormat format = AtlasFormat::U8;
-    uint32_t slotStrideWords = 0;    // uint32 words per slot
-    uint32_t slotsPerPart = 0;
-    uint32_t parts = 0;
-    uint32_t capacity = 0;           // slots in all parts
+    uint32_t slotStrideWords = 0;    // uint32 words of one slot's voxels, x fastest (staging)
+    uint32_t log2GridX = 0, log2GridY = 0;
+    uint32_t gridZ = 0;
+    uint32_t capacity = 0;           // slots: 2^log2GridX * 2^log2GridY * gridZ
 
-    uint64_t slotBytes() const { return uint64_t(slotStrideWords) * 4; }
-    uint64_t partBytes(uint32_t part) const;  // the last part may hold fewer slots
+    uint32_t gridX() const { return 1u << log2GridX; }
+    uint32_t gridY() const { return 1u << log2GridY; }
+    uint64_t slotBytes() const { return uint64_t(slotEdge) * slotEdge * slotEdge * (format == AtlasFormat::U8 ? 1 : 2); }
     uint64_t totalBytes() const { return slotBytes() * capacity; }
+    /// Voxels of the atlas image per axis.
+    std::array<uint32_t, 3> extent() const { return {gridX() * slotEdge, gridY() * slotEdge, gridZ * slotEdge}; }
 };
 
-/// The layout for up to `wantedSlots` slots within `limits`. Capacity is
-/// smaller than wanted when the budget or the limits do not allow more (0 when
-/// not even one slot fits).
+/// The layout for up to `wantedSlots` slots within `limits`. Capacity is at
+/// least `wantedSlots` where the limits allow (the last layer of the grid may
+/// round it up), smaller when the budget or the limits do not allow as many
+/// (0 when not even one slot fits).
 PoolLayout computeLayout(uint32_t brickSize, AtlasFormat format, uint64_t wantedSlots, const PoolLimits& limits);
 
+/// Where a slot's voxel (0,0,0) sits in the atlas image.
 struct SlotAddress {
-    uint32_t part = 0;
-    uint64_t wordOffset = 0;
+    uint32_t x = 0, y = 0, z = 0;
 };
 
 uint64_t brickKeyHash(const sparse::BrickKey& k);

@@ -8,7 +8,8 @@
 // Bindings of the ray-cast pipeline (set 0):
 //   0  uniform  FrameParams (std140)
 //   1  buffer   page table: one uint per level-0 brick, x fastest (encoding below)
-//   2  buffer   TfPoint[]   transfer-function control points, sorted by value
+//   2  sampler1D            transfer-function table: RGBA at kTfTableSize values
+//                           evenly spaced from the first to the last control point
 //   3  buffer   Light[]
 //   4  buffer   vec4[]      output: premultiplied linear RGB, alpha = 1 - T; row 0 top
 //   5  buffer   uint[]      samples taken per pixel
@@ -17,7 +18,8 @@
 //                           stamps the slot used and loads the target level where
 //                           the entry's refine bit says it is not there yet)
 //   7  buffer   vec4[]      probe.comp only: level-0 index positions to sample
-//   8..8+kMaxAtlasBindings-1  buffer uint[]  atlas parts (slots of (B+2)^3 voxels)
+//   8  sampler3D            the brick atlas: R8 or R16 UNORM, slots of (B+2)^3 voxels
+//                           in a grid (streaming/brick_pool.h)
 #ifndef SVI_SHADERS_SHARED_FRAME_PARAMS_H
 #define SVI_SHADERS_SHARED_FRAME_PARAMS_H
 
@@ -32,9 +34,11 @@ struct alignas(16) uvec4 { uint32_t x = 0, y = 0, z = 0, w = 0; };
 #define SVI_CONST(type, name, value) const type name = value
 #endif
 
-// Atlas parts: one storage-buffer binding each. 8 x 128 MiB covers 1 GiB on
-// lavapipe; raising it needs as many more bindings in the shader.
-SVI_CONST(uint, kMaxAtlasBindings, 8u);
+// Entries of the transfer-function table. The table is exact at its entries
+// and linear between them, so it equals the piecewise-linear function except
+// in the cells that hold a control point; 4096 keeps that within 1/4096 of
+// the table's value range (docs/rendering.md measures what it costs).
+SVI_CONST(uint, kTfTableSize, 4096u);
 // Levels the page table can point to (a 2^15 pyramid is far beyond any store).
 SVI_CONST(uint, kMaxLevels, 16u);
 SVI_CONST(uint, kWorkgroupSize, 8u);
@@ -71,20 +75,16 @@ struct FrameParams {
     vec4 boxMin;      // xyz: world bounds of the volume (voxel cells, not centres)
     vec4 boxMax;
     vec4 background;  // rgba the image is composited over (host side only for PNG)
-    vec4 decode;      // x: offset, y: scale (data = x + y * atlas value)
+    vec4 decode;      // x: offset, y: scale (data = x + y * fetched UNORM value in [0, 1])
+    vec4 tfMap;       // x: scale, y: offset (table coordinate = x * data + y)
     vec4 march;       // x: step (world), y: transmittance at which rays stop, z: gradient step (level-0 voxels)
     vec4 material;    // phong: ka, kd, ks, shininess
     vec4 ambient;     // rgb: ambient light La
     uvec4 image;      // x: width, y: height, z: tf points, w: lights
     uvec4 volumeDims; // xyz: level-0 voxels; w: brick size B
     uvec4 pageDims;   // xyz: level-0 bricks
-    uvec4 atlasLayout;// x: slots per binding, y: slot stride (uints), z: slot edge B+2, w: format
+    uvec4 atlasLayout;// x: log2 grid x, y: log2 grid y (slots), z: slot edge B+2, w: format
     uvec4 levelDims[kMaxLevels];  // xyz: voxels of each level
-};
-
-struct TfPoint {
-    vec4 rgba;   // colour and opacity at the point
-    vec4 value;  // x: data value
 };
 
 struct Light {

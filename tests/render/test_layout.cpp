@@ -35,6 +35,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         {"frame.boxMin", offsetof(FrameParams, boxMin)},
         {"frame.boxMax", offsetof(FrameParams, boxMax)},
         {"frame.decode", offsetof(FrameParams, decode)},
+        {"frame.tfMap", offsetof(FrameParams, tfMap)},
         {"frame.march", offsetof(FrameParams, march)},
         {"frame.material", offsetof(FrameParams, material)},
         {"frame.ambient", offsetof(FrameParams, ambient)},
@@ -43,8 +44,6 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         {"frame.pageDims", offsetof(FrameParams, pageDims)},
         {"frame.atlasLayout", offsetof(FrameParams, atlasLayout)},
         {"frame.levelDims", offsetof(FrameParams, levelDims)},
-        {"tf.rgba", offsetof(svi::gpu::TfPoint, rgba)},
-        {"tf.value", offsetof(svi::gpu::TfPoint, value)},
         {"lights.position", offsetof(svi::gpu::Light, position)},
         {"lights.color", offsetof(svi::gpu::Light, color)},
     };
@@ -56,8 +55,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         ASSERT_NE(it, glsl.end()) << name << " not reflected by glslang";
         EXPECT_EQ(size_t(it->second), off) << name;
     }
-    EXPECT_EQ(sizeof(FrameParams), 528u);  // glslang: FrameBlock size 528
-    EXPECT_EQ(sizeof(svi::gpu::TfPoint), 32u);
+    EXPECT_EQ(sizeof(FrameParams), 544u);  // glslang: FrameBlock size 544
     EXPECT_EQ(sizeof(svi::gpu::Light), 32u);
 }
 

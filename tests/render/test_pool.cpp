@@ -14,43 +14,55 @@
 namespace svi::streaming {
 namespace {
 
-TEST(PoolLayout, SplitsAcrossBindingsAtTheDeviceLimit) {
-    PoolLimits lim;  // lavapipe: 128 MiB per binding, 2 GiB per allocation, 8 bindings
-    auto l = computeLayout(32, AtlasFormat::U16, 5000, lim);
-    EXPECT_EQ(l.slotEdge, 34u);
-    EXPECT_EQ(l.slotStrideWords, 34u * 34 * 34 * 2 / 4);
-    EXPECT_EQ(l.capacity, 5000u);
-    EXPECT_EQ(l.slotsPerPart, uint32_t((128ull << 20) / l.slotBytes()));
-    EXPECT_EQ(l.parts, (5000 + l.slotsPerPart - 1) / l.slotsPerPart);
-    for (uint32_t p = 0; p < l.parts; ++p) EXPECT_LE(l.partBytes(p), 128ull << 20);
-    uint64_t sum = 0;
-    for (uint32_t p = 0; p < l.parts; ++p) sum += l.partBytes(p);
-    EXPECT_EQ(sum, l.totalBytes());
+TEST(PoolLayout, SlotGridFitsTheImageLimitsAndWastesLessThanALayer) {
+    PoolLimits lim;  // lavapipe: 4096 voxels per axis, 2 GiB per allocation
+    for (uint64_t wanted : {1ull, 3ull, 65ull, 120ull, 121ull, 5000ull, 27000ull}) {
+        auto l = computeLayout(32, AtlasFormat::U16, wanted, lim);
+        EXPECT_EQ(l.slotEdge, 34u);
+        EXPECT_EQ(l.slotStrideWords, 34u * 34 * 34 * 2 / 4);
+        const uint64_t layer = uint64_t(l.gridX()) * l.gridY();
+        EXPECT_EQ(l.capacity, layer * l.gridZ) << wanted;
+        EXPECT_GE(l.capacity, wanted) << wanted;
+        EXPECT_LT(l.capacity - wanted, layer) << wanted << ": more than a layer wasted";
+        for (uint32_t e : l.extent()) EXPECT_LE(e, 4096u) << wanted;
+        EXPECT_LE(l.totalBytes(), 2ull << 30);
+    }
+    // 2 GiB of u16 34^3 slots: 27306; the allocation limit caps it.
+    auto big = computeLayout(32, AtlasFormat::U16, 100000, lim);
+    EXPECT_LE(big.totalBytes(), 2ull << 30);
+    EXPECT_GT(big.totalBytes(), (2ull << 30) - uint64_t(big.gridX()) * big.gridY() * big.slotBytes());
 }
 
-TEST(PoolLayout, BudgetAndBindingCountCapTheCapacity) {
+TEST(PoolLayout, BudgetAndImageLimitsCapTheCapacity) {
     PoolLimits lim;
     lim.budgetBytes = 10 * 39304;  // ten u8 slots of 34^3
-    EXPECT_EQ(computeLayout(32, AtlasFormat::U8, 100, lim).capacity, 10u);
-    lim.budgetBytes = 0;
-    lim.maxBindings = 1;
-    lim.maxBindingBytes = 3 * 39304;
     auto l = computeLayout(32, AtlasFormat::U8, 100, lim);
-    EXPECT_EQ(l.capacity, 3u);
-    EXPECT_EQ(l.parts, 1u);
+    EXPECT_LE(l.capacity, 10u);
+    EXPECT_GE(l.capacity, 8u);
+    EXPECT_LE(l.totalBytes(), lim.budgetBytes);
+    lim.budgetBytes = 0;
+    lim.maxImageDim = 3 * 34 + 10;  // three slots per axis, two of them a power of two
+    l = computeLayout(32, AtlasFormat::U8, 100, lim);
+    EXPECT_EQ(l.capacity, 2u * 2 * 3);
+    lim.maxImageDim = 33;  // not even one slot
+    EXPECT_EQ(computeLayout(32, AtlasFormat::U8, 100, lim).capacity, 0u);
 }
 
 TEST(BrickPool, SlotsAreReplaceableAndInvariantsHold) {
-    PoolLimits lim;
-    lim.maxBindingBytes = 2 * 39304;  // two slots per part
-    auto l = computeLayout(32, AtlasFormat::U8, 3, lim);
+    auto l = computeLayout(32, AtlasFormat::U8, 3, {});
+    ASSERT_EQ(l.capacity, 4u) << "a row of 4 slots";
     BrickPool pool(l, {4, 4, 4});
     auto a = pool.acquire({0, 0, 0, 0});
     auto b = pool.acquire({0, 1, 0, 0});
     auto c = pool.acquire({1, 1, 1, 1});
-    ASSERT_TRUE(a && b && c);
+    auto fourth = pool.acquire({0, 3, 0, 0});
+    ASSERT_TRUE(a && b && c && fourth);
     EXPECT_FALSE(pool.acquire({0, 2, 0, 0})) << "full";
-    EXPECT_EQ(pool.address(*c).part, *c / 2);
+    // Slot s sits at grid cell (s % gx, s / gx % gy, s / (gx gy)).
+    const auto addr = pool.address(*c);
+    EXPECT_EQ(addr.x, (*c % l.gridX()) * 34);
+    EXPECT_EQ(addr.y, (*c / l.gridX() % l.gridY()) * 34);
+    EXPECT_EQ(addr.z, (*c / (l.gridX() * l.gridY())) * 34);
     pool.map({0, 0, 0, 0}, true);
     pool.map({1, 1, 1, 1}, true);  // covers level-0 bricks 2..3 per axis
     pool.checkInvariants();
@@ -71,7 +83,7 @@ TEST(BrickPool, SlotsAreReplaceableAndInvariantsHold) {
     auto d = pool.acquire({0, 3, 3, 3});
     ASSERT_TRUE(d);
     EXPECT_EQ(*d, *c) << "the freed slot is reused";
-    EXPECT_NE(pool.dumpJson().find("\"resident\":3"), std::string::npos);
+    EXPECT_NE(pool.dumpJson().find("\"resident\":4"), std::string::npos);
     EXPECT_THROW(pool.acquire({0, 3, 3, 3}), std::logic_error);
 }
 
