@@ -99,8 +99,10 @@ TEST_F(RenderGpu, BrickedEqualsDenseCopy) {
     std::vector<double> ref(ib.rgba.begin(), ib.rgba.end());
     auto e = compare(ia.rgba, ref);
     std::printf("[ figures ] bricked vs dense: relative RMSE %.3g, max abs %.3g\n", e.relativeRmse, e.maxAbs);
-    EXPECT_LE(e.relativeRmse, 1e-5);
-    if (e.relativeRmse > 1e-5) ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, ia.rgba, ref);
+    // The docs say bit-identical: every slot is sampled at the same integer
+    // texel offsets with the same weights, wherever it sits in the atlas.
+    EXPECT_EQ(ia.rgba, ib.rgba) << "bricked and dense images differ";
+    if (ia.rgba != ib.rgba) ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, ia.rgba, ref);
 }
 
 // A homogeneous box seen along z: transmittance exp(-sigma_t L) with
