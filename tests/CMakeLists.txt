@@ -56,3 +56,16 @@ target_compile_definitions(svi_heavy_tests PRIVATE
   SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
 add_dependencies(svi_heavy_tests svi)
 gtest_discover_tests(svi_heavy_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS heavy TIMEOUT 3600)
+
+# Command-line input (issue 14): the one number parser, and `svi render` with
+# each option's edge values, refused with exit 2 naming the option, or
+# rendered (tiny images, on lavapipe with validation on).
+file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(svi_cli_tests ${CLI_TEST_SOURCES} test_util.cpp)
+target_include_directories(svi_cli_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(svi_cli_tests PRIVATE svi::sparse svi::warnings GTest::gtest_main)
+target_compile_definitions(svi_cli_tests PRIVATE
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
+add_dependencies(svi_cli_tests svi svi_shaders)
+gtest_discover_tests(svi_cli_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS cli TIMEOUT 300 ENVIRONMENT "SVI_VALIDATION=1")

@@ -1,33 +1,16 @@
 // svi convert INPUT STORE: any supported volume into a brick store, streaming.
+#include <cmath>
 #include <cstdio>
-#include <sstream>
 
 #include "cli_common.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
+#include "sparse/number_list.h"
 #include "sparse/store.h"
 
 namespace svi::cli {
 
 namespace {
-
-template <class T, size_t N>
-std::array<T, N> parseList(const std::string& text, const std::string& option) {
-    std::array<T, N> out{};
-    std::stringstream ss(text);
-    std::string item;
-    size_t n = 0;
-    while (std::getline(ss, item, ',')) {
-        if (n == N) break;
-        std::stringstream is(item);
-        T v;
-        if (!(is >> v) || !is.eof()) throw InputError("", option, "cannot read '" + item + "' as a number");
-        out[n++] = v;
-    }
-    if (n != N || std::getline(ss, item, ','))
-        throw InputError("", option, "expected " + std::to_string(N) + " comma-separated numbers, got '" + text + "'");
-    return out;
-}
 
 struct ConvertArgs {
     std::string input, output, dims, type, endian = "little", spacing, grid, format, memory;
@@ -41,9 +24,10 @@ struct ConvertArgs {
 int runConvert(const ConvertArgs& a) {
     sparse::ImportOptions io;
     if (!a.dims.empty()) {
-        auto d = parseList<int64_t, 3>(a.dims, "--dims");
+        const auto d = sparse::parseNumbers<3>(a.dims, "--dims", "X,Y,Z");
         for (int i = 0; i < 3; ++i)
-            if (d[i] <= 0) throw InputError("", "--dims", "dimensions must be positive, got '" + a.dims + "'");
+            if (!(d[i] >= 1 && d[i] <= 9.0e15 && d[i] == std::floor(d[i])))
+                throw InputError("", "--dims", "dimensions must be positive whole numbers, got '" + a.dims + "'");
         io.dims = sparse::Dims{uint64_t(d[0]), uint64_t(d[1]), uint64_t(d[2])};
     }
     if (!a.type.empty()) {
@@ -54,7 +38,7 @@ int runConvert(const ConvertArgs& a) {
         throw InputError("", "--endian", "must be 'little' or 'big', got '" + a.endian + "'");
     io.bigEndian = a.endian == "big";
     io.headerBytes = a.headerBytes;
-    if (!a.spacing.empty()) io.spacing = parseList<double, 3>(a.spacing, "--spacing");
+    if (!a.spacing.empty()) io.spacing = sparse::parseNumbers<3>(a.spacing, "--spacing", "SX,SY,SZ");
     io.grid = a.grid;
     io.format = a.format;
 
