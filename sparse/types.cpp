@@ -1,5 +1,6 @@
 #include "sparse/types.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -69,10 +70,13 @@ void validate(const VolumeInfo& info, const std::string& file) {
 }
 
 uint64_t parseByteSize(std::string_view text, const std::string& what) {
-    std::string s(text);
-    char* end = nullptr;
-    double v = std::strtod(s.c_str(), &end);
-    std::string suffix = end ? std::string(end) : std::string();
+    const std::string s(text);
+    // from_chars, not strtod: no hex ("0x20M"), no leading spaces, no "infinity".
+    double v = 0;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || end == s.data())
+        throw InputError("", what, "cannot read size '" + s + "' (use e.g. 512M, 4G)");
+    const std::string suffix(end, s.data() + s.size());
     double mult = 1;
     if (suffix == "" || suffix == "B") mult = 1;
     else if (suffix == "K" || suffix == "KiB" || suffix == "k") mult = 1024.0;
@@ -80,8 +84,9 @@ uint64_t parseByteSize(std::string_view text, const std::string& what) {
     else if (suffix == "G" || suffix == "GiB") mult = 1024.0 * 1024 * 1024;
     else if (suffix == "T" || suffix == "TiB") mult = 1024.0 * 1024 * 1024 * 1024;
     else throw InputError("", what, "cannot read size '" + s + "' (use e.g. 512M, 4G)");
-    if (end == s.c_str() || !std::isfinite(v) || v <= 0 || v * mult > 1e18)
-        throw InputError("", what, "size '" + s + "' must be a positive number with an optional K/M/G/T suffix");
+    // At least one byte: a fraction that rounds to 0 would read as "no limit".
+    if (!std::isfinite(v) || v * mult < 1 || v * mult > 1e18)
+        throw InputError("", what, "size '" + s + "' must be at least 1 byte and at most 1e18, with an optional K/M/G/T suffix");
     return uint64_t(v * mult);
 }
 
