@@ -9,21 +9,33 @@
 
 namespace svi::render {
 
+namespace {
+std::string number(double v) {
+    std::ostringstream o;
+    o.precision(6);
+    o << v;
+    return o.str();
+}
+}  // namespace
+
 void Camera::validate() const {
     auto finite = [](const glm::dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); };
+    // The field of view first: a framed eye's distance depends on it, so an
+    // impossible one shows up as an eye at infinity, which is not the eye's fault.
+    if (projection == Projection::Perspective && !(vfovDegrees > 0 && vfovDegrees < 180))
+        throw InputError("", "--fov", number(vfovDegrees) + " is outside (0, 180) degrees");
+    if (projection == Projection::Orthographic && !(orthoHeight > 0 && std::isfinite(orthoHeight)))
+        throw InputError("", "--ortho-height", number(orthoHeight) + " must be positive and finite");
     if (!finite(eye)) throw InputError("", "--eye", "not finite");
     if (!finite(target)) throw InputError("", "--target", "not finite");
-    if (!finite(up) || glm::length(up) == 0) throw InputError("", "--up", "the up vector is zero");
+    if (!finite(up)) throw InputError("", "--up", "not finite");
+    if (glm::length(up) == 0) throw InputError("", "--up", "the up vector is zero");
     glm::dvec3 d = target - eye;
     double len = glm::length(d);
     if (!(len > 1e-12 * std::max(1.0, glm::length(eye)))) throw InputError("", "--target", "the target is at the eye");
     glm::dvec3 f = d / len;
     if (glm::length(glm::cross(f, glm::normalize(up))) < 1e-9)
-        throw InputError("", "--up", "the up vector is parallel to the view direction");
-    if (projection == Projection::Perspective && !(vfovDegrees > 0 && vfovDegrees < 180))
-        throw InputError("", "--fov", std::to_string(vfovDegrees) + " is outside (0, 180) degrees");
-    if (projection == Projection::Orthographic && !(orthoHeight > 0 && std::isfinite(orthoHeight)))
-        throw InputError("", "--ortho-height", "must be positive");
+        throw InputError("", "--up", "the up vector (default 0,1,0) is parallel to the view direction (--view, --eye, --target)");
 }
 
 std::string Camera::describe() const {

@@ -3,11 +3,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <glm/glm.hpp>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "cli_common.h"
@@ -16,6 +19,7 @@
 #include "render/image_io.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
+#include "sparse/number_list.h"
 #include "sparse/scenes.h"
 #include "sparse/store.h"
 #include "streaming/memory_budget.h"
@@ -33,37 +37,200 @@ struct RenderArgs {
     uint32_t maxFrames = 64, maxLoadsPerFrame = 0;
     std::string scene = sparse::kDefaultScene;
     uint64_t sceneSize = 128;
-    double fov = 30, orthoHeight = 0, step = 0.5, zoom = 1;
+    // Numbers read by sparse::parseNumber, so that every option refuses
+    // trailing text, NaN and inf with the same message.
+    std::string fov = "30", orthoHeight, step = "0.5", zoom = "1";
     uint32_t level = 0, repeat = 1;
 };
 
+// Limits of the options (docs/rendering.md, Options).
+//
+// --step floor: at most 64 segments per Δref of ray path. A ray along the
+// diagonal of a 1024³ store (1774 Δref) then takes at most about 114 000
+// samples, 128 times the default step's; a smaller step only multiplies the
+// cost (1e-9 would be a billion segments per voxel, a frame that never ends).
+constexpr double kMinStep = 1.0 / 64;
+// --step ceiling: at 10^6 Δref every ray through a store of up to 577 000
+// voxels a side is one segment already; the cap keeps step·Δref finite in the
+// shader's 32-bit floats.
+constexpr double kMaxStep = 1e6;
+constexpr uint32_t kMaxImageSide = 16384;
+// --zoom: a million-fold either way at most. Closer, the framed eye sits within
+// a millionth of a radius of the centre; farther, placeCamera's eye-distance
+// bound refuses it anyway.
+constexpr double kMinZoom = 1e-6, kMaxZoom = 1e6;
+// The eye at most this many bounding radii from the volume's centre (placeCamera).
+constexpr double kMaxEyeRadii = 1e6;
+// The built-in scene is generated again for every render; a larger one is
+// better written once with `svi generate` and rendered as a store.
+constexpr uint64_t kMaxSceneSize = 1024;
+
+std::string fmt(double v) {
+    std::ostringstream o;
+    o.precision(6);
+    o << v;
+    return o.str();
+}
+
+bool withinWorld(const glm::dvec3& v) {
+    return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}) <= sparse::kMaxWorldCoordinate;
+}
+
 glm::dvec3 parseVec3(const std::string& text, const std::string& field) {
-    glm::dvec3 v;
-    std::stringstream ss(text);
-    std::string part;
-    for (int i = 0; i < 3; ++i) {
-        if (!std::getline(ss, part, ','))
-            throw InputError("", field, "'" + text + "' needs three comma-separated numbers");
-        try {
-            size_t used = 0;
-            v[i] = std::stod(part, &used);
-            if (used != part.size()) throw std::invalid_argument(part);
-        } catch (const std::exception&) {
-            throw InputError("", field, "'" + text + "': '" + part + "' is not a number");
-        }
-    }
-    if (std::getline(ss, part, ',')) throw InputError("", field, "'" + text + "' has more than three numbers");
+    const auto v = sparse::parseNumbers<3>(text, field, "X,Y,Z");
+    return {v[0], v[1], v[2]};
+}
+
+// A world position (--eye, --target): three finite numbers within float range.
+glm::dvec3 parsePosition(const std::string& text, const std::string& field) {
+    const glm::dvec3 v = parseVec3(text, field);
+    if (!withinWorld(v))
+        throw InputError("", field, "'" + text + "': a coordinate is beyond " + sparse::kMaxWorldCoordinateText);
     return v;
 }
 
+// A direction (--up, --view): not zero; returned with unit length, scaled by
+// its largest component first so that 1e300,0,0 does not overflow.
+glm::dvec3 parseDirection(const std::string& text, const std::string& field) {
+    glm::dvec3 v = parseVec3(text, field);
+    const double m = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+    if (!(m > 0)) throw InputError("", field, "'" + text + "': the direction is the zero vector");
+    v /= m;
+    return v / glm::length(v);
+}
+
 void parseSize(const std::string& text, uint32_t& w, uint32_t& h) {
-    unsigned a = 0, b = 0;
-    char x = 0, extra = 0;
-    if (std::sscanf(text.c_str(), "%u%c%u%c", &a, &x, &b, &extra) != 3 || (x != 'x' && x != 'X') || a == 0 || b == 0 ||
-        a > 16384 || b > 16384)
-        throw InputError("", "--size", "'" + text + "': expected WxH with 1..16384 pixels per side, e.g. 512x512");
-    w = a;
-    h = b;
+    auto bad = [&] {
+        return InputError("", "--size", "'" + text + "': expected WxH with 1.." + std::to_string(kMaxImageSide) +
+                                            " pixels per side, e.g. 512x512");
+    };
+    auto side = [&](std::string_view s) {
+        uint32_t v = 0;
+        const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+        if (s.empty() || ec != std::errc() || end != s.data() + s.size() || v == 0 || v > kMaxImageSide) throw bad();
+        return v;
+    };
+    const size_t x = text.find_first_of("xX");
+    if (x == std::string::npos) throw bad();
+    w = side(std::string_view(text).substr(0, x));
+    h = side(std::string_view(text).substr(x + 1));
+}
+
+// Every option parsed and checked: pure (no file read, no device started), so
+// that bad input exits 2 at once and names its option. The camera is placed
+// later, from the store's box (placeCamera).
+struct RenderPlan {
+    render::FrameSettings fs;
+    std::string ext;                       // ".png" or ".exr"
+    std::optional<uint32_t> deviceIndex;
+    uint64_t deviceMemory = 0, memoryLimit = 0;  // 0: unlimited
+    bool stream = false;
+    render::Projection projection = render::Projection::Perspective;
+    double fov = 30, zoom = 1;
+    std::optional<double> orthoHeight;
+    glm::dvec3 view = render::kDefaultViewDirection;
+    std::optional<glm::dvec3> eye, target, up;
+};
+
+RenderPlan planRender(const RenderArgs& a) {
+    RenderPlan p;
+    render::FrameSettings& fs = p.fs;
+    fs.technique = &illumination::findTechnique(a.technique);
+    parseSize(a.size, fs.width, fs.height);
+    for (const auto& l : a.lights) fs.lights.push_back(illumination::parseLight(l));
+
+    fs.stepVoxels = sparse::parseNumber(a.step, "--step");
+    if (!(fs.stepVoxels >= kMinStep && fs.stepVoxels <= kMaxStep))
+        throw InputError("", "--step", a.step + " is outside [1/64 = 0.015625, 1e6] (units of the smallest voxel spacing)");
+
+    const auto bg = sparse::parseNumbers<3>(a.background, "--background", "R,G,B");
+    for (double c : bg)
+        if (c < 0) throw InputError("", "--background", "'" + a.background + "': a component is negative");
+    fs.background = {bg[0], bg[1], bg[2]};
+
+    if (!a.material.empty()) {
+        const auto m = sparse::parseNumbers<4>(a.material, "--material", "ka,kd,ks,shininess");
+        if (m[0] < 0 || m[1] < 0 || m[2] < 0)
+            throw InputError("", "--material", "'" + a.material + "': ka, kd and ks must be >= 0");
+        // pow(0, 0) is undefined in GLSL: the specular term needs an exponent > 0.
+        if (!(m[3] > 0)) throw InputError("", "--material", "'" + a.material + "': shininess must be > 0");
+        fs.material = {m[0], m[1], m[2], m[3]};
+    }
+
+    if (a.camera != "perspective" && a.camera != "orthographic")
+        throw InputError("", "--camera", "'" + a.camera + "' (valid: perspective, orthographic)");
+    p.projection = a.camera == "orthographic" ? render::Projection::Orthographic : render::Projection::Perspective;
+    p.fov = sparse::parseNumber(a.fov, "--fov");
+    if (!(p.fov > 0 && p.fov < 180)) throw InputError("", "--fov", a.fov + " is outside (0, 180) degrees");
+    if (!a.orthoHeight.empty()) {
+        p.orthoHeight = sparse::parseNumber(a.orthoHeight, "--ortho-height");
+        if (!(*p.orthoHeight > 0 && *p.orthoHeight <= sparse::kMaxWorldCoordinate))
+            throw InputError("", "--ortho-height",
+                             a.orthoHeight + " must be > 0 and at most 1e18");
+    }
+    p.zoom = sparse::parseNumber(a.zoom, "--zoom");
+    if (!(p.zoom >= kMinZoom && p.zoom <= kMaxZoom)) throw InputError("", "--zoom", a.zoom + " is outside [1e-6, 1e6]");
+    if (!a.view.empty()) p.view = parseDirection(a.view, "--view");
+    if (!a.eye.empty()) p.eye = parsePosition(a.eye, "--eye");
+    if (!a.target.empty()) p.target = parsePosition(a.target, "--target");
+    if (!a.up.empty()) p.up = parseDirection(a.up, "--up");
+
+    p.ext = std::filesystem::path(a.output).extension().string();
+    if (p.ext != ".png" && p.ext != ".exr") throw InputError(a.output, "-o", "the output must end in .png or .exr");
+    if (!a.device.empty()) {
+        uint32_t d = 0;
+        const auto [end, ec] = std::from_chars(a.device.data(), a.device.data() + a.device.size(), d);
+        if (a.device.empty() || ec != std::errc() || end != a.device.data() + a.device.size())
+            throw InputError("", "--device", "'" + a.device + "' is neither a device index nor 'list'");
+        p.deviceIndex = d;
+    }
+    if (!a.budget.empty() && !a.deviceMemory.empty())
+        throw InputError("", "--budget", "is the old name of --device-memory; give one of them");
+    p.deviceMemory = !a.deviceMemory.empty() ? sparse::parseByteSize(a.deviceMemory, "--device-memory")
+                     : a.budget.empty()      ? 0
+                                             : sparse::parseByteSize(a.budget, "--budget");
+    p.memoryLimit = a.memory.empty() ? 0 : sparse::parseByteSize(a.memory, "--memory");
+    if (!a.memory.empty() && p.memoryLimit == 0) throw InputError("", "--memory", "must be positive");
+    if (a.maxFrames == 0) throw InputError("", "--max-frames", "must be at least 1");
+    if (a.repeat < 1) throw InputError("", "--repeat", "must be at least 1");
+    if (a.store.empty() && (a.sceneSize < 2 || a.sceneSize > kMaxSceneSize))
+        throw InputError("", "--scene-size", std::to_string(a.sceneSize) + " is outside 2.." +
+                                                 std::to_string(kMaxSceneSize) + " (larger: svi generate, then render the store)");
+    // A budget means the data may not fit: stream it (ray-guided, refining).
+    p.stream = a.stream || p.memoryLimit != 0;
+    return p;
+}
+
+// The camera of the plan for a volume in the box of `geo`: framed, then
+// --zoom, then the explicit --eye, --target, --up and --ortho-height.
+render::Camera placeCamera(const RenderPlan& p, const render::VolumeGeometry& geo) {
+    render::Camera c = render::frameBox(geo.boxMin, geo.boxMax, p.projection, p.view, p.fov);
+    const glm::dvec3 centre = c.target;
+    const double radius = 0.5 * glm::length(geo.boxMax - geo.boxMin);
+    const double framedRadii = glm::length(c.eye - centre) / radius;  // 1 / sin(fov/2)
+    // --view and --zoom move the framed camera without the user working out
+    // world positions: a data set whose slices run along z (most CT and MRI)
+    // wants another side and up vector than the default's.
+    c.eye = c.target + (c.eye - c.target) / p.zoom;
+    c.orthoHeight /= p.zoom;
+    if (p.up) c.up = *p.up;
+    if (p.eye) c.eye = *p.eye;
+    if (p.target) c.target = *p.target;
+    if (p.orthoHeight) c.orthoHeight = *p.orthoHeight;
+    // The shader computes where a ray enters and leaves the box in 32-bit
+    // floats, as distances from the eye: from farther than 10^6 bounding radii
+    // their difference is noise (up to 0.1 radius) and the segment count with it.
+    // The framed eye's distance is r / sin(fov/2) / zoom, so a tiny --fov or
+    // --zoom gets there too: name the option that put it there.
+    const double radii = glm::length(c.eye - centre) / radius;
+    if (!(radii <= kMaxEyeRadii)) {
+        const std::string field = p.eye ? "--eye" : !(framedRadii <= kMaxEyeRadii) ? "--fov" : "--zoom";
+        throw InputError("", field, "puts the eye " + fmt(radii) +
+                                        " bounding radii from the volume's centre; at most 1e6 (32-bit ray distances "
+                                        "lose their precision beyond)");
+    }
+    c.validate();
+    return c;
 }
 
 int listDevices() {
@@ -81,62 +248,123 @@ int listDevices() {
     return kOk;
 }
 
-std::string fmt(double v) {
-    std::ostringstream o;
-    o.precision(6);
-    o << v;
-    return o.str();
+// Achieved quality: which level the visible regions are rendered from;
+// logged, and returned for --stats.
+nlohmann::json reportQuality(const render::DevicePool& pool, uint32_t level) {
+    const auto& sel = pool.selection();
+    uint64_t regions = 0;
+    for (uint64_t n : sel.regionsPerLevel) regions += n;
+    nlohmann::json frac = nlohmann::json::object(), bricks = nlohmann::json::object();
+    std::string text;
+    for (size_t l = 0; l < sel.regionsPerLevel.size(); ++l) {
+        if (!sel.regionsPerLevel[l]) continue;
+        const double f = double(sel.regionsPerLevel[l]) / double(regions);
+        frac[std::to_string(l)] = f;
+        bricks[std::to_string(l)] = sel.bricksPerLevel[l];
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%s%.1f%% at level %zu", text.empty() ? "" : ", ", 100 * f, l);
+        text += buf;
+    }
+    const bool full = !sel.limitedByBudget && (regions == 0 || sel.regionsPerLevel[level] == regions);
+    nlohmann::json quality = {{"full_quality", full}, {"limited_by_budget", sel.limitedByBudget},
+               {"fraction_of_visible_regions_per_level", frac}, {"bricks_per_level", bricks},
+               {"finest_level_requested", level}};
+    if (regions)
+        std::fprintf(stderr, "svi render: quality: %s%s\n", text.c_str(),
+                     sel.limitedByBudget ? " (the budget cannot hold full quality: finer levels did not fit)" : "");
+    return quality;
+}
+
+// The image: EXR with the render's attributes, or PNG over the background.
+void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const render::FrameResult& r,
+                const std::string& tfArg) {
+    std::string lightsText;
+    for (const auto& l : render::effectiveLights(fs)) lightsText += (lightsText.empty() ? "" : " ") + illumination::describe(l);
+    if (std::filesystem::path(a.output).extension() == ".exr") {
+        std::map<std::string, std::string> attrs = {
+            {"svi:technique", r.technique},
+            {"svi:camera", fs.camera.describe()},
+            {"svi:device", r.device},
+            {"svi:frameSeconds", fmt(r.frameSeconds)},
+            {"svi:poolBuildSeconds", fmt(r.uploadSeconds)},
+            {"svi:samples", std::to_string(r.samplesTotal)},
+            {"svi:store", a.store.empty() ? "built-in scene " + a.scene + " " + std::to_string(a.sceneSize) : a.store},
+            {"svi:transferFunction", tfArg},
+            {"svi:lights", lightsText},
+            {"svi:stepVoxels", fmt(fs.stepVoxels)},
+            {"svi:level", std::to_string(r.level)},
+            {"svi:background", a.background},
+        };
+        render::writeExr(a.output, r.width, r.height, r.rgba, attrs);
+    } else {
+        render::writePng(a.output, r.width, r.height, r.rgba, fs.background);
+    }
+    std::fprintf(stderr, "svi render: wrote %s\n", a.output.c_str());
+}
+
+// --stats: what the render did, as JSON.
+void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& plan, const render::FrameResult& r,
+                const std::vector<double>& frameTimes, const std::string& tfArg, const nlohmann::json& quality,
+                const sparse::Store& store, const render::DevicePool& pool, const streaming::MemoryBudget& ledger) {
+    const double fastest = *std::min_element(frameTimes.begin(), frameTimes.end());
+    nlohmann::json j = {
+        {"device", r.device},
+        {"image", {{"width", r.width}, {"height", r.height}}},
+        {"technique", r.technique},
+        {"frame_seconds", r.frameSeconds},
+        {"pool_build_seconds", r.uploadSeconds},
+        {"samples_taken", r.samplesTotal},
+        {"samples_per_second", r.samplesTotal / std::max(r.frameSeconds, 1e-9)},
+        {"frame_seconds_all", frameTimes},
+        {"frame_seconds_min", fastest},
+        {"samples_per_second_max", r.samplesTotal / std::max(fastest, 1e-9)},
+        {"bricks_resident", r.bricksResident},
+        {"bytes_on_device", r.deviceBytes},
+        {"level", r.level},
+        {"camera", plan.fs.camera.describe()},
+        {"transfer_function", tfArg},
+        {"store", a.store},
+    };
+    const auto rc = store.cacheStats();
+    const auto hc = pool.hostCache().stats();
+    const auto& tot = pool.totals();
+    nlohmann::json owners = nlohmann::json::object();
+    for (const auto& [name, bytes] : ledger.peakByOwner()) owners[name] = bytes;
+    j["streaming"] = plan.stream;
+    j["frames"] = r.frames;
+    j["converged"] = r.converged;
+    j["first_frame_seconds"] = r.firstFrameSeconds;
+    j["total_seconds"] = r.totalSeconds;
+    j["memory"] = {{"limit_bytes", plan.memoryLimit},
+                   {"device_memory_bytes", plan.deviceMemory},
+                   {"device_counts_as_host", pool.deviceIsHostMemory()},
+                   {"peak_accounted_bytes", ledger.peak()},
+                   {"peak_accounted_by_owner", owners},
+                   {"peak_rss_bytes", peakResidentBytes()}};
+    j["bytes_read"] = {{"file_bytes", rc.bytesRead}, {"decoded_brick_bytes", hc.bytesLoaded},
+                       {"chunks_opened", rc.chunksOpened}, {"chunks_dropped", rc.chunksDropped}};
+    j["requests"] = {{"bricks_entered", tot.touched}, {"at_selected_level", tot.satisfied},
+                     {"hit_rate", tot.touched ? double(tot.satisfied) / double(tot.touched) : 1.0}};
+    j["bricks_loaded"] = tot.loads;
+    j["evictions"] = tot.evictions;
+    j["host_cache"] = {{"hits", hc.hits}, {"misses", hc.misses}, {"evictions", hc.evictions},
+                       {"hit_rate", hc.hits + hc.misses ? double(hc.hits) / double(hc.hits + hc.misses) : 1.0}};
+    j["corrupt_bricks"] = pool.corruptReports();
+    j["quality"] = quality;
+    std::ofstream os(path);
+    if (!os) throw IoError("cannot write " + path);
+    os << j.dump(2) << "\n";
 }
 
 int runRender(const RenderArgs& a) {
     if (a.device == "list") return listDevices();
 
-    // Validate every argument before any expensive work.
-    const illumination::Technique& technique = illumination::findTechnique(a.technique);
-    render::FrameSettings fs;
-    fs.technique = &technique;
-    parseSize(a.size, fs.width, fs.height);
-    for (const auto& l : a.lights) fs.lights.push_back(illumination::parseLight(l));
-    fs.stepVoxels = a.step;
-    if (!(a.step > 0)) throw InputError("", "--step", "must be positive");
-    fs.background = parseVec3(a.background, "--background");
-    if (!a.material.empty()) {
-        std::stringstream ss(a.material);
-        std::string p;
-        double m[4];
-        for (int i = 0; i < 4; ++i) {
-            if (!std::getline(ss, p, ',')) throw InputError("", "--material", "expected ka,kd,ks,shininess");
-            try { m[i] = std::stod(p); } catch (const std::exception&) {
-                throw InputError("", "--material", "'" + p + "' is not a number");
-            }
-            if (!(m[i] >= 0)) throw InputError("", "--material", "'" + p + "' must be >= 0");
-        }
-        fs.material = {m[0], m[1], m[2], m[3]};
-    }
-    if (a.camera != "perspective" && a.camera != "orthographic")
-        throw InputError("", "--camera", "'" + a.camera + "' (valid: perspective, orthographic)");
-    const std::string ext = std::filesystem::path(a.output).extension().string();
-    if (ext != ".png" && ext != ".exr") throw InputError(a.output, "-o", "the output must end in .png or .exr");
-    std::optional<uint32_t> deviceIndex;
-    if (!a.device.empty()) {
-        try {
-            size_t used = 0;
-            deviceIndex = uint32_t(std::stoul(a.device, &used));
-            if (used != a.device.size()) throw std::invalid_argument(a.device);
-        } catch (const std::exception&) {
-            throw InputError("", "--device", "'" + a.device + "' is neither a device index nor 'list'");
-        }
-    }
-    if (!a.budget.empty() && !a.deviceMemory.empty())
-        throw InputError("", "--budget", "is the old name of --device-memory; give one of them");
-    const uint64_t budget = !a.deviceMemory.empty() ? sparse::parseByteSize(a.deviceMemory, "--device-memory")
-                            : a.budget.empty()     ? 0
-                                                   : sparse::parseByteSize(a.budget, "--budget");
-    const uint64_t memoryLimit = a.memory.empty() ? 0 : sparse::parseByteSize(a.memory, "--memory");
-    if (!a.memory.empty() && memoryLimit == 0) throw InputError("", "--memory", "must be positive");
-    if (a.maxFrames == 0) throw InputError("", "--max-frames", "must be at least 1");
-    // A budget means the data may not fit: stream it (ray-guided, refining).
-    const bool stream = a.stream || memoryLimit != 0;
+    // Every option is checked before any file is read or written.
+    RenderPlan plan = planRender(a);
+    render::FrameSettings& fs = plan.fs;
+    const std::optional<uint32_t> deviceIndex = plan.deviceIndex;
+    const uint64_t budget = plan.deviceMemory, memoryLimit = plan.memoryLimit;
+    const bool stream = plan.stream;
 
     // The store, or the default scene converted into a temporary one.
     std::string storePath = a.store;
@@ -161,23 +389,10 @@ int runRender(const RenderArgs& a) {
     std::string tfArg = a.tf.empty() ? (a.store.empty() ? "phantom" : "grayscale") : a.tf;
     auto tf = render::TransferFunction::fromArgument(tfArg, info.valueRange);
 
-    const auto geo = render::geometryOf(info);
-    const auto proj = a.camera == "orthographic" ? render::Projection::Orthographic : render::Projection::Perspective;
-    // --view and --zoom move the framed camera without the user working out
-    // world positions: a data set whose slices run along z (most CT and MRI)
-    // wants another side and up vector than the default's.
-    glm::dvec3 view = a.view.empty() ? render::kDefaultViewDirection : parseVec3(a.view, "--view");
-    if (!(glm::length(view) > 0)) throw InputError("", "--view", "the view direction is zero");
-    if (!(a.zoom > 0)) throw InputError("", "--zoom", "must be positive");
-    fs.camera = render::frameBox(geo.boxMin, geo.boxMax, proj, view, a.fov);
-    if (!a.up.empty()) fs.camera.up = parseVec3(a.up, "--up");
-    fs.camera.eye = fs.camera.target + (fs.camera.eye - fs.camera.target) / a.zoom;
-    fs.camera.orthoHeight /= a.zoom;
-    if (!a.eye.empty()) fs.camera.eye = parseVec3(a.eye, "--eye");
-    if (!a.target.empty()) fs.camera.target = parseVec3(a.target, "--target");
-    if (a.orthoHeight > 0) fs.camera.orthoHeight = a.orthoHeight;
-    if (a.repeat < 1) throw InputError("", "--repeat", "must be at least 1");
-    fs.camera.validate();
+    if (a.level >= info.levels.size())
+        throw InputError(a.store, "--level", std::to_string(a.level) + " but the store has levels 0.." +
+                                                 std::to_string(info.levels.size() - 1));
+    fs.camera = placeCamera(plan, render::geometryOf(info));
 
     render::ContextOptions co;
     co.deviceIndex = deviceIndex;
@@ -227,31 +442,7 @@ int runRender(const RenderArgs& a) {
         std::fprintf(stderr, "svi render: %s after %u frames; peak accounted %s of %s\n",
                      r.converged ? "converged" : "not converged", r.frames, sparse::formatBytes(ledger.peak()).c_str(),
                      memoryLimit ? sparse::formatBytes(memoryLimit).c_str() : "unlimited");
-    // Achieved quality: which level the visible regions are rendered from.
-    nlohmann::json quality;
-    {
-        const auto& sel = pool.selection();
-        uint64_t regions = 0;
-        for (uint64_t n : sel.regionsPerLevel) regions += n;
-        nlohmann::json frac = nlohmann::json::object(), bricks = nlohmann::json::object();
-        std::string text;
-        for (size_t l = 0; l < sel.regionsPerLevel.size(); ++l) {
-            if (!sel.regionsPerLevel[l]) continue;
-            const double f = double(sel.regionsPerLevel[l]) / double(regions);
-            frac[std::to_string(l)] = f;
-            bricks[std::to_string(l)] = sel.bricksPerLevel[l];
-            char buf[64];
-            std::snprintf(buf, sizeof buf, "%s%.1f%% at level %zu", text.empty() ? "" : ", ", 100 * f, l);
-            text += buf;
-        }
-        const bool full = !sel.limitedByBudget && (regions == 0 || sel.regionsPerLevel[a.level] == regions);
-        quality = {{"full_quality", full}, {"limited_by_budget", sel.limitedByBudget},
-                   {"fraction_of_visible_regions_per_level", frac}, {"bricks_per_level", bricks},
-                   {"finest_level_requested", a.level}};
-        if (regions)
-            std::fprintf(stderr, "svi render: quality: %s%s\n", text.c_str(),
-                         sel.limitedByBudget ? " (the budget cannot hold full quality: finer levels did not fit)" : "");
-    }
+    const nlohmann::json quality = reportQuality(pool, a.level);
     if (!a.dumpCache.empty()) {
         std::ofstream os(a.dumpCache);
         if (!os) throw IoError("cannot write " + a.dumpCache);
@@ -265,7 +456,6 @@ int runRender(const RenderArgs& a) {
         r = renderer.render(fs);
         frameTimes.push_back(r.frameSeconds);
     }
-    const double fastest = *std::min_element(frameTimes.begin(), frameTimes.end());
 
     std::fprintf(stderr,
                  "svi render: %ux%u %s, level %u, %llu bricks resident, %s on the device, frame %.3f s, "
@@ -274,78 +464,10 @@ int runRender(const RenderArgs& a) {
                  sparse::formatBytes(r.deviceBytes).c_str(), r.frameSeconds, (unsigned long long)r.samplesTotal,
                  r.samplesTotal / std::max(r.frameSeconds, 1e-9) / 1e6, r.uploadSeconds);
 
-    std::string lightsText;
-    for (const auto& l : render::effectiveLights(fs)) lightsText += (lightsText.empty() ? "" : " ") + illumination::describe(l);
-    if (ext == ".exr") {
-        std::map<std::string, std::string> attrs = {
-            {"svi:technique", r.technique},
-            {"svi:camera", fs.camera.describe()},
-            {"svi:device", r.device},
-            {"svi:frameSeconds", fmt(r.frameSeconds)},
-            {"svi:poolBuildSeconds", fmt(r.uploadSeconds)},
-            {"svi:samples", std::to_string(r.samplesTotal)},
-            {"svi:store", a.store.empty() ? "built-in scene " + a.scene + " " + std::to_string(a.sceneSize) : a.store},
-            {"svi:transferFunction", tfArg},
-            {"svi:lights", lightsText},
-            {"svi:stepVoxels", fmt(fs.stepVoxels)},
-            {"svi:level", std::to_string(r.level)},
-            {"svi:background", a.background},
-        };
-        render::writeExr(a.output, r.width, r.height, r.rgba, attrs);
-    } else {
-        render::writePng(a.output, r.width, r.height, r.rgba, fs.background);
-    }
-    std::fprintf(stderr, "svi render: wrote %s\n", a.output.c_str());
+    writeImage(a, fs, r, tfArg);
 
-    if (!a.stats.empty()) {
-        nlohmann::json j = {
-            {"device", r.device},
-            {"image", {{"width", r.width}, {"height", r.height}}},
-            {"technique", r.technique},
-            {"frame_seconds", r.frameSeconds},
-            {"pool_build_seconds", r.uploadSeconds},
-            {"samples_taken", r.samplesTotal},
-            {"samples_per_second", r.samplesTotal / std::max(r.frameSeconds, 1e-9)},
-            {"frame_seconds_all", frameTimes},
-            {"frame_seconds_min", fastest},
-            {"samples_per_second_max", r.samplesTotal / std::max(fastest, 1e-9)},
-            {"bricks_resident", r.bricksResident},
-            {"bytes_on_device", r.deviceBytes},
-            {"level", r.level},
-            {"camera", fs.camera.describe()},
-            {"transfer_function", tfArg},
-            {"store", a.store},
-        };
-        const auto rc = store->cacheStats();
-        const auto hc = pool.hostCache().stats();
-        const auto& tot = pool.totals();
-        nlohmann::json owners = nlohmann::json::object();
-        for (const auto& [name, bytes] : ledger.peakByOwner()) owners[name] = bytes;
-        j["streaming"] = stream;
-        j["frames"] = r.frames;
-        j["converged"] = r.converged;
-        j["first_frame_seconds"] = r.firstFrameSeconds;
-        j["total_seconds"] = r.totalSeconds;
-        j["memory"] = {{"limit_bytes", memoryLimit},
-                       {"device_memory_bytes", budget},
-                       {"device_counts_as_host", pool.deviceIsHostMemory()},
-                       {"peak_accounted_bytes", ledger.peak()},
-                       {"peak_accounted_by_owner", owners},
-                       {"peak_rss_bytes", peakResidentBytes()}};
-        j["bytes_read"] = {{"file_bytes", rc.bytesRead}, {"decoded_brick_bytes", hc.bytesLoaded},
-                           {"chunks_opened", rc.chunksOpened}, {"chunks_dropped", rc.chunksDropped}};
-        j["requests"] = {{"bricks_entered", tot.touched}, {"at_selected_level", tot.satisfied},
-                         {"hit_rate", tot.touched ? double(tot.satisfied) / double(tot.touched) : 1.0}};
-        j["bricks_loaded"] = tot.loads;
-        j["evictions"] = tot.evictions;
-        j["host_cache"] = {{"hits", hc.hits}, {"misses", hc.misses}, {"evictions", hc.evictions},
-                           {"hit_rate", hc.hits + hc.misses ? double(hc.hits) / double(hc.hits + hc.misses) : 1.0}};
-        j["corrupt_bricks"] = pool.corruptReports();
-        j["quality"] = quality;
-        std::ofstream os(a.stats);
-        if (!os) throw IoError("cannot write " + a.stats);
-        os << j.dump(2) << "\n";
-    }
+    if (!a.stats.empty())
+        writeStats(a.stats, a, plan, r, frameTimes, tfArg, quality, *store, renderer.pool(), ledger);
     auto messages = ctx.validationMessages();
     for (const auto& m : messages) std::fprintf(stderr, "svi render: validation %s\n", m.c_str());
     return kOk;
@@ -367,19 +489,19 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--technique", args->technique, "illumination technique: " + illumination::techniqueNames())
         ->capture_default_str();
     c->add_option("--light", args->lights, "dir:X,Y,Z (direction light travels) or point:X,Y,Z [:INTENSITY]; repeatable");
-    c->add_option("--size", args->size, "image size WxH")->capture_default_str();
+    c->add_option("--size", args->size, "image size WxH, 1 to 16384 pixels per side")->capture_default_str();
     c->add_option("--camera", args->camera, "perspective or orthographic")->capture_default_str();
     c->add_option("--eye", args->eye, "eye position X,Y,Z (world); default frames the volume");
     c->add_option("--target", args->target, "look-at point X,Y,Z; default the volume centre");
     c->add_option("--up", args->up, "up vector X,Y,Z; default 0,1,0");
     c->add_option("--view", args->view, "direction X,Y,Z from the volume centre towards the default eye (framing kept); "
                                         "default 0.55,0.4,1");
-    c->add_option("--zoom", args->zoom, "move the framed eye closer (> 1) or farther (< 1)")->capture_default_str();
+    c->add_option("--zoom", args->zoom, "move the framed eye closer (> 1) or farther (< 1); 1e-6 to 1e6")->capture_default_str();
     c->add_option("--repeat", args->repeat, "render the frame N times; --stats lists every frame time and the fastest")
         ->capture_default_str();
-    c->add_option("--fov", args->fov, "vertical field of view in degrees (perspective)")->capture_default_str();
-    c->add_option("--ortho-height", args->orthoHeight, "image height in world units (orthographic)");
-    c->add_option("--step", args->step, "ray step in units of the smallest voxel spacing")->capture_default_str();
+    c->add_option("--fov", args->fov, "vertical field of view in degrees (perspective), strictly between 0 and 180")->capture_default_str();
+    c->add_option("--ortho-height", args->orthoHeight, "image height in world units (orthographic), > 0");
+    c->add_option("--step", args->step, "ray step in units of the smallest voxel spacing, 1/64 (0.015625) to 1e6")->capture_default_str();
     c->add_option("--level", args->level, "finest store level to render")->capture_default_str();
     c->add_option("--memory", args->memory,
                   "memory budget (e.g. 512M) for caches, brick pool and frame; on a CPU device (lavapipe) device "
