@@ -1,0 +1,246 @@
+// svi render with each option's edge values (zero, negative, NaN, inf, huge,
+// garbage after a number): refused with exit 2, the option named and no
+// output file, or, where the value is valid, a finished image. The table is
+// the one in docs/rendering.md, Options.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+
+#include "test_util.h"
+
+namespace svi {
+namespace {
+
+struct Case {
+    std::vector<std::string> args;  // after `render STORE -o OUT` (and `--size 16x16` unless the case sets it)
+    std::string mention;            // refused: the option named in the message; empty: must render
+};
+
+// The line of svi's output that reports the bad input: its own
+// "svi: error: [FILE: ]--option: ..." or CLI11's "Could not convert: --option = ...".
+std::string errorLine(const std::string& out) {
+    for (const char* p : {"svi: error: ", "Could not convert: "})
+        if (const size_t i = out.find(p); i != std::string::npos) return out.substr(i, out.find('\n', i) - i);
+    return {};
+}
+
+// Set SVI_TEST_SHOW=1 to print every case with its exit code and message.
+class RenderOptions : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        dir_ = std::make_unique<test::ScratchDir>();
+        store_ = dir_->file("p.vdb");
+        auto r = test::runSvi({"generate", "phantom", store_, "--size", "16"});
+        ASSERT_EQ(r.exitCode, 0) << r.output;
+    }
+    static void TearDownTestSuite() { dir_.reset(); }
+
+    // Runs `svi render` with `c.args` (the store unless the case starts with
+    // "--scene-size") and checks the outcome the case asks for.
+    static void check(const Case& c, const std::string& ext = ".png") {
+        static int n = 0;
+        const std::string out = dir_->file("o" + std::to_string(n++) + ext);
+        std::vector<std::string> args = {"render"};
+        const bool builtIn = !c.args.empty() && c.args[0] == "--scene-size";
+        if (!builtIn) args.push_back(store_);
+        args.insert(args.end(), {"-o", out});
+        if (std::find(c.args.begin(), c.args.end(), "--size") == c.args.end()) args.insert(args.end(), {"--size", "16x16"});
+        args.insert(args.end(), c.args.begin(), c.args.end());
+        std::string shown;
+        for (size_t i = 1; i < args.size(); ++i) shown += " " + args[i];
+        SCOPED_TRACE("svi" + shown);
+        const auto r = test::runSvi(args);
+        const std::string line = errorLine(r.output);
+        if (std::getenv("SVI_TEST_SHOW")) std::printf("svi%s\n  -> %d: %s\n", shown.c_str(), r.exitCode, line.c_str());
+        if (c.mention.empty()) {
+            EXPECT_EQ(r.exitCode, 0) << r.output;
+            EXPECT_TRUE(std::filesystem::exists(out) && std::filesystem::file_size(out) > 0) << r.output;
+            EXPECT_EQ(r.output.find("svi render: validation"), std::string::npos) << r.output;
+        } else {
+            EXPECT_EQ(r.exitCode, 2) << r.output;
+            // Named as the field of the message, not just mentioned somewhere.
+            EXPECT_TRUE(line.find(c.mention + ":") != std::string::npos ||
+                        line.find(c.mention + " =") != std::string::npos)
+                << "the message must name " << c.mention << ":\n" << r.output;
+            EXPECT_FALSE(std::filesystem::exists(out)) << "a refused render left " << out;
+        }
+    }
+
+    static std::unique_ptr<test::ScratchDir> dir_;
+    static std::string store_;
+};
+std::unique_ptr<test::ScratchDir> RenderOptions::dir_;
+std::string RenderOptions::store_;
+
+TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<Case> refused = {
+        // --size: WxH, 1..16384 per side, digits only
+        {{"--size", "0x16"}, "--size"},
+        {{"--size", "16x0"}, "--size"},
+        {{"--size", "-16x16"}, "--size"},
+        {{"--size", "16x-16"}, "--size"},
+        {{"--size", "512x512abc"}, "--size"},
+        {{"--size", "16385x16"}, "--size"},
+        {{"--size", "16x99999999999"}, "--size"},
+        {{"--size", "16"}, "--size"},
+        {{"--size", "16x16x16"}, "--size"},
+        {{"--size", "x16"}, "--size"},
+        {{"--size", " 16x16"}, "--size"},
+        {{"--size", "1e3x16"}, "--size"},
+        // --step: [1/64, 1e6] of delta_ref
+        {{"--step", "0"}, "--step"},
+        {{"--step", "-0.5"}, "--step"},
+        {{"--step", "nan"}, "--step"},
+        {{"--step", "inf"}, "--step"},
+        {{"--step", "1e-9"}, "--step"},
+        {{"--step", "0.0156"}, "--step"},
+        {{"--step", "1e7"}, "--step"},
+        {{"--step", "1e999"}, "--step"},
+        {{"--step", "0.5abc"}, "--step"},
+        {{"--step", ""}, "--step"},
+        // --fov: (0, 180) degrees; so narrow that the framed eye is beyond 1e6 radii
+        {{"--fov", "0"}, "--fov"},
+        {{"--fov", "-30"}, "--fov"},
+        {{"--fov", "180"}, "--fov"},
+        {{"--fov", "1e9"}, "--fov"},
+        {{"--fov", "nan"}, "--fov"},
+        {{"--fov", "30deg"}, "--fov"},
+        {{"--fov", "1e-300"}, "--fov"},
+        {{"--fov", "1e-5"}, "--fov"},
+        // --ortho-height: > 0, at most 1e18, when given
+        {{"--camera", "orthographic", "--ortho-height", "0"}, "--ortho-height"},
+        {{"--camera", "orthographic", "--ortho-height", "-5"}, "--ortho-height"},
+        {{"--camera", "orthographic", "--ortho-height", "nan"}, "--ortho-height"},
+        {{"--camera", "orthographic", "--ortho-height", "inf"}, "--ortho-height"},
+        {{"--camera", "orthographic", "--ortho-height", "1e19"}, "--ortho-height"},
+        {{"--camera", "orthographic", "--ortho-height", "2abc"}, "--ortho-height"},
+        {{"--ortho-height", "0"}, "--ortho-height"},
+        {{"--camera", "fisheye"}, "--camera"},
+        // --zoom: [1e-6, 1e6]; the framed eye within 1e6 radii
+        {{"--zoom", "0"}, "--zoom"},
+        {{"--zoom", "-1.2"}, "--zoom"},
+        {{"--zoom", "nan"}, "--zoom"},
+        {{"--zoom", "inf"}, "--zoom"},
+        {{"--zoom", "1e7"}, "--zoom"},
+        {{"--zoom", "1e-7"}, "--zoom"},
+        {{"--zoom", "1.2x"}, "--zoom"},
+        {{"--zoom", "1e-6"}, "--zoom"},  // in range, but the eye lands 3.9e6 radii away
+        // --background: R,G,B, finite, >= 0
+        {{"--background", "-1,0,0"}, "--background"},
+        {{"--background", "0,0"}, "--background"},
+        {{"--background", "0,0,0,0"}, "--background"},
+        {{"--background", "nan,0,0"}, "--background"},
+        {{"--background", "0,inf,0"}, "--background"},
+        {{"--background", "0,,0"}, "--background"},
+        {{"--background", "1,0,0abc"}, "--background"},
+        {{"--background", ""}, "--background"},
+        // --material: ka,kd,ks >= 0, shininess > 0
+        {{"--material", "0.25abc"}, "--material"},
+        {{"--material", "0.25abc,0.75,0.35,32"}, "--material"},
+        {{"--material", "0.25,0.75,0.35"}, "--material"},
+        {{"--material", "0.25,0.75,0.35,32,1"}, "--material"},
+        {{"--material", "-0.1,0.75,0.35,32"}, "--material"},
+        {{"--material", "0.25,0.75,0.35,0"}, "--material"},
+        {{"--material", "0.25,0.75,0.35,nan"}, "--material"},
+        {{"--material", "0.25,,0.35,32"}, "--material"},
+        // --light: dir:X,Y,Z (not zero) or point:X,Y,Z (within 1e18), optional :INTENSITY >= 0
+        {{"--light", "dir:1,2"}, "--light"},
+        {{"--light", "dir:0,0,0"}, "--light"},
+        {{"--light", "point:nan,0,0"}, "--light"},
+        {{"--light", "dir:inf,0,0"}, "--light"},
+        {{"--light", "dir:1,2,3abc"}, "--light"},
+        {{"--light", "dir:1,,3"}, "--light"},
+        {{"--light", "dir:1,2,3:"}, "--light"},
+        {{"--light", "dir:1,2,3:-1"}, "--light"},
+        {{"--light", "dir:1,2,3:nan"}, "--light"},
+        {{"--light", "point:1e19,0,0"}, "--light"},
+        {{"--light", "sun:1,1,1"}, "--light"},
+        {{"--light", "dir"}, "--light"},
+        {{"--light", "dir:0,-1,0", "--light", "dir:1,2"}, "--light"},
+        // --eye, --target: X,Y,Z within 1e18; the eye within 1e6 radii
+        {{"--eye", "nan,0,0"}, "--eye"},
+        {{"--eye", "1,2"}, "--eye"},
+        {{"--eye", "1,2,3x"}, "--eye"},
+        {{"--eye", "1e19,0,0"}, "--eye"},
+        {{"--eye", "1e9,0,0"}, "--eye"},
+        {{"--target", "inf,0,0"}, "--target"},
+        {{"--target", "0,0"}, "--target"},
+        {{"--target", "1e300,0,0"}, "--target"},
+        {{"--eye", "1,2,3", "--target", "1,2,3"}, "--target"},
+        // --up, --view: X,Y,Z, not zero; up not along the view
+        {{"--up", "0,0,0"}, "--up"},
+        {{"--up", "nan,1,0"}, "--up"},
+        {{"--up", "0,1"}, "--up"},
+        {{"--up", "0,1,0abc"}, "--up"},
+        {{"--view", "0,1,0"}, "--up"},
+        {{"--view", "0,0,0"}, "--view"},
+        {{"--view", "nan,0,1"}, "--view"},
+        // integers (CLI11 reads them; the names are in its messages too)
+        {{"--repeat", "0"}, "--repeat"},
+        {{"--repeat", "-1"}, "--repeat"},
+        {{"--repeat", "abc"}, "--repeat"},
+        {{"--repeat", "1.5"}, "--repeat"},
+        {{"--level", "99"}, "--level"},
+        {{"--level", "-1"}, "--level"},
+        {{"--level", "1x"}, "--level"},
+        {{"--max-frames", "0"}, "--max-frames"},
+        {{"--max-frames", "abc"}, "--max-frames"},
+        {{"--device", "1x"}, "--device"},
+        // --memory, --device-memory: sizes, at least one byte
+        {{"--memory", "abc"}, "--memory"},
+        {{"--memory", "512Mx"}, "--memory"},
+        {{"--memory", "nan"}, "--memory"},
+        {{"--memory", "0"}, "--memory"},
+        {{"--memory", "-1M"}, "--memory"},
+        {{"--memory", "0x20M"}, "--memory"},
+        {{"--memory", "1e-9"}, "--memory"},
+        {{"--memory", "1e30T"}, "--memory"},
+        {{"--memory", "1K"}, "--memory"},  // a valid size, far too small for anything
+        {{"--device-memory", "0.5"}, "--device-memory"},
+        {{"--device-memory", "lots"}, "--device-memory"},
+        // --scene-size (the built-in scene): 2..1024
+        {{"--scene-size", "0"}, "--scene-size"},
+        {{"--scene-size", "1"}, "--scene-size"},
+        {{"--scene-size", "1025"}, "--scene-size"},
+        {{"--scene-size", "16abc"}, "--scene-size"},
+    };
+    for (const auto& c : refused) check(c);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf("%zu refused cases in %.1f s\n", refused.size(), seconds);
+}
+
+TEST_F(RenderOptions, ValidEdgeValuesRender) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<Case> valid = {
+        {{"--size", "1x1"}, ""},
+        {{"--size", "16X8"}, ""},
+        {{"--step", "0.015625"}, ""},
+        {{"--step", "1e6"}, ""},
+        {{"--fov", "0.001"}, ""},
+        {{"--fov", "179.9"}, ""},
+        {{"--camera", "orthographic", "--ortho-height", "1e-3"}, ""},
+        {{"--camera", "orthographic", "--ortho-height", "1e18"}, ""},
+        {{"--zoom", "1e6"}, ""},
+        {{"--zoom", "0.01"}, ""},
+        {{"--background", "+1, 0.5 ,1e3"}, ""},
+        {{"--material", "0,0,0,1e-3"}, ""},
+        {{"--light", "dir:1e300,0,0"}, ""},
+        {{"--light", "point:1e18,0,0:0"}, ""},
+        {{"--eye", "-40,8,8", "--target", "1e18,8,8", "--up", "0,1e300,0"}, ""},
+        {{"--view", "0,0,-1e-300", "--memory", "64M", "--max-frames", "1", "--repeat", "2"}, ""},
+        {{"--scene-size", "2"}, ""},
+    };
+    for (const auto& c : valid) check(c);
+    check({{"--step", "1e6", "--technique", "ea"}, ""}, ".exr");
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf("%zu valid cases in %.1f s\n", valid.size() + 1, seconds);
+}
+
+}  // namespace
+}  // namespace svi
