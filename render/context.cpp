@@ -26,7 +26,6 @@ std::string VkError::text() const {
 }
 
 namespace {
-
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
 std::string typeName(VkPhysicalDeviceType t) {

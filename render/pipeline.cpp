@@ -70,29 +70,29 @@ ComputePipeline::~ComputePipeline() {
     if (module_) vkDestroyShaderModule(dev, module_, nullptr);
 }
 
-void ComputePipeline::bind(uint32_t binding, const Buffer& buffer) {
-    VkDescriptorType type = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    for (const auto& b : bindings_)
-        if (b.binding == binding) type = b.type;
-    VkDescriptorBufferInfo info{buffer.handle(), 0, VK_WHOLE_SIZE};
+void ComputePipeline::write(uint32_t binding, VkDescriptorType type, const VkDescriptorBufferInfo* buffer,
+                            const VkDescriptorImageInfo* image) {
     VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     w.dstSet = set_;
     w.dstBinding = binding;
     w.descriptorCount = 1;
     w.descriptorType = type;
-    w.pBufferInfo = &info;
+    w.pBufferInfo = buffer;
+    w.pImageInfo = image;
     vkUpdateDescriptorSets(ctx_.device(), 1, &w, 0, nullptr);
+}
+
+void ComputePipeline::bind(uint32_t binding, const Buffer& buffer) {
+    VkDescriptorType type = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    for (const auto& b : bindings_)
+        if (b.binding == binding) type = b.type;
+    VkDescriptorBufferInfo info{buffer.handle(), 0, VK_WHOLE_SIZE};
+    write(binding, type, &info, nullptr);
 }
 
 void ComputePipeline::bind(uint32_t binding, const Image& image) {
     VkDescriptorImageInfo info{image.sampler(), image.view(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
-    VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-    w.dstSet = set_;
-    w.dstBinding = binding;
-    w.descriptorCount = 1;
-    w.descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
-    w.pImageInfo = &info;
-    vkUpdateDescriptorSets(ctx_.device(), 1, &w, 0, nullptr);
+    write(binding, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, &info);
 }
 
 void ComputePipeline::dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint32_t z) {

@@ -35,6 +35,8 @@ public:
     const std::string& shaderOrigin() const { return origin_; }
 
 private:
+    void write(uint32_t binding, VkDescriptorType type, const VkDescriptorBufferInfo* buffer,
+               const VkDescriptorImageInfo* image);
     Context& ctx_;
     std::vector<BindingSpec> bindings_;
     VkShaderModule module_ = VK_NULL_HANDLE;
