@@ -16,7 +16,7 @@ gtest_discover_tests(svi_sparse_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS spa
 # Renderer tests (issue 3): GPU tests run on lavapipe when no GPU is present,
 # with the Khronos validation layer on; any validation message fails a test.
 file(GLOB RENDER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
-add_executable(svi_render_tests ${RENDER_TEST_SOURCES} test_util.cpp)
+add_executable(svi_render_tests ${RENDER_TEST_SOURCES} reference/model_reference.cpp test_util.cpp)
 target_include_directories(svi_render_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(svi_render_tests PRIVATE svi::render svi::warnings GTest::gtest_main)
 target_compile_definitions(svi_render_tests PRIVATE
@@ -29,7 +29,7 @@ gtest_discover_tests(svi_render_tests DISCOVERY_TIMEOUT 60
 # streaming on the device. Budget tests (label budget) run `svi render` as a
 # child under small budgets and assert its ledger peak and measured peak RSS.
 file(GLOB STREAMING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/streaming/test_*.cpp)
-add_executable(svi_streaming_tests ${STREAMING_TEST_SOURCES} render/gpu_fixture.cpp render/reference_renderer.cpp test_util.cpp)
+add_executable(svi_streaming_tests ${STREAMING_TEST_SOURCES} render/gpu_fixture.cpp reference/model_reference.cpp test_util.cpp)
 target_include_directories(svi_streaming_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/render)
 target_link_libraries(svi_streaming_tests PRIVATE svi::render svi::warnings GTest::gtest_main)
 target_compile_definitions(svi_streaming_tests PRIVATE

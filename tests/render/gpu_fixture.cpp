@@ -1,5 +1,9 @@
 #include "gpu_fixture.h"
 
+#include <filesystem>
+
+#include "render/image_io.h"
+
 namespace svi::test {
 
 render::Context* sharedContext(std::string* whyNot) {
@@ -38,6 +42,25 @@ std::unique_ptr<sparse::Store> GpuTest::sceneStore(const std::string& scene, uin
     wo.brickSize = brickSize;
     sparse::writeStore(*src, path, wo);
     return sparse::Store::open(path);
+}
+
+std::string testName() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    return std::string(info->test_suite_name()) + "." + info->name();
+}
+
+std::string writeFailureImages(const std::string& testName, uint32_t w, uint32_t h, const std::vector<float>& actual,
+                               const std::vector<double>& reference) {
+    auto dir = std::filesystem::temp_directory_path() / "svi-render-test-failures" / testName;
+    std::filesystem::create_directories(dir);
+    std::vector<float> ref(reference.begin(), reference.end()), diff(actual.size());
+    for (size_t i = 0; i < actual.size() && i < reference.size(); ++i)
+        diff[i] = float(std::abs(actual[i] - reference[i]) * 10);
+    for (size_t i = 3; i < diff.size(); i += 4) diff[i] = 1;
+    render::writeExr((dir / "actual.exr").string(), w, h, actual, {});
+    render::writeExr((dir / "reference.exr").string(), w, h, ref, {});
+    render::writeExr((dir / "diff_x10.exr").string(), w, h, diff, {});
+    return dir.string();
 }
 
 }  // namespace svi::test

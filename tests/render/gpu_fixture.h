@@ -7,6 +7,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "render/context.h"
 #include "sparse/scenes.h"
@@ -16,6 +17,14 @@
 namespace svi::test {
 
 render::Context* sharedContext(std::string* whyNot = nullptr);
+
+/// "Suite.Name" of the running test.
+std::string testName();
+
+/// Writes actual, reference and |difference| (x 10) as EXR into a folder
+/// named after the test below the temp directory; returns the folder.
+std::string writeFailureImages(const std::string& testName, uint32_t w, uint32_t h, const std::vector<float>& actual,
+                               const std::vector<double>& reference);
 
 class GpuTest : public ::testing::Test {
 protected:

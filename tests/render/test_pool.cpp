@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "reference_renderer.h"
+#include "reference/model_reference.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/scenes.h"
 #include "streaming/brick_assembler.h"
@@ -125,7 +125,7 @@ TEST(BrickAssembler, ApronsComeFromNeighboursAndClampAtTheBorder) {
     wo.brickSize = 16;
     sparse::writeStore(*src, dir.file("p.vdb"), wo);
     auto store = sparse::Store::open(dir.file("p.vdb"));
-    auto dense = test::loadDense(*store);
+    const reference::DenseLevels dense(*store);
     auto enc = chooseEncoding(store->info());
     MemoryBudget budget;
     HostCache cache(*store, budget, 64 * store->info().brickBytes());
@@ -141,7 +141,7 @@ TEST(BrickAssembler, ApronsComeFromNeighboursAndClampAtTheBorder) {
                     size_t i = x + E * (y + E * z);
                     uint32_t q = enc.format == AtlasFormat::U8 ? (words[i >> 2] >> ((i & 3) * 8)) & 0xFF
                                                                : (words[i >> 1] >> ((i & 1) * 16)) & 0xFFFF;
-                    double want = dense.at(int64_t(k.x) * B + x - 1, int64_t(k.y) * B + y - 1, int64_t(k.z) * B + z - 1);
+                    double want = dense.at(0, int64_t(k.x) * B + x - 1, int64_t(k.y) * B + y - 1, int64_t(k.z) * B + z - 1);
                     if (std::abs(enc.decode(q) - want) > enc.scale * 0.5 + 1e-9) ++bad;
                 }
         EXPECT_EQ(bad, 0) << "brick " << k.x << "," << k.y << "," << k.z;

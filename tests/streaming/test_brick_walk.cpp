@@ -9,7 +9,7 @@
 #include <set>
 #include <tuple>
 
-#include "reference_renderer.h"
+#include "reference/model_reference.h"
 #include "sparse/errors.h"
 #include "streaming/brick_walk.h"
 #include "test_util.h"
@@ -25,7 +25,7 @@ TEST(BrickWalk, HaloEqualsTheDenseLevelClampedAtTheBorder) {
     ScratchDir dir;
     auto store = writeScene(dir, "phantom", 40, 16);  // partial bricks at the far border
     const auto& info = store->info();
-    const DenseLevels dense(*store);
+    const reference::DenseLevels dense(*store);
     MemoryBudget ledger;
     HostCache cache(*store, ledger, 40 * info.brickBytes());
     for (uint32_t level : {0u, 1u})

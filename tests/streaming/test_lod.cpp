@@ -9,7 +9,7 @@
 #include <glm/glm.hpp>
 
 #include "gpu_fixture.h"
-#include "reference_renderer.h"
+#include "reference/model_reference.h"
 #include "render/renderer.h"
 #include "shaders/shared/frame_params.h"
 #include "streaming/brick_assembler.h"
@@ -156,7 +156,7 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
         if (!(e & gpu::kPageVisibleBit) || !(e & gpu::kPageSlotMask)) return -1;
         return int((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask);
     };
-    const DenseLevels dense(*store);
+    const reference::DenseLevels dense(*store);
 
     // The blending rule, mirrored: the last level-0 voxel before a +face
     // blends towards the neighbours' levels.
@@ -276,13 +276,14 @@ TEST_F(Lod, MixedLevelsAreCloserToTheReferenceThanTheCoarseLevel) {
     fs.technique = &illumination::eaTechnique();
     auto g = render::geometryOf(store->info());
     fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
-    auto ref = renderReference(loadDense(*store), tf, fs);
+    const auto ref = reference::render(reference::DenseLevels(*store),
+                                       reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
 
     render::PoolOptions coarseOpts;
     coarseOpts.level = 1;
     render::Renderer coarse(ctx());
     coarse.setVolume(*store, tf, coarseOpts);
-    auto ec = compare(coarse.render(fs).rgba, ref);
+    auto ec = reference::compare(coarse.render(fs).rgba, ref);
 
     streaming::MemoryBudget ledger;
     render::PoolOptions po;
@@ -296,12 +297,12 @@ TEST_F(Lod, MixedLevelsAreCloserToTheReferenceThanTheCoarseLevel) {
     const auto& sel = mixed.pool().selection();
     ASSERT_GT(sel.regionsPerLevel[0], 0u);
     ASSERT_GT(sel.regionsPerLevel[1], 0u) << "the budget forces a mix of levels";
-    auto em = compare(f.rgba, ref);
+    auto em = reference::compare(f.rgba, ref);
     std::printf("[ figures ] vs level-0 reference: all level 1 RMSE %.3g, mixed (%llu/%llu regions at 0/1) RMSE %.3g\n",
-                ec.relativeRmse, (unsigned long long)sel.regionsPerLevel[0], (unsigned long long)sel.regionsPerLevel[1],
-                em.relativeRmse);
-    EXPECT_LT(em.relativeRmse, ec.relativeRmse);
-    if (!(em.relativeRmse < ec.relativeRmse))
+                ec.worstRelativeRmse(), (unsigned long long)sel.regionsPerLevel[0], (unsigned long long)sel.regionsPerLevel[1],
+                em.worstRelativeRmse());
+    EXPECT_LT(em.worstRelativeRmse(), ec.worstRelativeRmse());
+    if (!(em.worstRelativeRmse() < ec.worstRelativeRmse()))
         ADD_FAILURE() << writeFailureImages("Lod.Mixed", fs.width, fs.height, f.rgba, ref);
 }
 

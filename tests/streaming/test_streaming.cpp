@@ -14,7 +14,7 @@
 #include <thread>
 
 #include "gpu_fixture.h"
-#include "reference_renderer.h"
+#include "reference/model_reference.h"
 #include "render/renderer.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
@@ -362,11 +362,11 @@ TEST_F(StreamingGpu, CorruptBricksRenderFromTheCoarserLevel) {
         EXPECT_GT(b.pool().totals().corrupt, 0u) << "stream " << stream;
         EXPECT_FALSE(b.pool().corruptReports().empty());
         std::vector<double> ref(ia.rgba.begin(), ia.rgba.end());
-        auto e = compare(ib.rgba, ref);
+        auto e = reference::compare(ib.rgba, ref);
         std::printf("[ figures ] corrupt store (stream %d): relative RMSE %.3g against the intact one\n", int(stream),
-                    e.relativeRmse);
+                    e.worstRelativeRmse());
         EXPECT_TRUE(e.finite);
-        EXPECT_LT(e.relativeRmse, 0.5) << "the coarser level stands in, the image is not blank";
+        EXPECT_LT(e.worstRelativeRmse(), 0.5) << "the coarser level stands in, the image is not blank";
         b.pool().checkInvariants();
     }
 }

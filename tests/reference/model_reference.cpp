@@ -1,0 +1,337 @@
+#include "model_reference.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <glm/glm.hpp>
+#include <numbers>
+
+// Data members only: the scene is read from these, nothing in them is called
+// but accessors.
+#include "render/renderer.h"
+#include "render/transfer_function.h"
+
+namespace svi::reference {
+
+namespace {
+
+// The native voxel at `index` of a decoded brick, as a double.
+double decode(sparse::ValueType type, const std::byte* bytes, size_t index) {
+    auto get = [&](auto v) {
+        std::memcpy(&v, bytes + index * sizeof(v), sizeof(v));
+        return double(v);
+    };
+    switch (type) {
+    case sparse::ValueType::U8: return get(uint8_t{});
+    case sparse::ValueType::I8: return get(int8_t{});
+    case sparse::ValueType::U16: return get(uint16_t{});
+    case sparse::ValueType::I16: return get(int16_t{});
+    case sparse::ValueType::U32: return get(uint32_t{});
+    case sparse::ValueType::I32: return get(int32_t{});
+    case sparse::ValueType::F32: return get(float{});
+    case sparse::ValueType::F64: return get(double{});
+    }
+    return std::nan("");
+}
+
+constexpr double kAlphaMax = 1 - 1e-6;   // α clamp: σt stays finite
+constexpr double kMinGradient = 1e-4;    // |∇α|·Δref at or below: no normal
+
+// The transfer function at f: piecewise linear between control points sorted
+// by value, constant beyond the first and the last.
+glm::dvec4 transfer(const std::vector<ControlPoint>& tf, double f) {
+    if (f <= tf.front().value) return tf.front().rgba;
+    if (f >= tf.back().value) return tf.back().rgba;
+    size_t i = 1;
+    while (tf[i].value < f) ++i;
+    const auto &a = tf[i - 1], &b = tf[i];
+    if (b.value == a.value) return b.rgba;
+    const double t = (f - a.value) / (b.value - a.value);
+    return a.rgba * (1 - t) + b.rgba * t;
+}
+
+}  // namespace
+
+DenseLevels::DenseLevels(const sparse::Store& store) : info_(store.info()) {
+    const uint32_t B = info_.brickSize;
+    const size_t voxelBytes = sparse::bytesOf(info_.type);
+    std::vector<std::byte> buf(size_t(B) * B * B * voxelBytes);
+    for (uint32_t level = 0; level < info_.levels.size(); ++level) {
+        const auto& lv = info_.levels[level];
+        auto& d = voxels_.emplace_back(lv.dims[0] * lv.dims[1] * lv.dims[2]);
+        for (uint32_t bz = 0; bz < lv.bricks[2]; ++bz)
+            for (uint32_t by = 0; by < lv.bricks[1]; ++by)
+                for (uint32_t bx = 0; bx < lv.bricks[0]; ++bx) {
+                    store.read({level, bx, by, bz}, buf);
+                    for (uint32_t k = 0; k < B; ++k)
+                        for (uint32_t j = 0; j < B; ++j)
+                            for (uint32_t i = 0; i < B; ++i) {
+                                const uint64_t x = uint64_t(bx) * B + i, y = uint64_t(by) * B + j,
+                                               z = uint64_t(bz) * B + k;
+                                if (x < lv.dims[0] && y < lv.dims[1] && z < lv.dims[2])
+                                    d[x + lv.dims[0] * (y + lv.dims[1] * z)] =
+                                        decode(info_.type, buf.data(), i + B * (j + B * size_t(k)));
+                            }
+                }
+    }
+}
+
+double DenseLevels::at(uint32_t m, int64_t x, int64_t y, int64_t z) const {
+    const auto& d = info_.levels[m].dims;
+    x = std::clamp<int64_t>(x, 0, int64_t(d[0]) - 1);
+    y = std::clamp<int64_t>(y, 0, int64_t(d[1]) - 1);
+    z = std::clamp<int64_t>(z, 0, int64_t(d[2]) - 1);
+    return voxels_[m][size_t(x) + d[0] * (size_t(y) + d[1] * size_t(z))];
+}
+
+double DenseLevels::field(uint32_t m, const glm::dvec3& p) const {
+    const double s = std::ldexp(1.0, int(m));
+    glm::dvec3 q;
+    for (int a = 0; a < 3; ++a) {
+        const double p0 = std::clamp(p[a], 0.0, double(info_.dims[a]) - 1);
+        q[a] = std::clamp((p0 - (s - 1) / 2) / s, 0.0, double(info_.levels[m].dims[a]) - 1);
+    }
+    const glm::dvec3 f = glm::floor(q), t = q - f;
+    const int64_t x = int64_t(f.x), y = int64_t(f.y), z = int64_t(f.z);
+    double v = 0;
+    for (int c = 0; c < 8; ++c) {
+        const int dx = c & 1, dy = (c >> 1) & 1, dz = c >> 2;
+        const double w = (dx ? t.x : 1 - t.x) * (dy ? t.y : 1 - t.y) * (dz ? t.z : 1 - t.z);
+        if (w != 0) v += w * at(m, x + dx, y + dy, z + dz);
+    }
+    return v;
+}
+
+IndexToWorld IndexToWorld::of(const sparse::StoreInfo& info) {
+    IndexToWorld m;
+    for (int a = 0; a < 3; ++a) {
+        m.A[a] = glm::dvec3(0.0);
+        m.A[a][a] = info.spacing[a];
+        m.origin[a] = info.origin[a];
+    }
+    return m;
+}
+
+Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& fs, uint32_t level,
+              Integration integration) {
+    Scene s;
+    s.orthographic = fs.camera.projection == render::Projection::Orthographic;
+    s.eye = fs.camera.eye;
+    s.target = fs.camera.target;
+    s.up = fs.camera.up;
+    s.vfovDegrees = fs.camera.vfovDegrees;
+    s.orthoHeight = fs.camera.orthoHeight;
+    s.width = fs.width;
+    s.height = fs.height;
+    for (const auto& p : tf.points()) s.tf.push_back({p.value, p.rgba});
+    std::stable_sort(s.tf.begin(), s.tf.end(), [](const auto& a, const auto& b) { return a.value < b.value; });
+    const std::string technique(fs.technique->name());
+    s.shading = technique == "phong" ? Shading::BlinnPhong : Shading::Emission;
+    if (technique != "phong" && technique != "ea") std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
+    for (const auto& l : fs.lights)
+        s.lights.push_back({l.kind == illumination::Light::Kind::Directional, l.vector, l.color});
+    s.ka = fs.material.ka;
+    s.kd = fs.material.kd;
+    s.ks = fs.material.ks;
+    s.shininess = fs.material.shininess;
+    s.ambient = fs.ambient;
+    s.level = level;
+    s.integration = integration;
+    s.stepDeltaRef = fs.stepVoxels;
+    return s;
+}
+
+double pixelJitter(uint32_t x, uint32_t y) {
+    uint32_t v = x * 1973u + y * 9277u + 26699u;
+    v = v * 747796405u + 2891336453u;
+    uint32_t w = ((v >> ((v >> 28u) + 4u)) ^ v) * 277803737u;
+    w = (w >> 22u) ^ w;
+    return double(w >> 8u) / 16777216.0;
+}
+
+namespace {
+
+struct Ray {
+    glm::dvec3 origin, dir;  // world; dir unit
+};
+
+// Camera: f the unit view direction, R and U right and up scaled to half the
+// image plane, at distance 1 for perspective (half height tan(fov/2)), the
+// world height for orthographic; R spans W/H times U.
+struct Camera {
+    glm::dvec3 eye, f, R, U;
+    bool orthographic;
+    uint32_t W, H;
+
+    explicit Camera(const Scene& s) : eye(s.eye), orthographic(s.orthographic), W(s.width), H(s.height) {
+        f = glm::normalize(s.target - s.eye);
+        const glm::dvec3 right = glm::normalize(glm::cross(f, s.up));
+        const glm::dvec3 up = glm::cross(right, f);
+        const double halfH = orthographic ? s.orthoHeight / 2 : std::tan(s.vfovDegrees * std::numbers::pi / 360);
+        U = up * halfH;
+        R = right * (halfH * double(W) / double(H));
+    }
+    Ray ray(uint32_t i, uint32_t j) const {
+        const double sx = 2 * (i + 0.5) / W - 1, sy = 1 - 2 * (j + 0.5) / H;
+        if (orthographic) return {eye + sx * R + sy * U, f};
+        return {eye, glm::normalize(f + sx * R + sy * U)};
+    }
+};
+
+// The ray's parameter interval inside the index box [-1/2, dims - 1/2] (the
+// voxel cells), with the ray mapped into index space: q(t) = q0 + t dq.
+bool clip(const glm::dvec3& q0, const glm::dvec3& dq, const sparse::Dims& dims, double& t0, double& t1) {
+    t0 = 0;
+    t1 = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        const double lo = -0.5, hi = double(dims[a]) - 0.5;
+        if (dq[a] == 0) {
+            if (q0[a] < lo || q0[a] > hi) return false;
+            continue;
+        }
+        const double ta = (lo - q0[a]) / dq[a], tb = (hi - q0[a]) / dq[a];
+        t0 = std::max(t0, std::min(ta, tb));
+        t1 = std::min(t1, std::max(ta, tb));
+    }
+    return t0 < t1;
+}
+
+class Integrator {
+public:
+    Integrator(const DenseLevels& v, const Scene& s) : vol_(v), s_(s), map_(IndexToWorld::of(v.info())) {
+        toIndex_ = glm::inverse(map_.A);
+        normalMap_ = glm::transpose(toIndex_);
+        deltaRef_ = *std::min_element(v.info().spacing.begin(), v.info().spacing.end());
+        lights_ = s.lights;
+        if (lights_.empty() && s.shading == Shading::BlinnPhong)
+            lights_.push_back({true, glm::normalize(s.target - s.eye), {1, 1, 1}});
+        for (auto& l : lights_)
+            if (l.directional) l.vector = glm::normalize(l.vector);
+        gradientStep_ = std::ldexp(1.0, int(s.level));
+    }
+
+    glm::dvec4 pixel(const Ray& ray, double jitter) const {
+        const glm::dvec3 q0 = toIndex_ * (ray.origin - map_.origin), dq = toIndex_ * ray.dir;
+        double tNear, tFar;
+        if (!clip(q0, dq, vol_.info().dims, tNear, tFar)) return glm::dvec4(0);
+        const double len = tFar - tNear;
+        double T = 1;
+        glm::dvec3 C(0);
+        auto add = [&](double t, double dt) {
+            const glm::dvec3 q = q0 + t * dq;
+            const glm::dvec4 rgba = transfer(s_.tf, vol_.field(s_.level, q));
+            if (rgba.a <= 0) return;
+            const double sigma = -std::log(1 - std::min(rgba.a, kAlphaMax)) / deltaRef_;
+            const double a = 1 - std::exp(-sigma * dt);
+            C += T * a * shade(glm::dvec3(rgba), q, ray.origin + t * ray.dir, -ray.dir);
+            T *= 1 - a;
+        };
+        if (s_.integration == Integration::Converged) {
+            const uint64_t n = std::max<uint64_t>(1, uint64_t(std::ceil(len / deltaRef_ * s_.substepsPerDeltaRef)));
+            const double h = len / double(n);
+            for (uint64_t k = 0; k < n; ++k) add(tNear + (double(k) + 0.5) * h, h);
+        } else {
+            // Segments of dt from the entry, the last one shorter, each
+            // sampled once at its jittered offset.
+            const double dt = s_.stepDeltaRef * deltaRef_;
+            const uint64_t segments = uint64_t(std::ceil(len / dt));
+            for (uint64_t k = 0; k < segments; ++k) {
+                const double s0 = double(k) * dt, seg = std::min(dt, len - s0);
+                if (seg > 0) add(tNear + s0 + jitter * seg, seg);
+            }
+        }
+        return {C, 1 - T};
+    }
+
+private:
+    double opacity(const glm::dvec3& q) const { return transfer(s_.tf, vol_.field(s_.level, q)).a; }
+
+    glm::dvec3 shade(const glm::dvec3& colour, const glm::dvec3& q, const glm::dvec3& x, const glm::dvec3& toEye) const {
+        if (s_.shading == Shading::Emission) return colour;
+        glm::dvec3 radiance = s_.ambient * s_.ka;
+        // Central differences of the opacity over 2^level level-0 voxels along
+        // each index axis, then to world space through A^-T.
+        const double h = gradientStep_;
+        glm::dvec3 gIndex;
+        for (int a = 0; a < 3; ++a) {
+            glm::dvec3 e(0.0);
+            e[a] = h;
+            gIndex[a] = (opacity(q + e) - opacity(q - e)) / (2 * h);
+        }
+        const glm::dvec3 g = normalMap_ * gIndex;
+        const double gl = glm::length(g);
+        if (!(gl * deltaRef_ > kMinGradient)) return colour * radiance;
+        const glm::dvec3 n = -g / gl;
+        for (const auto& l : lights_) {
+            glm::dvec3 wi;
+            if (l.directional) {
+                wi = -l.vector;
+            } else {
+                const glm::dvec3 d = l.vector - x;
+                const double dist = glm::length(d);
+                if (dist < 1e-6) continue;
+                wi = d / dist;
+            }
+            const double diffuse = s_.kd * std::max(glm::dot(n, wi), 0.0);
+            const glm::dvec3 half = wi + toEye;
+            const double hl = glm::length(half);
+            const double specular = hl > 1e-6 ? s_.ks * std::pow(std::max(glm::dot(n, half / hl), 0.0), s_.shininess) : 0;
+            radiance += l.color * (diffuse + specular);
+        }
+        return colour * radiance;
+    }
+
+    const DenseLevels& vol_;
+    const Scene& s_;
+    IndexToWorld map_;
+    glm::dmat3 toIndex_, normalMap_;
+    double deltaRef_ = 1, gradientStep_ = 1;
+    std::vector<Light> lights_;
+};
+
+}  // namespace
+
+std::vector<double> render(const DenseLevels& volume, const Scene& scene) {
+    const Camera cam(scene);
+    const Integrator integrator(volume, scene);
+    std::vector<double> out(size_t(scene.width) * scene.height * 4);
+    for (uint32_t j = 0; j < scene.height; ++j)
+        for (uint32_t i = 0; i < scene.width; ++i) {
+            const glm::dvec4 c = integrator.pixel(cam.ray(i, j), pixelJitter(i, j));
+            for (int k = 0; k < 4; ++k) out[(size_t(j) * scene.width + i) * 4 + k] = c[k];
+        }
+    return out;
+}
+
+double ChannelErrors::worstRelativeRmse() const {
+    return *std::max_element(relativeRmse.begin(), relativeRmse.end());
+}
+
+std::string ChannelErrors::describe() const {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "R %.3g G %.3g B %.3g A %.3g (colour %.3g; max abs R %.3g G %.3g B %.3g A %.3g)",
+                  relativeRmse[0], relativeRmse[1], relativeRmse[2], relativeRmse[3], colourRelativeRmse, maxAbs[0],
+                  maxAbs[1], maxAbs[2], maxAbs[3]);
+    return buf;
+}
+
+ChannelErrors compare(const std::vector<float>& actual, const std::vector<double>& reference) {
+    ChannelErrors e;
+    std::array<double, 4> num{}, den{};
+    for (size_t i = 0; i < actual.size() && i < reference.size(); ++i) {
+        const int c = int(i % 4);
+        if (!std::isfinite(actual[i])) e.finite = false;
+        const double d = double(actual[i]) - reference[i];
+        num[c] += d * d;
+        den[c] += reference[i] * reference[i];
+        e.maxAbs[c] = std::max(e.maxAbs[c], std::abs(d));
+    }
+    if (actual.size() != reference.size()) e.finite = false;
+    for (int c = 0; c < 4; ++c) e.relativeRmse[c] = den[c] > 0 ? std::sqrt(num[c] / den[c]) : std::sqrt(num[c]);
+    const double n = num[0] + num[1] + num[2], d = den[0] + den[1] + den[2];
+    e.colourRelativeRmse = d > 0 ? std::sqrt(n / d) : std::sqrt(n);
+    return e;
+}
+
+}  // namespace svi::reference

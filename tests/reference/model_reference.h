@@ -1,0 +1,124 @@
+// The brute-force reference of the optical model, written from
+// docs/rendering.md and sharing no code with render/ or illumination/: its
+// own camera and ray set-up, index-to-world map, box clipping, sampling rule,
+// transfer-function evaluation (the control points themselves, not the
+// 4096-entry table), shading formulas and compositing, all in double
+// precision. The only inputs it takes from the code under test are data: the
+// store's voxels and geometry fields, the transfer function's control points
+// and the frame's camera, light and material values.
+//
+// Two integrators:
+//   Converged - the integral L = ∫ T σt s dx itself, by the midpoint rule
+//               on substeps of Δref / substepsPerDeltaRef (default 64:
+//               within ~1.4e-4 relative of the limit in colour and 1e-6 in
+//               alpha on a lit phantom; ModelReference.SubstepsConverge). Distance to it is the
+//               renderer's whole error: discretisation, the table, 32-bit
+//               floats, quantisation, early termination.
+//   Segments  - the renderer's documented discretisation (segments of
+//               step·Δref, the last one shorter, one sample at a per-pixel
+//               jittered offset in each): distance to it isolates
+//               implementation error from discretisation error.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+#include <glm/mat3x3.hpp>
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+
+#include "sparse/store.h"
+
+namespace svi::render {
+class TransferFunction;
+struct FrameSettings;
+}  // namespace svi::render
+
+namespace svi::reference {
+
+/// Every level of a store as dense arrays of doubles, decoded here from the
+/// native voxel bytes (no float on the way in).
+class DenseLevels {
+public:
+    explicit DenseLevels(const sparse::Store& store);
+    const sparse::StoreInfo& info() const { return info_; }
+    /// Voxel of level m, coordinates clamped to the level.
+    double at(uint32_t m, int64_t x, int64_t y, int64_t z) const;
+    /// The field of level m at level-0 index position p (docs/rendering.md,
+    /// "Sampling"): p clamped to the level-0 voxel centres, mapped to level m
+    /// as (p − (2^m − 1)/2) / 2^m, trilinear there, clamped to the level's
+    /// voxel centres.
+    double field(uint32_t m, const glm::dvec3& p) const;
+
+private:
+    sparse::StoreInfo info_;
+    std::vector<std::vector<double>> voxels_;  // per level, x fastest
+};
+
+/// World position of level-0 index position p: origin + A p, A's columns the
+/// index axes scaled by the spacing.
+struct IndexToWorld {
+    glm::dmat3 A{1.0};
+    glm::dvec3 origin{0.0};
+    static IndexToWorld of(const sparse::StoreInfo& info);
+    glm::dvec3 world(const glm::dvec3& p) const { return origin + A * p; }
+};
+
+struct ControlPoint {
+    double value;
+    glm::dvec4 rgba;
+};
+
+struct Light {
+    bool directional = true;
+    glm::dvec3 vector{0, -1, 0};  // direction light travels / world position
+    glm::dvec3 color{1, 1, 1};
+};
+
+enum class Shading { Emission, BlinnPhong };
+enum class Integration { Converged, Segments };
+
+/// One frame, as plain values.
+struct Scene {
+    // camera (docs/rendering.md, "Camera")
+    bool orthographic = false;
+    glm::dvec3 eye{0, 0, 1}, target{0, 0, 0}, up{0, 1, 0};
+    double vfovDegrees = 30, orthoHeight = 1;
+    uint32_t width = 64, height = 64;
+    // model
+    std::vector<ControlPoint> tf;
+    Shading shading = Shading::Emission;
+    std::vector<Light> lights;        // BlinnPhong: empty -> one headlight along the view
+    double ka = 0.25, kd = 0.75, ks = 0.35, shininess = 32;
+    glm::dvec3 ambient{1, 1, 1};
+    uint32_t level = 0;               // store level sampled
+    // discretisation
+    Integration integration = Integration::Converged;
+    double stepDeltaRef = 0.5;        // Segments: step in units of Δref
+    uint32_t substepsPerDeltaRef = 64;  // Converged
+};
+
+/// The scene a frame of the renderer describes, read from its data members.
+Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& fs, uint32_t level,
+              Integration integration);
+
+/// Premultiplied RGBA per pixel (alpha = 1 − T), row 0 at the top.
+std::vector<double> render(const DenseLevels& volume, const Scene& scene);
+
+/// The jittered offset j ∈ [0,1) of pixel (x, y), the hash documented in
+/// docs/rendering.md ("Optical model").
+double pixelJitter(uint32_t x, uint32_t y);
+
+/// Distance of an image to the reference, per channel and pooled.
+struct ChannelErrors {
+    std::array<double, 4> relativeRmse{};  // R, G, B, A: sqrt(Σ(a−r)²) / sqrt(Σ r²)
+    std::array<double, 4> maxAbs{};
+    double colourRelativeRmse = 0;  // R, G and B pooled, alpha apart
+    bool finite = true;
+    double worstRelativeRmse() const;
+    std::string describe() const;  // "R 1.2e-5 G ... A ..."
+};
+ChannelErrors compare(const std::vector<float>& actual, const std::vector<double>& reference);
+
+}  // namespace svi::reference

@@ -1,0 +1,146 @@
+// The renderer against the independent reference (tests/reference/): per
+// technique, scene, spacing and level, per channel, at both of the
+// reference's integrators. Matched (the documented segment discretisation)
+// isolates implementation error and is held to kMatchedTolerance; converged
+// (the model's integral) is the renderer's whole error at the default step
+// and is held to the figure docs/rendering.md states.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <glm/glm.hpp>
+
+#include "gpu_fixture.h"
+#include "reference/model_reference.h"
+#include "render/renderer.h"
+#include "sparse/slab_source.h"
+
+namespace svi::test {
+namespace {
+
+using reference::Integration;
+
+// Relative RMSE per channel against the matched reference.
+constexpr double kMatchedTolerance = 1e-3;
+
+struct Case {
+    const char* scene;
+    const char* technique;
+    uint32_t level;
+    double convergedTolerance;  // worst channel against the converged integral (docs/rendering.md)
+};
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.technique << " on " << c.scene << " at level " << c.level; }
+
+std::string caseName(const ::testing::TestParamInfo<Case>& p) {
+    std::string s = std::string(p.param.scene) + "_" + p.param.technique + "_L" + std::to_string(p.param.level);
+    for (char& c : s)
+        if (c == '-') c = '_';
+    return s;
+}
+
+class ReferenceAgreement : public GpuTest, public ::testing::WithParamInterface<Case> {
+protected:
+    // A generated scene with its own spacing and origin: written through a
+    // memory source so the store carries them.
+    std::unique_ptr<sparse::Store> placedScene(const std::string& scene, uint64_t size, uint32_t brickSize,
+                                               sparse::Vec3d spacing, sparse::Vec3d origin) {
+        auto src = sparse::makeScene(scene, size);
+        sparse::VolumeInfo vi = src->info();
+        std::vector<std::byte> voxels(sparse::voxelCount(vi.dims) * sparse::bytesOf(vi.type));
+        src->readSlices(vi.dims[2], voxels);
+        vi.spacing = spacing;
+        vi.origin = origin;
+        auto placed = sparse::memorySource(vi, voxels);
+        const std::string path = scratch_.file(scene + "-placed.vdb");
+        sparse::WriteOptions wo;
+        wo.brickSize = brickSize;
+        sparse::writeStore(*placed, path, wo);
+        return sparse::Store::open(path);
+    }
+
+    std::unique_ptr<sparse::Store> storeFor(const std::string& scene) {
+        if (scene == "phantom") return sceneStore("phantom", 48, 16);
+        // Anisotropic, non-unit spacing and an origin away from 0: errors in
+        // Δref, in the spacing divisions or in gradient scaling show here.
+        return placedScene("marschner-lobb", 40, 16, {0.7, 1.1, 1.6}, {-12.5, 3.25, 40});
+    }
+};
+
+TEST_P(ReferenceAgreement, PerChannel) {
+    const Case& c = GetParam();
+    auto store = storeFor(c.scene);
+    ASSERT_GT(store->info().levels.size(), c.level);
+    const std::string scene = c.scene;
+    auto tf = render::TransferFunction::preset(scene == "phantom" ? "ct-soft" : "ct-bone", store->info().valueRange);
+
+    render::FrameSettings fs;
+    fs.technique = &illumination::findTechnique(c.technique);
+    fs.width = 80;
+    fs.height = 72;
+    auto g = render::geometryOf(store->info());
+    const bool ortho = scene.ends_with("ortho");
+    fs.camera = render::frameBox(g.boxMin, g.boxMax, ortho ? render::Projection::Orthographic : render::Projection::Perspective);
+    if (scene != "phantom")
+        fs.lights = {illumination::parseLight("dir:0.3,-1,-0.5"), illumination::parseLight("point:40,60,90:0.5")};
+
+    render::PoolOptions po;
+    po.level = c.level;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    const auto frame = r.render(fs);
+    ASSERT_EQ(frame.level, c.level);
+
+    const reference::DenseLevels dense(*store);
+    const auto matchedRef = reference::render(dense, reference::sceneOf(tf, fs, c.level, Integration::Segments));
+    const auto convergedRef = reference::render(dense, reference::sceneOf(tf, fs, c.level, Integration::Converged));
+    const auto matched = reference::compare(frame.rgba, matchedRef);
+    const auto converged = reference::compare(frame.rgba, convergedRef);
+    std::printf("[ figures ] | %s | %s | %g,%g,%g | %u | matched %s | converged %s |\n", c.technique, c.scene,
+                store->info().spacing[0], store->info().spacing[1], store->info().spacing[2], c.level,
+                matched.describe().c_str(), converged.describe().c_str());
+    EXPECT_TRUE(matched.finite);
+    EXPECT_LE(matched.worstRelativeRmse(), kMatchedTolerance) << matched.describe();
+    EXPECT_LE(converged.worstRelativeRmse(), c.convergedTolerance) << converged.describe();
+    if (!(matched.worstRelativeRmse() <= kMatchedTolerance))
+        ADD_FAILURE() << writeFailureImages(testName() + "-matched", fs.width, fs.height, frame.rgba, matchedRef);
+    if (!(converged.worstRelativeRmse() <= c.convergedTolerance))
+        ADD_FAILURE() << writeFailureImages(testName() + "-converged", fs.width, fs.height, frame.rgba, convergedRef);
+}
+
+INSTANTIATE_TEST_SUITE_P(Table, ReferenceAgreement,
+                         // Converged tolerances: the measured worst channel (docs/rendering.md) + 25 %.
+                         ::testing::Values(Case{"phantom", "ea", 0, 0.0032}, Case{"phantom", "phong", 0, 0.038},
+                                           Case{"phantom", "ea", 1, 0.0028}, Case{"phantom", "phong", 1, 0.018},
+                                           Case{"lobb-aniso", "ea", 0, 0.0056}, Case{"lobb-aniso", "phong", 0, 0.029},
+                                           Case{"lobb-aniso", "ea", 1, 0.0042}, Case{"lobb-aniso", "phong", 1, 0.014},
+                                           Case{"lobb-aniso-ortho", "phong", 0, 0.036}),
+                         caseName);
+
+// The renderer's distance to the integral is discretisation: a quarter of
+// the step cuts it by more than half (jittered segments converge at first
+// order in the step), on the scene and technique where it is largest.
+TEST_F(ReferenceAgreement, SmallerStepsTendToTheIntegral) {
+    auto store = storeFor("lobb-aniso");
+    auto tf = render::TransferFunction::preset("ct-bone", store->info().valueRange);
+    render::FrameSettings fs;
+    fs.technique = &illumination::phongTechnique();
+    fs.width = 64;
+    fs.height = 56;
+    auto g = render::geometryOf(store->info());
+    fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    const reference::DenseLevels dense(*store);
+    const auto integral = reference::render(dense, reference::sceneOf(tf, fs, 0, Integration::Converged));
+    double previous = 1e300;
+    for (double step : {0.5, 0.125}) {
+        fs.stepVoxels = step;
+        const auto e = reference::compare(r.render(fs).rgba, integral);
+        std::printf("[ figures ] phong on lobb-aniso at step %g: against the integral %s\n", step, e.describe().c_str());
+        EXPECT_LT(e.worstRelativeRmse(), previous / 2);
+        previous = e.worstRelativeRmse();
+    }
+}
+
+}  // namespace
+}  // namespace svi::test
