@@ -12,7 +12,6 @@ public:
     std::string_view description() const override { return "emission-absorption (Max 1995), unlit"; }
     bool needsGradient() const override { return false; }
     bool usesLights() const override { return false; }
-    glm::dvec3 shadeReference(const ShadingPoint& p, const ShadingContext&) const override { return p.color; }
 };
 }  // namespace
 

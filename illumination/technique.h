@@ -3,9 +3,9 @@
 // shaders/techniques/<name>.glsl, whose shade() the ray-cast template calls
 // for every sample with non-zero opacity.
 //
-// Each technique carries its CPU reference shading in double precision, used
-// by the reference renderer of the tests: the GPU image of a technique is
-// checked against it, never against another GPU image.
+// A technique's accuracy is checked against the brute-force reference of
+// tests/reference/, which is written from docs/rendering.md and shares no
+// code with this folder: a formula wrong here cannot cancel there.
 #pragma once
 
 #include <glm/vec3.hpp>
@@ -16,21 +16,6 @@
 #include "illumination/light.h"
 
 namespace svi::illumination {
-
-/// What a shading call sees of one sample.
-struct ShadingPoint {
-    glm::dvec3 color;     // transfer-function colour c(f)
-    glm::dvec3 position;  // world
-    glm::dvec3 toEye;     // unit, towards the viewer (omega_o)
-    glm::dvec3 gradient;  // world gradient of alpha(f(x)); only when needsGradient()
-    double deltaRef = 1;  // smallest level-0 voxel spacing
-};
-
-struct ShadingContext {
-    const std::vector<Light>* lights = nullptr;
-    Material material;
-    glm::dvec3 ambient{1, 1, 1};  // L_a
-};
 
 /// Which changes make a technique's caches stale (the later techniques keep
 /// illumination volumes; ea and phong keep none).
@@ -48,9 +33,6 @@ public:
     virtual unsigned invalidatedBy() const { return kNone; }
     /// Bytes of illumination caches the technique keeps.
     virtual uint64_t memory() const { return 0; }
-    /// The radiance a sample sends towards the eye per unit extinction
-    /// (replaces c in L = integral T sigma_t c dx), double precision.
-    virtual glm::dvec3 shadeReference(const ShadingPoint&, const ShadingContext&) const = 0;
 };
 
 /// All techniques, in registry order.

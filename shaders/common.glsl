@@ -5,7 +5,8 @@
 // code on the path, taken or not: the atlas is read with texel fetches from
 // one image (no switch over bindings) and the transfer function with one
 // filtered lookup in its table.
-// The CPU reference (tests/render/reference_renderer.cpp) mirrors each function.
+// The brute-force reference (tests/reference/) implements the same model from
+// docs/rendering.md independently.
 #extension GL_GOOGLE_include_directive : require
 // [[dont_unroll]] keeps the blend neighbours and 6 gradient samples as loops:
 // unrolled, lavapipe spends seconds compiling the phong pipeline.

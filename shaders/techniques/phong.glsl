@@ -3,7 +3,7 @@
 // with n = -grad alpha(f) / |grad alpha(f)| by central differences, h the
 // normalised half vector of wi and wo. Where |grad alpha| * delta_ref is below
 // kMinGradient the sample has no normal and gets the ambient term only.
-// CPU reference: illumination/phong.cpp.
+// Reference: tests/reference/ (written from docs/rendering.md).
 const float kMinGradient = 1e-4;
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye) {
