@@ -39,6 +39,7 @@ endif()
 
 add_subdirectory(sparse)
 add_subdirectory(shaders)
+add_subdirectory(gpu)
 add_subdirectory(streaming)
 add_subdirectory(illumination)
 add_subdirectory(render)

@@ -1,13 +1,12 @@
-# svi::render: the headless Vulkan compute renderer (context, buffers,
-# pipelines, the ray-cast frame, device brick pool), camera, transfer
-# function and image output.
+# svi::render: the ray-cast frame on the device (on svi::gpu), the device
+# brick pool, camera, transfer function and image output.
 add_library(svi_render
-  context.cpp buffer.cpp image.cpp pipeline.cpp device_pool.cpp renderer.cpp
+  device_pool.cpp renderer.cpp
   camera.cpp transfer_function.cpp image_io.cpp)
 add_library(svi::render ALIAS svi_render)
 target_include_directories(svi_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(svi_render
-  PUBLIC svi::illumination svi::streaming svi::sparse Vulkan::Vulkan glm::glm
+  PUBLIC svi::illumination svi::streaming svi::gpu svi::sparse glm::glm
   PRIVATE svi::shaders svi::warnings OpenEXR::OpenEXR PNG::PNG nlohmann_json::nlohmann_json)
 # Vulkan structs are initialised as `VkFoo info{VK_STRUCTURE_TYPE_FOO}`, the rest zeroed.
 target_compile_options(svi_render PRIVATE -Wno-missing-field-initializers)

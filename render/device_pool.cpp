@@ -34,7 +34,7 @@ constexpr uint64_t kMaxStagingBytes = 4ull << 20;
 
 }  // namespace
 
-DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options)
+DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options)
     : ctx_(ctx), store_(store), options_(options) {
     auto t0 = std::chrono::steady_clock::now();
     const sparse::StoreInfo& info = store.info();
@@ -94,7 +94,7 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
     stagingSlots_ = uint32_t(std::clamp<uint64_t>(kMaxStagingBytes / slotBytes, 1, kMaxStagingSlots));
     need(*memory_, slotBytes * (stagingSlots_ + 1), "upload staging");
     assembled_.resize(slotBytes / 4);
-    staging_ = Buffer(ctx, slotBytes * stagingSlots_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::Readback);
+    staging_ = gpu::Buffer(ctx, slotBytes * stagingSlots_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Readback);
 
     tfColour_ = [tf](double v) {
         auto c = tf.evaluate(v);
@@ -158,7 +158,7 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
         // The driver pads the image (rows, slices): under a budget, fewer
         // slots until what it really takes fits.
         for (uint64_t real; bounded && layout.capacity > 0 &&
-                            (real = Image::requiredBytes(ctx, VK_IMAGE_TYPE_3D, atlasFormat, layout.extent())) > limits.budgetBytes;) {
+                            (real = gpu::Image::requiredBytes(ctx, VK_IMAGE_TYPE_3D, atlasFormat, layout.extent())) > limits.budgetBytes;) {
             streaming::PoolLimits fewer = limits;
             fewer.budgetBytes = layout.totalBytes() > real - limits.budgetBytes
                                     ? layout.totalBytes() - (real - limits.budgetBytes) : 0;
@@ -204,11 +204,11 @@ DevicePool::DevicePool(Context& ctx, const sparse::Store& store, const TransferF
     // A pool with no slot (nothing visible) still binds a one-slot image.
     auto extent = layout.extent();
     extent[2] = std::max(extent[2], layout.slotEdge);
-    atlas_ = Image(ctx, VK_IMAGE_TYPE_3D, atlasFormat, extent);
+    atlas_ = gpu::Image(ctx, VK_IMAGE_TYPE_3D, atlasFormat, extent);
     // The driver may pad the image (tiling): the ledger holds what it really takes.
     if (atlas_.bytes() > layout.totalBytes()) need(*deviceMemory_, atlas_.bytes() - layout.totalBytes(), "device atlas");
-    pageTable_ = Buffer(ctx, pages * 4, storage, MemoryUse::Device);
-    requests_ = Buffer(ctx, pages * 4, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::Readback);
+    pageTable_ = gpu::Buffer(ctx, pages * 4, storage, gpu::MemoryUse::Device);
+    requests_ = gpu::Buffer(ctx, pages * 4, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, gpu::MemoryUse::Readback);
     load(std::move(keys));
     pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
     checkInvariants();

@@ -31,9 +31,9 @@
 #include <string>
 #include <vector>
 
-#include "render/buffer.h"
-#include "render/context.h"
-#include "render/image.h"
+#include "gpu/buffer.h"
+#include "gpu/context.h"
+#include "gpu/image.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
 #include "streaming/atlas_format.h"
@@ -79,7 +79,7 @@ public:
     /// Throws InputError for a bad level, streaming::BudgetError when the
     /// budget cannot hold even the coarsest level, VulkanFailure when the
     /// device refuses a buffer.
-    DevicePool(Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options);
+    DevicePool(gpu::Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options);
     ~DevicePool();
 
     const streaming::BrickPool& pool() const { return *pool_; }
@@ -87,10 +87,10 @@ public:
     /// Resident: the level of every visible brick. Streaming: the finest
     /// level the current selection renders from (selection() has the mix).
     uint32_t level() const { return level_; }
-    const Buffer& pageTable() const { return pageTable_; }
-    const Buffer& requests() const { return requests_; }
+    const gpu::Buffer& pageTable() const { return pageTable_; }
+    const gpu::Buffer& requests() const { return requests_; }
     /// The atlas image (streaming/brick_pool.h has its layout).
-    const Image& atlas() const { return atlas_; }
+    const gpu::Image& atlas() const { return atlas_; }
     uint64_t deviceBytes() const;
     double buildSeconds() const { return buildSeconds_; }
     uint64_t bricksVisible() const { return visible_; }
@@ -124,7 +124,7 @@ private:
     bool isSelected(const sparse::BrickKey& key) const;
     std::optional<uint32_t> slotFor(const sparse::BrickKey& key, FrameFeedback& fb);
 
-    Context& ctx_;
+    gpu::Context& ctx_;
     const sparse::Store& store_;
     PoolOptions options_;
     std::unique_ptr<streaming::MemoryBudget> ownMemory_, ownDeviceMemory_;
@@ -147,11 +147,11 @@ private:
     // kStagingSlots bricks rather than per brick (on a discrete GPU the atlas
     // is not host-visible; on lavapipe the copy is a memcpy).
     std::vector<uint32_t> assembled_;  // one slot's words
-    Buffer staging_;
+    gpu::Buffer staging_;
     uint32_t stagingSlots_ = 0;
     std::vector<VkBufferImageCopy> pendingCopies_;
-    Buffer pageTable_, requests_;
-    Image atlas_;
+    gpu::Buffer pageTable_, requests_;
+    gpu::Image atlas_;
     double buildSeconds_ = 0;
     PoolTotals totals_;
 };

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <glm/glm.hpp>
 
-#include "render/pipeline.h"
+#include "gpu/pipeline.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
 
@@ -47,7 +47,7 @@ std::vector<illumination::Light> effectiveLights(const FrameSettings& s) {
     return {head};
 }
 
-Renderer::Renderer(Context& ctx) : ctx_(ctx) {}
+Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
 Renderer::~Renderer() = default;
 
 void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options) {
@@ -59,7 +59,7 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
 
     // The table spans the control points: outside them the function is
     // constant, and the clamp-to-edge sampler gives the end entries there.
-    tfTable_ = Image();
+    tfTable_ = gpu::Image();
     tfTableBytes_ = {};
     const auto& pts = tf.points();
     tfLo_ = pts.front().value;
@@ -75,7 +75,7 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
         throw streaming::BudgetError("the transfer-function table needs " + sparse::formatBytes(texels.size() * 4) +
                                      ", the memory budget has " + sparse::formatBytes(pool_->memory().available()) + " left");
     tfTableBytes_ = std::move(*r);
-    tfTable_ = Image(ctx_, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {gpu::kTfTableSize, 1, 1});
+    tfTable_ = gpu::Image(ctx_, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {gpu::kTfTableSize, 1, 1});
     tfTable_.uploadAll(std::as_bytes(std::span(texels)));
 }
 
@@ -140,9 +140,9 @@ FrameResult Renderer::render(const FrameSettings& s) {
     if (lp.empty()) lp.push_back({});  // a binding must not be empty
 
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, MemoryUse::Device);
+    gpu::Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
     params.upload(std::as_bytes(std::span(&fp, 1)));
-    Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, MemoryUse::Device);
+    gpu::Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, gpu::MemoryUse::Device);
     lightBuf.upload(std::as_bytes(std::span(lp)));
     // The frame's buffers, accounted while they live (on a CPU device they
     // are host memory like everything else). FrameResult copies rgba and
@@ -153,14 +153,14 @@ FrameResult Renderer::render(const FrameSettings& s) {
         throw streaming::BudgetError("a " + std::to_string(s.width) + "x" + std::to_string(s.height) + " frame needs " +
                                      sparse::formatBytes(frameBytes) + ", the memory budget has " +
                                      sparse::formatBytes(pool_->memory().available()) + " left");
-    Buffer out(ctx_, pixels * 16, ssbo, MemoryUse::Readback);
-    Buffer samples(ctx_, pixels * 4, ssbo, MemoryUse::Readback);
+    gpu::Buffer out(ctx_, pixels * 16, ssbo, gpu::MemoryUse::Readback);
+    gpu::Buffer samples(ctx_, pixels * 4, ssbo, gpu::MemoryUse::Readback);
 
     // A resident pool with one level everywhere has no blend bits: the blend
     // code is compiled out. A streaming pool keeps one variant (its levels
     // change every frame; a second JIT compile would cost more).
     const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
-    ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend);
+    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend);
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
     pipe->bind(2, tfTable_);
@@ -227,14 +227,14 @@ void Renderer::volumeParams(gpu::FrameParams& fp) const {
                            uint32_t(info.levels[l].dims[2]), 0};
 }
 
-ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend) {
+gpu::ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend) {
     auto& pipe = pipelines_[shader + (blend ? "" : " (no blend)")];
     if (!pipe) {
-        std::vector<BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+        std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                       {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
                                       {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
         for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
-        pipe = std::make_unique<ComputePipeline>(ctx_, shader, b, std::vector<uint32_t>{blend ? 1u : 0u});
+        pipe = std::make_unique<gpu::ComputePipeline>(ctx_, shader, b, std::vector<uint32_t>{blend ? 1u : 0u});
     }
     return *pipe;
 }
@@ -249,12 +249,12 @@ std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {
     std::vector<gpu::vec4> pts;
     for (const auto& p : positions) pts.push_back({p.x, p.y, p.z, 0});
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, MemoryUse::Device);
+    gpu::Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
     params.upload(std::as_bytes(std::span(&fp, 1)));
-    Buffer in(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, MemoryUse::Device);
+    gpu::Buffer in(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, gpu::MemoryUse::Device);
     in.upload(std::as_bytes(std::span(pts)));
-    Buffer out(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, MemoryUse::Readback);
-    ComputePipeline& pipe = pipeline("probe", {1, 4, 6, 7}, true);
+    gpu::Buffer out(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, gpu::MemoryUse::Readback);
+    gpu::ComputePipeline& pipe = pipeline("probe", {1, 4, 6, 7}, true);
     pipe.bind(0, params);
     pipe.bind(1, pool_->pageTable());
     pipe.bind(4, out);

@@ -16,17 +16,18 @@
 #include "illumination/light.h"
 #include "illumination/technique.h"
 #include "render/camera.h"
-#include "render/context.h"
+#include "gpu/context.h"
 #include "render/device_pool.h"
-#include "render/image.h"
+#include "gpu/image.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
 
-namespace svi::gpu { struct FrameParams; }
+namespace svi::gpu {
+struct FrameParams;
+class ComputePipeline;
+}  // namespace svi::gpu
 
 namespace svi::render {
-
-class ComputePipeline;
 
 struct FrameSettings {
     const illumination::Technique* technique = &illumination::eaTechnique();
@@ -75,7 +76,7 @@ std::vector<illumination::Light> effectiveLights(const FrameSettings&);
 
 class Renderer {
 public:
-    explicit Renderer(Context& ctx);
+    explicit Renderer(gpu::Context& ctx);
     ~Renderer();
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
@@ -101,23 +102,23 @@ public:
     DevicePool& pool() { return *pool_; }
 
 private:
-    Context& ctx_;
+    gpu::Context& ctx_;
     const sparse::Store* store_ = nullptr;
     TransferFunction tf_;
     std::unique_ptr<DevicePool> pool_;
     /// The transfer function as a table (shaders/shared/frame_params.h:
     /// kTfTableSize), sampled with linear filtering; built with the pool.
-    Image tfTable_;
+    gpu::Image tfTable_;
     streaming::Reservation tfTableBytes_;
     double tfLo_ = 0, tfHi_ = 0;  // data values of the table's first and last entries
     /// FrameParams members that describe the volume and the pool.
     void volumeParams(gpu::FrameParams& fp) const;
     /// The pipeline of `shader`, built on first use; `blend`: the value of
     /// kInterblockBlend (shaders/common.glsl).
-    ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend);
+    gpu::ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend);
 
     std::string selectedView_;  // the view the pool's level selection is for
-    std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
+    std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
 };
 
 }  // namespace svi::render

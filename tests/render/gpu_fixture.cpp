@@ -6,15 +6,15 @@
 
 namespace svi::test {
 
-render::Context* sharedContext(std::string* whyNot) {
+gpu::Context* sharedContext(std::string* whyNot) {
     static std::string error;
-    static std::unique_ptr<render::Context> ctx = [] {
-        render::ContextOptions o;
+    static std::unique_ptr<gpu::Context> ctx = [] {
+        gpu::ContextOptions o;
         o.validation = true;
-        auto r = render::Context::create(o);
+        auto r = gpu::Context::create(o);
         if (!r) {
             error = r.error().text();
-            return std::unique_ptr<render::Context>();
+            return std::unique_ptr<gpu::Context>();
         }
         return std::move(r.value());
     }();

@@ -9,14 +9,14 @@
 #include <string>
 #include <vector>
 
-#include "render/context.h"
+#include "gpu/context.h"
 #include "sparse/scenes.h"
 #include "sparse/store.h"
 #include "test_util.h"
 
 namespace svi::test {
 
-render::Context* sharedContext(std::string* whyNot = nullptr);
+gpu::Context* sharedContext(std::string* whyNot = nullptr);
 
 /// "Suite.Name" of the running test.
 std::string testName();
@@ -30,11 +30,11 @@ class GpuTest : public ::testing::Test {
 protected:
     void SetUp() override;
     void TearDown() override;
-    render::Context& ctx() { return *ctx_; }
+    gpu::Context& ctx() { return *ctx_; }
     /// A generated scene converted into a store in the scratch folder.
     std::unique_ptr<sparse::Store> sceneStore(const std::string& scene, uint64_t size, uint32_t brickSize = 32);
 
-    render::Context* ctx_ = nullptr;
+    gpu::Context* ctx_ = nullptr;
     size_t messagesBefore_ = 0;
     ScratchDir scratch_;
 };

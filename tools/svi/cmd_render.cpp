@@ -15,7 +15,7 @@
 
 #include "cli_common.h"
 #include "illumination/technique.h"
-#include "render/context.h"
+#include "gpu/context.h"
 #include "render/image_io.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
@@ -234,7 +234,7 @@ render::Camera placeCamera(const RenderPlan& p, const render::VolumeGeometry& ge
 }
 
 int listDevices() {
-    auto r = render::Context::listDevices();
+    auto r = gpu::Context::listDevices();
     if (!r) {
         std::fprintf(stderr, "svi: no Vulkan device: %s\n", r.error().text().c_str());
         return kFailure;
@@ -394,9 +394,9 @@ int runRender(const RenderArgs& a) {
                                                  std::to_string(info.levels.size() - 1));
     fs.camera = placeCamera(plan, render::geometryOf(info));
 
-    render::ContextOptions co;
+    gpu::ContextOptions co;
     co.deviceIndex = deviceIndex;
-    auto ctxResult = render::Context::create(co);
+    auto ctxResult = gpu::Context::create(co);
     if (!ctxResult) {
         const auto& e = ctxResult.error();
         if (deviceIndex && !e.noDevice && e.result == VK_SUCCESS) throw InputError("", "--device", e.text());

@@ -1,11 +1,11 @@
-#include "render/context.h"
+#include "gpu/context.h"
 
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <sstream>
 
-namespace svi::render {
+namespace svi::gpu {
 
 const char* vkResultName(VkResult r) {
     switch (r) {
@@ -329,4 +329,4 @@ void Context::submitAndWait(const std::function<void(VkCommandBuffer)>& record) 
     vkFreeCommandBuffers(device_, commandPool_, 1, &cb);
 }
 
-}  // namespace svi::render
+}  // namespace svi::gpu

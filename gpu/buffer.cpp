@@ -1,9 +1,9 @@
-#include "render/buffer.h"
+#include "gpu/buffer.h"
 
 #include <cstring>
 #include <utility>
 
-namespace svi::render {
+namespace svi::gpu {
 
 Buffer::Buffer(Context& ctx, uint64_t bytes, VkBufferUsageFlags usage, MemoryUse use) : ctx_(&ctx), size_(bytes) {
     VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
@@ -109,4 +109,4 @@ void Buffer::download(std::span<std::byte> out, uint64_t offset) {
     staging.download(out);
 }
 
-}  // namespace svi::render
+}  // namespace svi::gpu

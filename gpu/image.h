@@ -14,10 +14,10 @@
 #include <span>
 #include <vulkan/vulkan.h>
 
-#include "render/buffer.h"
-#include "render/context.h"
+#include "gpu/buffer.h"
+#include "gpu/context.h"
 
-namespace svi::render {
+namespace svi::gpu {
 
 class Image {
 public:
@@ -59,4 +59,4 @@ private:
     uint64_t bytes_ = 0;
 };
 
-}  // namespace svi::render
+}  // namespace svi::gpu

@@ -8,9 +8,9 @@
 #include <span>
 #include <vulkan/vulkan.h>
 
-#include "render/context.h"
+#include "gpu/context.h"
 
-namespace svi::render {
+namespace svi::gpu {
 
 enum class MemoryUse {
     Device,    // read by shaders; written once from the host
@@ -46,4 +46,4 @@ private:
     bool coherent_ = true;
 };
 
-}  // namespace svi::render
+}  // namespace svi::gpu

@@ -7,11 +7,11 @@
 #include <vector>
 #include <vulkan/vulkan.h>
 
-#include "render/buffer.h"
-#include "render/image.h"
-#include "render/context.h"
+#include "gpu/buffer.h"
+#include "gpu/image.h"
+#include "gpu/context.h"
 
-namespace svi::render {
+namespace svi::gpu {
 
 struct BindingSpec {
     uint32_t binding;
@@ -48,4 +48,4 @@ private:
     std::string origin_;
 };
 
-}  // namespace svi::render
+}  // namespace svi::gpu

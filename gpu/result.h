@@ -8,7 +8,7 @@
 #include <variant>
 #include <vulkan/vulkan.h>
 
-namespace svi::render {
+namespace svi::gpu {
 
 struct VkError {
     std::string message;
@@ -45,4 +45,4 @@ inline void check(VkResult r, const char* what) {
     if (r != VK_SUCCESS) throw VulkanFailure(what, r);
 }
 
-}  // namespace svi::render
+}  // namespace svi::gpu

@@ -1,10 +1,10 @@
-#include "render/pipeline.h"
+#include "gpu/pipeline.h"
 
 #include <algorithm>
 
 #include "shaders/shaders.h"
 
-namespace svi::render {
+namespace svi::gpu {
 
 ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings,
                                  std::vector<uint32_t> specialization)
@@ -101,4 +101,4 @@ void ComputePipeline::dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint3
     vkCmdDispatch(cb, x, y, z);
 }
 
-}  // namespace svi::render
+}  // namespace svi::gpu

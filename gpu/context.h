@@ -17,9 +17,9 @@
 #include <vector>
 #include <vulkan/vulkan.h>
 
-#include "render/result.h"
+#include "gpu/result.h"
 
-namespace svi::render {
+namespace svi::gpu {
 
 struct DeviceReport {
     uint32_t index = 0;
@@ -91,4 +91,4 @@ private:
     std::vector<std::string> messages_;
 };
 
-}  // namespace svi::render
+}  // namespace svi::gpu

@@ -1,9 +1,9 @@
-#include "render/image.h"
+#include "gpu/image.h"
 
 #include <string>
 #include <utility>
 
-namespace svi::render {
+namespace svi::gpu {
 
 namespace {
 VkImageCreateInfo imageInfo(VkImageType type, VkFormat format, std::array<uint32_t, 3> extent) {
@@ -168,4 +168,4 @@ void Image::uploadAll(std::span<const std::byte> texels) {
     ctx_->submitAndWait([&](VkCommandBuffer cb) { copy(cb, staging, std::span(&region, 1)); });
 }
 
-}  // namespace svi::render
+}  // namespace svi::gpu
