@@ -54,8 +54,11 @@ uint pageEntry(vec3 p, out vec3 pc, out uvec3 b0) {
     return page[pageIndex(b0)];
 }
 
-// Data value at level-0 index position p; valid only where the entry is resident.
-float sampleResident(uint entry, vec3 pc, uvec3 b0) {
+// Where level-0 index position pc inside brick b0 (entry e, resident) falls
+// in the slot grid: the texel i0 at the low corner of its trilinear cell and
+// the weights t. Every image that shares the atlas's slot grid (the volume,
+// a technique's cache) is read through it.
+void slotCell(uint entry, vec3 pc, uvec3 b0, out ivec3 i0, out vec3 t) {
     uint slot = (entry & kPageSlotMask) - 1u;
     uint level = (entry >> kPageLevelShift) & kPageLevelMask;
     float s = float(1u << level);
@@ -66,21 +69,30 @@ float sampleResident(uint entry, vec3 pc, uvec3 b0) {
     vec3 u = clamp(pl - vec3(bl * frame.volumeDims.w) + 1.0, vec3(0.0), vec3(float(edge - 1u)));
     uvec3 cell = uvec3(slot & ((1u << frame.atlasLayout.x) - 1u), (slot >> frame.atlasLayout.x) & ((1u << frame.atlasLayout.y) - 1u),
                        slot >> (frame.atlasLayout.x + frame.atlasLayout.y));
-    // Trilinear by hand from eight texel fetches at integer coordinates, not
-    // the sampler's filter: the weights then do not depend on where in the
-    // atlas the slot sits, so a brick samples bit for bit the same in any
-    // slot (streamed equals resident, bricked equals dense), and on lavapipe
-    // it costs the same as textureLod (measured; llvmpipe's 8-bit filter path
-    // would also round u8 results to whole codes).
     vec3 fl = min(floor(u), vec3(float(edge) - 2.0));
-    vec3 t = u - fl;
-    ivec3 i0 = ivec3(cell * edge) + ivec3(fl);
-    float c000 = texelFetch(atlas, i0, 0).r, c100 = texelFetch(atlas, i0 + ivec3(1,0,0), 0).r;
-    float c010 = texelFetch(atlas, i0 + ivec3(0,1,0), 0).r, c110 = texelFetch(atlas, i0 + ivec3(1,1,0), 0).r;
-    float c001 = texelFetch(atlas, i0 + ivec3(0,0,1), 0).r, c101 = texelFetch(atlas, i0 + ivec3(1,0,1), 0).r;
-    float c011 = texelFetch(atlas, i0 + ivec3(0,1,1), 0).r, c111 = texelFetch(atlas, i0 + ivec3(1,1,1), 0).r;
-    float q = mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
-    return frame.decode.x + frame.decode.y * q;
+    t = u - fl;
+    i0 = ivec3(cell * edge) + ivec3(fl);
+}
+
+// Trilinear by hand from eight texel fetches at integer coordinates, not
+// the sampler's filter: the weights then do not depend on where in the
+// atlas the slot sits, so a brick samples bit for bit the same in any slot
+// (streamed equals resident, bricked equals dense), and on lavapipe it costs
+// the same as textureLod (measured; llvmpipe's 8-bit filter path would also
+// round u8 results to whole codes).
+float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) {
+    float c000 = texelFetch(img, i0, 0).r, c100 = texelFetch(img, i0 + ivec3(1,0,0), 0).r;
+    float c010 = texelFetch(img, i0 + ivec3(0,1,0), 0).r, c110 = texelFetch(img, i0 + ivec3(1,1,0), 0).r;
+    float c001 = texelFetch(img, i0 + ivec3(0,0,1), 0).r, c101 = texelFetch(img, i0 + ivec3(1,0,1), 0).r;
+    float c011 = texelFetch(img, i0 + ivec3(0,1,1), 0).r, c111 = texelFetch(img, i0 + ivec3(1,1,1), 0).r;
+    return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
+}
+
+// Data value at level-0 index position p; valid only where the entry is resident.
+float sampleResident(uint entry, vec3 pc, uvec3 b0) {
+    ivec3 i0; vec3 t;
+    slotCell(entry, pc, b0, i0, t);
+    return frame.decode.x + frame.decode.y * fetchTrilinear(atlas, i0, t);
 }
 
 // The field the volume shows at pc inside level-0 brick b0 (entry e, visible
