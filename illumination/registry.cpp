@@ -1,5 +1,6 @@
 // The technique registry: one line per technique.
 #include "illumination/technique.h"
+#include "gpu/pipeline.h"
 #include "sparse/errors.h"
 
 namespace svi::illumination {
@@ -8,9 +9,12 @@ const std::vector<const Technique*>& techniques() {
     static const std::vector<const Technique*> table = {
         &eaTechnique(),
         &phongTechnique(),
+        &laoTechnique(),
     };
     return table;
 }
+
+std::vector<gpu::BindingSpec> Technique::extraBindings() const { return {}; }
 
 std::string techniqueNames() {
     std::string s;

@@ -8,14 +8,82 @@
 // code with this folder: a formula wrong here cannot cancel there.
 #pragma once
 
+#include <cstdint>
 #include <glm/vec3.hpp>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "illumination/light.h"
 
+namespace svi::gpu {
+class Context;
+class Buffer;
+class Image;
+class ComputePipeline;
+struct BindingSpec;
+struct FrameParams;
+}  // namespace svi::gpu
+namespace svi::streaming {
+class BrickPool;
+class MemoryBudget;
+}  // namespace svi::streaming
+
 namespace svi::illumination {
+
+/// Local ambient occlusion (lao.cpp): the neighbourhood's radius R and the
+/// offset a in units of delta_ref, the number of directions, the step in
+/// units of delta_ref, and the light-contribution form.
+struct AoParams {
+    double radius = 6, offset = 0.5, step = 1;
+    uint32_t directions = 32;
+    bool dirac = false;  // false: volumetric g_A = 1 / (R - a)
+    bool operator==(const AoParams&) const = default;
+};
+
+/// Throws InputError naming the option (--ao-radius, ...) for values outside their ranges.
+void validate(const AoParams&);
+
+/// The parameters of every technique, one member per technique that has any.
+struct TechniqueParams {
+    AoParams ao;
+    /// Keep a host copy of every cache brick computed (tests read it back
+    /// through Cache::values).
+    bool keepCacheValues = false;
+};
+
+/// What a technique's update passes see of the volume on the device: the
+/// pool's atlas, page table and request buffer, the transfer-function table,
+/// the frame parameters with the volume's fields filled in, which brick sits
+/// in which slot, and the ledger its caches reserve their bytes in.
+struct VolumeOnDevice {
+    gpu::Context* ctx = nullptr;
+    const gpu::Image* atlas = nullptr;
+    const gpu::Image* tfTable = nullptr;
+    const gpu::Buffer* pageTable = nullptr;
+    const gpu::Buffer* requests = nullptr;
+    const gpu::FrameParams* volume = nullptr;
+    const streaming::BrickPool* pool = nullptr;
+    streaming::MemoryBudget* memory = nullptr;
+    glm::dvec3 spacing{1, 1, 1};
+};
+
+/// A technique's illumination cache for one volume.
+class Cache {
+public:
+    virtual ~Cache() = default;
+    /// Brings the cache up to date with the pool and the parameters (update
+    /// passes on the device); returns the seconds spent, 0 when it was.
+    virtual double update(const VolumeOnDevice&, const TechniqueParams&) = 0;
+    /// Binds the cache to the ray caster's pipeline.
+    virtual void bind(gpu::ComputePipeline&) const = 0;
+    virtual uint64_t bytes() const = 0;
+    virtual uint64_t bricks() const = 0;  // slots holding an up-to-date cache brick
+    /// The values of a slot's (B+2)^3 voxels (x fastest, apron included) as
+    /// computed, when TechniqueParams::keepCacheValues was set; else empty.
+    virtual std::vector<float> values(uint32_t /*slot*/) const { return {}; }
+};
 
 /// Which changes make a technique's caches stale (the later techniques keep
 /// illumination volumes; ea and phong keep none).
@@ -31,18 +99,23 @@ public:
     virtual bool needsGradient() const = 0;
     virtual bool usesLights() const = 0;
     virtual unsigned invalidatedBy() const { return kNone; }
-    /// Bytes of illumination caches the technique keeps.
-    virtual uint64_t memory() const { return 0; }
+    /// Bindings of the ray-cast pipeline beyond the common ones (the cache's).
+    virtual std::vector<gpu::BindingSpec> extraBindings() const;
+    /// A new, empty cache for one volume; null for techniques without one.
+    virtual std::unique_ptr<Cache> makeCache() const { return nullptr; }
+    /// Bytes per atlas voxel the cache needs beside the atlas (for sizing the pool).
+    virtual uint32_t cacheBytesPerVoxel() const { return 0; }
 };
 
 /// All techniques, in registry order.
 const std::vector<const Technique*>& techniques();
 /// The technique called `name`; throws InputError listing the valid names.
 const Technique& findTechnique(std::string_view name, const std::string& field = "--technique");
-std::string techniqueNames();  // "ea, phong"
+std::string techniqueNames();  // "ea, phong, lao"
 
 // Registration: one function per technique file.
 const Technique& eaTechnique();
 const Technique& phongTechnique();
+const Technique& laoTechnique();
 
 }  // namespace svi::illumination

@@ -56,6 +56,9 @@ struct PoolOptions {
     uint64_t reserveBytes = 0;
     bool stream = false;         // see the header comment
     uint32_t maxLoadsPerFrame = 0;  // streaming: bricks loaded between two frames; 0: all requested
+    /// Bytes per atlas voxel a technique's cache will need beside the atlas
+    /// (Technique::cacheBytesPerVoxel): the atlas leaves them room.
+    uint32_t cacheBytesPerVoxel = 0;
     unsigned loaderThreads = 1;  // host cache loader threads
     std::function<void(const std::string&)> log;
 };

@@ -51,6 +51,7 @@ Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
 Renderer::~Renderer() = default;
 
 void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options) {
+    caches_.clear();
     pool_.reset();
     selectedView_.clear();
     store_ = &store;
@@ -160,7 +161,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     // code is compiled out. A streaming pool keeps one variant (its levels
     // change every frame; a second JIT compile would cost more).
     const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
-    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend);
+    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend, s.technique->extraBindings());
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
     pipe->bind(2, tfTable_);
@@ -169,6 +170,24 @@ FrameResult Renderer::render(const FrameSettings& s) {
     pipe->bind(5, samples);
     pipe->bind(6, pool_->requests());
     pipe->bind(8, pool_->atlas());
+    // A technique with a cache brings it up to date with the pool first.
+    double updateSeconds = 0;
+    illumination::Cache* cache = nullptr;
+    if (auto& c = caches_[s.technique]; c || (c = s.technique->makeCache())) {
+        cache = c.get();
+        illumination::VolumeOnDevice vod;
+        vod.ctx = &ctx_;
+        vod.atlas = &pool_->atlas();
+        vod.tfTable = &tfTable_;
+        vod.pageTable = &pool_->pageTable();
+        vod.requests = &pool_->requests();
+        vod.volume = &fp;
+        vod.pool = &pool_->pool();
+        vod.memory = &pool_->deviceMemory();
+        vod.spacing = {info.spacing[0], info.spacing[1], info.spacing[2]};
+        updateSeconds = cache->update(vod, s.params);
+        cache->bind(*pipe);
+    }
 
     auto t0 = std::chrono::steady_clock::now();
     ctx_.submitAndWait([&](VkCommandBuffer cmd) {
@@ -203,6 +222,12 @@ FrameResult Renderer::render(const FrameSettings& s) {
     r.device = ctx_.deviceDescription();
     r.technique = std::string(s.technique->name());
     r.firstFrameSeconds = r.totalSeconds = r.frameSeconds;
+    r.updateSeconds = updateSeconds;
+    if (cache) {
+        r.cacheBytes = cache->bytes();
+        r.cacheBricks = cache->bricks();
+        r.deviceBytes += cache->bytes();
+    }
     r.converged = r.feedback.wanted == 0;
     return r;
 }
@@ -227,13 +252,15 @@ void Renderer::volumeParams(gpu::FrameParams& fp) const {
                            uint32_t(info.levels[l].dims[2]), 0};
 }
 
-gpu::ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend) {
+gpu::ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend,
+                                         const std::vector<gpu::BindingSpec>& extra) {
     auto& pipe = pipelines_[shader + (blend ? "" : " (no blend)")];
     if (!pipe) {
         std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                       {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
                                       {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
         for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+        b.insert(b.end(), extra.begin(), extra.end());
         pipe = std::make_unique<gpu::ComputePipeline>(ctx_, shader, b, std::vector<uint32_t>{blend ? 1u : 0u});
     }
     return *pipe;

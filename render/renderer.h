@@ -13,12 +13,13 @@
 #include <string>
 #include <vector>
 
+#include "gpu/context.h"
+#include "gpu/image.h"
+#include "gpu/pipeline.h"
 #include "illumination/light.h"
 #include "illumination/technique.h"
 #include "render/camera.h"
-#include "gpu/context.h"
 #include "render/device_pool.h"
-#include "gpu/image.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
 
@@ -39,6 +40,7 @@ struct FrameSettings {
     illumination::Material material;
     glm::dvec3 ambient{1, 1, 1};
     glm::dvec3 background{0, 0, 0};       // for the PNG composite; the EXR keeps alpha
+    illumination::TechniqueParams params; // of the techniques that have any (lao)
 };
 
 struct FrameResult {
@@ -54,6 +56,8 @@ struct FrameResult {
     std::string device, technique;
     FrameFeedback feedback;           // what the rays asked for and what was loaded after the frame
     double serviceSeconds = 0;        // reading the requests and loading after the frame
+    double updateSeconds = 0;         // the technique's cache update passes before this frame
+    uint64_t cacheBytes = 0, cacheBricks = 0;  // the technique's cache (lao)
     // renderConverged(): frames rendered, whether the last one needed nothing
     // it did not have, and seconds from the first submit to each milestone.
     uint32_t frames = 1;
@@ -87,6 +91,11 @@ public:
     /// Throws InputError for bad settings, VulkanFailure on device errors,
     /// streaming::BudgetError when the frame's buffers do not fit the ledger.
     FrameResult render(const FrameSettings& settings);
+    /// The cache `technique` keeps for the current volume (after a frame with it), or null.
+    const illumination::Cache* cache(const illumination::Technique& technique) const {
+        auto it = caches_.find(&technique);
+        return it == caches_.end() ? nullptr : it->second.get();
+    }
     /// Renders frames until one finds every brick its rays entered at its
     /// selected level (converged: nothing was loaded after it, so it is the
     /// final image) or maxFrames were rendered; returns the last frame.
@@ -115,10 +124,13 @@ private:
     void volumeParams(gpu::FrameParams& fp) const;
     /// The pipeline of `shader`, built on first use; `blend`: the value of
     /// kInterblockBlend (shaders/common.glsl).
-    gpu::ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend);
+    gpu::ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend,
+                                   const std::vector<gpu::BindingSpec>& extra = {});
 
     std::string selectedView_;  // the view the pool's level selection is for
     std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
+    // Per technique with a cache, for the current volume.
+    std::map<const illumination::Technique*, std::unique_ptr<illumination::Cache>> caches_;
 };
 
 }  // namespace svi::render

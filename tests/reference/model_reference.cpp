@@ -85,22 +85,37 @@ double DenseLevels::at(uint32_t m, int64_t x, int64_t y, int64_t z) const {
     return voxels_[m][size_t(x) + d[0] * (size_t(y) + d[1] * size_t(z))];
 }
 
-double DenseLevels::field(uint32_t m, const glm::dvec3& p) const {
+namespace {
+// The sampling rule of docs/rendering.md on the voxels v of level m (dims
+// `lv`) of a volume of level-0 dims `d0`.
+double interpolate(const std::vector<double>& v, const sparse::Dims& lv, const sparse::Dims& d0, uint32_t m,
+                   const glm::dvec3& p) {
     const double s = std::ldexp(1.0, int(m));
     glm::dvec3 q;
     for (int a = 0; a < 3; ++a) {
-        const double p0 = std::clamp(p[a], 0.0, double(info_.dims[a]) - 1);
-        q[a] = std::clamp((p0 - (s - 1) / 2) / s, 0.0, double(info_.levels[m].dims[a]) - 1);
+        const double p0 = std::clamp(p[a], 0.0, double(d0[a]) - 1);
+        q[a] = std::clamp((p0 - (s - 1) / 2) / s, 0.0, double(lv[a]) - 1);
     }
+    auto at = [&](int64_t x, int64_t y, int64_t z) {
+        x = std::clamp<int64_t>(x, 0, int64_t(lv[0]) - 1);
+        y = std::clamp<int64_t>(y, 0, int64_t(lv[1]) - 1);
+        z = std::clamp<int64_t>(z, 0, int64_t(lv[2]) - 1);
+        return v[size_t(x) + lv[0] * (size_t(y) + lv[1] * size_t(z))];
+    };
     const glm::dvec3 f = glm::floor(q), t = q - f;
     const int64_t x = int64_t(f.x), y = int64_t(f.y), z = int64_t(f.z);
-    double v = 0;
+    double r = 0;
     for (int c = 0; c < 8; ++c) {
         const int dx = c & 1, dy = (c >> 1) & 1, dz = c >> 2;
         const double w = (dx ? t.x : 1 - t.x) * (dy ? t.y : 1 - t.y) * (dz ? t.z : 1 - t.z);
-        if (w != 0) v += w * at(m, x + dx, y + dy, z + dz);
+        if (w != 0) r += w * at(x + dx, y + dy, z + dz);
     }
-    return v;
+    return r;
+}
+}  // namespace
+
+double DenseLevels::field(uint32_t m, const glm::dvec3& p) const {
+    return interpolate(voxels_[m], info_.levels[m].dims, info_.dims, m, p);
 }
 
 IndexToWorld IndexToWorld::of(const sparse::StoreInfo& info) {
@@ -127,8 +142,13 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     for (const auto& p : tf.points()) s.tf.push_back({p.value, p.rgba});
     std::stable_sort(s.tf.begin(), s.tf.end(), [](const auto& a, const auto& b) { return a.value < b.value; });
     const std::string technique(fs.technique->name());
-    s.shading = technique == "phong" ? Shading::BlinnPhong : Shading::Emission;
-    if (technique != "phong" && technique != "ea") std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
+    s.shading = technique == "phong" ? Shading::BlinnPhong
+                : technique == "lao" ? Shading::AmbientOcclusion
+                                     : Shading::Emission;
+    if (technique != "phong" && technique != "ea" && technique != "lao")
+        std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
+    const auto& ao = fs.params.ao;
+    s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac};
     for (const auto& l : fs.lights)
         s.lights.push_back({l.kind == illumination::Light::Kind::Directional, l.vector, l.color});
     s.ka = fs.material.ka;
@@ -140,6 +160,57 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     s.integration = integration;
     s.stepDeltaRef = fs.stepVoxels;
     return s;
+}
+
+std::vector<glm::dvec3> sphericalFibonacci(uint32_t n) {
+    std::vector<glm::dvec3> d;
+    const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+    for (uint32_t i = 0; i < n; ++i) {
+        const double z = 1 - (2.0 * i + 1) / n, r = std::sqrt(1 - z * z);
+        d.push_back({r * std::cos(golden * i), r * std::sin(golden * i), z});
+    }
+    return d;
+}
+
+double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                        const glm::dvec3& p, const AoModel& ao) {
+    const auto& info = volume.info();
+    const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
+    const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
+    const double a = ao.offset * deltaRef, R = ao.radius * deltaRef, dt = ao.step * deltaRef;
+    const uint64_t segments = uint64_t(std::ceil((R - a) / dt - 1e-9));
+    double sum = 0;
+    for (const auto& w : sphericalFibonacci(ao.directions)) {
+        const glm::dvec3 dq = toIndex * w;
+        double T = 1, lit = 0;
+        for (uint64_t k = 0; k < segments; ++k) {
+            const double s0 = a + double(k) * dt, seg = std::min(dt, R - s0);
+            const glm::dvec3 q = p + (s0 + seg / 2) * dq;
+            bool inside = true;
+            for (int c = 0; c < 3; ++c) inside = inside && q[c] >= -0.5 && q[c] <= double(info.dims[c]) - 0.5;
+            const double alpha = inside ? transfer(tf, volume.field(level, q)).a : 0.0;
+            const double sigma = -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef;
+            const double tr = std::exp(-sigma * seg);
+            lit += sigma > 0 ? T * (1 - tr) / sigma : T * seg;
+            T *= tr;
+        }
+        sum += ao.dirac ? T : lit / (R - a);
+    }
+    return sum / ao.directions;
+}
+
+std::vector<double> ambientGrid(const DenseLevels& volume, const Scene& scene) {
+    std::vector<ControlPoint> tf = scene.tf;
+    const auto& lv = volume.info().levels[scene.level];
+    const double s = std::ldexp(1.0, int(scene.level));
+    std::vector<double> grid(lv.dims[0] * lv.dims[1] * lv.dims[2]);
+    for (uint64_t z = 0; z < lv.dims[2]; ++z)
+        for (uint64_t y = 0; y < lv.dims[1]; ++y)
+            for (uint64_t x = 0; x < lv.dims[0]; ++x) {
+                const glm::dvec3 p = s * glm::dvec3(x, y, z) + (s - 1) / 2;  // the voxel's centre in level-0 index units
+                grid[x + lv.dims[0] * (y + lv.dims[1] * z)] = ambientOcclusion(volume, tf, scene.level, p, scene.ao);
+            }
+    return grid;
 }
 
 double pixelJitter(uint32_t x, uint32_t y) {
@@ -209,6 +280,7 @@ public:
         for (auto& l : lights_)
             if (l.directional) l.vector = glm::normalize(l.vector);
         gradientStep_ = std::ldexp(1.0, int(s.level));
+        if (s.shading == Shading::AmbientOcclusion) ambient_ = ambientGrid(v, s);
     }
 
     glm::dvec4 pixel(const Ray& ray, double jitter) const {
@@ -249,6 +321,9 @@ private:
 
     glm::dvec3 shade(const glm::dvec3& colour, const glm::dvec3& q, const glm::dvec3& x, const glm::dvec3& toEye) const {
         if (s_.shading == Shading::Emission) return colour;
+        if (s_.shading == Shading::AmbientOcclusion)
+            return colour * s_.ambient *
+                   interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
         glm::dvec3 radiance = s_.ambient * s_.ka;
         // Central differences of the opacity over 2^level level-0 voxels along
         // each index axis, then to world space through A^-T.
@@ -288,6 +363,7 @@ private:
     glm::dmat3 toIndex_, normalMap_;
     double deltaRef_ = 1, gradientStep_ = 1;
     std::vector<Light> lights_;
+    std::vector<double> ambient_;  // A on the level's voxels
 };
 
 }  // namespace

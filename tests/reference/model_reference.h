@@ -76,7 +76,24 @@ struct Light {
     glm::dvec3 color{1, 1, 1};
 };
 
-enum class Shading { Emission, BlinnPhong };
+enum class Shading { Emission, BlinnPhong, AmbientOcclusion };
+
+/// Local ambient occlusion (docs/rendering.md, "lao"), lengths in units of Δref.
+struct AoModel {
+    double radius = 6, offset = 0.5, step = 1;
+    uint32_t directions = 32;
+    bool dirac = false;
+};
+
+/// N unit directions by the spherical Fibonacci rule of docs/rendering.md.
+std::vector<glm::dvec3> sphericalFibonacci(uint32_t n);
+
+/// A at level-0 index position p (eq. 11 with g_A = 1/(R − a), or the Dirac
+/// form), sampling the opacity of level `level`; the medium is empty outside
+/// the volume box. Each direction's ray is cut into segments of `step`, the
+/// last one shorter, with the opacity of each segment's middle.
+double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                        const glm::dvec3& p, const AoModel& ao);
 enum class Integration { Converged, Segments };
 
 /// One frame, as plain values.
@@ -92,12 +109,17 @@ struct Scene {
     std::vector<Light> lights;        // BlinnPhong: empty -> one headlight along the view
     double ka = 0.25, kd = 0.75, ks = 0.35, shininess = 32;
     glm::dvec3 ambient{1, 1, 1};
+    AoModel ao;                       // AmbientOcclusion
     uint32_t level = 0;               // store level sampled
     // discretisation
     Integration integration = Integration::Converged;
     double stepDeltaRef = 0.5;        // Segments: step in units of Δref
     uint32_t substepsPerDeltaRef = 64;  // Converged
 };
+
+/// A on every voxel of `level` (x fastest), the cache the AmbientOcclusion
+/// shading interpolates.
+std::vector<double> ambientGrid(const DenseLevels& volume, const Scene& scene);
 
 /// The scene a frame of the renderer describes, read from its data members.
 Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& fs, uint32_t level,

@@ -41,6 +41,8 @@ struct RenderArgs {
     // trailing text, NaN and inf with the same message.
     std::string fov = "30", orthoHeight, step = "0.5", zoom = "1";
     uint32_t level = 0, repeat = 1;
+    // lao (illumination::AoParams)
+    std::string aoRadius = "6", aoOffset = "0.5", aoStep = "1", aoDirections = "32", aoForm = "volumetric";
 };
 
 // Limits of the options (docs/rendering.md, Options).
@@ -142,6 +144,19 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.stepVoxels = sparse::parseNumber(a.step, "--step");
     if (!(fs.stepVoxels >= kMinStep && fs.stepVoxels <= kMaxStep))
         throw InputError("", "--step", a.step + " is outside [1/64 = 0.015625, 1e6] (units of the smallest voxel spacing)");
+
+    illumination::AoParams& ao = fs.params.ao;
+    ao.radius = sparse::parseNumber(a.aoRadius, "--ao-radius");
+    ao.offset = sparse::parseNumber(a.aoOffset, "--ao-offset");
+    ao.step = sparse::parseNumber(a.aoStep, "--ao-step");
+    const double dirs = sparse::parseNumber(a.aoDirections, "--ao-directions");
+    if (dirs != std::floor(dirs) || dirs < 1 || dirs > 4096)
+        throw InputError("", "--ao-directions", a.aoDirections + " is not a whole number from 1 to 4096");
+    ao.directions = uint32_t(dirs);
+    if (a.aoForm != "volumetric" && a.aoForm != "dirac")
+        throw InputError("", "--ao-form", "'" + a.aoForm + "' (valid: volumetric, dirac)");
+    ao.dirac = a.aoForm == "dirac";
+    illumination::validate(ao);
 
     const auto bg = sparse::parseNumbers<3>(a.background, "--background", "R,G,B");
     for (double c : bg)
@@ -304,7 +319,7 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
 
 // --stats: what the render did, as JSON.
 void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& plan, const render::FrameResult& r,
-                const std::vector<double>& frameTimes, const std::string& tfArg, const nlohmann::json& quality,
+                const std::vector<double>& frameTimes, double updateSeconds, const std::string& tfArg, const nlohmann::json& quality,
                 const sparse::Store& store, const render::DevicePool& pool, const streaming::MemoryBudget& ledger) {
     const double fastest = *std::min_element(frameTimes.begin(), frameTimes.end());
     nlohmann::json j = {
@@ -319,6 +334,7 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
         {"frame_seconds_min", fastest},
         {"samples_per_second_max", r.samplesTotal / std::max(fastest, 1e-9)},
         {"bricks_resident", r.bricksResident},
+        {"cache", {{"update_seconds", updateSeconds}, {"bytes", r.cacheBytes}, {"bricks", r.cacheBricks}}},
         {"bytes_on_device", r.deviceBytes},
         {"level", r.level},
         {"camera", plan.fs.camera.describe()},
@@ -420,13 +436,16 @@ int runRender(const RenderArgs& a) {
     // The frame buffers come after the pool: hold their bytes back (+ 1 MiB
     // for the transfer function, lights and parameters).
     po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
+    po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel();
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
     render::FrameResult r;
+    double updateSeconds = 0;  // the technique's cache updates, all frames
     try {
         renderer.setVolume(*store, tf, po);
         // Streaming refines over frames until the rays find every brick they
         // enter at its selected level; resident, the first frame is final.
         r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
+            updateSeconds += f.updateSeconds;
             if (stream)
                 std::fprintf(stderr, "svi render: frame %u: %.3f s, %llu bricks entered, %llu at their level, %llu loaded, %llu evicted\n",
                              f.frames, f.frameSeconds, (unsigned long long)f.feedback.touched,
@@ -455,6 +474,7 @@ int runRender(const RenderArgs& a) {
     for (uint32_t i = 1; i < a.repeat; ++i) {
         r = renderer.render(fs);
         frameTimes.push_back(r.frameSeconds);
+        updateSeconds += r.updateSeconds;
     }
 
     std::fprintf(stderr,
@@ -463,11 +483,14 @@ int runRender(const RenderArgs& a) {
                  r.width, r.height, r.technique.c_str(), r.level, (unsigned long long)r.bricksResident,
                  sparse::formatBytes(r.deviceBytes).c_str(), r.frameSeconds, (unsigned long long)r.samplesTotal,
                  r.samplesTotal / std::max(r.frameSeconds, 1e-9) / 1e6, r.uploadSeconds);
+    if (r.cacheBytes)
+        std::fprintf(stderr, "svi render: %s cache: %llu bricks, %s, updated in %.3f s\n", r.technique.c_str(),
+                     (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), updateSeconds);
 
     writeImage(a, fs, r, tfArg);
 
     if (!a.stats.empty())
-        writeStats(a.stats, a, plan, r, frameTimes, tfArg, quality, *store, renderer.pool(), ledger);
+        writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger);
     auto messages = ctx.validationMessages();
     for (const auto& m : messages) std::fprintf(stderr, "svi render: validation %s\n", m.c_str());
     return kOk;
@@ -515,6 +538,11 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--dump-cache", args->dumpCache, "write the brick pool, page table, host cache and ledger state as JSON");
     c->add_option("--background", args->background, "background colour R,G,B (linear) for PNG output")->capture_default_str();
     c->add_option("--material", args->material, "phong: ka,kd,ks,shininess (default 0.25,0.75,0.35,32)");
+    c->add_option("--ao-radius", args->aoRadius, "lao: neighbourhood radius R in units of the smallest voxel spacing")->capture_default_str();
+    c->add_option("--ao-offset", args->aoOffset, "lao: start offset a of each ray (self-occlusion), same units, < R")->capture_default_str();
+    c->add_option("--ao-step", args->aoStep, "lao: step along each ray, same units, 1/64 to 1e4")->capture_default_str();
+    c->add_option("--ao-directions", args->aoDirections, "lao: rays per voxel, 1 to 4096")->capture_default_str();
+    c->add_option("--ao-form", args->aoForm, "lao: volumetric (light all along each ray) or dirac (at radius R only)")->capture_default_str();
     c->add_option("--device", args->device, "device index, or 'list' to list the devices");
     c->add_option("--stats", args->stats, "write what the render did as JSON");
     c->add_option("--scene", args->scene, "built-in scene when no STORE is given")->capture_default_str();

@@ -1,0 +1,33 @@
+// Parameters of the local-ambient-occlusion update pass (shaders/ao_update.comp),
+// shared by GLSL and C++ like frame_params.h (which it needs included first).
+//
+// Bindings of the update pass, beside the ray caster's 0, 1, 2, 6 and 8:
+//   10 uniform  AoParams (std140)
+//   11 buffer   uvec4[]  per slot of the batch: (slot, level, brick x, brick y | brick z << 16)
+//   12 buffer   vec4[]   directions: xyz the level-0 index displacement per world unit
+//                        along a unit world direction
+//   13 buffer   uint[]   output: per slot of the batch, (B+2)^3 values packed as
+//                        unorm16 pairs, x fastest (the slot's voxel layout)
+// Ray caster with the lao technique:
+//   9  sampler3D         the cache: R16 UNORM, the atlas's slot grid and extent
+#ifndef SVI_SHADERS_SHARED_AO_PARAMS_H
+#define SVI_SHADERS_SHARED_AO_PARAMS_H
+
+#ifdef __cplusplus
+namespace svi::gpu {
+#endif
+
+// Ambient-occlusion forms (Hernell et al. 2010; survey eq. 11-12).
+SVI_CONST(uint, kAoVolumetric, 0u);  // g_A = 1 / (R - a): light emitted all along each ray
+SVI_CONST(uint, kAoDirac, 1u);       // light only at the neighbourhood's boundary
+
+struct AoParams {
+    vec4 ray;     // x: offset a, y: radius R, z: step, all world units; w: delta_ref
+    uvec4 count;  // x: directions, y: segments per direction, z: form, w: slots in the batch
+};
+
+#ifdef __cplusplus
+}  // namespace svi::gpu
+#endif
+
+#endif

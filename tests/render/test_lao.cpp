@@ -1,0 +1,204 @@
+// Local ambient occlusion against the independent reference: the cache per
+// voxel (apron included) and the image, at matched parameters and against a
+// converged A (many directions, fine steps); closed-form A in a homogeneous
+// medium; the cache updated only when it must be, and counted in the ledger.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <glm/glm.hpp>
+
+#include "gpu_fixture.h"
+#include "reference/model_reference.h"
+#include "render/renderer.h"
+#include "sparse/slab_source.h"
+#include "streaming/memory_budget.h"
+
+namespace svi::test {
+namespace {
+
+struct VoxelErrors {
+    double rms = 0, max = 0;
+    uint64_t voxels = 0;
+};
+
+reference::AoModel modelOf(const illumination::AoParams& p) {
+    return {p.radius, p.offset, p.step, p.directions, p.dirac};
+}
+
+class Lao : public GpuTest {
+protected:
+    // Every voxel of every cache slot against the reference A at the same
+    // point, sampling the field the page table shows (the pool's level).
+    VoxelErrors cacheAgainst(render::Renderer& r, const reference::DenseLevels& dense,
+                             const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1) {
+        const auto* cache = r.cache(illumination::laoTechnique());
+        EXPECT_NE(cache, nullptr);
+        if (!cache) return {};
+        std::vector<reference::ControlPoint> points;
+        for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
+        const auto& pool = r.pool().pool();
+        const uint32_t edge = pool.layout().slotEdge, B = dense.info().brickSize;
+        VoxelErrors e;
+        double sum = 0;
+        for (uint32_t slot = 0; slot < pool.layout().capacity; ++slot) {
+            const auto key = pool.keyOfSlot(slot);
+            if (!key) continue;
+            const auto values = cache->values(slot);
+            EXPECT_EQ(values.size(), size_t(edge) * edge * edge) << "slot " << slot;
+            if (values.size() != size_t(edge) * edge * edge) continue;
+            const auto& lv = dense.info().levels[key->level].dims;
+            const double s = std::ldexp(1.0, int(key->level));
+            for (uint32_t w = 0; w < edge; ++w)
+                for (uint32_t v = 0; v < edge; ++v)
+                    for (uint32_t u = 0; u < edge; ++u) {
+                        if ((u + edge * (v + size_t(edge) * w)) % stride != 0) continue;
+                        const int64_t b[3] = {key->x, key->y, key->z};
+                        const uint32_t loc[3] = {u, v, w};
+                        glm::dvec3 p;
+                        for (int a = 0; a < 3; ++a)
+                            p[a] = s * double(std::clamp<int64_t>(b[a] * B + loc[a] - 1, 0, int64_t(lv[a]) - 1)) + (s - 1) / 2;
+                        const double want = reference::ambientOcclusion(dense, points, r.pool().level(), p, model);
+                        const double d = values[u + edge * (v + size_t(edge) * w)] - want;
+                        sum += d * d;
+                        e.max = std::max(e.max, std::abs(d));
+                        ++e.voxels;
+                    }
+        }
+        e.rms = e.voxels ? std::sqrt(sum / e.voxels) : 0;
+        return e;
+    }
+
+    render::FrameSettings laoFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
+        render::FrameSettings fs;
+        fs.technique = &illumination::laoTechnique();
+        fs.width = w;
+        fs.height = h;
+        auto g = render::geometryOf(store.info());
+        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        fs.params.keepCacheValues = true;
+        fs.params.ao = {4, 0.5, 0.5, 16, false};
+        return fs;
+    }
+};
+
+// The cache equals the reference's A voxel for voxel at the same directions
+// and segments (the spherical Fibonacci set of docs/rendering.md), for both
+// forms; and the image equals the reference image with that A.
+TEST_F(Lao, CacheAndImageMatchTheReference) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    for (bool dirac : {false, true}) {
+        auto fs = laoFrame(*store, 64, 56);
+        fs.params.ao.dirac = dirac;
+        const auto frame = r.render(fs);
+        EXPECT_GT(frame.updateSeconds, 0);
+        EXPECT_EQ(frame.cacheBricks, frame.bricksResident);
+        const auto e = cacheAgainst(r, dense, tf, modelOf(fs.params.ao));
+        std::printf("[ figures ] lao %s cache vs matched reference: %llu voxels, rms %.3g, max %.3g\n",
+                    dirac ? "dirac" : "volumetric", (unsigned long long)e.voxels, e.rms, e.max);
+        EXPECT_GT(e.voxels, 10000u);
+        // unorm16 rounding (7.6e-6) and 32-bit sums over 16 x 7 segments
+        // (measured 1.4e-5).
+        EXPECT_LT(e.max, 5e-5);
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+        const auto ie = reference::compare(frame.rgba, ref);
+        std::printf("[ figures ] lao %s image vs matched reference: %s\n", dirac ? "dirac" : "volumetric",
+                    ie.describe().c_str());
+        EXPECT_LE(ie.worstRelativeRmse(), 1e-3) << ie.describe();
+        if (!(ie.worstRelativeRmse() <= 1e-3))
+            ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, frame.rgba, ref);
+    }
+}
+
+// Against a converged A (256 directions, steps of Δref/4; on every 11th
+// voxel, for time) the cache's error is the cost of its direction count and
+// step; more directions cut it.
+TEST_F(Lao, MoreDirectionsApproachTheIntegral) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    const reference::AoModel converged{4, 0.5, 0.25, 256, false};
+    double previous = 1e300;
+    for (uint32_t n : {8u, 64u}) {
+        auto fs = laoFrame(*store, 8, 8);
+        fs.params.ao.directions = n;
+        r.render(fs);
+        const auto e = cacheAgainst(r, dense, tf, converged, 11);
+        std::printf("[ figures ] lao cache, %u directions, step 0.5, vs 256 directions, step 1/4: rms %.3g, max %.3g\n",
+                    n, e.rms, e.max);
+        EXPECT_LT(e.rms, previous / 2);
+        previous = e.rms;
+    }
+    EXPECT_LT(previous, 0.01);
+}
+
+// In a homogeneous medium far from the border A has a closed form:
+// volumetric (1 − e^(−σL)) / (σL), Dirac e^(−σL), with L = R − a.
+TEST_F(Lao, HomogeneousMediumHasTheClosedForm) {
+    sparse::VolumeInfo vi;
+    vi.dims = {24, 24, 24};
+    vi.type = sparse::ValueType::F32;
+    vi.spacing = {0.5, 0.5, 0.5};
+    vi.sourceFormat = "generated";
+    std::vector<float> voxels(24 * 24 * 24, 1.0f);
+    auto src = sparse::memorySource(vi, std::as_bytes(std::span(voxels)));
+    sparse::WriteOptions wo;
+    wo.brickSize = 16;
+    sparse::writeStore(*src, scratch_.file("medium.vdb"), wo);
+    auto store = sparse::Store::open(scratch_.file("medium.vdb"));
+    const double alpha = 0.1;
+    render::TransferFunction tf({{0, {1, 1, 1, alpha}}, {2, {1, 1, 1, alpha}}});
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    const double sigmaL = -std::log(1 - alpha) * (4 - 0.5);  // σt = −ln(1 − α)/Δref, L = 3.5 Δref
+    for (bool dirac : {false, true}) {
+        auto fs = laoFrame(*store, 8, 8);
+        fs.params.ao.dirac = dirac;
+        r.render(fs);
+        // Voxel (11, 11, 11): brick (0, 0, 0), slot voxel 12 (the apron is 0).
+        const auto& pool = r.pool().pool();
+        const auto slot = pool.slotOf({0, 0, 0, 0});
+        ASSERT_TRUE(slot);
+        const auto values = r.cache(illumination::laoTechnique())->values(*slot);
+        const uint32_t edge = pool.layout().slotEdge;
+        ASSERT_EQ(values.size(), size_t(edge) * edge * edge);
+        const double got = values[12 + edge * (12 + size_t(edge) * 12)];
+        const double want = dirac ? std::exp(-sigmaL) : (1 - std::exp(-sigmaL)) / sigmaL;
+        std::printf("[ figures ] lao %s in a homogeneous medium: %.6f, closed form %.6f\n", dirac ? "dirac" : "volumetric",
+                    got, want);
+        EXPECT_NEAR(got, want, 2e-5);
+    }
+}
+
+// The cache is computed once per volume and parameter set, counted in the
+// ledger, and recomputed when a parameter changes.
+TEST_F(Lao, UpdatesOnlyWhenStaleAndIsAccounted) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    streaming::MemoryBudget ledger;
+    render::PoolOptions po;
+    po.memory = &ledger;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    auto fs = laoFrame(*store, 16, 16);
+    const auto first = r.render(fs);
+    EXPECT_GT(first.updateSeconds, 0);
+    EXPECT_GT(first.cacheBytes, 0u);
+    EXPECT_GE(ledger.peakByOwner().at("lao cache"), first.cacheBytes);
+    const auto again = r.render(fs);
+    EXPECT_EQ(again.updateSeconds, 0) << "nothing changed, nothing recomputed";
+    EXPECT_EQ(again.rgba, first.rgba);
+    fs.params.ao.radius = 2;
+    const auto changed = r.render(fs);
+    EXPECT_GT(changed.updateSeconds, 0) << "a new radius recomputes the cache";
+    EXPECT_NE(changed.rgba, first.rgba);
+}
+
+}  // namespace
+}  // namespace svi::test
