@@ -1,6 +1,7 @@
 # svi::sparse: the store format, importers, level pyramid, brick stats, scenes.
 add_library(svi_sparse
   types.cpp
+  affine.cpp
   number_list.cpp
   slab_source.cpp
   store.cpp

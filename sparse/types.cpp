@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 
+#include "sparse/affine.h"
 #include "sparse/errors.h"
 
 namespace svi::sparse {
@@ -67,6 +68,7 @@ void validate(const VolumeInfo& info, const std::string& file) {
         if (!std::isfinite(info.origin[a]))
             throw InputError(file, "origin", "origin must be finite");
     }
+    checkAxes(info.axes, file, "axes");
 }
 
 uint64_t parseByteSize(std::string_view text, const std::string& what) {

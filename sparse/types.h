@@ -44,11 +44,18 @@ struct VolumeInfo {
     ValueType type = ValueType::U8;  // type of the values the source yields
     Vec3d spacing{1, 1, 1};          // world size of a voxel along x, y, z
     Vec3d origin{0, 0, 0};           // world position of the centre of voxel (0,0,0)
+    // Voxel (i,j,k) sits at origin + sum_a axes[a] * spacing[a] * idx[a]
+    // (ITK's convention: spacing positive, flips and rotations in the axes).
+    std::array<Vec3d, 3> axes{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};  // axes[a]: unit world direction of index axis a
+    // The frame world coordinates are in: "RAS" (x right, y anterior, z
+    // superior: NIfTI's, and where svi converts NRRD's and MetaImage's LPS)
+    // or "as stored" (no anatomical meaning known: taken as given).
+    std::string worldFrame = "as stored";
     std::string sourcePath;          // as given by the user
     std::string sourceFormat;        // "raw", "nrrd", "metaimage", "nifti", "vdb", "generated"
 };
 
-/// Checks dims and spacing of an importer's result; throws InputError naming
+/// Checks dims, spacing, origin and axes (sparse/affine.h: checkAxes) of an importer's result; throws InputError naming
 /// `file` and the field. Every importer calls it before reading voxels, so no
 /// allocation is ever sized by an unchecked header field.
 void validate(const VolumeInfo& info, const std::string& file);
