@@ -63,9 +63,13 @@ int main(int argc, char** argv) {
 
         // Same index-to-world map as the store's level (Store::voxelToWorld).
         openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
-        for (int a = 0; a < 3; ++a) {
-            m[a][a] = info.spacing[a] * scale;
-            m[3][a] = info.origin[a] + info.spacing[a] * (scale - 1) / 2;
+        // OpenVDB's row-vector form: row a is the world step of index axis a.
+        for (int r = 0; r < 3; ++r) {
+            m[3][r] = info.origin[r];
+            for (int a = 0; a < 3; ++a) {
+                m[a][r] = info.axes[a][r] * info.spacing[a] * scale;
+                m[3][r] += info.axes[a][r] * info.spacing[a] * (scale - 1) / 2;
+            }
         }
         auto grid = openvdb::FloatGrid::create(0.0f);
         grid->setTransform(openvdb::math::Transform::createLinearTransform(m));

@@ -36,6 +36,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "sparse/affine.h"
 #include "sparse/errors.h"
 #include "sparse/store_format.h"
 
@@ -517,9 +518,10 @@ std::unique_ptr<Store> Store::open(const std::string& path) {
     if (!tag || tag->str() != format::kFormatName)
         throw InputError(path, format::kFormat, "not an svi store (an OpenVDB file without svi metadata; convert it with 'svi convert')");
     const int version = requireMeta<openvdb::Int32Metadata, int32_t>(*meta, path, format::kVersion);
-    if (version != int(kStoreFormatVersion))
+    // Version 1 predates the axes: its volumes are axis-aligned (identity axes).
+    if (version != 1 && version != int(kStoreFormatVersion))
         throw InputError(path, format::kVersion, "store format version " + std::to_string(version) +
-                                                      " is not supported (this svi reads version " +
+                                                      " is not supported (this svi reads versions 1 to " +
                                                       std::to_string(kStoreFormatVersion) + ")");
     // Step 3: geometry.
     StoreInfo& info = impl->info;
@@ -531,6 +533,14 @@ std::unique_ptr<Store> Store::open(const std::string& path) {
     auto sp = requireMeta<openvdb::Vec3DMetadata, openvdb::Vec3d>(*meta, path, format::kSpacing);
     auto org = requireMeta<openvdb::Vec3DMetadata, openvdb::Vec3d>(*meta, path, format::kOrigin);
     for (int a = 0; a < 3; ++a) { info.spacing[a] = sp[a]; info.origin[a] = org[a]; }
+    if (version >= 2) {
+        for (int a = 0; a < 3; ++a) {
+            auto ax = requireMeta<openvdb::Vec3DMetadata, openvdb::Vec3d>(*meta, path, format::kAxis[a]);
+            for (int r = 0; r < 3; ++r) info.axes[a][r] = ax[r];
+        }
+        checkAxes(info.axes, path, "svi:axis_i/svi:axis_j/svi:axis_k");
+        info.worldFrame = requireMeta<openvdb::StringMetadata, std::string>(*meta, path, format::kWorldFrame);
+    }
     auto typeName = requireMeta<openvdb::StringMetadata, std::string>(*meta, path, format::kValueType);
     auto type = parseValueType(typeName);
     if (!type) throw InputError(path, format::kValueType, "unknown value type '" + typeName + "'");
@@ -545,7 +555,13 @@ std::unique_ptr<Store> Store::open(const std::string& path) {
     info.background = requireMeta<openvdb::DoubleMetadata, double>(*meta, path, format::kBackground);
     info.sourcePath = (*meta)[format::kSourceFile] ? (*meta)[format::kSourceFile]->str() : "";
     info.sourceFormat = (*meta)[format::kSourceFormat] ? (*meta)[format::kSourceFormat]->str() : "";
-    validate(VolumeInfo{info.dims, info.type, info.spacing, info.origin, "", ""}, path);
+    VolumeInfo check;
+    check.dims = info.dims;
+    check.type = info.type;
+    check.spacing = info.spacing;
+    check.origin = info.origin;
+    check.axes = info.axes;
+    validate(check, path);
     const int levels = requireMeta<openvdb::Int32Metadata, int32_t>(*meta, path, format::kLevels);
     if (levels != int(format::levelCount(info.dims, info.brickSize)))
         throw InputError(path, format::kLevels, "level count " + std::to_string(levels) + " does not match dims and brick size");
@@ -689,6 +705,8 @@ std::optional<std::string> firstDifference(const Store& a, const Store& b) {
     if (x.dims != y.dims) return "dims differ";
     if (x.type != y.type) return "value types differ";
     if (x.spacing != y.spacing || x.origin != y.origin) return "spacing or origin differ";
+    if (x.axes != y.axes) return "axes differ (" + describeAxes(x.axes) + " against " + describeAxes(y.axes) + ")";
+    if (x.worldFrame != y.worldFrame) return "world frames differ (" + x.worldFrame + " against " + y.worldFrame + ")";
     if (x.brickSize != y.brickSize) return "brick sizes differ";
     if (x.background != y.background) return "backgrounds differ";
     if (x.valueRange != y.valueRange) return "value ranges differ";
@@ -714,7 +732,10 @@ Vec3d Store::voxelToWorld(uint32_t level, const Vec3d& ijk) const {
     const StoreInfo& info = impl_->info;
     const double s = double(1u << level);
     Vec3d w;
-    for (int a = 0; a < 3; ++a) w[a] = info.origin[a] + info.spacing[a] * (s * ijk[a] + (s - 1) / 2);
+    for (int r = 0; r < 3; ++r) {
+        w[r] = info.origin[r];
+        for (int a = 0; a < 3; ++a) w[r] += info.axes[a][r] * info.spacing[a] * (s * ijk[a] + (s - 1) / 2);
+    }
     return w;
 }
 

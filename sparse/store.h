@@ -24,7 +24,9 @@ namespace svi::sparse {
 /// features of typical transfer functions, 128 bytes per brick.
 constexpr int kHistogramBins = 32;
 
-constexpr uint32_t kStoreFormatVersion = 1;
+/// Version 2 added the axes (svi:axis_i/j/k) and svi:world_frame; version 1
+/// stores are still read, with identity axes.
+constexpr uint32_t kStoreFormatVersion = 2;
 
 /// Default bound of the reader's chunk cache. The cache holds where each leaf
 /// buffer of an open chunk lies (8 bytes a leaf: 512 bytes per 32^3 brick,
@@ -57,6 +59,8 @@ struct StoreInfo {
     Dims dims;            // level 0
     ValueType type;
     Vec3d spacing, origin;
+    std::array<Vec3d, 3> axes{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};  // axes[a]: unit world direction of index axis a
+    std::string worldFrame = "as stored";    // VolumeInfo::worldFrame
     uint32_t brickSize = 32;
     std::array<double, 2> valueRange{0, 0};  // over all level-0 voxels
     double background = 0;                   // value of every voxel not stored
@@ -122,7 +126,7 @@ public:
     ReaderCacheStats cacheStats() const;
 
     /// World-space transform of a level: voxel (i,j,k) of level l sits at
-    /// origin + spacing * (2^l * (i,j,k) + (2^l - 1) / 2).
+    /// origin + sum_a axes[a] * spacing[a] * (2^l * idx[a] + (2^l - 1) / 2).
     Vec3d voxelToWorld(uint32_t level, const Vec3d& ijk) const;
 
 private:

@@ -23,6 +23,10 @@ inline const char* const kSourceFormat = "svi:source_format";
 inline const char* const kDims = "svi:dims";                // vec3i, level 0
 inline const char* const kSpacing = "svi:spacing";          // vec3d
 inline const char* const kOrigin = "svi:origin";            // vec3d, world position of voxel (0,0,0)
+// Version 2: the unit world direction of each index axis (vec3d each) and
+// the world frame's name (string, "RAS" or "as stored").
+inline const char* const kAxis[3] = {"svi:axis_i", "svi:axis_j", "svi:axis_k"};
+inline const char* const kWorldFrame = "svi:world_frame";
 inline const char* const kValueType = "svi:value_type";     // string "u8", ...
 inline const char* const kLevels = "svi:levels";            // int32
 inline const char* const kBrickSize = "svi:brick_size";     // int32

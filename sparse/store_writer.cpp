@@ -128,14 +128,26 @@ private:
     int32_t count_ = 0;
 };
 
-openvdb::math::Transform::Ptr levelTransform(const VolumeInfo& info, uint32_t level) {
-    const double s = double(1u << level);
+// The affine map taking a grid's index coordinates to world, for a grid
+// whose voxel (i,j,k) covers `scale` level-0 voxels per axis starting at
+// level-0 voxel scale * (i,j,k): its centre lies at level-0 index
+// scale * (i,j,k) + (scale - 1) / 2. OpenVDB's matrices act on row vectors
+// (world = index * M), so row a holds the world step of index axis a.
+openvdb::math::Transform::Ptr gridTransform(const VolumeInfo& info, double scale) {
     openvdb::Mat4d m = openvdb::Mat4d::identity();
-    for (int a = 0; a < 3; ++a) {
-        m[a][a] = info.spacing[a] * s;
-        m[3][a] = info.origin[a] + info.spacing[a] * (s - 1) / 2;
+    for (int r = 0; r < 3; ++r) {
+        double t = info.origin[r];
+        for (int a = 0; a < 3; ++a) {
+            m[a][r] = info.axes[a][r] * info.spacing[a] * scale;
+            t += info.axes[a][r] * info.spacing[a] * (scale - 1) / 2;
+        }
+        m[3][r] = t;
     }
     return openvdb::math::Transform::createLinearTransform(m);
+}
+
+openvdb::math::Transform::Ptr levelTransform(const VolumeInfo& info, uint32_t level) {
+    return gridTransform(info, double(1u << level));
 }
 
 template <class T>
@@ -418,6 +430,9 @@ openvdb::MetaMap fileMetadata(const VolumeInfo& info, const WriteOptions& opt, u
     m.insertMeta(format::kDims, openvdb::Vec3IMetadata(openvdb::Vec3i(int(info.dims[0]), int(info.dims[1]), int(info.dims[2]))));
     m.insertMeta(format::kSpacing, openvdb::Vec3DMetadata(openvdb::Vec3d(info.spacing[0], info.spacing[1], info.spacing[2])));
     m.insertMeta(format::kOrigin, openvdb::Vec3DMetadata(openvdb::Vec3d(info.origin[0], info.origin[1], info.origin[2])));
+    for (int a = 0; a < 3; ++a)
+        m.insertMeta(format::kAxis[a], openvdb::Vec3DMetadata(openvdb::Vec3d(info.axes[a][0], info.axes[a][1], info.axes[a][2])));
+    m.insertMeta(format::kWorldFrame, openvdb::StringMetadata(info.worldFrame));
     m.insertMeta(format::kValueType, openvdb::StringMetadata(std::string(nameOf(info.type))));
     m.insertMeta(format::kLevels, openvdb::Int32Metadata(int32_t(levels)));
     m.insertMeta(format::kBrickSize, openvdb::Int32Metadata(int32_t(opt.brickSize)));
@@ -437,12 +452,7 @@ void writeAll(SlabSource& src, StoreArchive& archive, const WriteOptions& opt, S
     // carries what is known only now: the brick table and the value range.
     auto index = openvdb::MaskGrid::create();
     index->setName(format::kIndexGrid);
-    openvdb::Mat4d m = openvdb::Mat4d::identity();
-    for (int a = 0; a < 3; ++a) {
-        m[a][a] = src.info().spacing[a] * opt.brickSize;
-        m[3][a] = src.info().origin[a] + src.info().spacing[a] * (opt.brickSize - 1) / 2.0;
-    }
-    index->setTransform(openvdb::math::Transform::createLinearTransform(m));
+    index->setTransform(gridTransform(src.info(), double(opt.brickSize)));
     auto acc = index->getAccessor();
     format::IndexTableMetadata table;
     table.bricks = std::move(w.records());
@@ -497,6 +507,8 @@ WriteSummary writeStore(SlabSource& source, const std::string& path, const Write
     out.type = info.type;
     out.spacing = info.spacing;
     out.origin = info.origin;
+    out.axes = info.axes;
+    out.worldFrame = info.worldFrame;
     out.brickSize = B;
     out.background = opt.background;
     out.sourcePath = info.sourcePath;

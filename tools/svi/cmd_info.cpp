@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "cli_common.h"
+#include "sparse/affine.h"
 #include "sparse/store.h"
 
 namespace svi::cli {
@@ -22,6 +23,16 @@ nlohmann::json toJson(const sparse::Store& store) {
     j["dims"] = si.dims;
     j["spacing"] = si.spacing;
     j["origin"] = si.origin;
+    j["axes"] = si.axes;
+    j["world_frame"] = si.worldFrame;
+    // The level-0 index-to-world affine, row-major 4x4 acting on column
+    // vectors (i, j, k, 1): what NIfTI's sform and ITK's direction say.
+    nlohmann::json m = nlohmann::json::array();
+    for (int r = 0; r < 3; ++r)
+        m.push_back({si.axes[0][r] * si.spacing[0], si.axes[1][r] * si.spacing[1], si.axes[2][r] * si.spacing[2],
+                     si.origin[r]});
+    m.push_back({0, 0, 0, 1});
+    j["index_to_world"] = m;
     j["value_type"] = std::string(sparse::nameOf(si.type));
     j["value_range"] = si.valueRange;
     j["background"] = si.background;
@@ -50,6 +61,11 @@ void printText(const sparse::Store& store) {
                 (unsigned long long)si.dims[2]);
     std::printf("spacing      %g, %g, %g\n", si.spacing[0], si.spacing[1], si.spacing[2]);
     std::printf("origin       %g, %g, %g\n", si.origin[0], si.origin[1], si.origin[2]);
+    std::printf("axes         %s (world frame: %s)\n", sparse::describeAxes(si.axes).c_str(), si.worldFrame.c_str());
+    std::printf("affine       world = A (i, j, k) + origin, A =\n");
+    for (int r = 0; r < 3; ++r)
+        std::printf("               [%10.6g %10.6g %10.6g] + %g\n", si.axes[0][r] * si.spacing[0],
+                    si.axes[1][r] * si.spacing[1], si.axes[2][r] * si.spacing[2], si.origin[r]);
     std::printf("value type   %s, range [%g, %g], background %g\n", std::string(sparse::nameOf(si.type)).c_str(),
                 si.valueRange[0], si.valueRange[1], si.background);
     if (si.nonFiniteVoxels) std::printf("non-finite   %llu voxels stored as background\n", (unsigned long long)si.nonFiniteVoxels);
