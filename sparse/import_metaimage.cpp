@@ -8,6 +8,7 @@
 #include <map>
 #include <optional>
 
+#include "sparse/affine.h"
 #include "sparse/byte_stream.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
@@ -120,6 +121,50 @@ const std::string& required(const Header& h, const std::string& path, const std:
     return *v;
 }
 
+// MetaImage's world is ITK's, LPS+ (x towards the patient's left, y
+// posterior, z superior), whatever AnatomicalOrientation says: ITK's reader
+// takes the direction from TransformMatrix (alias Orientation, Rotation)
+// alone, nine numbers listing index axis 0's world direction first, then
+// axis 1's, then axis 2's. svi's world is RAS+, so x and y change sign, of
+// the origin and of every axis.
+void readOrientation(const std::string& path, const Header& h, VolumeInfo& info) {
+    std::array<Vec3d, 3> columns{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
+    std::string field = "TransformMatrix";
+    for (const char* name : {"TransformMatrix", "Orientation", "Rotation"})
+        if (auto* t = h.get(name)) {
+            field = name;
+            auto words = splitWords(*t);
+            if (words.size() != 9)
+                throw InputError(path, name, "expected 9 numbers (3 x 3), found " + std::to_string(words.size()));
+            for (size_t i = 0; i < 9; ++i) columns[i / 3][i % 3] = parseDouble(words[i], path, name);
+            break;
+        }
+    // Informational in ITK (the reader does not place voxels by it); checked
+    // so that a damaged header is not silently half-read.
+    if (auto* o = h.get("AnatomicalOrientation")) {
+        std::string code = toLower(std::string(trim(*o)));
+        bool ok = code.size() == 3;
+        int seen = 0;
+        for (char c : code) {
+            const int pair = c == 'r' || c == 'l' ? 1 : c == 'a' || c == 'p' ? 2 : c == 's' || c == 'i' ? 4 : c == '?' ? 0 : -1;
+            if (pair < 0 || (pair & seen)) ok = false;
+            if (pair > 0) seen |= pair;
+        }
+        if (!ok)
+            throw InputError(path, "AnatomicalOrientation",
+                             "'" + *o + "' is not three letters, one each of R/L, A/P, S/I (or ?)");
+    }
+    for (auto& c : columns) c[0] = -c[0], c[1] = -c[1];
+    info.origin[0] = -info.origin[0] + 0.0;  // + 0.0: no -0 in svi info
+    info.origin[1] = -info.origin[1] + 0.0;
+    const Vec3d spacing = info.spacing;
+    setAxesFromColumns(columns, info, path, field);
+    // The matrix holds directions; their lengths (1 in any sane file) are
+    // not spacing. ElementSpacing stays the spacing.
+    info.spacing = spacing;
+    info.worldFrame = "RAS";
+}
+
 // The geometry and element fields, checked before anything is sized by them.
 VolumeInfo readInfo(const std::string& path, const Header& h) {
     VolumeInfo info;
@@ -157,8 +202,11 @@ VolumeInfo readInfo(const std::string& path, const Header& h) {
     for (const char* name : {"Offset", "Position", "Origin"})
         if (auto* o = h.get(name)) {
             info.origin = parseVec3(path, name, *o);
+            for (double v : info.origin)
+                if (!std::isfinite(v)) throw InputError(path, name, "is not finite");
             break;
         }
+    readOrientation(path, h, info);
     return info;
 }
 

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <map>
 
+#include "sparse/affine.h"
 #include "sparse/byte_stream.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
@@ -16,7 +17,8 @@ constexpr size_t kHeaderBytes = 348;
 
 // Field offsets of the NIfTI-1 header (nifti1.h).
 constexpr size_t kSizeofHdr = 0, kDim = 40, kDatatype = 70, kBitpix = 72, kPixdim = 76,
-                 kVoxOffset = 108, kSclSlope = 112, kSclInter = 116, kQoffset = 268, kMagic = 344;
+                 kVoxOffset = 108, kSclSlope = 112, kSclInter = 116, kQformCode = 252, kSformCode = 254,
+                 kQuaternB = 256, kQoffset = 268, kSrowX = 280, kMagic = 344;
 
 class HeaderView {
 public:
@@ -123,6 +125,80 @@ Dims readDims(const std::string& path, const HeaderView& h) {
     return d;
 }
 
+float pixdim(const std::string& path, const HeaderView& h, size_t a) {
+    float s = h.f32(kPixdim + 4 * (a + 1));
+    if (!std::isfinite(s) || s <= 0)
+        throw InputError(path, "pixdim",
+                         "pixdim[" + std::to_string(a + 1) + "] is " + numberText(s) +
+                             ", spacing must be finite and positive");
+    return s;
+}
+
+// The index-to-world map by the NIfTI-1 standard's three methods (nifti1.h),
+// in its world frame (RAS+, which svi keeps as its own):
+//   sform_code > 0: x = srow_x . (i, j, k, 1), likewise y and z (method 3);
+//   else qform_code > 0: x = R (pixdim[1] i, pixdim[2] j, qfac pixdim[3] k) + qoffset,
+//     R from the unit quaternion (a, b, c, d), qfac = pixdim[0] (0 read as 1) (method 2);
+//   else x = pixdim * (i, j, k) (method 1, "for backwards compatibility"; no origin).
+// The sform wins where both are set: it is the general affine a tool that
+// resampled or registered the image wrote, the qform a rigid approximation.
+void readGeometry(const std::string& path, const HeaderView& h, VolumeInfo& info) {
+    const int16_t sformCode = h.i16(kSformCode), qformCode = h.i16(kQformCode);
+    std::array<Vec3d, 3> columns{};
+    if (sformCode > 0) {
+        for (size_t r = 0; r < 3; ++r) {
+            const std::string row = std::string("srow_") + char('x' + r);
+            for (size_t c = 0; c < 4; ++c) {
+                const double v = h.f32(kSrowX + 16 * r + 4 * c);
+                if (!std::isfinite(v)) throw InputError(path, row, "is not finite (sform_code " + std::to_string(sformCode) + ")");
+                if (c < 3) columns[c][r] = v;
+                else info.origin[r] = v;
+            }
+        }
+        setAxesFromColumns(columns, info, path, "srow_x/srow_y/srow_z");
+        info.worldFrame = "RAS";
+        return;
+    }
+    Vec3d spacing{};
+    for (size_t a = 0; a < 3; ++a) spacing[a] = pixdim(path, h, a);
+    if (qformCode <= 0) {
+        info.spacing = spacing;
+        info.origin = {0, 0, 0};
+        return;
+    }
+    double b = h.f32(kQuaternB), c = h.f32(kQuaternB + 4), d = h.f32(kQuaternB + 8);
+    for (size_t a = 0; a < 3; ++a) {
+        info.origin[a] = h.f32(kQoffset + 4 * a);
+        if (!std::isfinite(info.origin[a]))
+            throw InputError(path, std::string("qoffset_") + char('x' + a), "is not finite");
+    }
+    if (!std::isfinite(b) || !std::isfinite(c) || !std::isfinite(d))
+        throw InputError(path, "quatern_b/quatern_c/quatern_d", "is not finite");
+    // a = sqrt(1 - b^2 - c^2 - d^2); a (b, c, d) slightly longer than 1 from
+    // float rounding is normalised to a 180-degree rotation, as nifti1_io does.
+    double a = 1.0 - (b * b + c * c + d * d);
+    if (a < 1e-7) {
+        const double n = std::sqrt(b * b + c * c + d * d);
+        if (n > 1 + 1e-3)
+            throw InputError(path, "quatern_b/quatern_c/quatern_d",
+                             "(" + numberText(b) + ", " + numberText(c) + ", " + numberText(d) +
+                                 ") is longer than 1: not a unit quaternion's vector part");
+        b /= n, c /= n, d /= n, a = 0;
+    } else {
+        a = std::sqrt(a);
+    }
+    const double R[3][3] = {{a * a + b * b - c * c - d * d, 2 * b * c - 2 * a * d, 2 * b * d + 2 * a * c},
+                            {2 * b * c + 2 * a * d, a * a + c * c - b * b - d * d, 2 * c * d - 2 * a * b},
+                            {2 * b * d - 2 * a * c, 2 * c * d + 2 * a * b, a * a + d * d - c * c - b * b}};
+    const float pd0 = h.f32(kPixdim);
+    if (!std::isfinite(pd0)) throw InputError(path, "pixdim", "pixdim[0] (qfac) is not finite");
+    const double qfac = pd0 < 0 ? -1.0 : 1.0;  // the standard: 0 is read as 1
+    for (size_t col = 0; col < 3; ++col)
+        for (size_t r = 0; r < 3; ++r) columns[col][r] = R[r][col] * spacing[col] * (col == 2 ? qfac : 1.0);
+    setAxesFromColumns(columns, info, path, "quatern_b/quatern_c/quatern_d");
+    info.worldFrame = "RAS";
+}
+
 }  // namespace
 
 std::unique_ptr<SlabSource> openNifti(const std::string& path, const ImportOptions& opts) {
@@ -149,15 +225,7 @@ std::unique_ptr<SlabSource> openNifti(const std::string& path, const ImportOptio
                              std::to_string(datatype) + " has " + std::to_string(8 * bytesOf(*stored)));
     const uint64_t storedBytes = checkedVolumeBytes(info.dims, *stored, path, "dim");
 
-    for (size_t a = 0; a < 3; ++a) {
-        float s = h.f32(kPixdim + 4 * (a + 1));
-        if (!std::isfinite(s) || s <= 0)
-            throw InputError(path, "pixdim",
-                             "pixdim[" + std::to_string(a + 1) + "] is " + numberText(s) +
-                                 ", spacing must be finite and positive");
-        info.spacing[a] = s;
-        info.origin[a] = h.f32(kQoffset + 4 * a);
-    }
+    readGeometry(path, h, info);
 
     const float voxOffset = h.f32(kVoxOffset);
     if (!std::isfinite(voxOffset) || voxOffset < float(kHeaderBytes) || voxOffset > 1e15f ||

@@ -8,6 +8,7 @@
 #include <map>
 #include <optional>
 
+#include "sparse/affine.h"
 #include "sparse/byte_stream.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
@@ -223,20 +224,52 @@ std::vector<std::string_view> splitVectors(const std::string& path, std::string_
     return parts;
 }
 
+// How a `space` converts to svi's world frame (RAS+, NIfTI's): the sign of
+// each world coordinate, and the frame's name. Spaces without anatomical
+// meaning (scanner-xyz, 3D-right-handed, 3D-left-handed) are taken as given.
+struct SpaceFrame {
+    Vec3d sign{1, 1, 1};
+    const char* frame = "as stored";
+};
+
+SpaceFrame spaceFrame(const std::string& path, const std::string& text) {
+    std::string s = toLower(std::string(trim(text)));
+    if (s.ends_with("-time")) s.resize(s.size() - 5);
+    if (s == "right-anterior-superior" || s == "ras") return {{1, 1, 1}, "RAS"};
+    if (s == "left-anterior-superior" || s == "las") return {{-1, 1, 1}, "RAS"};
+    if (s == "left-posterior-superior" || s == "lps") return {{-1, -1, 1}, "RAS"};
+    if (s == "scanner-xyz" || s == "3d-right-handed" || s == "3d-left-handed") return {};
+    throw InputError(path, "space",
+                     "unknown space '" + std::string(trim(text)) +
+                         "' (svi reads right-anterior-superior, left-anterior-superior, left-posterior-superior "
+                         "(each also with -time), their abbreviations RAS, LAS, LPS, scanner-xyz, "
+                         "3D-right-handed, 3D-left-handed)");
+}
+
 void readGeometry(const std::string& path, const Fields& f, const AxisMap& m, VolumeInfo& info) {
+    SpaceFrame frame;
+    if (const std::string* sp = f.get("space")) frame = spaceFrame(path, *sp);
+    info.worldFrame = frame.frame;
     if (const std::string* dirs = f.get("spacedirections")) {
         auto parts = splitVectors(path, *dirs, "space directions");
         if (parts.size() != size_t(m.dimension))
             throw InputError(path, "space directions",
                              "expected " + std::to_string(m.dimension) + " entries, found " +
                                  std::to_string(parts.size()));
+        // Each spatial axis's vector is the world step of one voxel along it:
+        // its length is the spacing, its direction (signs and rotation kept)
+        // the axis, both after converting the space to RAS.
+        std::array<Vec3d, 3> columns{};
         for (int a = 0; a < 3; ++a) {
             auto v = parseVector(path, parts[size_t(m.spatial[size_t(a)])], "space directions");
             if (v.empty()) throw InputError(path, "space directions", "a spatial axis has direction 'none'");
-            double n2 = 0;
-            for (double x : v) n2 += x * x;
-            info.spacing[size_t(a)] = std::sqrt(n2);
+            if (v.size() != 3)
+                throw InputError(path, "space directions",
+                                 "expected 3-vectors (a 3D space), found one with " + std::to_string(v.size()) +
+                                     " components");
+            for (size_t r = 0; r < 3; ++r) columns[size_t(a)][r] = v[r] * frame.sign[r];
         }
+        setAxesFromColumns(columns, info, path, "space directions");
     } else if (const std::string* sp = f.get("spacings")) {
         auto words = perAxis(axisWords(path, *sp, m, "spacings"), m);
         for (size_t a = 0; a < 3; ++a) info.spacing[a] = parseDouble(words[a], path, "spacings");
@@ -249,7 +282,10 @@ void readGeometry(const std::string& path, const Fields& f, const AxisMap& m, Vo
     if (const std::string* o = f.get("spaceorigin")) {
         auto v = parseVector(path, *o, "space origin");
         if (v.size() != 3) throw InputError(path, "space origin", "expected a 3-vector");
-        for (size_t a = 0; a < 3; ++a) info.origin[a] = v[a];
+        for (size_t a = 0; a < 3; ++a) {
+            if (!std::isfinite(v[a])) throw InputError(path, "space origin", "is not finite");
+            info.origin[a] = v[a] * frame.sign[a] + 0.0;  // + 0.0: no -0
+        }
     }
 }
 

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <mutex>
 
+#include "sparse/affine.h"
 #include "sparse/byte_stream.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
@@ -54,22 +55,14 @@ openvdb::GridBase::Ptr chooseGrid(const std::string& path, const openvdb::GridPt
                          scalarGridNames(grids) + ")");
 }
 
-// Index-to-world must be a scale (plus translation): VolumeInfo has no
-// rotation or shear, and dropping one silently would misplace the volume.
+// Index-to-world must be linear (any scale, rotation, shear and
+// translation): VolumeInfo holds an affine map, and a frustum's perspective
+// would be lost, misplacing the volume.
 void checkTransform(const std::string& path, const std::string& grid, const openvdb::math::Transform& t) {
-    auto map = t.baseMap();
-    bool ok = t.isLinear();
-    if (ok && map->isType<openvdb::math::AffineMap>())
-        ok = openvdb::math::isDiagonal(map->getAffineMap()->getMat4().getMat3());
-    else if (ok)
-        ok = map->isType<openvdb::math::ScaleMap>() || map->isType<openvdb::math::UniformScaleMap>() ||
-             map->isType<openvdb::math::ScaleTranslateMap>() ||
-             map->isType<openvdb::math::UniformScaleTranslateMap>() ||
-             map->isType<openvdb::math::TranslationMap>();
-    if (!ok)
+    if (!t.isLinear())
         throw InputError(path, "transform",
-                         "grid '" + grid + "' has a " + map->type() +
-                             " transform; svi reads axis-aligned (scale and translate) grids only");
+                         "grid '" + grid + "' has a " + t.baseMap()->type() +
+                             " transform; svi reads grids with a linear (affine) transform only");
 }
 
 template <typename GridT>
@@ -130,9 +123,14 @@ std::unique_ptr<SlabSource> gridSource(const std::string& path, const ImportOpti
     const openvdb::Coord extent = box.dim();
     info.dims = {uint64_t(extent.x()), uint64_t(extent.y()), uint64_t(extent.z())};
     checkedVolumeBytes(info.dims, info.type, path, "grid");
-    const openvdb::Vec3d vs = grid->voxelSize();
+    // OpenVDB's matrices act on row vectors (world = index * M): row a of
+    // the 3x3 part is the world step of index axis a.
+    const openvdb::Mat3d m = grid->transform().baseMap()->getAffineMap()->getMat4().getMat3();
+    std::array<Vec3d, 3> columns{};
+    for (int a = 0; a < 3; ++a)
+        for (int r = 0; r < 3; ++r) columns[size_t(a)][size_t(r)] = m(a, r);
+    setAxesFromColumns(columns, info, path, "transform");
     const openvdb::Vec3d o = grid->indexToWorld(box.min());
-    info.spacing = {vs.x(), vs.y(), vs.z()};
     info.origin = {o.x(), o.y(), o.z()};
     finishInfo(info, opts, path, "transform");
     return std::make_unique<VdbSource<GridT>>(std::move(info), std::move(grid), box);
