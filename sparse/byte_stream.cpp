@@ -85,7 +85,7 @@ public:
     InflateStream(const StreamSpec& spec, uint64_t compressedLimit)
         : ByteStream(spec.expected), spec_(spec), file_(openAt(spec.path, spec.field, spec.offset)),
           inputLeft_(compressedLimit ? compressedLimit : std::numeric_limits<uint64_t>::max()),
-          in_(kInputBuffer) {
+          declaredLimit_(compressedLimit), in_(kInputBuffer) {
         // 15 + 32: a 32 KiB window, with zlib detecting gzip or zlib framing.
         if (inflateInit2(&z_, 15 + 32) != Z_OK) throw IoError("zlib: inflateInit2 failed");
         zlib_.live = true;
@@ -124,17 +124,31 @@ public:
             throw streamError(spec_, spec_.field,
                              kind_ + " data is larger than dims x type: expected " + num(expected_) +
                                  " bytes, it holds more");
+        if (overran_)
+            warn(spec_.header.empty() ? spec_.path : spec_.header, "CompressedDataSize",
+                 "declares " + num(declaredLimit_) + " bytes, but the " + kind_ + " stream is " + num(consumed_ - z_.avail_in) +
+                     " bytes long; it ended cleanly with exactly the expected " + num(expected_) +
+                     " bytes, so the stream was trusted");
     }
 
 private:
     static constexpr size_t kInputBuffer = 256 * 1024;
 
     void refill() {
+        // A declared compressed size smaller than the stream (some writers
+        // store a wrong CompressedDataSize): read on to the stream's end. The
+        // data is accepted only if the stream then ends cleanly with exactly
+        // the expected bytes (finish() checks, and warns).
+        if (z_.avail_in == 0 && inputLeft_ == 0 && declaredLimit_ > 0 && !streamEnded_ && !eof_) {
+            overran_ = true;
+            inputLeft_ = std::numeric_limits<uint64_t>::max();
+        }
         if (z_.avail_in > 0 || inputLeft_ == 0 || eof_) return;
         size_t want = size_t(std::min<uint64_t>(in_.size(), inputLeft_));
         size_t n = readSome(file_.get(), in_.data(), want, spec_.path);
         if (n < want) eof_ = true;
         inputLeft_ -= n;
+        consumed_ += n;
         z_.next_in = in_.data();
         z_.avail_in = uInt(n);
     }
@@ -147,6 +161,9 @@ private:
         z_.avail_out = size;
         while (z_.avail_out > 0) {
             if (streamEnded_) {
+                // Past a declared size the stream's own end is the end: what
+                // follows it was never declared data.
+                if (overran_) break;
                 // Concatenated gzip members form one stream (as gunzip reads them).
                 refill();
                 if (inputExhausted()) break;
@@ -211,6 +228,9 @@ private:
     StreamSpec spec_;
     FilePtr file_;
     uint64_t inputLeft_;
+    uint64_t declaredLimit_ = 0;  // CompressedDataSize, 0: none
+    uint64_t consumed_ = 0;       // compressed bytes read from the file
+    bool overran_ = false;        // read past declaredLimit_
     bool eof_ = false;
     bool streamEnded_ = false;
     bool finished_ = false;

@@ -2,6 +2,7 @@
 // command maps them to exit codes (InputError -> 2, everything else -> 1).
 #pragma once
 
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -38,5 +39,12 @@ class CorruptBrick : public IoError {
 public:
     using IoError::IoError;
 };
+
+/// Input accepted with a doubt the user should hear of (a header field
+/// contradicted by the data it describes): one line on stderr, naming the
+/// file and the field like an InputError.
+inline void warn(const std::string& file, const std::string& field, const std::string& message) {
+    std::fprintf(stderr, "svi: warning: %s: %s: %s\n", file.c_str(), field.c_str(), message.c_str());
+}
 
 }  // namespace svi
