@@ -4,7 +4,9 @@
 #include <chrono>
 #include <cstring>
 #include <cmath>
+#include <limits>
 #include <glm/glm.hpp>
+#include <glm/mat3x3.hpp>
 
 #include "render/pipeline.h"
 #include "shaders/shared/frame_params.h"
@@ -28,14 +30,36 @@ void shaderWritesToHost(VkCommandBuffer cmd) {
 
 VolumeGeometry geometryOf(const sparse::StoreInfo& info) {
     VolumeGeometry g;
-    glm::dvec3 origin(info.origin[0], info.origin[1], info.origin[2]);
-    glm::dvec3 spacing(info.spacing[0], info.spacing[1], info.spacing[2]);
-    glm::dvec3 dims(double(info.dims[0]), double(info.dims[1]), double(info.dims[2]));
-    g.boxMin = origin - 0.5 * spacing;
-    g.boxMax = origin + (dims - 0.5) * spacing;
-    g.indexScale = 1.0 / spacing;
-    g.indexOffset = -origin / spacing;
-    g.deltaRef = std::min({spacing.x, spacing.y, spacing.z});
+    g.origin = glm::dvec3(info.origin[0], info.origin[1], info.origin[2]);
+    for (int a = 0; a < 3; ++a)
+        g.indexToWorld[a] = glm::dvec3(info.axes[a][0], info.axes[a][1], info.axes[a][2]) * info.spacing[a];
+    g.worldToIndex = glm::inverse(g.indexToWorld);
+    g.gradientToWorld = glm::transpose(g.worldToIndex);
+    g.indexMin = glm::dvec3(-0.5);
+    g.indexMax = glm::dvec3(double(info.dims[0]), double(info.dims[1]), double(info.dims[2])) - 0.5;
+    // The bounding box of the parallelepiped: the extremes of its 8 corners.
+    g.boxMin = glm::dvec3(std::numeric_limits<double>::max());
+    g.boxMax = -g.boxMin;
+    for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 idx((c & 1) ? g.indexMax.x : g.indexMin.x, (c & 2) ? g.indexMax.y : g.indexMin.y,
+                             (c & 4) ? g.indexMax.z : g.indexMin.z);
+        const glm::dvec3 w = g.toWorld(idx);
+        g.boxMin = glm::min(g.boxMin, w);
+        g.boxMax = glm::max(g.boxMax, w);
+    }
+    bool diagonal = true;
+    for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 3; ++r)
+            if (r != c && g.indexToWorld[c][r] != 0) diagonal = false;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    g.indexScale = glm::dvec3(nan);
+    g.indexOffset = glm::dvec3(nan);
+    if (diagonal)
+        for (int a = 0; a < 3; ++a) {
+            g.indexScale[a] = 1.0 / g.indexToWorld[a][a];
+            g.indexOffset[a] = -g.origin[a] * g.indexScale[a];
+        }
+    g.deltaRef = std::min({info.spacing[0], info.spacing[1], info.spacing[2]});
     return g;
 }
 
@@ -123,12 +147,19 @@ FrameResult Renderer::render(const FrameSettings& s) {
                                                                                               : gpu::kProjectionPerspective));
     fp.right = v4(cb.right);
     fp.up = v4(cb.up);
-    fp.indexScale = v4(geo.indexScale, float(geo.deltaRef));
-    fp.indexOffset = v4(geo.indexOffset);
-    fp.boxMin = v4(geo.boxMin);
-    fp.boxMax = v4(geo.boxMax);
+    // Rows of A^-1 (world -> level-0 index, w: the translation) and of
+    // A^-T (index-space gradient -> world): the shader takes each ray into
+    // index space once and maps each phong gradient back.
+    const glm::dvec3 shift = -(geo.worldToIndex * geo.origin);
+    for (int r = 0; r < 3; ++r) {
+        fp.worldToIndex[r] = v4(glm::dvec3(geo.worldToIndex[0][r], geo.worldToIndex[1][r], geo.worldToIndex[2][r]),
+                                float(shift[r]));
+        fp.gradientToWorld[r] =
+            v4(glm::dvec3(geo.gradientToWorld[0][r], geo.gradientToWorld[1][r], geo.gradientToWorld[2][r]));
+    }
     fp.background = v4(s.background, 1);
-    fp.march = {float(s.stepVoxels * geo.deltaRef), float(s.terminateBelow), float(1u << pool_->level()), 0};
+    fp.march = {float(s.stepVoxels * geo.deltaRef), float(s.terminateBelow), float(1u << pool_->level()),
+                float(geo.deltaRef)};
     fp.material = {float(s.material.ka), float(s.material.kd), float(s.material.ks), float(s.material.shininess)};
     fp.ambient = v4(s.ambient);
     fp.image = {s.width, s.height, uint32_t(tf_.points().size()), uint32_t(lights.size())};

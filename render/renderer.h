@@ -6,6 +6,7 @@
 #include <array>
 #include <functional>
 #include <cstdint>
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 #include <map>
 #include <memory>
@@ -61,11 +62,26 @@ struct FrameResult {
 };
 
 /// World-space geometry of a store's level 0, shared with the CPU reference.
+/// The voxel cells fill the index box [indexMin, indexMax] = [-1/2, dims - 1/2];
+/// world = origin + indexToWorld * index, so in world they fill a
+/// parallelepiped (a box when the axes are the identity). The ray caster
+/// takes each ray into index space once (worldToIndex) and marches there
+/// with t in world units.
 struct VolumeGeometry {
-    glm::dvec3 boxMin, boxMax;   // voxel cells: origin - spacing/2 .. origin + (dims - 1/2) spacing
-    glm::dvec3 indexScale;       // 1 / spacing
-    glm::dvec3 indexOffset;      // -origin / spacing
-    double deltaRef = 1;         // smallest spacing
+    glm::dmat3 indexToWorld{1.0};     // A: column a = axes[a] * spacing[a]
+    glm::dmat3 worldToIndex{1.0};     // A^-1
+    glm::dmat3 gradientToWorld{1.0};  // A^-T: an index-space gradient to world units
+    glm::dvec3 origin{0.0};           // world centre of voxel (0,0,0)
+    glm::dvec3 indexMin{-0.5}, indexMax{0.5};
+    glm::dvec3 boxMin, boxMax;        // world bounding box of the parallelepiped (camera framing)
+    // Only where A is diagonal (each index axis along +-x, +-y, +-z in that
+    // order): index = world * indexScale + indexOffset. NaN otherwise, so
+    // that code still assuming an axis-aligned box fails visibly.
+    glm::dvec3 indexScale, indexOffset;
+    double deltaRef = 1;              // smallest spacing
+
+    glm::dvec3 toIndex(const glm::dvec3& world) const { return worldToIndex * (world - origin); }
+    glm::dvec3 toWorld(const glm::dvec3& index) const { return origin + indexToWorld * index; }
 };
 VolumeGeometry geometryOf(const sparse::StoreInfo&);
 

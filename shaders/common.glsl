@@ -140,7 +140,9 @@ float opacityAt(vec3 p) {
     return transfer(sampleVolume(e, pc, b0)).a;
 }
 
-// World-space gradient of alpha(f) by central differences of h level-0 voxels.
+// World-space gradient of alpha(f) by central differences of h level-0 voxels:
+// the index-space differences mapped by A^-T (chain rule: the gradient is a
+// covector), which for axis-aligned volumes is the old division by spacing.
 vec3 opacityGradient(vec3 p) {
     float h = frame.march.z;
     vec3 g = vec3(0.0);
@@ -152,5 +154,7 @@ vec3 opacityGradient(vec3 p) {
         offset[axis] = sgn * h;
         g[axis] += sgn * opacityAt(p + offset);
     }
-    return g * frame.indexScale.xyz / (2.0 * h);
+    g /= 2.0 * h;
+    return vec3(dot(frame.gradientToWorld[0].xyz, g), dot(frame.gradientToWorld[1].xyz, g),
+                dot(frame.gradientToWorld[2].xyz, g));
 }

@@ -9,13 +9,16 @@ layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_
 // alpha = 1 would make sigma_t infinite; clamped here and in the CPU reference.
 const float kAlphaMax = 0.999999;
 
-// Ray against the volume box; false on a miss. Axis-parallel rays are handled
-// without dividing by zero (no NaN from 0 * inf).
+// Ray o + t d (level-0 index space, t in world distance) against the voxel
+// cells [-1/2, dims - 1/2]: in world a parallelepiped, in index space a box.
+// False on a miss. Rays parallel to a face are handled without dividing by
+// zero (no NaN from 0 * inf).
 bool intersectBox(vec3 o, vec3 d, out float t0, out float t1) {
     t0 = 0.0;
     t1 = 3.0e38;
+    vec3 dims = vec3(frame.volumeDims.xyz);
     for (int a = 0; a < 3; ++a) {
-        float lo = frame.boxMin[a], hi = frame.boxMax[a];
+        float lo = -0.5, hi = dims[a] - 0.5;
         if (abs(d[a]) < 1e-20) {
             if (o[a] < lo || o[a] > hi) return false;
             continue;
@@ -59,8 +62,17 @@ void main() {
         d = normalize(frame.forward.xyz + sx * frame.right.xyz + sy * frame.up.xyz);
     }
 
+    // Into level-0 index space once per ray (the map is affine, so the ray
+    // stays a line there); t keeps measuring world distance, so the step,
+    // sigma_t and delta_ref keep their meaning, and a sample costs what it
+    // cost with an axis-aligned box.
+    vec3 oIdx = vec3(dot(frame.worldToIndex[0].xyz, o), dot(frame.worldToIndex[1].xyz, o),
+                     dot(frame.worldToIndex[2].xyz, o)) +
+                vec3(frame.worldToIndex[0].w, frame.worldToIndex[1].w, frame.worldToIndex[2].w);
+    vec3 dIdx = vec3(dot(frame.worldToIndex[0].xyz, d), dot(frame.worldToIndex[1].xyz, d),
+                     dot(frame.worldToIndex[2].xyz, d));
     float tNear, tFar;
-    if (!intersectBox(o, d, tNear, tFar)) {
+    if (!intersectBox(oIdx, dIdx, tNear, tFar)) {
         outColor[outIndex] = vec4(0.0);
         outSamples[outIndex] = 0u;
         return;
@@ -68,8 +80,7 @@ void main() {
     float len = tFar - tNear;
     float dt = frame.march.x;
     float j = jitter(pix.x, pix.y);
-    vec3 dIdx = d * frame.indexScale.xyz;
-    float deltaRef = frame.indexScale.w;
+    float deltaRef = frame.march.w;
     uint segments = uint(ceil(len / dt));
 
     float T = 1.0;
@@ -82,7 +93,7 @@ void main() {
         if (seg <= 0.0) break;
         float t = tNear + s0 + j * seg;
         vec3 xw = o + t * d;
-        vec3 p = xw * frame.indexScale.xyz + frame.indexOffset.xyz;
+        vec3 p = oIdx + t * dIdx;
         vec3 pc; uvec3 b0;
         uint e = pageEntry(p, pc, b0);
         if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) {

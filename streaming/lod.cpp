@@ -5,6 +5,7 @@
 #include <queue>
 #include <unordered_map>
 
+#include "sparse/affine.h"
 #include "streaming/brick_assembler.h"
 #include "streaming/brick_pool.h"
 
@@ -81,20 +82,35 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
                 }
         return c;
     };
+    const sparse::Mat3d toWorld = sparse::indexToWorldMatrix(info.axes, info.spacing);
+    const sparse::Mat3d toIndex = sparse::inverse(toWorld);
     auto footprint = [&](const sparse::BrickKey& k) {
         if (!rq.view) return 1.0;
         const LodView& v = *rq.view;
         const double n = double(B) * double(1u << k.level);
-        double lo[3], hi[3], c[3], r2 = 0, inside = true;
+        // The brick's cells in level-0 index space; in world a parallelepiped
+        // (the volume's axes), bounded by the sphere through its farthest corner.
+        sparse::Vec3d mid{}, half{};
         for (int a = 0; a < 3; ++a) {
             const double idx0 = std::array<uint32_t, 3>{k.x, k.y, k.z}[size_t(a)] * n;
             const double idx1 = std::min(idx0 + n, double(info.dims[size_t(a)]));
-            lo[a] = info.origin[size_t(a)] + info.spacing[size_t(a)] * (idx0 - 0.5);
-            hi[a] = info.origin[size_t(a)] + info.spacing[size_t(a)] * (idx1 - 0.5);
-            c[a] = 0.5 * (lo[a] + hi[a]);
-            r2 += 0.25 * (hi[a] - lo[a]) * (hi[a] - lo[a]);
-            inside = inside && v.eye[size_t(a)] >= lo[a] && v.eye[size_t(a)] <= hi[a];
+            mid[size_t(a)] = 0.5 * (idx0 + idx1) - 0.5;
+            half[size_t(a)] = 0.5 * (idx1 - idx0);
         }
+        const sparse::Vec3d cw = sparse::apply(toWorld, mid);
+        double c[3];
+        for (int a = 0; a < 3; ++a) c[a] = info.origin[size_t(a)] + cw[size_t(a)];
+        double r2 = 0;
+        for (int corner = 0; corner < 4; ++corner) {
+            const sparse::Vec3d h{corner & 1 ? -half[0] : half[0], corner & 2 ? -half[1] : half[1], half[2]};
+            const sparse::Vec3d w = sparse::apply(toWorld, h);
+            r2 = std::max(r2, w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+        }
+        const sparse::Vec3d eyeIdx = sparse::apply(toIndex, {v.eye[0] - info.origin[0], v.eye[1] - info.origin[1],
+                                                             v.eye[2] - info.origin[2]});
+        bool inside = true;
+        for (int a = 0; a < 3; ++a)
+            inside = inside && std::abs(eyeIdx[size_t(a)] - mid[size_t(a)]) <= half[size_t(a)];
         const double radius = std::sqrt(r2);
         const double voxel = std::max({info.spacing[0], info.spacing[1], info.spacing[2]}) * double(1u << k.level);
         double across, voxelPixels;

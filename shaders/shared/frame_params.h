@@ -70,14 +70,14 @@ struct FrameParams {
     vec4 forward;     // xyz: unit view direction; w: projection
     vec4 right;       // xyz: right, scaled to half the image-plane width (at distance 1 or in world)
     vec4 up;          // xyz: up, scaled to half the image-plane height
-    vec4 indexScale;  // xyz: 1/spacing (world -> level-0 index); w: delta_ref
-    vec4 indexOffset; // xyz: -origin/spacing
-    vec4 boxMin;      // xyz: world bounds of the volume (voxel cells, not centres)
-    vec4 boxMax;
+    vec4 worldToIndex[3];     // row r: xyz row r of A^-1, w: row r of -A^-1 origin (world -> level-0 index;
+                              // A = [axes[a] * spacing[a]]); the voxel cells are [-1/2, dims - 1/2] there
+    vec4 gradientToWorld[3];  // row r: xyz row r of A^-T (index-space gradient -> world)
     vec4 background;  // rgba the image is composited over (host side only for PNG)
     vec4 decode;      // x: offset, y: scale (data = x + y * fetched UNORM value in [0, 1])
     vec4 tfMap;       // x: scale, y: offset (table coordinate = x * data + y)
-    vec4 march;       // x: step (world), y: transmittance at which rays stop, z: gradient step (level-0 voxels)
+    vec4 march;       // x: step (world), y: transmittance at which rays stop, z: gradient step (level-0 voxels),
+                      // w: delta_ref (smallest spacing)
     vec4 material;    // phong: ka, kd, ks, shininess
     vec4 ambient;     // rgb: ambient light La
     uvec4 image;      // x: width, y: height, z: tf points, w: lights

@@ -10,7 +10,7 @@ vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye) {
     vec3 radiance = frame.ambient.rgb * frame.material.x;
     vec3 g = opacityGradient(pIndex);
     float gl = length(g);
-    if (gl * frame.indexScale.w > kMinGradient) {
+    if (gl * frame.march.w > kMinGradient) {
         vec3 n = -g / gl;
         for (uint i = 0u; i < frame.image.w; ++i) {
             vec3 wi;

@@ -30,10 +30,8 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         {"frame.forward", offsetof(FrameParams, forward)},
         {"frame.right", offsetof(FrameParams, right)},
         {"frame.up", offsetof(FrameParams, up)},
-        {"frame.indexScale", offsetof(FrameParams, indexScale)},
-        {"frame.indexOffset", offsetof(FrameParams, indexOffset)},
-        {"frame.boxMin", offsetof(FrameParams, boxMin)},
-        {"frame.boxMax", offsetof(FrameParams, boxMax)},
+        {"frame.worldToIndex", offsetof(FrameParams, worldToIndex)},
+        {"frame.gradientToWorld", offsetof(FrameParams, gradientToWorld)},
         {"frame.decode", offsetof(FrameParams, decode)},
         {"frame.tfMap", offsetof(FrameParams, tfMap)},
         {"frame.march", offsetof(FrameParams, march)},
@@ -55,7 +53,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         ASSERT_NE(it, glsl.end()) << name << " not reflected by glslang";
         EXPECT_EQ(size_t(it->second), off) << name;
     }
-    EXPECT_EQ(sizeof(FrameParams), 544u);  // glslang: FrameBlock size 544
+    EXPECT_EQ(sizeof(FrameParams), 576u);  // glslang: FrameBlock size 576
     EXPECT_EQ(sizeof(svi::gpu::Light), 32u);
 }
 

@@ -277,7 +277,7 @@ nlohmann::json reportQuality(const render::DevicePool& pool, uint32_t level) {
 
 // The image: EXR with the render's attributes, or PNG over the background.
 void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const render::FrameResult& r,
-                const std::string& tfArg) {
+                const std::string& tfArg, const std::string& worldFrame) {
     std::string lightsText;
     for (const auto& l : render::effectiveLights(fs)) lightsText += (lightsText.empty() ? "" : " ") + illumination::describe(l);
     if (std::filesystem::path(a.output).extension() == ".exr") {
@@ -294,6 +294,7 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
             {"svi:stepVoxels", fmt(fs.stepVoxels)},
             {"svi:level", std::to_string(r.level)},
             {"svi:background", a.background},
+            {"svi:worldFrame", worldFrame},
         };
         render::writeExr(a.output, r.width, r.height, r.rgba, attrs);
     } else {
@@ -324,6 +325,7 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
         {"camera", plan.fs.camera.describe()},
         {"transfer_function", tfArg},
         {"store", a.store},
+        {"world_frame", store.info().worldFrame},
     };
     const auto rc = store.cacheStats();
     const auto hc = pool.hostCache().stats();
@@ -464,7 +466,7 @@ int runRender(const RenderArgs& a) {
                  sparse::formatBytes(r.deviceBytes).c_str(), r.frameSeconds, (unsigned long long)r.samplesTotal,
                  r.samplesTotal / std::max(r.frameSeconds, 1e-9) / 1e6, r.uploadSeconds);
 
-    writeImage(a, fs, r, tfArg);
+    writeImage(a, fs, r, tfArg, store->info().worldFrame);
 
     if (!a.stats.empty())
         writeStats(a.stats, a, plan, r, frameTimes, tfArg, quality, *store, renderer.pool(), ledger);
