@@ -53,6 +53,10 @@ struct NiftiHeader {
     float voxOffset = 352;
     float sclSlope = 0, sclInter = 0;
     std::array<float, 3> qoffset{0, 0, 0};
+    int16_t qformCode = 1;                     // scanner coordinates
+    std::array<float, 3> quatern{0, 0, 0};     // quatern_b, _c, _d
+    int16_t sformCode = 0;
+    std::array<std::array<float, 4>, 3> srow{};  // srow_x, srow_y, srow_z
     std::string magic{"n+1\0", 4};
     int32_t sizeofHdr = 348;
     bool bigEndian = false;
@@ -74,8 +78,12 @@ inline std::string niftiHeaderBytes(const NiftiHeader& h) {
     put(108, h.voxOffset);
     put(112, h.sclSlope);
     put(116, h.sclInter);
-    put(252, int16_t(1));  // qform_code: scanner coordinates
+    put(252, h.qformCode);
+    put(254, h.sformCode);
+    for (size_t i = 0; i < 3; ++i) put(256 + 4 * i, h.quatern[i]);
     for (size_t i = 0; i < 3; ++i) put(268 + 4 * i, h.qoffset[i]);
+    for (size_t r = 0; r < 3; ++r)
+        for (size_t c = 0; c < 4; ++c) put(280 + 16 * r + 4 * c, h.srow[r][c]);
     std::memcpy(b.data() + 344, h.magic.data(), std::min<size_t>(4, h.magic.size()));
     if (h.voxOffset > 352 && h.voxOffset < 1e6f) b.resize(size_t(h.voxOffset), '\0');
     return b;

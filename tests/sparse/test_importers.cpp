@@ -157,6 +157,11 @@ TEST(ImportNrrd, AttachedGzipWithSpaceDirections) {
     writeFile(path, header + svi::test::readFile(data));
     auto s = openVolume(path);
     expectGeometry(s->info(), {4, 6, 9}, ValueType::F32, {2, 5, 1.5}, {10, 20, 30});
+    // Already RAS: the directions as given, unit length (axis 1 is sheared, not rotated).
+    const std::array<Vec3d, 3> axes{{{0, 1, 0}, {0.6, 0, 0.8}, {0, 0, 1}}};
+    for (int a = 0; a < 3; ++a)
+        for (int r = 0; r < 3; ++r) EXPECT_NEAR(s->info().axes[a][r], axes[a][r], 1e-12) << a << "," << r;
+    EXPECT_EQ(s->info().worldFrame, "RAS");
     EXPECT_TRUE(sameValues(readAll(*s), asDoubles(values)));
 }
 
@@ -355,7 +360,8 @@ TEST(ImportMetaImage, DetachedRawBigEndianWithHeaderSize) {
               "ElementSpacing = 0.5 0.75 2.5\nOffset = -1 2 -3\nBinaryData = True\n"
               "BinaryDataByteOrderMSB = True\nHeaderSize = 16\nElementDataFile = vol.raw\n");
     auto s = openVolume(path);
-    expectGeometry(s->info(), {4, 5, 6}, ValueType::I16, {0.5, 0.75, 2.5}, {-1, 2, -3});
+    // MetaImage's world is LPS; svi's RAS: x and y change sign.
+    expectGeometry(s->info(), {4, 5, 6}, ValueType::I16, {0.5, 0.75, 2.5}, {1, -2, -3});
     EXPECT_EQ(s->info().sourceFormat, "metaimage");
     EXPECT_TRUE(sameValues(readAll(*s), asDoubles(values)));
 }
@@ -388,7 +394,7 @@ TEST(ImportMetaImage, LocalRawAndCompressed) {
                           svi::test::zlibCompress(encode(values)));
     for (const auto& path : {plain, packed}) {
         auto s = openVolume(path);
-        expectGeometry(s->info(), {3, 3, 5}, ValueType::U32, {1, 1, 1}, {5, 6, 7});
+        expectGeometry(s->info(), {3, 3, 5}, ValueType::U32, {1, 1, 1}, {-5, -6, 7});  // LPS -> RAS
         EXPECT_TRUE(sameValues(readAll(*s), asDoubles(values))) << path;
     }
 }

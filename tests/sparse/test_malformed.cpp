@@ -154,6 +154,15 @@ std::vector<Case> corpus() {
                      nrrdWith("space directions", "(1,0,0) none (0,0,1)")));
     c.push_back(nrrd("nrrd_zero_space_direction", "space directions",
                      nrrdWith("space directions", "(1,0,0) (0,0,0) (0,0,1)")));
+    c.push_back(nrrd("nrrd_nan_space_direction", "space directions",
+                     nrrdWith("space directions", "(1,0,0) (0,nan,0) (0,0,1)")));
+    c.push_back(nrrd("nrrd_parallel_space_directions", "space directions",
+                     nrrdWith("space directions", "(1,0,0) (0,0,2) (0,0,-1)")));
+    c.push_back(nrrd("nrrd_2d_space_direction", "space directions",
+                     nrrdWith("space directions", "(1,0) (0,1) (0,0)")));
+    c.push_back(nrrd("nrrd_unknown_space", "space", nrrdWith("space", "up-down-sideways")));
+    c.push_back(nrrd("nrrd_nan_space_origin", "space origin",
+                     nrrdWith("space", "LPS") + "space directions: (1,0,0) (0,1,0) (0,0,1)\nspace origin: (0,nan,0)\n"));
     c.push_back(nrrd("nrrd_dimension_2", "dimension", nrrdWith("dimension", "2")));
     c.push_back(nrrd("nrrd_dimension_4_without_size_1", "sizes",
                      "NRRD0004\ntype: uchar\ndimension: 4\nsizes: 2 4 4 4\nencoding: raw\n", 128));
@@ -256,6 +265,17 @@ std::vector<Case> corpus() {
                     kMhdBase + "BinaryDataByteOrderMSB = Maybe\nElementDataFile = mhd_bad_byte_order.raw\n"));
     c.push_back(mhd("mhd_list_without_files", "ElementDataFile", kMhdBase + "ElementDataFile = LIST\n"));
     c.push_back(mhd("mhd_not_a_header", "header", "this is not\na header\n"));
+    c.push_back(mhd("mhd_zero_transform_column", "TransformMatrix",
+                    kMhdBase + "TransformMatrix = 1 0 0 0 0 0 0 0 1\nElementDataFile = x.raw\n"));
+    c.push_back(mhd("mhd_nan_transform", "TransformMatrix",
+                    kMhdBase + "TransformMatrix = 1 0 0 0 nan 0 0 0 1\nElementDataFile = x.raw\n"));
+    c.push_back(mhd("mhd_parallel_axes", "Orientation",
+                    kMhdBase + "Orientation = 1 0 0 -1 0 0 0 0 1\nElementDataFile = x.raw\n"));
+    c.push_back(mhd("mhd_transform_8_numbers", "TransformMatrix",
+                    kMhdBase + "TransformMatrix = 1 0 0 0 1 0 0 0\nElementDataFile = x.raw\n"));
+    c.push_back(mhd("mhd_bad_anatomical_orientation", "AnatomicalOrientation",
+                    kMhdBase + "AnatomicalOrientation = RLI\nElementDataFile = x.raw\n"));
+    c.push_back(mhd("mhd_nan_offset", "Offset", kMhdBase + "Offset = 0 nan 0\nElementDataFile = x.raw\n"));
     c.push_back({"mha_truncated_compressed", "mha_truncated_compressed.mha", "ElementDataFile",
                  [](const ScratchDir& d) {
                      std::string z = svi::test::zlibCompress(noise(64, 6));
@@ -293,6 +313,22 @@ std::vector<Case> corpus() {
     c.push_back(nifti("nifti_zero_pixdim", "pixdim", [](NiftiHeader& h) { h.pixdim[2] = 0; }));
     c.push_back(nifti("nifti_nan_pixdim", "pixdim", [](NiftiHeader& h) { h.pixdim[1] = NAN; }));
     c.push_back(nifti("nifti_nan_slope", "scl_slope", [](NiftiHeader& h) { h.sclSlope = NAN; }));
+    c.push_back(nifti("nifti_sform_zero_column", "srow_x", [](NiftiHeader& h) {
+        h.sformCode = 1;
+        h.srow = {{{1, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 1, 0}}};
+    }));
+    c.push_back(nifti("nifti_sform_nan", "srow_y", [](NiftiHeader& h) {
+        h.sformCode = 1;
+        h.srow = {{{1, 0, 0, 0}, {0, NAN, 0, 0}, {0, 0, 1, 0}}};
+    }));
+    c.push_back(nifti("nifti_sform_parallel_axes", "srow_x", [](NiftiHeader& h) {
+        h.sformCode = 2;
+        h.srow = {{{1, 0, 0, 0}, {0, 1, 1, 0}, {0, 1, 1.0001f, 0}}};
+    }));
+    c.push_back(nifti("nifti_qform_quaternion_too_long", "quatern_b", [](NiftiHeader& h) { h.quatern = {1, 1, 0}; }));
+    c.push_back(nifti("nifti_qform_nan_quaternion", "quatern_b", [](NiftiHeader& h) { h.quatern = {0, NAN, 0}; }));
+    c.push_back(nifti("nifti_qform_nan_offset", "qoffset_y", [](NiftiHeader& h) { h.qoffset = {0, NAN, 0}; }));
+    c.push_back(nifti("nifti_nan_qfac", "pixdim", [](NiftiHeader& h) { h.pixdim[0] = NAN; }));
     c.push_back(nifti("nifti_data_smaller_than_dims", "dim", [](NiftiHeader&) {}, 63));
     c.push_back(nifti("nifti_data_larger_than_dims", "dim", [](NiftiHeader&) {}, 65));
     c.push_back({"nifti_short_file", "nifti_short_file.nii", "sizeof_hdr",
