@@ -240,6 +240,31 @@ TEST(Orientation, VdbGridWithARotatedAffine) {
     }
 }
 
+TEST(Orientation, VersionOneStoreReadsAsIdentityAxes) {
+    ScratchDir d;
+    NiftiHeader h = niftiBase();
+    h.qformCode = 0;
+    h.sformCode = 1;
+    h.srow = {{{0, 1, 0, 0}, {-1, 0, 0, 0}, {0, 0, 1, 0}}};
+    auto src = openVolume(niftiFile(d, "r.nii", h));
+    writeStore(*src, d.file("r.vdb"));
+    // Version 1 predates the axes: the same file with its version set to 1
+    // in place (an int32 metadata value: name, type name, byte count, value)
+    // must read with identity axes, whatever else the file holds.
+    std::string bytes = svi::test::readFile(d.file("r.vdb"));
+    const std::string key = std::string("svi:format_version") + std::string("\x05\0\0\0int32\x04\0\0\0", 13);
+    const size_t at = bytes.find(key);
+    ASSERT_NE(at, std::string::npos);
+    ASSERT_EQ(bytes[at + key.size()], '\x02');
+    bytes[at + key.size()] = '\x01';
+    writeFile(d.file("v1.vdb"), bytes);
+    auto v2 = Store::open(d.file("r.vdb"));
+    auto v1 = Store::open(d.file("v1.vdb"));
+    EXPECT_NEAR(v2->info().axes[0][1], -1, 1e-12);
+    EXPECT_EQ(v1->info().axes, (std::array<Vec3d, 3>{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}));
+    EXPECT_EQ(v1->info().worldFrame, "as stored");
+}
+
 TEST(Orientation, StoreKeepsTheAffineInMetadataAndGridTransforms) {
     ScratchDir d;
     NiftiHeader h = niftiBase();
