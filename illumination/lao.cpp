@@ -99,15 +99,17 @@ public:
         const uint32_t edge = pool.layout().slotEdge;
         const uint64_t slotWords = uint64_t(edge) * edge * edge / 2;
         const uint32_t batchSlots = uint32_t(std::clamp<uint64_t>(kMaxBatchBytes / (slotWords * 4), 1, todo.size()));
-        const double deltaRef = v.volume->indexScale.w;
+        const double deltaRef = v.volume->march.w;
 
         gpu::AoParams ap{};
         const double a = params_.offset * deltaRef, R = params_.radius * deltaRef, dt = params_.step * deltaRef;
         ap.ray = {float(a), float(R), float(dt), float(deltaRef)};
         ap.count = {params_.directions, uint32_t(std::ceil((R - a) / dt - 1e-9)), params_.dirac ? gpu::kAoDirac : gpu::kAoVolumetric, 0};
         std::vector<gpu::vec4> dirs;
-        for (const auto& w : fibonacciDirections(params_.directions))
-            dirs.push_back({float(w.x / v.spacing.x), float(w.y / v.spacing.y), float(w.z / v.spacing.z), 0});
+        // Each direction as the level-0 index displacement per world unit: A^-1 w.
+        const auto& m = v.volume->worldToIndex;
+        auto row = [](const gpu::vec4& r, const glm::dvec3& w) { return float(r.x * w.x + r.y * w.y + r.z * w.z); };
+        for (const auto& w : fibonacciDirections(params_.directions)) dirs.push_back({row(m[0], w), row(m[1], w), row(m[2], w), 0});
 
         // The pass's buffers live for this update only; the ledger holds them meanwhile.
         const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;

@@ -55,7 +55,7 @@ struct TechniqueParams {
 
 /// What a technique's update passes see of the volume on the device: the
 /// pool's atlas, page table and request buffer, the transfer-function table,
-/// the frame parameters with the volume's fields filled in, which brick sits
+/// the frame parameters with the volume's fields filled in (geometry too), which brick sits
 /// in which slot, and the ledger its caches reserve their bytes in.
 struct VolumeOnDevice {
     gpu::Context* ctx = nullptr;
@@ -66,7 +66,6 @@ struct VolumeOnDevice {
     const gpu::FrameParams* volume = nullptr;
     const streaming::BrickPool* pool = nullptr;
     streaming::MemoryBudget* memory = nullptr;
-    glm::dvec3 spacing{1, 1, 1};
 };
 
 /// A technique's illumination cache for one volume.

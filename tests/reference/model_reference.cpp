@@ -121,8 +121,8 @@ double DenseLevels::field(uint32_t m, const glm::dvec3& p) const {
 IndexToWorld IndexToWorld::of(const sparse::StoreInfo& info) {
     IndexToWorld m;
     for (int a = 0; a < 3; ++a) {
-        m.A[a] = glm::dvec3(0.0);
-        m.A[a][a] = info.spacing[a];
+        // Column a: the world step of one voxel along index axis a.
+        m.A[a] = info.spacing[a] * glm::dvec3(info.axes[a][0], info.axes[a][1], info.axes[a][2]);
         m.origin[a] = info.origin[a];
     }
     return m;

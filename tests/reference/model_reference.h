@@ -57,7 +57,7 @@ private:
 };
 
 /// World position of level-0 index position p: origin + A p, A's columns the
-/// index axes scaled by the spacing.
+/// store's unit index axes scaled by the spacing (docs/store-format.md).
 struct IndexToWorld {
     glm::dmat3 A{1.0};
     glm::dvec3 origin{0.0};

@@ -6,6 +6,7 @@
 // and is held to the figure docs/rendering.md states.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <glm/glm.hpp>
 
@@ -43,13 +44,15 @@ protected:
     // A generated scene with its own spacing and origin: written through a
     // memory source so the store carries them.
     std::unique_ptr<sparse::Store> placedScene(const std::string& scene, uint64_t size, uint32_t brickSize,
-                                               sparse::Vec3d spacing, sparse::Vec3d origin) {
+                                               sparse::Vec3d spacing, sparse::Vec3d origin,
+                                               std::array<sparse::Vec3d, 3> axes = {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}) {
         auto src = sparse::makeScene(scene, size);
         sparse::VolumeInfo vi = src->info();
         std::vector<std::byte> voxels(sparse::voxelCount(vi.dims) * sparse::bytesOf(vi.type));
         src->readSlices(vi.dims[2], voxels);
         vi.spacing = spacing;
         vi.origin = origin;
+        vi.axes = axes;
         auto placed = sparse::memorySource(vi, voxels);
         const std::string path = scratch_.file(scene + "-placed.vdb");
         sparse::WriteOptions wo;
@@ -60,6 +63,24 @@ protected:
 
     std::unique_ptr<sparse::Store> storeFor(const std::string& scene) {
         if (scene == "phantom") return sceneStore("phantom", 48, 16);
+        // A rotated index-to-world map (37° about (1,2,3)) and a mirrored,
+        // permuted one (i -> −x, j -> +z, k -> −y): a wrong inverse map, a
+        // gradient not taken through A^-T or a mirror image shows here.
+        if (scene.starts_with("lobb-rotated")) {
+            const glm::dvec3 u = glm::normalize(glm::dvec3(1, 2, 3));
+            const double c = std::cos(37 * M_PI / 180), s = std::sin(37 * M_PI / 180);
+            std::array<sparse::Vec3d, 3> axes;
+            for (int a = 0; a < 3; ++a) {
+                glm::dvec3 e(0);
+                e[a] = 1;
+                const glm::dvec3 r = e * c + glm::cross(u, e) * s + u * glm::dot(u, e) * (1 - c);  // Rodrigues
+                axes[a] = {r.x, r.y, r.z};
+            }
+            return placedScene("marschner-lobb", 40, 16, {0.7, 1.1, 1.6}, {-12.5, 3.25, 40}, axes);
+        }
+        if (scene.starts_with("lobb-flipped"))
+            return placedScene("marschner-lobb", 40, 16, {0.7, 1.1, 1.6}, {-12.5, 3.25, 40},
+                               {{{-1, 0, 0}, {0, 0, 1}, {0, -1, 0}}});
         // Anisotropic, non-unit spacing and an origin away from 0: errors in
         // Δref, in the spacing divisions or in gradient scaling show here.
         return placedScene("marschner-lobb", 40, 16, {0.7, 1.1, 1.6}, {-12.5, 3.25, 40});
@@ -113,7 +134,10 @@ INSTANTIATE_TEST_SUITE_P(Table, ReferenceAgreement,
                                            Case{"phantom", "ea", 1, 0.0028}, Case{"phantom", "phong", 1, 0.018},
                                            Case{"lobb-aniso", "ea", 0, 0.0056}, Case{"lobb-aniso", "phong", 0, 0.029},
                                            Case{"lobb-aniso", "ea", 1, 0.0042}, Case{"lobb-aniso", "phong", 1, 0.014},
-                                           Case{"lobb-aniso-ortho", "phong", 0, 0.036}),
+                                           Case{"lobb-aniso-ortho", "phong", 0, 0.036},
+                                           Case{"lobb-rotated", "ea", 0, 0.0054}, Case{"lobb-rotated", "phong", 0, 0.025},
+                                           Case{"lobb-rotated", "phong", 1, 0.014}, Case{"lobb-flipped", "ea", 0, 0.0065},
+                                           Case{"lobb-flipped", "phong", 0, 0.050}),
                          caseName);
 
 // The renderer's distance to the integral is discretisation: a quarter of

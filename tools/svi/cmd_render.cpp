@@ -292,7 +292,7 @@ nlohmann::json reportQuality(const render::DevicePool& pool, uint32_t level) {
 
 // The image: EXR with the render's attributes, or PNG over the background.
 void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const render::FrameResult& r,
-                const std::string& tfArg) {
+                const std::string& tfArg, const std::string& worldFrame) {
     std::string lightsText;
     for (const auto& l : render::effectiveLights(fs)) lightsText += (lightsText.empty() ? "" : " ") + illumination::describe(l);
     if (std::filesystem::path(a.output).extension() == ".exr") {
@@ -309,6 +309,7 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
             {"svi:stepVoxels", fmt(fs.stepVoxels)},
             {"svi:level", std::to_string(r.level)},
             {"svi:background", a.background},
+            {"svi:worldFrame", worldFrame},
         };
         render::writeExr(a.output, r.width, r.height, r.rgba, attrs);
     } else {
@@ -340,6 +341,7 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
         {"camera", plan.fs.camera.describe()},
         {"transfer_function", tfArg},
         {"store", a.store},
+        {"world_frame", store.info().worldFrame},
     };
     const auto rc = store.cacheStats();
     const auto hc = pool.hostCache().stats();
@@ -487,7 +489,7 @@ int runRender(const RenderArgs& a) {
         std::fprintf(stderr, "svi render: %s cache: %llu bricks, %s, updated in %.3f s\n", r.technique.c_str(),
                      (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), updateSeconds);
 
-    writeImage(a, fs, r, tfArg);
+    writeImage(a, fs, r, tfArg, store->info().worldFrame);
 
     if (!a.stats.empty())
         writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger);
