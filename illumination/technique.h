@@ -36,8 +36,8 @@ namespace svi::illumination {
 /// offset a in units of delta_ref, the number of directions, the step in
 /// units of delta_ref, and the light-contribution form.
 struct AoParams {
-    double radius = 6, offset = 0.5, step = 1;
-    uint32_t directions = 32;
+    double radius = 4, offset = 0.5, step = 1;
+    uint32_t directions = 16;
     bool dirac = false;  // false: volumetric g_A = 1 / (R - a)
     bool operator==(const AoParams&) const = default;
 };

@@ -4,9 +4,9 @@
 //   A(x) = 1/N sum_i  1/(R - a) int_a^R T(x + a w_i, x + s w_i) ds   (volumetric)
 //   A(x) = 1/N sum_i  T(x + a w_i, x + R w_i)                         (Dirac)
 // over N well-spread directions w_i (survey eq. 11-12). Each ray is cut into
-// segments of the step, the last one shorter; the opacity is sampled at each
-// segment's middle through the page table (so rays cross brick borders) and
-// taken constant over it, which makes the segment's integral of T exact:
+// segments of the step, the last one shorter; the opacity is sampled at a
+// per-voxel offset j in each segment through the page table (so rays cross
+// brick borders) and taken constant over it, which makes the segment's integral of T exact:
 // T0 (1 - exp(-sigma dt)) / sigma (T0 dt where sigma is 0). Outside the volume box the medium is empty.
 // One invocation writes two neighbouring voxels (one packed unorm16 pair).
 #extension GL_GOOGLE_include_directive : require
@@ -28,7 +28,7 @@ float opacityInside(vec3 q) {
     return opacityAt(q);
 }
 
-float ambientAt(vec3 p0) {
+float ambientAt(vec3 p0, float j) {
     float a = ao.ray.x, R = ao.ray.y, dt = ao.ray.z, deltaRef = ao.ray.w;
     uint segments = ao.count.y;
     float sum = 0.0;
@@ -38,7 +38,7 @@ float ambientAt(vec3 p0) {
         [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
             float s0 = a + float(k) * dt;
             float seg = min(dt, R - s0);
-            float alpha = opacityInside(p0 + (s0 + 0.5 * seg) * dq);
+            float alpha = opacityInside(p0 + (s0 + j * seg) * dq);
             float sigma = -log(1.0 - min(alpha, kAlphaMax)) / deltaRef;
             float x = sigma * seg, tr = exp(-x);
             // (1 - e^-x) / sigma, without the cancellation of 1 - e^-x in
@@ -69,7 +69,10 @@ void main() {
         // like the atlas's aprons.
         ivec3 v = clamp(ivec3(brick * frame.volumeDims.w) + u - 1, ivec3(0), dims - 1);
         vec3 p0 = scale * vec3(v) + 0.5 * (scale - 1.0);
-        v2[k] = ambientAt(p0);
+        // Each voxel samples its segments at its own offset j (a hash of the
+        // voxel, so an apron voxel equals the neighbour's interior one):
+        // one offset for all would band thin shells into contour rings.
+        v2[k] = ambientAt(p0, jitter(uint(v.x) + 7919u * uint(v.z), uint(v.y) + 104729u * level));
     }
     aoOut[b * pairs + pair] = packUnorm2x16(v2);
 }

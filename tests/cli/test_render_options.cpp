@@ -204,6 +204,23 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--memory", "1K"}, "--memory"},  // a valid size, far too small for anything
         {{"--device-memory", "0.5"}, "--device-memory"},
         {{"--device-memory", "lots"}, "--device-memory"},
+        // lao: --ao-radius (0, 1e4], --ao-offset [0, R), --ao-step [1/64, 1e4],
+        // --ao-directions 1..4096 whole, --ao-form volumetric | dirac
+        {{"--ao-radius", "0"}, "--ao-radius"},
+        {{"--ao-radius", "nan"}, "--ao-radius"},
+        {{"--ao-radius", "1e5"}, "--ao-radius"},
+        {{"--ao-radius", "4x"}, "--ao-radius"},
+        {{"--ao-offset", "-1"}, "--ao-offset"},
+        {{"--ao-offset", "4"}, "--ao-offset"},
+        {{"--ao-step", "0"}, "--ao-step"},
+        {{"--ao-step", "1e-9"}, "--ao-step"},
+        {{"--ao-step", "inf"}, "--ao-step"},
+        {{"--ao-radius", "1e4", "--ao-step", "0.015625"}, "--ao-step"},
+        {{"--ao-directions", "0"}, "--ao-directions"},
+        {{"--ao-directions", "4097"}, "--ao-directions"},
+        {{"--ao-directions", "1.5"}, "--ao-directions"},
+        {{"--ao-directions", "many"}, "--ao-directions"},
+        {{"--ao-form", "box"}, "--ao-form"},
         // --scene-size (the built-in scene): 2..1024
         {{"--scene-size", "0"}, "--scene-size"},
         {{"--scene-size", "1"}, "--scene-size"},
@@ -235,6 +252,8 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--eye", "-40,8,8", "--target", "1e18,8,8", "--up", "0,1e300,0"}, ""},
         {{"--view", "0,0,-1e-300", "--memory", "64M", "--max-frames", "1", "--repeat", "2"}, ""},
         {{"--scene-size", "2"}, ""},
+        {{"--technique", "lao", "--scene-size", "8", "--ao-directions", "1", "--ao-form", "dirac"}, ""},
+        {{"--technique", "lao", "--scene-size", "8", "--ao-radius", "1e4", "--ao-offset", "9999", "--ao-step", "1e4"}, ""},
     };
     for (const auto& c : valid) check(c);
     check({{"--step", "1e6", "--technique", "ea"}, ""}, ".exr");

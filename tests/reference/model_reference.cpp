@@ -173,7 +173,7 @@ std::vector<glm::dvec3> sphericalFibonacci(uint32_t n) {
 }
 
 double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
-                        const glm::dvec3& p, const AoModel& ao) {
+                        const glm::dvec3& p, const AoModel& ao, double j) {
     const auto& info = volume.info();
     const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
     const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
@@ -185,7 +185,7 @@ double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoin
         double T = 1, lit = 0;
         for (uint64_t k = 0; k < segments; ++k) {
             const double s0 = a + double(k) * dt, seg = std::min(dt, R - s0);
-            const glm::dvec3 q = p + (s0 + seg / 2) * dq;
+            const glm::dvec3 q = p + (s0 + j * seg) * dq;
             bool inside = true;
             for (int c = 0; c < 3; ++c) inside = inside && q[c] >= -0.5 && q[c] <= double(info.dims[c]) - 0.5;
             const double alpha = inside ? transfer(tf, volume.field(level, q)).a : 0.0;
@@ -199,6 +199,10 @@ double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoin
     return sum / ao.directions;
 }
 
+double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m) {
+    return pixelJitter(uint32_t(x) + 7919u * uint32_t(z), uint32_t(y) + 104729u * m);
+}
+
 std::vector<double> ambientGrid(const DenseLevels& volume, const Scene& scene) {
     std::vector<ControlPoint> tf = scene.tf;
     const auto& lv = volume.info().levels[scene.level];
@@ -208,7 +212,8 @@ std::vector<double> ambientGrid(const DenseLevels& volume, const Scene& scene) {
         for (uint64_t y = 0; y < lv.dims[1]; ++y)
             for (uint64_t x = 0; x < lv.dims[0]; ++x) {
                 const glm::dvec3 p = s * glm::dvec3(x, y, z) + (s - 1) / 2;  // the voxel's centre in level-0 index units
-                grid[x + lv.dims[0] * (y + lv.dims[1] * z)] = ambientOcclusion(volume, tf, scene.level, p, scene.ao);
+                grid[x + lv.dims[0] * (y + lv.dims[1] * z)] = ambientOcclusion(
+                    volume, tf, scene.level, p, scene.ao, voxelJitter(int64_t(x), int64_t(y), int64_t(z), scene.level));
             }
     return grid;
 }

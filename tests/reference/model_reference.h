@@ -80,8 +80,8 @@ enum class Shading { Emission, BlinnPhong, AmbientOcclusion };
 
 /// Local ambient occlusion (docs/rendering.md, "lao"), lengths in units of Δref.
 struct AoModel {
-    double radius = 6, offset = 0.5, step = 1;
-    uint32_t directions = 32;
+    double radius = 4, offset = 0.5, step = 1;
+    uint32_t directions = 16;
     bool dirac = false;
 };
 
@@ -91,9 +91,12 @@ std::vector<glm::dvec3> sphericalFibonacci(uint32_t n);
 /// A at level-0 index position p (eq. 11 with g_A = 1/(R − a), or the Dirac
 /// form), sampling the opacity of level `level`; the medium is empty outside
 /// the volume box. Each direction's ray is cut into segments of `step`, the
-/// last one shorter, with the opacity of each segment's middle.
+/// last one shorter, with the opacity at offset j of each segment.
 double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
-                        const glm::dvec3& p, const AoModel& ao);
+                        const glm::dvec3& p, const AoModel& ao, double j = 0.5);
+
+/// The segment offset j of voxel (x, y, z) of level m (docs/rendering.md, "lao").
+double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m);
 enum class Integration { Converged, Segments };
 
 /// One frame, as plain values.

@@ -31,7 +31,8 @@ protected:
     // Every voxel of every cache slot against the reference A at the same
     // point, sampling the field the page table shows (the pool's level).
     VoxelErrors cacheAgainst(render::Renderer& r, const reference::DenseLevels& dense,
-                             const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1) {
+                             const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1,
+                             bool midpoints = false) {
         const auto* cache = r.cache(illumination::laoTechnique());
         EXPECT_NE(cache, nullptr);
         if (!cache) return {};
@@ -56,9 +57,13 @@ protected:
                         const int64_t b[3] = {key->x, key->y, key->z};
                         const uint32_t loc[3] = {u, v, w};
                         glm::dvec3 p;
-                        for (int a = 0; a < 3; ++a)
-                            p[a] = s * double(std::clamp<int64_t>(b[a] * B + loc[a] - 1, 0, int64_t(lv[a]) - 1)) + (s - 1) / 2;
-                        const double want = reference::ambientOcclusion(dense, points, r.pool().level(), p, model);
+                        int64_t idx[3];
+                        for (int a = 0; a < 3; ++a) {
+                            idx[a] = std::clamp<int64_t>(b[a] * B + loc[a] - 1, 0, int64_t(lv[a]) - 1);
+                            p[a] = s * double(idx[a]) + (s - 1) / 2;
+                        }
+                        const double j = midpoints ? 0.5 : reference::voxelJitter(idx[0], idx[1], idx[2], key->level);
+                        const double want = reference::ambientOcclusion(dense, points, r.pool().level(), p, model, j);
                         const double d = values[u + edge * (v + size_t(edge) * w)] - want;
                         sum += d * d;
                         e.max = std::max(e.max, std::abs(d));
@@ -114,28 +119,30 @@ TEST_F(Lao, CacheAndImageMatchTheReference) {
     }
 }
 
-// Against a converged A (256 directions, steps of Δref/4; on every 11th
-// voxel, for time) the cache's error is the cost of its direction count and
-// step; more directions cut it.
-TEST_F(Lao, MoreDirectionsApproachTheIntegral) {
+// Against a converged A (256 directions, midpoints of Δref/8 segments; on
+// every 23rd voxel, for time) the cache's error is the cost of its direction
+// count and step (with per-voxel offsets the step's share is noise, not
+// rings); more directions and a finer step cut it.
+TEST_F(Lao, MoreDirectionsAndFinerStepsApproachTheIntegral) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     const reference::DenseLevels dense(*store);
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
-    const reference::AoModel converged{4, 0.5, 0.25, 256, false};
+    const reference::AoModel converged{4, 0.5, 0.125, 256, false};
     double previous = 1e300;
-    for (uint32_t n : {8u, 64u}) {
+    for (auto [n, step] : {std::pair{8u, 0.5}, std::pair{32u, 0.125}}) {
         auto fs = laoFrame(*store, 8, 8);
         fs.params.ao.directions = n;
+        fs.params.ao.step = step;
         r.render(fs);
-        const auto e = cacheAgainst(r, dense, tf, converged, 11);
-        std::printf("[ figures ] lao cache, %u directions, step 0.5, vs 256 directions, step 1/4: rms %.3g, max %.3g\n",
-                    n, e.rms, e.max);
+        const auto e = cacheAgainst(r, dense, tf, converged, 23, true);
+        std::printf("[ figures ] lao cache, %u directions, step %g, vs 256 directions, step 1/8: rms %.3g, max %.3g\n",
+                    n, step, e.rms, e.max);
         EXPECT_LT(e.rms, previous / 2);
         previous = e.rms;
     }
-    EXPECT_LT(previous, 0.01);
+    EXPECT_LT(previous, 0.004);
 }
 
 // In a homogeneous medium far from the border A has a closed form:

@@ -42,7 +42,7 @@ struct RenderArgs {
     std::string fov = "30", orthoHeight, step = "0.5", zoom = "1";
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
-    std::string aoRadius = "6", aoOffset = "0.5", aoStep = "1", aoDirections = "32", aoForm = "volumetric";
+    std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
 };
 
 // Limits of the options (docs/rendering.md, Options).
