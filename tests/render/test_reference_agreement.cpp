@@ -6,8 +6,10 @@
 // and is held to the figure docs/rendering.md states.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <glm/glm.hpp>
 
 #include "gpu_fixture.h"
@@ -63,6 +65,26 @@ protected:
 
     std::unique_ptr<sparse::Store> storeFor(const std::string& scene) {
         if (scene == "phantom") return sceneStore("phantom", 48, 16);
+        // The 32^3 phantom at one end of 128 x 64 x 64 voxels of empty
+        // space: half the bricks are invisible, so rays skip.
+        if (scene == "sparse") {
+            auto src = sparse::makeScene("phantom", 32);
+            sparse::VolumeInfo vi = src->info();
+            std::vector<std::byte> head(sparse::voxelCount(vi.dims) * sparse::bytesOf(vi.type));
+            src->readSlices(vi.dims[2], head);
+            const size_t bytes = sparse::bytesOf(vi.type);
+            vi.dims = {128, 64, 64};
+            std::vector<std::byte> v(sparse::voxelCount(vi.dims) * bytes);
+            for (size_t z = 0; z < 32; ++z)
+                for (size_t y = 0; y < 32; ++y)
+                    std::memcpy(&v[((z + 16) * 64 * 128 + (y + 16) * 128 + 4) * bytes], &head[(z * 32 * 32 + y * 32) * bytes],
+                                32 * bytes);
+            auto placed = sparse::memorySource(vi, v);
+            sparse::WriteOptions wo;
+            wo.brickSize = 16;
+            sparse::writeStore(*placed, scratch_.file("sparse.vdb"), wo);
+            return sparse::Store::open(scratch_.file("sparse.vdb"));
+        }
         // A rotated index-to-world map (37° about (1,2,3)) and a mirrored,
         // permuted one (i -> −x, j -> +z, k -> −y): a wrong inverse map, a
         // gradient not taken through A^-T or a mirror image shows here.
@@ -92,7 +114,8 @@ TEST_P(ReferenceAgreement, PerChannel) {
     auto store = storeFor(c.scene);
     ASSERT_GT(store->info().levels.size(), c.level);
     const std::string scene = c.scene;
-    auto tf = render::TransferFunction::preset(scene == "phantom" ? "ct-soft" : "ct-bone", store->info().valueRange);
+    auto tf = render::TransferFunction::preset(scene == "phantom" || scene == "sparse" ? "ct-soft" : "ct-bone",
+                                               store->info().valueRange);
 
     render::FrameSettings fs;
     fs.technique = &illumination::findTechnique(c.technique);
@@ -110,6 +133,13 @@ TEST_P(ReferenceAgreement, PerChannel) {
     r.setVolume(*store, tf, po);
     const auto frame = r.render(fs);
     ASSERT_EQ(frame.level, c.level);
+    if (scene == "sparse") {
+        const auto& targets = r.pool().pool().targets();
+        const auto invisible = std::count(targets.begin(), targets.end(), streaming::BrickPool::kInvisible);
+        std::printf("[ figures ] sparse: %lld of %zu level-0 bricks invisible (skipped)\n", (long long)invisible,
+                    targets.size());
+        ASSERT_GT(invisible, int64_t(targets.size()) / 4) << "the scene must exercise empty-space skipping";
+    }
 
     const reference::DenseLevels dense(*store);
     const auto matchedRef = reference::render(dense, reference::sceneOf(tf, fs, c.level, Integration::Segments));
@@ -137,7 +167,8 @@ INSTANTIATE_TEST_SUITE_P(Table, ReferenceAgreement,
                                            Case{"lobb-aniso-ortho", "phong", 0, 0.036},
                                            Case{"lobb-rotated", "ea", 0, 0.0054}, Case{"lobb-rotated", "phong", 0, 0.025},
                                            Case{"lobb-rotated", "phong", 1, 0.014}, Case{"lobb-flipped", "ea", 0, 0.0065},
-                                           Case{"lobb-flipped", "phong", 0, 0.050}),
+                                           Case{"lobb-flipped", "phong", 0, 0.050}, Case{"sparse", "ea", 0, 0.0025},
+                                           Case{"sparse", "phong", 0, 0.046}),
                          caseName);
 
 // The renderer's distance to the integral is discretisation: a quarter of

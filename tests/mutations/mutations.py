@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""Mutation evidence for the main claims (docs/testing.md): each mutation
+breaks one feature and the test that guards the claim must then fail.
+Shader mutations edit a copy of shaders/, compiled with glslangValidator and
+loaded through SVI_SHADER_DIR (no rebuild). Host mutations (file paths
+outside shaders/) edit the source in place, rebuild the test binary, run it,
+and restore the file and the binary, whatever happens. Prints one markdown
+row per mutation; exits 1 when a mutation survives (its test still passes)
+or does not apply.
+
+    python3 tests/mutations/mutations.py build [NAME ...]
+"""
+import os, shutil, subprocess, sys, tempfile
+
+# name, claim, file (under shaders/, or a repository path), text, replacement, test binary, gtest filter
+MUTATIONS = [
+    ("segment", "the last segment is shorter (box depth no multiple of the step)", "raycast.glsl",
+     "float seg = min(dt, len - s0);", "float seg = dt;",
+     "svi_render_tests", "Analytic.HomogeneousBoxUnderObliqueRays"),
+    ("mirror", "the camera's image is not mirrored", "raycast.glsl",
+     "d = normalize(frame.forward.xyz + sx * frame.right.xyz", "d = normalize(frame.forward.xyz - sx * frame.right.xyz",
+     "svi_render_tests", "Analytic.CameraProjectsKnownPoints"),
+    ("jitter", "CPU reference agreement: samples sit at the documented jittered offsets", "raycast.glsl",
+     "float t = tNear + s0 + j * seg;", "float t = tNear + s0 + 0.5 * seg;",
+     "svi_render_tests", "Table/ReferenceAgreement.PerChannel/phantom_ea_L0"),
+    ("delta-ref", "CPU reference agreement: sigma_t per delta_ref, not per unit length", "raycast.glsl",
+     "float sigma = -log(1.0 - min(rgba.a, kAlphaMax)) / deltaRef;", "float sigma = -log(1.0 - min(rgba.a, kAlphaMax));",
+     "svi_render_tests", "Table/ReferenceAgreement.PerChannel/lobb_aniso_ea_L0"),
+    ("gradient", "CPU reference agreement: the gradient goes to world through A^-T", "common.glsl",
+     "return vec3(dot(frame.gradientToWorld[0].xyz, g), dot(frame.gradientToWorld[1].xyz, g),\n                dot(frame.gradientToWorld[2].xyz, g));",
+     "return g;",
+     "svi_render_tests", "Table/ReferenceAgreement.PerChannel/lobb_rotated_phong_L0"),
+    # One segment too many after a skip is an equivalent mutant: the brick
+    # after an invisible one is transparent by the neighbourhood rule (its
+    # range is part of the invisible brick's). Jumping 80 segments (40 voxels,
+    # more than a 16^3 brick) past the exit is not.
+    ("skip", "empty-space skipping changes nothing", "raycast.glsl",
+     "k = max(k + 1u, next);", "k = max(k + 1u, next + 80u);",
+     "svi_render_tests", "Table/ReferenceAgreement.PerChannel/sparse_ea_L0"),
+    # Shifting every slot alike keeps bricked and dense equal (both wrong):
+    # the reference sees it.
+    ("slot", "samples land on the voxel centres of their slot", "common.glsl",
+     "vec3 u = clamp(pl - vec3(bl * frame.volumeDims.w) + 1.0,", "vec3 u = clamp(pl - vec3(bl * frame.volumeDims.w) + 0.5,",
+     "svi_render_tests", "Table/ReferenceAgreement.PerChannel/phantom_ea_L0"),
+    ("apron", "bricked equals dense (aprons come from the +side neighbours)", "streaming/brick_assembler.cpp",
+     "int64_t hi = usable[a][2] ? dim - 1 :", "int64_t hi = false ? dim - 1 :",
+     "svi_render_tests", "RenderGpu.BrickedEqualsDenseCopy"),
+    # The store checks a brick twice (its chunk's checksum and its own), so
+    # the mutation sits where a failed check is turned into a report.
+    ("corrupt", "corrupt bricks are detected", "streaming/host_cache.cpp",
+     "} catch (const CorruptBrick& e) {\n        error = e.what();",
+     "} catch (const CorruptBrick& e) {\n        std::memset(slotData(s), 0, brickBytes_);",
+     "svi_streaming_tests", "StreamingGpu.CorruptBricksRenderFromTheCoarserLevel"),
+    # Zero sizes are refused twice (the importer's byte count and validate());
+    # the mutation names the wrong field in the first.
+    ("malformed", "malformed input is refused, naming the field", "sparse/byte_stream.cpp",
+     'if (d == 0) throw InputError(file, field, "every size must be at least 1");',
+     'if (d == 0) throw InputError(file, "size", "every size must be at least 1");',
+     "svi_sparse_tests", "Malformed/*zero*"),
+    ("requests", "streamed equals resident (rays ask for the bricks they enter)", "raycast.glsl",
+     "requests[pi] = 1u;", "requests[pi] = 0u;",
+     "svi_streaming_tests", "StreamingGpu.ConvergedStreamEqualsResidentImage"),
+    ("blend", "the field is continuous across levels", "common.glsl",
+     "return v + sum / wsum;", "return v + 0.5 * sum / wsum;",
+     "svi_streaming_tests", "Lod.SampledFieldIsContinuousAcrossLevels"),
+    ("ao-cancel", "lao cache equals its reference (no 32-bit cancellation)", "ao_update.comp",
+     "x < 1e-3 ?", "x < 0.0 ?",
+     "svi_render_tests", "Lao.CacheAndImageMatchTheReference"),
+    ("ao-form", "lao's Dirac form is the transmittance at R", "ao_update.comp",
+     "sum += ao.count.z == kAoDirac ? T : lit / (R - a);", "sum += lit / (R - a);",
+     "svi_render_tests", "Lao.HomogeneousMediumHasTheClosedForm"),
+]
+
+
+def compile_all(src, spirv_dir, out):
+    # The ray-caster wrappers are generated by the build; the rest are shaders/<name>.comp.
+    for name in sorted(os.listdir(spirv_dir)):
+        if not name.endswith(".spv"):
+            continue
+        module = name[:-4]
+        wrapper = os.path.join(spirv_dir, module + ".comp")
+        source = wrapper if os.path.exists(wrapper) else os.path.join(src, module + ".comp")
+        r = subprocess.run(["glslangValidator", "-s", "-V", "--target-env", "vulkan1.1", "-I" + src, source,
+                            "-o", os.path.join(out, name)], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(module + ": " + r.stdout + r.stderr)
+
+
+def main():
+    build = sys.argv[1] if len(sys.argv) > 1 else "build"
+    only = set(sys.argv[2:])
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    spirv = os.path.join(build, "shaders", "spirv")
+    survived = 0
+    print("| mutation | claim | test | result |\n|---|---|---|---|")
+    for name, claim, path, text, repl, binary, test in MUTATIONS:
+        if only and name not in only:
+            continue
+        host = "/" in path
+        with tempfile.TemporaryDirectory() as tmp:
+            src, out = os.path.join(tmp, "shaders"), os.path.join(tmp, "spirv")
+            f = os.path.join(root, path) if host else os.path.join(src, path)
+            if not host:
+                shutil.copytree(os.path.join(root, "shaders"), src)
+                os.mkdir(out)
+            body = open(os.path.join(root, path) if host else f).read()
+            if body.count(text) != 1:
+                print(f"| {name} | {claim} | {test} | NOT APPLIED: text found {body.count(text)} times |")
+                survived += 1
+                continue
+            env = dict(os.environ, SVI_VALIDATION="1")
+            try:
+                open(f, "w").write(body.replace(text, repl))
+                if host:
+                    subprocess.run(["ninja", "-C", build, binary], check=True, capture_output=True)
+                else:
+                    compile_all(src, spirv, out)
+                    env["SVI_SHADER_DIR"] = out
+                r = subprocess.run([os.path.join(build, "tests", binary), "--gtest_filter=" + test],
+                                   capture_output=True, text=True, env=env)
+            finally:
+                if host:
+                    open(f, "w").write(body)
+                    subprocess.run(["ninja", "-C", build, binary], check=True, capture_output=True)
+            failure = next((l.strip() for l in r.stdout.splitlines() if "Failure" in l or "Expected" in l
+                            or "actual" in l), "")
+            for l in r.stdout.splitlines():
+                if "actual:" in l or "Which is" in l or "differ" in l:
+                    failure = l.strip()
+                    break
+            if r.returncode == 0:
+                survived += 1
+            verdict = "fails: " + failure[:140].replace("|", "/") if r.returncode != 0 else "SURVIVED (test passed)"
+            print(f"| {name}: `{path}`: `{text.splitlines()[0][:60]}` → `{repl[:50]}` | {claim} | `{test}` | {verdict} |",
+                  flush=True)
+    sys.exit(1 if survived else 0)
+
+
+if __name__ == "__main__":
+    main()
