@@ -33,6 +33,7 @@ public:
     void bind(uint32_t binding, const Image& image);
     void dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint32_t z);
     const std::string& shaderOrigin() const { return origin_; }
+    const std::vector<uint32_t>& specialization() const { return specialization_; }
 
 private:
     void write(uint32_t binding, VkDescriptorType type, const VkDescriptorBufferInfo* buffer,
@@ -46,6 +47,7 @@ private:
     VkDescriptorPool pool_ = VK_NULL_HANDLE;
     VkDescriptorSet set_ = VK_NULL_HANDLE;
     std::string origin_;
+    std::vector<uint32_t> specialization_;
 };
 
 }  // namespace svi::gpu

@@ -55,7 +55,7 @@ void main() {
     uint edge = frame.atlasLayout.z;
     uint pairs = edge * edge * edge / 2u;
     uint pair = gl_GlobalInvocationID.x, b = gl_GlobalInvocationID.y;
-    if (pair >= pairs || b >= ao.count.w) return;
+    if (pair >= pairs) return;
     uvec4 s = batch[b];
     uint level = s.y;
     uvec3 brick = uvec3(s.z, s.w & 0xFFFFu, s.w >> 16u);

@@ -1,13 +1,11 @@
 // Parameters of the local-ambient-occlusion update pass (shaders/ao_update.comp),
 // shared by GLSL and C++ like frame_params.h (which it needs included first).
 //
-// Bindings of the update pass, beside the ray caster's 0, 1, 2, 6 and 8:
+// Bindings of the update pass, beside those of every slot pass
+// (illumination/slot_cache.h: 0, 1, 2, 6, 8, 11 batch, 13 output):
 //   10 uniform  AoParams (std140)
-//   11 buffer   uvec4[]  per slot of the batch: (slot, level, brick x, brick y | brick z << 16)
 //   12 buffer   vec4[]   directions: xyz the level-0 index displacement per world unit
 //                        along a unit world direction
-//   13 buffer   uint[]   output: per slot of the batch, (B+2)^3 values packed as
-//                        unorm16 pairs, x fastest (the slot's voxel layout)
 // Ray caster with the lao technique:
 //   9  sampler3D         the cache: R16 UNORM, the atlas's slot grid and extent
 #ifndef SVI_SHADERS_SHARED_AO_PARAMS_H
@@ -23,7 +21,7 @@ SVI_CONST(uint, kAoDirac, 1u);       // light only at the neighbourhood's bounda
 
 struct AoParams {
     vec4 ray;     // x: offset a, y: radius R, z: step, all world units; w: delta_ref
-    uvec4 count;  // x: directions, y: segments per direction, z: form, w: slots in the batch
+    uvec4 count;  // x: directions, y: segments per direction, z: form
 };
 
 #ifdef __cplusplus

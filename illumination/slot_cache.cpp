@@ -1,0 +1,131 @@
+#include "illumination/slot_cache.h"
+
+#include <algorithm>
+
+#include "gpu/buffer.h"
+#include "gpu/context.h"
+#include "shaders/shared/frame_params.h"
+#include "sparse/types.h"
+#include "streaming/brick_pool.h"
+#include "streaming/host_cache.h"
+
+namespace svi::illumination {
+
+namespace {
+constexpr VkFormat kCacheFormat = VK_FORMAT_R16_UNORM;
+constexpr uint64_t kMaxBatchBytes = 4u << 20;  // output of one batch, like the pool's upload staging
+}  // namespace
+
+std::vector<gpu::BindingSpec> slotPassBindings(std::vector<gpu::BindingSpec> own) {
+    std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},         {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                       {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {6, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                       {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {11, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                       {13, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+    b.insert(b.end(), own.begin(), own.end());
+    return b;
+}
+
+void SlotCache::fit(const VolumeOnDevice& v) {
+    const auto extent = v.atlas->extent();
+    if (image_.view() && image_.extent() == extent && computed_.size() == v.pool->layout().capacity) return;
+    image_ = gpu::Image();
+    reservation_.reset();
+    const uint64_t bytes = gpu::Image::requiredBytes(*v.ctx, VK_IMAGE_TYPE_3D, kCacheFormat, extent);
+    reservation_ = v.memory->reserve(bytes, owner_);
+    if (!reservation_)
+        throw streaming::BudgetError("the " + owner_ + " needs " + sparse::formatBytes(bytes) + ", the budget has " +
+                                     sparse::formatBytes(v.memory->available()) + " left");
+    image_ = gpu::Image(*v.ctx, VK_IMAGE_TYPE_3D, kCacheFormat, extent);
+    computed_.assign(v.pool->layout().capacity, std::nullopt);
+    kept_.clear();
+}
+
+void SlotCache::invalidate() {
+    computed_.assign(computed_.size(), std::nullopt);
+    kept_.clear();
+}
+
+std::vector<uint32_t> SlotCache::stale(const streaming::BrickPool& pool) const {
+    std::vector<uint32_t> todo;
+    for (uint32_t s = 0; s < computed_.size(); ++s) {
+        auto key = pool.keyOfSlot(s);
+        if (key && !(computed_[s] && *computed_[s] == *key)) todo.push_back(s);
+    }
+    return todo;
+}
+
+void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots,
+                        bool keepValues) {
+    if (slots.empty()) return;
+    const streaming::BrickPool& pool = *v.pool;
+    const uint32_t edge = pool.layout().slotEdge;
+    const uint64_t slotWords = uint64_t(edge) * edge * edge / 2;
+    const uint32_t batchSlots = uint32_t(std::clamp<uint64_t>(kMaxBatchBytes / (slotWords * 4), 1, slots.size()));
+    const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    const uint64_t outBytes = slotWords * 4 * batchSlots;
+    // The pass's buffers live for this call only; the ledger holds them meanwhile.
+    auto staging = v.memory->reserve(sizeof(gpu::FrameParams) + batchSlots * 16 + outBytes, owner_ + " update staging");
+    if (!staging)
+        throw streaming::BudgetError("the " + owner_ + " update needs " + sparse::formatBytes(outBytes) +
+                                     ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
+    gpu::Buffer frame(*v.ctx, sizeof(gpu::FrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+    frame.upload(std::as_bytes(std::span(v.volume, 1)));
+    gpu::Buffer batchBuf(*v.ctx, batchSlots * sizeof(gpu::uvec4), ssbo, gpu::MemoryUse::Device);
+    gpu::Buffer out(*v.ctx, outBytes, ssbo | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                    keepValues ? gpu::MemoryUse::Readback : gpu::MemoryUse::Device);
+    if (!keepValues) kept_.clear();
+    pipe.bind(0, frame);
+    pipe.bind(1, *v.pageTable);
+    pipe.bind(2, *v.tfTable);
+    pipe.bind(6, *v.requests);
+    pipe.bind(8, *v.atlas);
+    pipe.bind(11, batchBuf);
+    pipe.bind(13, out);
+    for (size_t first = 0; first < slots.size(); first += batchSlots) {
+        const uint32_t n = uint32_t(std::min<size_t>(batchSlots, slots.size() - first));
+        std::vector<gpu::uvec4> batch(n);
+        std::vector<VkBufferImageCopy> copies(n);
+        for (uint32_t b = 0; b < n; ++b) {
+            const uint32_t slot = slots[first + b];
+            const sparse::BrickKey k = *pool.keyOfSlot(slot);
+            batch[b] = {slot, k.level, k.x, k.y | (k.z << 16)};
+            const streaming::SlotAddress at = pool.address(slot);
+            VkBufferImageCopy& c = copies[b];
+            c.bufferOffset = b * slotWords * 4;
+            c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+            c.imageOffset = {int32_t(at.x), int32_t(at.y), int32_t(at.z)};
+            c.imageExtent = {edge, edge, edge};
+        }
+        batchBuf.upload(std::as_bytes(std::span(batch)));
+        v.ctx->submitAndWait([&](VkCommandBuffer cb) {
+            pipe.dispatch(cb, uint32_t((slotWords + 63) / 64), n, 1);
+            VkMemoryBarrier written{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, VK_ACCESS_SHADER_WRITE_BIT,
+                                    VK_ACCESS_TRANSFER_READ_BIT};
+            vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &written,
+                                 0, nullptr, 0, nullptr);
+            image_.copy(cb, out, copies);
+        });
+        for (uint32_t b = 0; b < n; ++b) {
+            const uint32_t slot = slots[first + b];
+            computed_[slot] = pool.keyOfSlot(slot);
+            if (!keepValues) continue;
+            auto& k = kept_[slot];
+            k.resize(slotWords * 2);
+            out.download(std::as_writable_bytes(std::span(k)), b * slotWords * 4);
+        }
+    }
+}
+
+uint64_t SlotCache::bricks() const {
+    return uint64_t(std::count_if(computed_.begin(), computed_.end(), [](const auto& k) { return k.has_value(); }));
+}
+
+std::vector<float> SlotCache::values(uint32_t slot) const {
+    auto it = kept_.find(slot);
+    if (it == kept_.end()) return {};
+    std::vector<float> v(it->second.size());
+    for (size_t i = 0; i < v.size(); ++i) v[i] = float(it->second[i]) / 65535.0f;
+    return v;
+}
+
+}  // namespace svi::illumination
