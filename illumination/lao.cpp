@@ -51,22 +51,6 @@ std::vector<glm::dvec3> fibonacciDirections(uint32_t n) {
 }
 
 
-gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w) {
-    auto row = [&](const gpu::vec4& r) { return float(r.x * w.x + r.y * w.y + r.z * w.z); };
-    return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 0};
-}
-
-gpu::ComputePipeline& aoPass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe) {
-    // The pass samples like the ray caster: with the blend code where the pool has level seams.
-    const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
-    if (!pipe || pipe->specialization() != std::vector<uint32_t>{blend})
-        pipe = std::make_unique<gpu::ComputePipeline>(
-            *v.ctx, "ao_update",
-            slotPassBindings({{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}}),
-            std::vector<uint32_t>{blend});
-    return *pipe;
-}
-
 }  // namespace
 
 void validate(const AoParams& p) {
@@ -107,7 +91,7 @@ public:
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                            gpu::MemoryUse::Device);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
-        gpu::ComputePipeline& pipe = aoPass(v, pipeline_);
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         cache_.compute(v, pipe, todo, tp.keepCacheValues);

@@ -10,11 +10,20 @@ const std::vector<const Technique*>& techniques() {
         &eaTechnique(),
         &phongTechnique(),
         &laoTechnique(),
+        &pwiTechnique(),
     };
     return table;
 }
 
 std::vector<gpu::BindingSpec> Technique::extraBindings() const { return {}; }
+
+std::vector<Light> Technique::defaultLights(const glm::dvec3& view) const {
+    if (!usesLights()) return {};
+    Light head;
+    head.kind = Light::Kind::Directional;
+    head.vector = view;
+    return {head};
+}
 
 std::string techniqueNames() {
     std::string s;

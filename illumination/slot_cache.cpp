@@ -25,6 +25,22 @@ std::vector<gpu::BindingSpec> slotPassBindings(std::vector<gpu::BindingSpec> own
     return b;
 }
 
+gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w) {
+    auto row = [&](const gpu::vec4& r) { return float(r.x * w.x + r.y * w.y + r.z * w.z); };
+    return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 0};
+}
+
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe) {
+    // The pass samples like the ray caster: with the blend code where the pool has level seams.
+    const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
+    if (!pipe || pipe->specialization() != std::vector<uint32_t>{blend})
+        pipe = std::make_unique<gpu::ComputePipeline>(
+            *v.ctx, "ao_update",
+            slotPassBindings({{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}}),
+            std::vector<uint32_t>{blend});
+    return *pipe;
+}
+
 void SlotCache::fit(const VolumeOnDevice& v) {
     const auto extent = v.atlas->extent();
     if (image_.view() && image_.extent() == extent && computed_.size() == v.pool->layout().capacity) return;

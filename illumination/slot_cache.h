@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -23,12 +24,21 @@
 #include "gpu/image.h"
 #include "gpu/pipeline.h"
 #include "illumination/technique.h"
+#include "shaders/shared/frame_params.h"
 #include "sparse/store.h"
 #include "streaming/memory_budget.h"
 
 namespace svi::illumination {
 
 std::vector<gpu::BindingSpec> slotPassBindings(std::vector<gpu::BindingSpec> own);
+
+/// World direction w as the level-0 index displacement per world unit (A^-1 w).
+gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w);
+
+/// The pipeline of shaders/ao_update.comp (transmittance along a set of
+/// directions: lao, and pwi's segments), made again when the pool's need
+/// for the level blend changes.
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe);
 
 class SlotCache {
 public:

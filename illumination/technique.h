@@ -45,9 +45,18 @@ struct AoParams {
 /// Throws InputError naming the option (--ao-radius, ...) for values outside their ranges.
 void validate(const AoParams&);
 
+/// Piecewise integration (pwi.cpp): the segment length L and the step of
+/// its rays, in units of delta_ref (L at most the brick size).
+struct PwiParams {
+    double segment = 8, step = 1;
+    bool operator==(const PwiParams&) const = default;
+};
+void validate(const PwiParams&);
+
 /// The parameters of every technique, one member per technique that has any.
 struct TechniqueParams {
     AoParams ao;
+    PwiParams pwi;
     /// Keep a host copy of every cache brick computed (tests read it back
     /// through Cache::values).
     bool keepCacheValues = false;
@@ -66,6 +75,7 @@ struct VolumeOnDevice {
     const gpu::FrameParams* volume = nullptr;
     const streaming::BrickPool* pool = nullptr;
     streaming::MemoryBudget* memory = nullptr;
+    const std::vector<Light>* lights = nullptr;  // the frame's lights (after defaults)
 };
 
 /// A technique's illumination cache for one volume.
@@ -104,17 +114,21 @@ public:
     virtual std::unique_ptr<Cache> makeCache() const { return nullptr; }
     /// Bytes per atlas voxel the cache needs beside the atlas (for sizing the pool).
     virtual uint32_t cacheBytesPerVoxel() const { return 0; }
+    /// The lights of a frame that gives none (usesLights() techniques):
+    /// one headlight along `view` (the unit view direction).
+    virtual std::vector<Light> defaultLights(const glm::dvec3& view) const;
 };
 
 /// All techniques, in registry order.
 const std::vector<const Technique*>& techniques();
 /// The technique called `name`; throws InputError listing the valid names.
 const Technique& findTechnique(std::string_view name, const std::string& field = "--technique");
-std::string techniqueNames();  // "ea, phong, lao"
+std::string techniqueNames();  // "ea, phong, lao, pwi"
 
 // Registration: one function per technique file.
 const Technique& eaTechnique();
 const Technique& phongTechnique();
 const Technique& laoTechnique();
+const Technique& pwiTechnique();
 
 }  // namespace svi::illumination

@@ -53,10 +53,7 @@ VolumeGeometry geometryOf(const sparse::StoreInfo& info) {
 
 std::vector<illumination::Light> effectiveLights(const FrameSettings& s) {
     if (!s.lights.empty() || !s.technique->usesLights()) return s.lights;
-    illumination::Light head;
-    head.kind = illumination::Light::Kind::Directional;
-    head.vector = glm::normalize(s.camera.target - s.camera.eye);
-    return {head};
+    return s.technique->defaultLights(glm::normalize(s.camera.target - s.camera.eye));
 }
 
 Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
@@ -203,6 +200,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.volume = &fp;
         vod.pool = &pool_->pool();
         vod.memory = &pool_->deviceMemory();
+        vod.lights = &lights;
         updateSeconds = cache->update(vod, s.params);
         cache->bind(*pipe);
     }

@@ -221,6 +221,13 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--ao-directions", "1.5"}, "--ao-directions"},
         {{"--ao-directions", "many"}, "--ao-directions"},
         {{"--ao-form", "box"}, "--ao-form"},
+        // pwi: --pwi-segment and --pwi-step in [1/64, 1e4], the segment at most a brick; one directional light
+        {{"--pwi-segment", "0"}, "--pwi-segment"},
+        {{"--pwi-segment", "nan"}, "--pwi-segment"},
+        {{"--pwi-step", "1e-9"}, "--pwi-step"},
+        {{"--pwi-step", "2x"}, "--pwi-step"},
+        {{"--technique", "pwi", "--scene-size", "8", "--pwi-segment", "33"}, "--pwi-segment"},
+        {{"--technique", "pwi", "--scene-size", "8", "--light", "point:1,2,3"}, "--light"},
         // --scene-size (the built-in scene): 2..1024
         {{"--scene-size", "0"}, "--scene-size"},
         {{"--scene-size", "1"}, "--scene-size"},
@@ -253,6 +260,8 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--view", "0,0,-1e-300", "--memory", "64M", "--max-frames", "1", "--repeat", "2"}, ""},
         {{"--scene-size", "2"}, ""},
         {{"--technique", "lao", "--scene-size", "8", "--ao-directions", "1", "--ao-form", "dirac"}, ""},
+        {{"--technique", "pwi", "--scene-size", "8", "--pwi-segment", "32", "--pwi-step", "0.015625"}, ""},
+        {{"--technique", "pwi", "--scene-size", "8", "--light", "dir:0,0,-1:2"}, ""},
         {{"--technique", "lao", "--scene-size", "8", "--ao-radius", "1e4", "--ao-offset", "9999", "--ao-step", "1e4"}, ""},
     };
     for (const auto& c : valid) check(c);

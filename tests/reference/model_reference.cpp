@@ -51,6 +51,24 @@ glm::dvec4 transfer(const std::vector<ControlPoint>& tf, double f) {
     return a.rgba * (1 - t) + b.rgba * t;
 }
 
+// The ray's parameter interval inside the index box [-1/2, dims - 1/2] (the
+// voxel cells), with the ray mapped into index space: q(t) = q0 + t dq.
+bool clip(const glm::dvec3& q0, const glm::dvec3& dq, const sparse::Dims& dims, double& t0, double& t1) {
+    t0 = 0;
+    t1 = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        const double lo = -0.5, hi = double(dims[a]) - 0.5;
+        if (dq[a] == 0) {
+            if (q0[a] < lo || q0[a] > hi) return false;
+            continue;
+        }
+        const double ta = (lo - q0[a]) / dq[a], tb = (hi - q0[a]) / dq[a];
+        t0 = std::max(t0, std::min(ta, tb));
+        t1 = std::min(t1, std::max(ta, tb));
+    }
+    return t0 < t1;
+}
+
 }  // namespace
 
 DenseLevels::DenseLevels(const sparse::Store& store) : info_(store.info()) {
@@ -144,8 +162,9 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     const std::string technique(fs.technique->name());
     s.shading = technique == "phong" ? Shading::BlinnPhong
                 : technique == "lao" ? Shading::AmbientOcclusion
+                : technique == "pwi" ? Shading::Shadowed
                                      : Shading::Emission;
-    if (technique != "phong" && technique != "ea" && technique != "lao")
+    if (technique != "phong" && technique != "ea" && technique != "lao" && technique != "pwi")
         std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
     const auto& ao = fs.params.ao;
     s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac};
@@ -197,6 +216,23 @@ double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoin
         sum += ao.dirac ? T : lit / (R - a);
     }
     return sum / ao.directions;
+}
+
+double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef) {
+    const auto& info = volume.info();
+    const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
+    const glm::dvec3 dq = glm::inverse(IndexToWorld::of(info).A) * toLight;
+    double t0, t1;
+    if (!clip(p, dq, info.dims, t0, t1)) return 1;
+    const double len = t1, h = stepDeltaRef * deltaRef;  // p is inside: the ray starts at 0
+    const uint64_t n = std::max<uint64_t>(1, uint64_t(std::ceil(len / h)));
+    double tau = 0;
+    for (uint64_t k = 0; k < n; ++k) {
+        const double alpha = transfer(tf, volume.field(level, p + (double(k) + 0.5) * (len / n) * dq)).a;
+        tau += -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef * (len / n);
+    }
+    return std::exp(-tau);
 }
 
 double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m) {
@@ -255,24 +291,6 @@ struct Camera {
     }
 };
 
-// The ray's parameter interval inside the index box [-1/2, dims - 1/2] (the
-// voxel cells), with the ray mapped into index space: q(t) = q0 + t dq.
-bool clip(const glm::dvec3& q0, const glm::dvec3& dq, const sparse::Dims& dims, double& t0, double& t1) {
-    t0 = 0;
-    t1 = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < 3; ++a) {
-        const double lo = -0.5, hi = double(dims[a]) - 0.5;
-        if (dq[a] == 0) {
-            if (q0[a] < lo || q0[a] > hi) return false;
-            continue;
-        }
-        const double ta = (lo - q0[a]) / dq[a], tb = (hi - q0[a]) / dq[a];
-        t0 = std::max(t0, std::min(ta, tb));
-        t1 = std::min(t1, std::max(ta, tb));
-    }
-    return t0 < t1;
-}
-
 class Integrator {
 public:
     Integrator(const DenseLevels& v, const Scene& s) : vol_(v), s_(s), map_(IndexToWorld::of(v.info())) {
@@ -286,6 +304,18 @@ public:
             if (l.directional) l.vector = glm::normalize(l.vector);
         gradientStep_ = std::ldexp(1.0, int(s.level));
         if (s.shading == Shading::AmbientOcclusion) ambient_ = ambientGrid(v, s);
+        if (s.shading == Shading::Shadowed) {
+            // T to the one directional light on the level's voxels, shading interpolates it like pwi's cache.
+            const auto& lv = v.info().levels[s.level].dims;
+            const double m = std::ldexp(1.0, int(s.level));
+            const glm::dvec3 toLight = -glm::normalize(s.lights.at(0).vector);
+            ambient_.resize(lv[0] * lv[1] * lv[2]);
+            for (uint64_t z = 0; z < lv[2]; ++z)
+                for (uint64_t y = 0; y < lv[1]; ++y)
+                    for (uint64_t x = 0; x < lv[0]; ++x)
+                        ambient_[x + lv[0] * (y + lv[1] * z)] = transmittanceToLight(
+                            v, s.tf, s.level, m * glm::dvec3(x, y, z) + (m - 1) / 2, toLight, s.shadowStep);
+        }
     }
 
     glm::dvec4 pixel(const Ray& ray, double jitter) const {
@@ -329,6 +359,9 @@ private:
         if (s_.shading == Shading::AmbientOcclusion)
             return colour * s_.ambient *
                    interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+        if (s_.shading == Shading::Shadowed)
+            return colour * (s_.ambient * s_.ka + lights_.at(0).color * interpolate(ambient_, vol_.info().levels[s_.level].dims,
+                                                                                   vol_.info().dims, s_.level, q));
         glm::dvec3 radiance = s_.ambient * s_.ka;
         // Central differences of the opacity over 2^level level-0 voxels along
         // each index axis, then to world space through A^-T.
@@ -368,7 +401,7 @@ private:
     glm::dmat3 toIndex_, normalMap_;
     double deltaRef_ = 1, gradientStep_ = 1;
     std::vector<Light> lights_;
-    std::vector<double> ambient_;  // A on the level's voxels
+    std::vector<double> ambient_;  // A (lao) or T to the light (pwi) on the level's voxels
 };
 
 }  // namespace

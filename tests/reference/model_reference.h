@@ -76,7 +76,7 @@ struct Light {
     glm::dvec3 color{1, 1, 1};
 };
 
-enum class Shading { Emission, BlinnPhong, AmbientOcclusion };
+enum class Shading { Emission, BlinnPhong, AmbientOcclusion, Shadowed };
 
 /// Local ambient occlusion (docs/rendering.md, "lao"), lengths in units of Δref.
 struct AoModel {
@@ -94,6 +94,13 @@ std::vector<glm::dvec3> sphericalFibonacci(uint32_t n);
 /// last one shorter, with the opacity at offset j of each segment.
 double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
                         const glm::dvec3& p, const AoModel& ao, double j = 0.5);
+
+/// The transmittance from level-0 index position p to the volume box's exit
+/// along the unit world direction `toLight`, marched through level `level`
+/// by the midpoint rule on steps of `stepDeltaRef` Δref (the exact answer
+/// pwi approximates; Shading::Shadowed uses it with Δref/8).
+double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef);
 
 /// The segment offset j of voxel (x, y, z) of level m (docs/rendering.md, "lao").
 double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m);
@@ -113,6 +120,7 @@ struct Scene {
     double ka = 0.25, kd = 0.75, ks = 0.35, shininess = 32;
     glm::dvec3 ambient{1, 1, 1};
     AoModel ao;                       // AmbientOcclusion
+    double shadowStep = 0.125;        // Shadowed: Δref of the brute-force shadow rays
     uint32_t level = 0;               // store level sampled
     // discretisation
     Integration integration = Integration::Converged;

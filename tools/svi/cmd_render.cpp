@@ -43,6 +43,8 @@ struct RenderArgs {
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
+    // pwi (illumination::PwiParams)
+    std::string pwiSegment = "8", pwiStep = "1";
 };
 
 // Limits of the options (docs/rendering.md, Options).
@@ -157,6 +159,9 @@ RenderPlan planRender(const RenderArgs& a) {
         throw InputError("", "--ao-form", "'" + a.aoForm + "' (valid: volumetric, dirac)");
     ao.dirac = a.aoForm == "dirac";
     illumination::validate(ao);
+    fs.params.pwi.segment = sparse::parseNumber(a.pwiSegment, "--pwi-segment");
+    fs.params.pwi.step = sparse::parseNumber(a.pwiStep, "--pwi-step");
+    illumination::validate(fs.params.pwi);
 
     const auto bg = sparse::parseNumbers<3>(a.background, "--background", "R,G,B");
     for (double c : bg)
@@ -544,6 +549,8 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--ao-offset", args->aoOffset, "lao: start offset a of each ray (self-occlusion), same units, < R")->capture_default_str();
     c->add_option("--ao-step", args->aoStep, "lao: step along each ray, same units, 1/64 to 1e4")->capture_default_str();
     c->add_option("--ao-directions", args->aoDirections, "lao: rays per voxel, 1 to 4096")->capture_default_str();
+    c->add_option("--pwi-segment", args->pwiSegment, "pwi: segment length L in units of the smallest voxel spacing, at most the brick size")->capture_default_str();
+    c->add_option("--pwi-step", args->pwiStep, "pwi: step along each segment, same units")->capture_default_str();
     c->add_option("--ao-form", args->aoForm, "lao: volumetric (light all along each ray) or dirac (at radius R only)")->capture_default_str();
     c->add_option("--device", args->device, "device index, or 'list' to list the devices");
     c->add_option("--stats", args->stats, "write what the render did as JSON");

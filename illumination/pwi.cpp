@@ -1,0 +1,138 @@
+// pwi: piecewise integration of global light (Hernell, Ljung, Ynnerman, VG/PBG
+// 2008; survey eq. 35). The whole technique: its two caches, its two passes
+// and its shading (shaders/techniques/pwi.glsl).
+//
+//   T_seg(x) = T(x, x + L w_l)                  first pass: ao_update.comp with the one
+//                                               direction w_l towards the light, Dirac form
+//   T_l(x)   = prod_n T_seg(x + n L w_l)        second pass: pwi_chain.comp, n while inside the volume
+//   s(x)     = c(x) (La ka + Ll T_l(x))         isotropic single scattering, phase normalised to 1
+//
+// Both caches are SlotCaches (R16 on the atlas's slot grid, apron included):
+// sparse like the pool, a value per voxel of every resident brick. A new
+// light direction, L or step recomputes both; the camera is free. A brick
+// arriving in a streaming pool recomputes its segments and then every
+// chain (a chain crosses other bricks). One directional light; the
+// default is one from above the front right, not the headlight, under
+// which shadows would fall out of sight.
+#include <chrono>
+#include <cmath>
+#include <glm/geometric.hpp>
+
+#include "gpu/buffer.h"
+#include "gpu/context.h"
+#include "gpu/pipeline.h"
+#include "illumination/slot_cache.h"
+#include "illumination/technique.h"
+#include "shaders/shared/frame_params.h"
+#include "shaders/shared/ao_params.h"
+#include "sparse/errors.h"
+#include "streaming/brick_pool.h"
+
+namespace svi::illumination {
+
+void validate(const PwiParams& p) {
+    if (!(p.segment >= 1.0 / 64 && p.segment <= 1e4)) throw InputError("", "--pwi-segment", "must be in [1/64, 10000] delta_ref");
+    if (!(p.step >= 1.0 / 64 && p.step <= 1e4)) throw InputError("", "--pwi-step", "must be in [1/64, 10000] delta_ref");
+    if (p.segment / p.step > 1e5) throw InputError("", "--pwi-step", "more than 100000 steps per segment");
+}
+
+namespace {
+
+class PwiCache final : public Cache {
+public:
+    double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
+        validate(tp.pwi);
+        // T_seg = 1 in invisible bricks holds only while a segment stays in
+        // one brick's neighbourhood.
+        const uint32_t B = v.volume->volumeDims.w;
+        if (tp.pwi.segment > B)
+            throw InputError("", "--pwi-segment", "must be at most the brick size (" + std::to_string(B) + " delta_ref)");
+        if (!v.lights || v.lights->size() != 1 || v.lights->front().kind != Light::Kind::Directional)
+            throw InputError("", "--light", "pwi takes one directional light (dir:X,Y,Z), for now");
+        const glm::dvec3 toLight = -glm::normalize(v.lights->front().vector);
+        const auto t0 = std::chrono::steady_clock::now();
+        segments_.fit(v);
+        light_.fit(v);
+        if (!(tp.pwi == params_) || toLight != toLight_) {
+            params_ = tp.pwi;
+            toLight_ = toLight;
+            segments_.invalidate();
+            light_.invalidate();
+        }
+        const auto segTodo = segments_.stale(*v.pool);
+        if (!segTodo.empty()) light_.invalidate();  // a new segment changes the chains through it
+        const auto lightTodo = light_.stale(*v.pool);
+        if (segTodo.empty() && lightTodo.empty()) return 0;
+
+        const double deltaRef = v.volume->march.w, L = params_.segment * deltaRef, dt = params_.step * deltaRef;
+        const gpu::vec4 dq = toIndex(*v.volume, toLight);
+        if (!segTodo.empty()) {
+            gpu::AoParams ap{};
+            ap.ray = {0, float(L), float(dt), float(deltaRef)};
+            ap.count = {1, uint32_t(std::ceil(L / dt - 1e-9)), gpu::kAoDirac, 0};
+            gpu::Buffer paramBuf(*v.ctx, sizeof(ap), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+            paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
+            gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
+            dirBuf.upload(std::as_bytes(std::span(&dq, 1)));
+            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_);
+            pipe.bind(10, paramBuf);
+            pipe.bind(12, dirBuf);
+            segments_.compute(v, pipe, segTodo, tp.keepCacheValues);
+        }
+        const gpu::vec4 chain{dq.x, dq.y, dq.z, float(L)};
+        gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+        chainBuf.upload(std::as_bytes(std::span(&chain, 1)));
+        const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
+        if (!chainPass_ || chainPass_->specialization() != std::vector<uint32_t>{blend})
+            chainPass_ = std::make_unique<gpu::ComputePipeline>(
+                *v.ctx, "pwi_chain",
+                slotPassBindings({{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}}),
+                std::vector<uint32_t>{blend});
+        chainPass_->bind(9, segments_.image());
+        chainPass_->bind(10, chainBuf);
+        light_.compute(v, *chainPass_, light_.stale(*v.pool), tp.keepCacheValues);
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+
+    void bind(gpu::ComputePipeline& pipe) const override { pipe.bind(9, light_.image()); }
+    uint64_t bytes() const override { return segments_.bytes() + light_.bytes(); }
+    uint64_t bricks() const override { return light_.bricks(); }
+    std::vector<float> values(uint32_t slot) const override { return light_.values(slot); }
+
+private:
+    SlotCache segments_{"pwi segment cache"}, light_{"pwi light cache"};
+    PwiParams params_;
+    glm::dvec3 toLight_{0.0};
+    std::unique_ptr<gpu::ComputePipeline> segmentPass_, chainPass_;
+};
+
+class PiecewiseIntegration final : public Technique {
+public:
+    std::string_view name() const override { return "pwi"; }
+    std::string_view description() const override {
+        return "piecewise integration (Hernell et al. 2008): transmittance to one directional light chained from cached segments";
+    }
+    bool needsGradient() const override { return false; }
+    bool usesLights() const override { return true; }
+    unsigned invalidatedBy() const override { return kOnTransferFunction | kOnLights; }
+    std::vector<gpu::BindingSpec> extraBindings() const override {
+        return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
+    }
+    std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PwiCache>(); }
+    uint32_t cacheBytesPerVoxel() const override { return 4; }  // segments and chains, 2 bytes each
+    std::vector<Light> defaultLights(const glm::dvec3&) const override {
+        Light sun;
+        sun.kind = Light::Kind::Directional;
+        sun.vector = glm::normalize(glm::dvec3(-0.5, -1, -0.7));
+        return {sun};
+    }
+};
+
+}  // namespace
+
+const Technique& pwiTechnique() {
+    static const PiecewiseIntegration t;
+    return t;
+}
+
+}  // namespace svi::illumination
