@@ -48,7 +48,7 @@ void validate(const AoParams&);
 /// Piecewise integration (pwi.cpp): the segment length L and the step of
 /// its rays, in units of delta_ref (L at most the brick size).
 struct PwiParams {
-    double segment = 8, step = 1;
+    double segment = 8, step = 0.5;
     bool operator==(const PwiParams&) const = default;
 };
 void validate(const PwiParams&);

@@ -44,7 +44,7 @@ struct RenderArgs {
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
     // pwi (illumination::PwiParams)
-    std::string pwiSegment = "8", pwiStep = "1";
+    std::string pwiSegment = "8", pwiStep = "0.5";
 };
 
 // Limits of the options (docs/rendering.md, Options).
