@@ -94,11 +94,12 @@ FrameResult Renderer::render(const FrameSettings& s) {
     s.camera.validate();
     if (s.width == 0 || s.height == 0) throw InputError("", "--size", "image size must be positive");
     const uint64_t pixels = uint64_t(s.width) * s.height;
+    // The output binding holds one band of rows: a frame larger than the
+    // device binds renders band by band (lavapipe binds 128 MiB: 2896^2 at once).
     const uint64_t maxRange = ctx_.properties().limits.maxStorageBufferRange;
-    if (pixels * 16 > maxRange)
-        throw InputError("", "--size", std::to_string(s.width) + "x" + std::to_string(s.height) + " needs " +
-                                           std::to_string(pixels * 16) + " bytes of output, the device binds at most " +
-                                           std::to_string(maxRange));
+    uint32_t tileRows = uint32_t(std::clamp<uint64_t>(maxRange / (uint64_t(s.width) * 16), 1, s.height));
+    if (s.maxTileRows) tileRows = std::min(tileRows, s.maxTileRows);
+    const uint64_t tilePixels = uint64_t(s.width) * tileRows;
     if (!(s.stepVoxels > 0 && std::isfinite(s.stepVoxels))) throw InputError("", "--step", "must be positive");
 
     const sparse::StoreInfo& info = store_->info();
@@ -163,15 +164,15 @@ FrameResult Renderer::render(const FrameSettings& s) {
     lightBuf.upload(std::as_bytes(std::span(lp)));
     // The frame's buffers, accounted while they live (on a CPU device they
     // are host memory like everything else). FrameResult copies rgba and
-    // samples too: 20 bytes per pixel on each side.
-    const uint64_t frameBytes = sizeof(fp) + lightBuf.size() + 2 * pixels * 20;
+    // samples too: 20 bytes per pixel of the band on the device, of the frame on the host.
+    const uint64_t frameBytes = sizeof(fp) + lightBuf.size() + tilePixels * 20 + pixels * 20;
     auto frameRes = pool_->memory().reserve(frameBytes, "frame buffers");
     if (!frameRes)
         throw streaming::BudgetError("a " + std::to_string(s.width) + "x" + std::to_string(s.height) + " frame needs " +
                                      sparse::formatBytes(frameBytes) + ", the memory budget has " +
                                      sparse::formatBytes(pool_->memory().available()) + " left");
-    gpu::Buffer out(ctx_, pixels * 16, ssbo, gpu::MemoryUse::Readback);
-    gpu::Buffer samples(ctx_, pixels * 4, ssbo, gpu::MemoryUse::Readback);
+    gpu::Buffer out(ctx_, tilePixels * 16, ssbo, gpu::MemoryUse::Readback);
+    gpu::Buffer samples(ctx_, tilePixels * 4, ssbo, gpu::MemoryUse::Readback);
 
     // A resident pool with one level everywhere has no blend bits: the blend
     // code is compiled out. A streaming pool keeps one variant (its levels
@@ -205,29 +206,35 @@ FrameResult Renderer::render(const FrameSettings& s) {
         cache->bind(*pipe);
     }
 
-    auto t0 = std::chrono::steady_clock::now();
-    ctx_.submitAndWait([&](VkCommandBuffer cmd) {
-        vkCmdFillBuffer(cmd, pool_->requests().handle(), 0, VK_WHOLE_SIZE, 0);
-        VkMemoryBarrier clear{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-        clear.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-        clear.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &clear, 0,
-                             nullptr, 0, nullptr);
-        pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
-                       (s.height + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
-        shaderWritesToHost(cmd);
-    });
-    auto t1 = std::chrono::steady_clock::now();
-
     FrameResult r;
     r.width = s.width;
     r.height = s.height;
     r.rgba.resize(pixels * 4);
     r.samples.resize(pixels);
-    out.download(std::as_writable_bytes(std::span(r.rgba)));
-    samples.download(std::as_writable_bytes(std::span(r.samples)));
+    for (uint32_t row0 = 0; row0 < s.height; row0 += tileRows) {
+        const uint32_t rows = std::min(tileRows, s.height - row0);
+        fp.tile = {row0, rows, 0, 0};
+        params.upload(std::as_bytes(std::span(&fp, 1)));
+        auto t0 = std::chrono::steady_clock::now();
+        ctx_.submitAndWait([&](VkCommandBuffer cmd) {
+            if (row0 == 0) {  // the requests gather over every band of the frame
+                vkCmdFillBuffer(cmd, pool_->requests().handle(), 0, VK_WHOLE_SIZE, 0);
+                VkMemoryBarrier clear{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+                clear.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+                clear.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1,
+                                     &clear, 0, nullptr, 0, nullptr);
+            }
+            pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
+                           (rows + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
+            shaderWritesToHost(cmd);
+        });
+        r.frameSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const size_t first = size_t(row0) * s.width, n = size_t(rows) * s.width;
+        out.download(std::as_writable_bytes(std::span(r.rgba).subspan(first * 4, n * 4)));
+        samples.download(std::as_writable_bytes(std::span(r.samples).subspan(first, n)));
+    }
     for (uint32_t n : r.samples) r.samplesTotal += n;
-    r.frameSeconds = std::chrono::duration<double>(t1 - t0).count();
     r.uploadSeconds = pool_->buildSeconds();
     auto ts = std::chrono::steady_clock::now();
     r.feedback = pool_->service();

@@ -41,7 +41,8 @@ struct FrameSettings {
     illumination::Material material;
     glm::dvec3 ambient{1, 1, 1};
     glm::dvec3 background{0, 0, 0};       // for the PNG composite; the EXR keeps alpha
-    illumination::TechniqueParams params; // of the techniques that have any (lao)
+    illumination::TechniqueParams params; // of the techniques that have any (lao, pwi)
+    uint32_t maxTileRows = 0;             // rows per band at most (0: what the output binding holds)
 };
 
 struct FrameResult {

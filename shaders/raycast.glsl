@@ -46,10 +46,10 @@ float brickExit(vec3 p, vec3 dIdx, uvec3 b0) {
 }
 
 void main() {
-    uvec2 pix = gl_GlobalInvocationID.xy;
+    uvec2 pix = gl_GlobalInvocationID.xy + uvec2(0u, frame.tile.x);
     uint W = frame.image.x, H = frame.image.y;
-    if (pix.x >= W || pix.y >= H) return;
-    uint outIndex = pix.y * W + pix.x;
+    if (pix.x >= W || pix.y >= H || gl_GlobalInvocationID.y >= frame.tile.y) return;
+    uint outIndex = gl_GlobalInvocationID.y * W + pix.x;
 
     float sx = 2.0 * (float(pix.x) + 0.5) / float(W) - 1.0;
     float sy = 1.0 - 2.0 * (float(pix.y) + 0.5) / float(H);

@@ -38,6 +38,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         {"frame.material", offsetof(FrameParams, material)},
         {"frame.ambient", offsetof(FrameParams, ambient)},
         {"frame.image", offsetof(FrameParams, image)},
+        {"frame.tile", offsetof(FrameParams, tile)},
         {"frame.volumeDims", offsetof(FrameParams, volumeDims)},
         {"frame.pageDims", offsetof(FrameParams, pageDims)},
         {"frame.atlasLayout", offsetof(FrameParams, atlasLayout)},
@@ -53,7 +54,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         ASSERT_NE(it, glsl.end()) << name << " not reflected by glslang";
         EXPECT_EQ(size_t(it->second), off) << name;
     }
-    EXPECT_EQ(sizeof(FrameParams), 576u);  // glslang: FrameBlock size 576
+    EXPECT_EQ(sizeof(FrameParams), 592u);  // glslang: FrameBlock size 592
     EXPECT_EQ(sizeof(svi::gpu::Light), 32u);
 }
 

@@ -51,6 +51,23 @@ TEST_F(RenderGpu, BrickedEqualsDenseCopy) {
     if (ia.rgba != ib.rgba) ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, ia.rgba, ref);
 }
 
+// A frame larger than the output binding renders in bands of rows: bands of
+// 5 rows (the last one shorter) give the image and the sample counts of one
+// dispatch, bit for bit, and the same requests.
+TEST_F(RenderGpu, BandsOfRowsEqualOneDispatch) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto fs = framed(*store, illumination::phongTechnique(), 40, 37);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    const auto whole = r.render(fs);
+    fs.maxTileRows = 5;
+    const auto bands = r.render(fs);
+    EXPECT_EQ(bands.rgba, whole.rgba);
+    EXPECT_EQ(bands.samples, whole.samples);
+    EXPECT_EQ(bands.feedback.touched, whole.feedback.touched);
+}
+
 TEST_F(RenderGpu, TransparentTransferFunctionGivesExactlyTheBackground) {
     auto store = sceneStore("phantom", 64);
     TransferFunction tf({{0, {1, 1, 1, 0}}, {255, {1, 0, 0, 0}}});
