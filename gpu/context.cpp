@@ -58,20 +58,23 @@ std::optional<uint32_t> computeFamily(VkPhysicalDevice pd) {
     return std::nullopt;
 }
 
-bool validationWanted(const ContextOptions& o) {
-    if (o.validation) return *o.validation;
-    const char* v = std::getenv("SVI_VALIDATION");
-    return v && *v && std::string(v) != "0";
-}
-
 struct Instance {
     VkInstance handle = VK_NULL_HANDLE;
     VkResult result = VK_SUCCESS;
     std::string error;
 };
 
-Instance createInstance(bool validation, VkDebugUtilsMessengerCreateInfoEXT* messenger) {
+bool layerHasExtension(const char* extension) {
+    uint32_t n = 0;
+    vkEnumerateInstanceExtensionProperties(kValidationLayer, &n, nullptr);
+    std::vector<VkExtensionProperties> e(n);
+    vkEnumerateInstanceExtensionProperties(kValidationLayer, &n, e.data());
+    return std::any_of(e.begin(), e.end(), [&](const VkExtensionProperties& p) { return std::strcmp(p.extensionName, extension) == 0; });
+}
+
+Instance createInstance(const ValidationSettings& settings, VkDebugUtilsMessengerCreateInfoEXT* messenger) {
     Instance out;
+    const bool validation = settings.enabled;
     if (validation) {
         uint32_t n = 0;
         vkEnumerateInstanceLayerProperties(&n, nullptr);
@@ -90,9 +93,25 @@ Instance createInstance(bool validation, VkDebugUtilsMessengerCreateInfoEXT* mes
     app.pApplicationName = "svi";
     app.apiVersion = VK_API_VERSION_1_1;
     std::vector<const char*> layers, extensions;
+    std::vector<VkValidationFeatureEnableEXT> features;
+    if (settings.synchronization) features.push_back(VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT);
+    if (settings.gpuAssisted) features.push_back(VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT);
+    VkValidationFeaturesEXT vf{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
     if (validation) {
         layers.push_back(kValidationLayer);
         extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+        if (!features.empty()) {
+            if (!layerHasExtension(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME)) {
+                out.result = VK_ERROR_EXTENSION_NOT_PRESENT;
+                out.error = std::string("SVI_VALIDATION asks for validation features but ") + kValidationLayer +
+                            " lacks " + VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME;
+                return out;
+            }
+            extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
+            vf.enabledValidationFeatureCount = uint32_t(features.size());
+            vf.pEnabledValidationFeatures = features.data();
+            vf.pNext = messenger;
+        }
     }
     VkInstanceCreateInfo ci{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
     ci.pApplicationInfo = &app;
@@ -100,7 +119,7 @@ Instance createInstance(bool validation, VkDebugUtilsMessengerCreateInfoEXT* mes
     ci.ppEnabledLayerNames = layers.data();
     ci.enabledExtensionCount = uint32_t(extensions.size());
     ci.ppEnabledExtensionNames = extensions.data();
-    if (validation) ci.pNext = messenger;
+    if (validation) ci.pNext = features.empty() ? static_cast<void*>(messenger) : static_cast<void*>(&vf);
     out.result = vkCreateInstance(&ci, nullptr, &out.handle);
     if (out.result != VK_SUCCESS) {
         out.error = out.result == VK_ERROR_INCOMPATIBLE_DRIVER ? "no Vulkan driver is installed (vkCreateInstance)"
@@ -163,7 +182,7 @@ std::string DeviceReport::describe() const {
 }
 
 Result<std::vector<DeviceReport>> Context::listDevices() {
-    Instance inst = createInstance(false, nullptr);
+    Instance inst = createInstance(ValidationSettings{}, nullptr);
     if (!inst.handle) return VkError{inst.error, inst.result, inst.result == VK_ERROR_INCOMPATIBLE_DRIVER};
     std::vector<VkPhysicalDevice> devices;
     VkResult r;
@@ -173,11 +192,50 @@ Result<std::vector<DeviceReport>> Context::listDevices() {
     return reports;
 }
 
+Result<ValidationSettings> parseValidation(const char* value) {
+    ValidationSettings s;
+    if (!value || !*value || std::string(value) == "0") return s;
+    std::string v = value;
+    size_t start = 0;
+    while (start <= v.size()) {
+        size_t end = v.find(',', start);
+        if (end == std::string::npos) end = v.size();
+        const std::string w = v.substr(start, end - start);
+        if (w == "1" || w == "on" || w == "yes" || w == "true") {
+        } else if (w == "fail") {
+            s.failOnMessage = true;
+        } else if (w == "sync") {
+            s.synchronization = true;
+        } else if (w == "gpu") {
+            s.gpuAssisted = true;
+        } else {
+            return VkError{"SVI_VALIDATION=" + v + ": unknown word '" + w + "' (expected a comma-separated list of 1, fail, sync, gpu; or 0)"};
+        }
+        start = end + 1;
+    }
+    s.enabled = true;
+    return s;
+}
+
+// Captured: errors, warnings (validation, performance, general) and
+// information of the validation type (the layer's own findings, e.g. best
+// practices and debug printf). Not captured: verbose messages, information of
+// the general type alone (the loader's chatter: layers and drivers found and
+// inserted), and the layer's status report at vkCreateInstance (its settings
+// file and enables, present in every run).
 VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                                  VkDebugUtilsMessageTypeFlagsEXT,
+                                                  VkDebugUtilsMessageTypeFlagsEXT type,
                                                   const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
     auto* self = static_cast<Context*>(user);
-    std::string s = severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT ? "error: " : "warning: ";
+    if (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT &&
+        !(severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_INFO_BIT_EXT && (type & ~VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT)))
+        return VK_FALSE;
+    if (data && data->pMessageIdName &&
+        std::strcmp(data->pMessageIdName, "UNASSIGNED-khronos-validation-createinstance-status-message") == 0)
+        return VK_FALSE;
+    std::string s = severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT     ? "error: "
+                    : severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT ? "warning: "
+                                                                                  : "info: ";
     s += data && data->pMessage ? data->pMessage : "(no text)";
     std::lock_guard lock(self->messagesMutex_);
     self->messages_.push_back(s);
@@ -191,9 +249,14 @@ std::vector<std::string> Context::validationMessages() const {
 
 Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) {
     std::unique_ptr<Context> ctx(new Context());
-    ctx->validation_ = validationWanted(options);
+    auto settings = parseValidation(std::getenv("SVI_VALIDATION"));
+    if (!settings) return settings.error();
+    ctx->validation_ = settings.value();
+    if (options.validation) ctx->validation_.enabled = *options.validation;
+    if (!ctx->validation_.enabled) ctx->validation_ = ValidationSettings{};
     VkDebugUtilsMessengerCreateInfoEXT mci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    mci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    mci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_INFO_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
+                          VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
     mci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
                       VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
     mci.pfnUserCallback = &Context::onMessage;
@@ -201,7 +264,7 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     Instance inst = createInstance(ctx->validation_, &mci);
     if (!inst.handle) return VkError{inst.error, inst.result, inst.result == VK_ERROR_INCOMPATIBLE_DRIVER};
     ctx->instance_ = inst.handle;
-    if (ctx->validation_) {
+    if (ctx->validation_.enabled) {
         auto fn = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
             vkGetInstanceProcAddr(ctx->instance_, "vkCreateDebugUtilsMessengerEXT"));
         if (!fn) return VkError{"vkCreateDebugUtilsMessengerEXT unavailable", VK_ERROR_EXTENSION_NOT_PRESENT};
@@ -274,6 +337,7 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     r = vkCreateFence(ctx->device_, &fci, nullptr, &ctx->fence_);
     if (r != VK_SUCCESS) return VkError{"vkCreateFence failed", r};
+    ctx->creationMessages_ = ctx->validationMessages().size();
     return std::move(ctx);
 }
 

@@ -6,7 +6,11 @@
 // among those a discrete GPU is preferred, then integrated, virtual, CPU
 // (lavapipe). An explicit index (--device N) overrides the preference.
 // Validation: SVI_VALIDATION=1 in the environment (or the option) enables
-// VK_LAYER_KHRONOS_validation; every message it reports is kept and counted.
+// VK_LAYER_KHRONOS_validation; every message it reports (errors, warnings and
+// the layer's own information, not the loader's chatter) is kept and counted.
+// SVI_VALIDATION is a comma-separated list: 1 (also on, yes, true: the layer), fail (`svi render`
+// exits 1 when any message was reported), sync (synchronisation validation),
+// gpu (GPU-assisted validation); any word turns the layer on, 0 turns it off.
 #pragma once
 
 #include <functional>
@@ -30,9 +34,19 @@ struct DeviceReport {
     std::string describe() const;
 };
 
+/// What SVI_VALIDATION asks for (see the top of this file).
+struct ValidationSettings {
+    bool enabled = false;
+    bool failOnMessage = false;    // fail
+    bool synchronization = false;  // sync: VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT
+    bool gpuAssisted = false;      // gpu: VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT
+};
+/// Parses an SVI_VALIDATION value (null or empty: off); an unknown word is an error naming it.
+Result<ValidationSettings> parseValidation(const char* value);
+
 struct ContextOptions {
     std::optional<uint32_t> deviceIndex;
-    std::optional<bool> validation;  // unset: SVI_VALIDATION from the environment
+    std::optional<bool> validation;  // unset: SVI_VALIDATION from the environment; sync, gpu, fail always from there
 };
 
 class Context {
@@ -64,8 +78,12 @@ public:
     /// Records commands with `record`, submits them and waits for completion.
     void submitAndWait(const std::function<void(VkCommandBuffer)>& record);
 
-    bool validationEnabled() const { return validation_; }
+    bool validationEnabled() const { return validation_.enabled; }
+    const ValidationSettings& validation() const { return validation_; }
     std::vector<std::string> validationMessages() const;
+    /// How many of validationMessages() were reported before create() returned
+    /// (instance, device selection, logical device, command pool).
+    size_t creationMessageCount() const { return creationMessages_; }
 
 private:
     Context() = default;
@@ -86,7 +104,8 @@ private:
     uint64_t maxAllocation_ = 0;
     DeviceReport chosen_;
     std::vector<DeviceReport> reports_;
-    bool validation_ = false;
+    ValidationSettings validation_;
+    size_t creationMessages_ = 0;
     mutable std::mutex messagesMutex_;
     std::vector<std::string> messages_;
 };

@@ -1,5 +1,7 @@
 #include "gpu_fixture.h"
 
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "render/image_io.h"
@@ -22,15 +24,34 @@ gpu::Context* sharedContext(std::string* whyNot) {
     return ctx.get();
 }
 
+bool vulkanRequired() {
+    const char* v = std::getenv("SVI_REQUIRE_VULKAN");
+    return v && *v && std::string(v) != "0";
+}
+
 void GpuTest::SetUp() {
     std::string why;
     ctx_ = sharedContext(&why);
-    if (!ctx_) GTEST_SKIP() << "no usable Vulkan device: " << why;
-    messagesBefore_ = ctx_->validationMessages().size();
+    if (!ctx_) {
+        // tools/test.sh sets SVI_REQUIRE_VULKAN=1 after tools/setup.sh has
+        // installed lavapipe and the validation layer: a skip there is a failure.
+        if (vulkanRequired())
+            FAIL() << "SVI_REQUIRE_VULKAN is set but there is no usable Vulkan device with the validation layer: " << why;
+        std::fprintf(stderr, "SKIPPED %s: no usable Vulkan device with the validation layer: %s\n", testName().c_str(),
+                     why.c_str());
+        GTEST_SKIP() << "no usable Vulkan device with the validation layer: " << why;
+    }
+    if (!ctx_->validationEnabled()) FAIL() << "the shared context runs without the validation layer";
+    // Messages raised while the shared context was created belong to no test;
+    // every test fails while there are any.
+    const auto m = ctx_->validationMessages();
+    for (size_t i = 0; i < ctx_->creationMessageCount(); ++i)
+        ADD_FAILURE() << "validation layer, while the shared context was created: " << m[i];
+    messagesBefore_ = m.size();
 }
 
 void GpuTest::TearDown() {
-    if (!ctx_) return;
+    if (!ctx_ || !ctx_->validationEnabled()) return;
     auto m = ctx_->validationMessages();
     for (size_t i = messagesBefore_; i < m.size(); ++i) ADD_FAILURE() << "validation layer: " << m[i];
 }

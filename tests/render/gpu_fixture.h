@@ -1,6 +1,8 @@
 // One Vulkan context for the whole test executable, with the Khronos
-// validation layer on; a test fails when the layer reported anything during it.
-// Without any Vulkan device the GPU tests skip themselves with the reason.
+// validation layer on; a test fails when the layer reported anything during it
+// or while the shared context was created. Without a Vulkan device or the
+// layer the GPU tests skip themselves with the reason, on stderr too; with
+// SVI_REQUIRE_VULKAN=1 (tools/test.sh) they fail instead.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -17,6 +19,9 @@
 namespace svi::test {
 
 gpu::Context* sharedContext(std::string* whyNot = nullptr);
+
+/// SVI_REQUIRE_VULKAN is set (and not 0): a GPU test without a device fails.
+bool vulkanRequired();
 
 /// "Suite.Name" of the running test.
 std::string testName();

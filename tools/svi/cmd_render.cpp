@@ -495,6 +495,10 @@ int runRender(const RenderArgs& a) {
         writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger);
     auto messages = ctx.validationMessages();
     for (const auto& m : messages) std::fprintf(stderr, "svi render: validation %s\n", m.c_str());
+    if (!messages.empty() && ctx.validation().failOnMessage) {
+        std::fprintf(stderr, "svi render: %zu validation message(s) and SVI_VALIDATION has fail: exit 1\n", messages.size());
+        return kFailure;
+    }
     return kOk;
 }
 
