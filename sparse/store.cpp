@@ -24,6 +24,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -700,29 +701,78 @@ std::vector<uint64_t> Store::histogram(uint32_t level, int bins) const {
     return h;
 }
 
+namespace {
+std::string formatVec(const Vec3d& v) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.9g,%.9g,%.9g", v[0], v[1], v[2]);
+    return buf;
+}
+
+double decodeVoxel(ValueType t, const std::byte* p) {
+    auto get = [p]<class T>(T) {
+        T v;
+        std::memcpy(&v, p, sizeof v);
+        return double(v);
+    };
+    switch (t) {
+    case ValueType::U8: return get(uint8_t{});
+    case ValueType::I8: return get(int8_t{});
+    case ValueType::U16: return get(uint16_t{});
+    case ValueType::I16: return get(int16_t{});
+    case ValueType::U32: return get(uint32_t{});
+    case ValueType::I32: return get(int32_t{});
+    case ValueType::F32: return get(float{});
+    case ValueType::F64: return get(double{});
+    }
+    return 0;
+}
+}  // namespace
+
 std::optional<std::string> firstDifference(const Store& a, const Store& b) {
     const StoreInfo &x = a.info(), &y = b.info();
-    if (x.dims != y.dims) return "dims differ";
+    auto dimsText = [](const Dims& d) { return std::to_string(d[0]) + "x" + std::to_string(d[1]) + "x" + std::to_string(d[2]); };
+    auto num = [](double v) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.9g", v);
+        return std::string(buf);
+    };
+    if (x.dims != y.dims) return "dims differ (" + dimsText(x.dims) + " against " + dimsText(y.dims) + ")";
     if (x.type != y.type) return "value types differ";
-    if (x.spacing != y.spacing || x.origin != y.origin) return "spacing or origin differ";
+    if (x.spacing != y.spacing) return "spacings differ (" + formatVec(x.spacing) + " against " + formatVec(y.spacing) + ")";
+    if (x.origin != y.origin) return "origins differ (" + formatVec(x.origin) + " against " + formatVec(y.origin) + ")";
     if (x.axes != y.axes) return "axes differ (" + describeAxes(x.axes) + " against " + describeAxes(y.axes) + ")";
     if (x.worldFrame != y.worldFrame) return "world frames differ (" + x.worldFrame + " against " + y.worldFrame + ")";
-    if (x.brickSize != y.brickSize) return "brick sizes differ";
-    if (x.background != y.background) return "backgrounds differ";
-    if (x.valueRange != y.valueRange) return "value ranges differ";
+    if (x.brickSize != y.brickSize)
+        return "brick sizes differ (" + std::to_string(x.brickSize) + " against " + std::to_string(y.brickSize) + ")";
+    if (x.background != y.background) return "backgrounds differ (" + num(x.background) + " against " + num(y.background) + ")";
+    if (x.valueRange != y.valueRange)
+        return "value ranges differ (" + num(x.valueRange[0]) + ".." + num(x.valueRange[1]) + " against " +
+               num(y.valueRange[0]) + ".." + num(y.valueRange[1]) + ")";
     std::vector<std::byte> pa(x.brickBytes()), pb(y.brickBytes());
+    const size_t vb = bytesOf(x.type);
+    const uint32_t B = x.brickSize;
     for (uint32_t l = 0; l < x.levels.size(); ++l) {
         const auto ka = a.storedBricks(l), kb = b.storedBricks(l);
         if (ka != kb) return "level " + std::to_string(l) + ": stored brick sets differ";
         for (const BrickKey& k : ka) {
             const std::string where = "brick " + std::to_string(l) + "/" + std::to_string(k.x) + "," +
                                       std::to_string(k.y) + "," + std::to_string(k.z);
-            const auto sa = a.stats(k), sb = b.stats(k);
-            if (sa->min != sb->min || sa->max != sb->max || sa->histogram != sb->histogram || sa->checksum != sb->checksum)
-                return where + ": statistics differ";
             a.read(k, pa);
             b.read(k, pb);
-            if (pa != pb) return where + ": voxels differ";
+            // The first voxel that differs, by its level's voxel coordinates.
+            for (size_t i = 0; i < pa.size(); i += vb)
+                if (std::memcmp(pa.data() + i, pb.data() + i, vb) != 0) {
+                    const size_t v = i / vb;
+                    const uint64_t vx = uint64_t(k.x) * B + v % B, vy = uint64_t(k.y) * B + v / B % B,
+                                   vz = uint64_t(k.z) * B + v / (size_t(B) * B);
+                    return where + ": voxel " + std::to_string(vx) + "," + std::to_string(vy) + "," + std::to_string(vz) +
+                           " of level " + std::to_string(l) + " differs (" + num(decodeVoxel(x.type, pa.data() + i)) +
+                           " against " + num(decodeVoxel(x.type, pb.data() + i)) + ")";
+                }
+            const auto sa = a.stats(k), sb = b.stats(k);
+            if (sa->min != sb->min || sa->max != sb->max) return where + ": min/max statistics differ";
+            if (sa->histogram != sb->histogram) return where + ": histograms differ";
+            if (sa->checksum != sb->checksum) return where + ": checksums differ";
         }
     }
     return std::nullopt;

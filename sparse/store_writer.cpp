@@ -345,12 +345,15 @@ private:
         rec.stats.max = double(hi);
         rec.stats.checksum = format::checksum(brick.data(), brick.size() * sizeof(T));
         const double span = rec.stats.max - rec.stats.min;
-        const double scale = span > 0 ? kHistogramBins / span : 0.0;
+        // bin = (v - min) / span * 32, divided first: a value on a bin's lower
+        // edge (min + span * i / 32) lands in bin i exactly, as
+        // docs/store-format.md says; multiplying by a rounded 32 / span put
+        // some of them in bin i - 1.
         for (uint32_t k = 0; k < n[2]; ++k)
             for (uint32_t j = 0; j < n[1]; ++j) {
                 const T* row = brick.data() + (size_t(k) * B_ + j) * B_;
                 for (uint32_t i = 0; i < n[0]; ++i) {
-                    const int bin = int((double(row[i]) - rec.stats.min) * scale);
+                    const int bin = span > 0 ? int((double(row[i]) - rec.stats.min) / span * kHistogramBins) : 0;
                     rec.stats.histogram[std::min(bin, kHistogramBins - 1)]++;
                 }
             }

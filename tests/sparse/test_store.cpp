@@ -10,6 +10,9 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <array>
+#include <span>
+#include <map>
 #include <thread>
 
 #include "sparse/errors.h"
@@ -78,7 +81,9 @@ double valueAt(const std::vector<std::byte>& brick, size_t i) {
 template <class T>
 void expectMatchesDense(const Store& store, const std::vector<DenseLevel>& dense, double background) {
     const StoreInfo& info = store.info();
-    ASSERT_EQ(info.levels.size(), dense.size());
+    // The value range is over every level-0 voxel, background included.
+    EXPECT_EQ(info.valueRange[0], *std::min_element(dense[0].v.begin(), dense[0].v.end()));
+    EXPECT_EQ(info.valueRange[1], *std::max_element(dense[0].v.begin(), dense[0].v.end()));
     const uint32_t B = info.brickSize;
     std::vector<std::byte> brick(info.brickBytes());
     for (uint32_t l = 0; l < dense.size(); ++l) {
@@ -121,6 +126,19 @@ void expectMatchesDense(const Store& store, const std::vector<DenseLevel>& dense
                                             (std::min<uint64_t>((by + 1) * B, d.dims[1]) - by * B) *
                                             (std::min<uint64_t>((bz + 1) * B, d.dims[2]) - bz * B);
                     EXPECT_EQ(sum, inside) << "histogram counts every voxel inside the volume once";
+                    // The binning of docs/store-format.md written out: 32 equal
+                    // bins over the brick's own min..max, bin floor((v - min) /
+                    // (max - min) * 32), the maximum in the last bin, a
+                    // constant brick all in bin 0.
+                    std::array<uint32_t, kHistogramBins> hist{};
+                    for (uint64_t z = bz * B; z < std::min<uint64_t>((bz + 1) * B, d.dims[2]); ++z)
+                        for (uint64_t y = by * B; y < std::min<uint64_t>((by + 1) * B, d.dims[1]); ++y)
+                            for (uint64_t x = bx * B; x < std::min<uint64_t>((bx + 1) * B, d.dims[0]); ++x) {
+                                const double t = hi > lo ? (d.at(x, y, z) - lo) / (hi - lo) : 0;
+                                hist[size_t(std::min(int(std::floor(t * kHistogramBins)), kHistogramBins - 1))]++;
+                            }
+                    EXPECT_EQ(stats->histogram, hist) << "each voxel in its bin: level " << l << " brick " << bx << ","
+                                                      << by << "," << bz;
                 }
         EXPECT_EQ(info.levels[l].storedBricks, expectedStored);
     }
@@ -381,6 +399,114 @@ TEST(Store, MemoryBudgetDoesNotChangeTheStore) {
     writeStore(*b, dir.file("b.vdb"), large);
     auto sa = Store::open(dir.file("a.vdb")), sb = Store::open(dir.file("b.vdb"));
     EXPECT_EQ(firstDifference(*sa, *sb), std::nullopt);
+}
+
+// Which bin a known value lands in: StoreInfo::histogramBin over the store's
+// range, each brick's histogram over the brick's own range
+// (docs/store-format.md), the level histogram over the store's range. Four
+// slabs along x of a u8 volume: 0, 96, 160, 255 (away from the edges of the
+// 4-bin level histogram, which rebins brick bins at their centres).
+TEST(Store, HistogramBinsHoldTheirValues) {
+    StoreInfo range;
+    range.valueRange = {-10, 70};  // span 80: bin width 2.5
+    EXPECT_EQ(range.histogramBin(-10), 0);
+    EXPECT_EQ(range.histogramBin(-7.5), 1);
+    EXPECT_EQ(range.histogramBin(-7.6), 0);
+    EXPECT_EQ(range.histogramBin(30), 16);
+    EXPECT_EQ(range.histogramBin(69.9), 31);
+    EXPECT_EQ(range.histogramBin(70), 31) << "the maximum in the last bin";
+    EXPECT_EQ(range.histogramBin(-1e9), 0) << "clamped";
+    EXPECT_EQ(range.histogramBin(1e9), 31) << "clamped";
+    range.valueRange = {5, 5};
+    EXPECT_EQ(range.histogramBin(5), 0) << "an empty range has one bin";
+
+    test::ScratchDir dir;
+    VolumeInfo vi;
+    vi.dims = {40, 40, 40};
+    vi.type = ValueType::U8;
+    vi.sourcePath = "slabs";
+    std::vector<std::byte> bytes(voxelCount(vi.dims));
+    const uint8_t slab[4] = {0, 96, 160, 255};
+    for (uint64_t z = 0; z < 40; ++z)
+        for (uint64_t y = 0; y < 40; ++y)
+            for (uint64_t x = 0; x < 40; ++x) bytes[(z * 40 + y) * 40 + x] = std::byte(slab[x / 10]);
+    auto src = memorySource(vi, bytes);
+    WriteOptions wo;
+    wo.brickSize = 16;
+    writeStore(*src, dir.file("s.vdb"), wo);
+    auto store = Store::open(dir.file("s.vdb"));
+    const StoreInfo& info = store->info();
+    ASSERT_EQ(info.valueRange, (std::array<double, 2>{0, 255}));
+    EXPECT_EQ(info.histogramBin(0), 0);
+    EXPECT_EQ(info.histogramBin(96), 12);   // 96 / 255 * 32 = 12.05
+    EXPECT_EQ(info.histogramBin(160), 20);  // 20.08
+    EXPECT_EQ(info.histogramBin(255), 31);
+    auto expectBins = [&](BrickKey k, double lo, double hi, std::map<int, uint32_t> want) {
+        auto st = store->stats(k);
+        ASSERT_TRUE(st.has_value());
+        EXPECT_EQ(st->min, lo);
+        EXPECT_EQ(st->max, hi);
+        for (int b = 0; b < kHistogramBins; ++b)
+            EXPECT_EQ(st->histogram[size_t(b)], want.count(b) ? want[b] : 0u)
+                << "bin " << b << " of brick " << k.level << "/" << k.x << "," << k.y << "," << k.z;
+    };
+    // Level 0, bricks of 16: brick x 0 (voxels 0..15) holds 10 columns of 0
+    // and 6 of 96 (range 0..96: bins 0 and 31); brick x 1 (16..31) 4 of 96,
+    // 10 of 160, 2 of 255 (range 96..255: 160 is (64 / 159) * 32 = 12.9, bin
+    // 12); brick x 2 (32..39, partial) only 255: constant, bin 0. A column is
+    // 16 x 16 voxels in a full brick, 8 x 8 in the corner brick.
+    expectBins({0, 0, 0, 0}, 0, 96, {{0, 10 * 256}, {31, 6 * 256}});
+    expectBins({0, 1, 0, 0}, 96, 255, {{0, 4 * 256}, {12, 10 * 256}, {31, 2 * 256}});
+    expectBins({0, 2, 0, 0}, 255, 255, {{0, 8 * 256}});
+    expectBins({0, 2, 2, 2}, 255, 255, {{0, 8 * 8 * 8}});
+    // Level 1 (20^3; the slab edges fall on even x, so 5 voxels of each value
+    // along x): brick x 0 holds all four values over 0..255, brick x 1 only 255.
+    expectBins({1, 0, 0, 0}, 0, 255, {{0, 5 * 256}, {12, 5 * 256}, {20, 5 * 256}, {31, 1 * 256}});
+    expectBins({1, 1, 0, 0}, 255, 255, {{0, 4 * 256}});
+    // The level histogram in 4 bins over 0..255: each slab in its own bin.
+    EXPECT_EQ(store->histogram(0, 4), (std::vector<uint64_t>{16000, 16000, 16000, 16000}));
+    EXPECT_EQ(store->histogram(1, 4), (std::vector<uint64_t>{2000, 2000, 2000, 2000}));
+}
+
+// svi compare names the first difference and exits 1: one voxel changed, a
+// different spacing; the same data exits 0.
+TEST(StoreCli, CompareNamesTheDifference) {
+    test::ScratchDir dir;
+    VolumeInfo vi;
+    vi.dims = {40, 36, 30};
+    vi.type = ValueType::U16;
+    vi.spacing = {0.5, 0.75, 2};
+    vi.sourcePath = "ramp";
+    std::vector<uint16_t> v(voxelCount(vi.dims));
+    for (size_t i = 0; i < v.size(); ++i) v[i] = uint16_t(i % 1000 + 1);
+    auto write = [&](const std::string& name, const VolumeInfo& info, const std::vector<uint16_t>& values) {
+        auto src = memorySource(info, std::as_bytes(std::span(values)));
+        WriteOptions wo;
+        wo.brickSize = 16;
+        writeStore(*src, dir.file(name), wo);
+        return dir.file(name);
+    };
+    const std::string a = write("a.vdb", vi, v), same = write("same.vdb", vi, v);
+    auto w = v;
+    const uint64_t x = 21, y = 17, z = 9;  // brick 1,1,0 of level 0
+    w[(z * 36 + y) * 40 + x] = 7;          // inside the value range: only the voxel, its brick's stats and the pyramid change
+    const std::string voxel = write("voxel.vdb", vi, w);
+    VolumeInfo spaced = vi;
+    spaced.spacing = {0.5, 0.8, 2};
+    const std::string spacing = write("spacing.vdb", spaced, v);
+
+    auto r = test::runSvi({"compare", a, same});
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find("same data"), std::string::npos) << r.output;
+    r = test::runSvi({"compare", a, voxel});
+    EXPECT_EQ(r.exitCode, 1) << r.output;
+    EXPECT_NE(r.output.find("brick 0/1,1,0: voxel 21,17,9 of level 0 differs (" +
+                            std::to_string(v[(z * 36 + y) * 40 + x]) + " against 7)"),
+              std::string::npos)
+        << r.output;
+    r = test::runSvi({"compare", a, spacing});
+    EXPECT_EQ(r.exitCode, 1) << r.output;
+    EXPECT_NE(r.output.find("spacings differ (0.5,0.75,2 against 0.5,0.8,2)"), std::string::npos) << r.output;
 }
 
 TEST(Store, HistogramCountsEveryVoxel) {
