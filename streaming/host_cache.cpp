@@ -291,6 +291,12 @@ void HostCache::drain() {
     --draining_;
 }
 
+void HostCache::waitIdle() {
+    std::unique_lock lock(mutex_);
+    while (!stop_ && !(busy_ == 0 && urgent_.empty() && (queue_.empty() || (ahead_ >= maxAhead_ && draining_ == 0))))
+        waitForChange(lock);
+}
+
 bool HostCache::cached(const sparse::BrickKey& key) const {
     std::lock_guard lock(mutex_);
     auto it = bySlotKey_.find(brickKeyHash(key));

@@ -99,6 +99,10 @@ public:
     /// Blocks until everything queued is read (the lookahead bound lifted
     /// meanwhile) and no loader is busy.
     void drain();
+    /// Blocks until the loaders can read nothing more: nothing queued that
+    /// the lookahead allows (the queues empty, or maxAhead() bricks read
+    /// ahead) and no loader busy. Reads nothing itself.
+    void waitIdle();
 
     const sparse::Store& store() const { return store_; }
     HostCacheStats stats() const;

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <thread>
@@ -120,18 +121,16 @@ TEST(HostCache, PrefetchReadsABoundedLookahead) {
     const auto keys = store->storedBricks(0);
     ASSERT_GT(keys.size(), 2 * size_t(cache.maxAhead()) + 8);
     for (const auto& k : keys) cache.prefetch(k);
-    auto loadsSettle = [&](uint64_t expected) {
-        for (int i = 0; i < 500 && cache.stats().loads < expected; ++i)
-            std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));  // and no more than that
-        return cache.stats().loads;
-    };
-    EXPECT_EQ(loadsSettle(cache.maxAhead()), cache.maxAhead()) << "the loaders stop at the lookahead";
+    // waitIdle() returns once the loaders can read nothing more, so the
+    // counts below are exact, with no timing involved.
+    cache.waitIdle();
+    EXPECT_EQ(cache.stats().loads, cache.maxAhead()) << "the loaders stop at the lookahead";
     {
         auto p = cache.get(keys[0]);
         ASSERT_TRUE(p.ok());
     }
-    EXPECT_EQ(loadsSettle(cache.maxAhead() + 1), cache.maxAhead() + 1) << "one asked for, one more read ahead";
+    cache.waitIdle();
+    EXPECT_EQ(cache.stats().loads, cache.maxAhead() + 1) << "one asked for, one more read ahead";
     cache.checkInvariants();
     cache.drain();
     EXPECT_EQ(cache.stats().loads, keys.size()) << "drain() reads everything queued";
@@ -198,6 +197,91 @@ void expectSlotsEncodeEveryVoxel(sparse::ValueType type, double lo, double hi) {
     }
 }
 }  // namespace
+
+namespace {
+double voxelAsDouble(sparse::ValueType t, const std::byte* p) {
+    auto get = [p]<class T>(T) {
+        T v;
+        std::memcpy(&v, p, sizeof v);
+        return double(v);
+    };
+    switch (t) {
+    case sparse::ValueType::U8: return get(uint8_t{});
+    case sparse::ValueType::I8: return get(int8_t{});
+    case sparse::ValueType::U16: return get(uint16_t{});
+    case sparse::ValueType::I16: return get(int16_t{});
+    case sparse::ValueType::U32: return get(uint32_t{});
+    case sparse::ValueType::I32: return get(int32_t{});
+    case sparse::ValueType::F32: return get(float{});
+    case sparse::ValueType::F64: return get(double{});
+    }
+    return NAN;
+}
+}  // namespace
+
+// neighbourhoodRange decides what is skipped (a brick the transfer function
+// makes transparent over it) and what is loaded. It must equal the min and
+// max of the dense level over the brick and its 26 neighbours (clamped at the
+// volume's border), computed here from every voxel Store::read returns for
+// every brick, stored or not, at levels 0 and 1 of a scene with empty regions
+// and partial bricks at the far border.
+TEST(NeighbourhoodRange, EqualsTheDenseMinMaxOverTheBrickAndItsNeighbours) {
+    ScratchDir dir;
+    auto store = writeScene(dir, "sparse", 136, 16);
+    const auto& info = store->info();
+    const uint32_t B = info.brickSize;
+    const size_t vb = sparse::bytesOf(info.type);
+    std::vector<std::byte> buf(info.brickBytes());
+    for (uint32_t l : {0u, 1u}) {
+        SCOPED_TRACE("level " + std::to_string(l));
+        const auto& lv = info.levels[l];
+        const auto nb = lv.bricks;
+        ASSERT_LT(lv.storedBricks, lv.totalBricks) << "the scene has empty bricks";
+        ASSERT_NE(lv.dims[0] % B, 0u) << "and partial ones";
+        // Each brick's own min and max over its voxels inside the level.
+        std::vector<std::array<double, 2>> own(lv.totalBricks, {INFINITY, -INFINITY});
+        auto at = [&](uint32_t x, uint32_t y, uint32_t z) -> std::array<double, 2>& {
+            return own[(size_t(z) * nb[1] + y) * nb[0] + x];
+        };
+        for (uint32_t bz = 0; bz < nb[2]; ++bz)
+            for (uint32_t by = 0; by < nb[1]; ++by)
+                for (uint32_t bx = 0; bx < nb[0]; ++bx) {
+                    store->read({l, bx, by, bz}, buf);
+                    auto& r = at(bx, by, bz);
+                    for (uint32_t k = 0; k < B && bz * B + k < lv.dims[2]; ++k)
+                        for (uint32_t j = 0; j < B && by * B + j < lv.dims[1]; ++j)
+                            for (uint32_t i = 0; i < B && bx * B + i < lv.dims[0]; ++i) {
+                                const double v = voxelAsDouble(info.type, buf.data() + ((size_t(k) * B + j) * B + i) * vb);
+                                r[0] = std::min(r[0], v);
+                                r[1] = std::max(r[1], v);
+                            }
+                }
+        uint32_t widened = 0, emptyNextToData = 0;
+        for (uint32_t bz = 0; bz < nb[2]; ++bz)
+            for (uint32_t by = 0; by < nb[1]; ++by)
+                for (uint32_t bx = 0; bx < nb[0]; ++bx) {
+                    double lo = INFINITY, hi = -INFINITY;
+                    for (int dz = -1; dz <= 1; ++dz)
+                        for (int dy = -1; dy <= 1; ++dy)
+                            for (int dx = -1; dx <= 1; ++dx) {
+                                const int64_t x = int64_t(bx) + dx, y = int64_t(by) + dy, z = int64_t(bz) + dz;
+                                if (x < 0 || y < 0 || z < 0 || x >= nb[0] || y >= nb[1] || z >= nb[2]) continue;
+                                lo = std::min(lo, at(uint32_t(x), uint32_t(y), uint32_t(z))[0]);
+                                hi = std::max(hi, at(uint32_t(x), uint32_t(y), uint32_t(z))[1]);
+                            }
+                    const auto nr = streaming::neighbourhoodRange(*store, {l, bx, by, bz});
+                    EXPECT_EQ(nr[0], lo) << "brick " << bx << "," << by << "," << bz;
+                    EXPECT_EQ(nr[1], hi) << "brick " << bx << "," << by << "," << bz;
+                    widened += nr != at(bx, by, bz);
+                    emptyNextToData += !store->stats({l, bx, by, bz}) && hi > info.background;
+                }
+        // The scene exercises what the neighbours add.
+        EXPECT_GT(widened, 0u);
+        EXPECT_GT(emptyNextToData, 0u);
+        std::printf("[ figures ] level %u: %llu of %llu bricks stored, %u widened by a neighbour, %u empty next to data\n",
+                    l, (unsigned long long)lv.storedBricks, (unsigned long long)lv.totalBricks, widened, emptyNextToData);
+    }
+}
 
 TEST(BrickAssembler, SlotsEncodeEveryVoxelForEveryType) {
     expectSlotsEncodeEveryVoxel<uint8_t>(sparse::ValueType::U8, 0, 255);
@@ -345,13 +429,32 @@ TEST_F(StreamingGpu, ReplacementKeepsPageTableConsistentInsideTheVolume) {
 
 // Must show 5: a corrupted store renders, the corrupt bricks are reported and
 // their regions come from the coarser level.
+// A corrupt level-0 brick is reported and its region renders from its
+// level-1 parent: the page entries it covers point to that parent's slot, and
+// the image stays within the documented error of the intact store's
+// (docs/streaming.md: relative RMSE 0.033 measured; allowed 0.04, a 20%
+// margin for other compilers and LLVM versions).
 TEST_F(StreamingGpu, CorruptBricksRenderFromTheCoarserLevel) {
     auto good = sceneStore("cloud", 64, 16);
     const std::string path = good->path();
     auto bad = corruptCopy(path, path + ".bad.vdb");
+    // The corrupt bricks, found by reading every stored brick of every level.
+    std::vector<std::vector<sparse::BrickKey>> corrupt(bad->info().levels.size());
+    std::vector<std::byte> buf(bad->info().brickBytes());
+    for (uint32_t l = 0; l < bad->info().levels.size(); ++l)
+        for (const auto& k : bad->storedBricks(l)) try {
+                bad->read(k, buf);
+            } catch (const CorruptBrick&) {
+                corrupt[l].push_back(k);
+            }
+    auto isCorrupt = [&](const sparse::BrickKey& k) {
+        return std::find(corrupt[k.level].begin(), corrupt[k.level].end(), k) != corrupt[k.level].end();
+    };
+    ASSERT_FALSE(corrupt[0].empty()) << "the flipped bytes hit level-0 bricks";
     auto tf = render::TransferFunction::preset("ct-soft", good->info().valueRange);
     auto fs = settings(*good, 64, 64);
     for (bool stream : {false, true}) {
+        SCOPED_TRACE(stream ? "streaming" : "resident");
         render::PoolOptions po;
         po.stream = stream;
         render::Renderer a(ctx()), b(ctx());
@@ -359,14 +462,33 @@ TEST_F(StreamingGpu, CorruptBricksRenderFromTheCoarserLevel) {
         b.setVolume(*bad, tf, po);
         auto ia = a.render(fs);
         auto ib = b.renderConverged(fs, 16);
-        EXPECT_GT(b.pool().totals().corrupt, 0u) << "stream " << stream;
+        EXPECT_GT(b.pool().totals().corrupt, 0u);
         EXPECT_FALSE(b.pool().corruptReports().empty());
+        const auto& pool = b.pool().pool();
+        const auto& pd = pool.pageDims();
+        uint32_t checked = 0;
+        for (const auto& k : corrupt[0]) {
+            const size_t i = pool.pageIndex(k.x, k.y, k.z);
+            const sparse::BrickKey parent{1, k.x / 2, k.y / 2, k.z / 2};
+            ASSERT_LT(i, size_t(pd[0]) * pd[1] * pd[2]);
+            const auto nr = streaming::neighbourhoodRange(*good, k);
+            if (!(tf.maxOpacity(nr[0], nr[1]) > 0)) continue;  // transparent: never loaded, nothing stands in
+            auto r = pool.residentKey(i);
+            ASSERT_TRUE(r.has_value()) << "level-0 brick " << k.x << "," << k.y << "," << k.z << ": no page entry";
+            if (isCorrupt(parent)) continue;
+            EXPECT_EQ(*r, parent) << "level-0 brick " << k.x << "," << k.y << "," << k.z << " renders from level "
+                                  << r->level << " brick " << r->x << "," << r->y << "," << r->z;
+            ++checked;
+        }
+        EXPECT_GT(checked, 0u) << "some corrupt level-0 brick with an intact parent is in view";
         std::vector<double> ref(ia.rgba.begin(), ia.rgba.end());
         auto e = reference::compare(ib.rgba, ref);
-        std::printf("[ figures ] corrupt store (stream %d): relative RMSE %.3g against the intact one\n", int(stream),
-                    e.worstRelativeRmse());
+        std::printf("[ figures ] corrupt store (stream %d): %zu corrupt level-0 bricks, %u checked at level 1, "
+                    "relative RMSE %.3g against the intact one\n",
+                    int(stream), corrupt[0].size(), checked, e.worstRelativeRmse());
         EXPECT_TRUE(e.finite);
-        EXPECT_LT(e.worstRelativeRmse(), 0.5) << "the coarser level stands in, the image is not blank";
+        EXPECT_LT(e.worstRelativeRmse(), 0.04) << "level 1 stands in: documented 0.033";
+        EXPECT_GT(e.worstRelativeRmse(), 0) << "the corrupt bricks change the image";
         b.pool().checkInvariants();
     }
 }
