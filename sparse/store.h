@@ -18,10 +18,11 @@
 
 namespace svi::sparse {
 
-/// Bins of every brick histogram. All bricks of a store share one binning over
-/// the store's value range, so transfer-function error estimates can integrate
-/// a histogram against the TF without rebinning. 32 bins: finer than the
-/// features of typical transfer functions, 128 bytes per brick.
+/// Bins of every brick histogram: equal bins over the brick's own min..max
+/// (docs/store-format.md), so a brick's values get all of them wherever they
+/// lie; readers take bin b as the value min + (max - min) * (b + 0.5) / 32.
+/// 32 bins: finer than the features of typical transfer functions, 128 bytes
+/// per brick.
 constexpr int kHistogramBins = 32;
 
 /// Version 2 added the axes (svi:axis_i/j/k) and svi:world_frame; version 1
@@ -44,7 +45,7 @@ struct BrickKey {
 struct BrickStats {
     double min = 0, max = 0;  // over the brick's voxels inside the volume
     uint32_t checksum = 0;    // CRC-32 of the decoded brick payload (brickSize^3 voxels)
-    std::array<uint32_t, kHistogramBins> histogram{};  // voxel counts per bin
+    std::array<uint32_t, kHistogramBins> histogram{};  // voxel counts per bin over min..max
 };
 
 struct LevelInfo {
@@ -70,7 +71,9 @@ struct StoreInfo {
     uint64_t fileBytes = 0;
 
     uint64_t brickBytes() const { return uint64_t(brickSize) * brickSize * brickSize * bytesOf(type); }
-    /// Histogram bin of a value (clamped), the same for every brick.
+    /// Bin of a value (clamped) among kHistogramBins equal bins over
+    /// valueRange: the binning of Store::histogram(level, kHistogramBins).
+    /// Brick histograms bin over each brick's own range instead.
     int histogramBin(double v) const;
 };
 
