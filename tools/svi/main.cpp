@@ -2,6 +2,8 @@
 // cmd_*.cpp and registers itself below; errors map to exit codes here.
 #include <openvdb/Exceptions.h>
 
+#include <malloc.h>
+
 #include <cstdio>
 #include <exception>
 
@@ -10,6 +12,11 @@
 
 int main(int argc, char** argv) {
     using namespace svi::cli;
+    // glibc gives each thread that contends for the heap an arena of its own,
+    // so the resident set outside the --memory ledger grew with how the host
+    // cache's loaders and the driver's threads happened to overlap (18 MiB
+    // more under a loaded machine, measured). Two arenas keep it steady.
+    mallopt(M_ARENA_MAX, 2);
     CLI::App app{"svi: sparse volume illumination. Converts volumes into a sparse multiresolution brick store "
                  "and renders them."};
     app.require_subcommand(1);
