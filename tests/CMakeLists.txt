@@ -38,13 +38,16 @@ add_dependencies(svi_streaming_tests svi svi_shaders)
 gtest_discover_tests(svi_streaming_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS streaming ENVIRONMENT "SVI_VALIDATION=1")
 
-# Opt-in (ctest -L sync): the render and streaming tests again with
-# synchronisation validation (SVI_VALIDATION=sync, docs/rendering.md). The
-# label sync-heavy matches the regular expression of the default run's
-# -LE heavy, which so leaves them out (and -L heavy takes them in).
+# Opt-in: the render and streaming tests again with synchronisation
+# validation (ctest -L sync, SVI_VALIDATION=sync) and with GPU-assisted
+# validation (ctest -L gpuav, SVI_VALIDATION=gpu); docs/rendering.md. Their
+# labels end in -heavy, which the default run's -LE heavy (a regular
+# expression) leaves out, and -L heavy takes in.
 foreach(t svi_render_tests svi_streaming_tests)
   gtest_discover_tests(${t} DISCOVERY_TIMEOUT 60 TEST_PREFIX "sync:"
     PROPERTIES LABELS sync-heavy TIMEOUT 900 ENVIRONMENT "SVI_VALIDATION=sync")
+  gtest_discover_tests(${t} DISCOVERY_TIMEOUT 60 TEST_PREFIX "gpuav:"
+    PROPERTIES LABELS gpuav-heavy TIMEOUT 900 ENVIRONMENT "SVI_VALIDATION=gpu")
 endforeach()
 
 file(GLOB BUDGET_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/streaming/budget_*.cpp)
