@@ -88,6 +88,16 @@ float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) {
     return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
 }
 
+// A technique's cache on the atlas's slot grid at level-0 index position p
+// (illumination/slot_cache.h): the same entry and weights as the data value.
+float fetchSlotCache(sampler3D cache, vec3 p) {
+    vec3 pc; uvec3 b0;
+    uint e = pageEntry(p, pc, b0);
+    ivec3 i0; vec3 t;
+    slotCell(e, pc, b0, i0, t);
+    return fetchTrilinear(cache, i0, t);
+}
+
 // Data value at level-0 index position p; valid only where the entry is resident.
 float sampleResident(uint entry, vec3 pc, uvec3 b0) {
     ivec3 i0; vec3 t;

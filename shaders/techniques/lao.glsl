@@ -9,9 +9,5 @@
 layout(binding = 9) uniform sampler3D aoCache;
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye) {
-    vec3 pc; uvec3 b0;
-    uint e = pageEntry(pIndex, pc, b0);
-    ivec3 i0; vec3 t;
-    slotCell(e, pc, b0, i0, t);
-    return color * frame.ambient.rgb * fetchTrilinear(aoCache, i0, t);
+    return color * frame.ambient.rgb * fetchSlotCache(aoCache, pIndex);
 }

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "render/image_io.h"
+#include "sparse/slab_source.h"
 
 namespace svi::test {
 
@@ -61,6 +62,21 @@ std::unique_ptr<sparse::Store> GpuTest::sceneStore(const std::string& scene, uin
     std::string path = scratch_.file(scene + "-" + std::to_string(size) + "-b" + std::to_string(brickSize) + ".vdb");
     sparse::WriteOptions wo;
     wo.brickSize = brickSize;
+    sparse::writeStore(*src, path, wo);
+    return sparse::Store::open(path);
+}
+
+std::unique_ptr<sparse::Store> GpuTest::homogeneousStore(uint64_t n, double spacing) {
+    sparse::VolumeInfo vi;
+    vi.dims = {n, n, n};
+    vi.type = sparse::ValueType::F32;
+    vi.spacing = {spacing, spacing, spacing};
+    vi.sourceFormat = "generated";
+    std::vector<float> voxels(n * n * n, 1.0f);
+    auto src = sparse::memorySource(vi, std::as_bytes(std::span(voxels)));
+    sparse::WriteOptions wo;
+    wo.brickSize = 16;
+    const std::string path = scratch_.file("homogeneous-" + std::to_string(n) + ".vdb");
     sparse::writeStore(*src, path, wo);
     return sparse::Store::open(path);
 }

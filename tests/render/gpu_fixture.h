@@ -38,6 +38,8 @@ protected:
     gpu::Context& ctx() { return *ctx_; }
     /// A generated scene converted into a store in the scratch folder.
     std::unique_ptr<sparse::Store> sceneStore(const std::string& scene, uint64_t size, uint32_t brickSize = 32);
+    /// A cube of n^3 f32 voxels, all 1, with the given spacing, in 16^3 bricks.
+    std::unique_ptr<sparse::Store> homogeneousStore(uint64_t n, double spacing);
 
     gpu::Context* ctx_ = nullptr;
     size_t messagesBefore_ = 0;

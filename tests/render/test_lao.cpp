@@ -148,17 +148,7 @@ TEST_F(Lao, MoreDirectionsAndFinerStepsApproachTheIntegral) {
 // In a homogeneous medium far from the border A has a closed form:
 // volumetric (1 − e^(−σL)) / (σL), Dirac e^(−σL), with L = R − a.
 TEST_F(Lao, HomogeneousMediumHasTheClosedForm) {
-    sparse::VolumeInfo vi;
-    vi.dims = {24, 24, 24};
-    vi.type = sparse::ValueType::F32;
-    vi.spacing = {0.5, 0.5, 0.5};
-    vi.sourceFormat = "generated";
-    std::vector<float> voxels(24 * 24 * 24, 1.0f);
-    auto src = sparse::memorySource(vi, std::as_bytes(std::span(voxels)));
-    sparse::WriteOptions wo;
-    wo.brickSize = 16;
-    sparse::writeStore(*src, scratch_.file("medium.vdb"), wo);
-    auto store = sparse::Store::open(scratch_.file("medium.vdb"));
+    auto store = homogeneousStore(24, 0.5);
     const double alpha = 0.1;
     render::TransferFunction tf({{0, {1, 1, 1, alpha}}, {2, {1, 1, 1, alpha}}});
     render::Renderer r(ctx());
