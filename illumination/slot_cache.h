@@ -1,7 +1,7 @@
 // SlotCache: an illumination cache on the atlas's slot grid. One R16 UNORM
 // value per voxel of every resident slot, apron included, in an image with
 // the atlas's extent, so that a shader reads a voxel's cache value through
-// the same page entry and trilinear weights as its data value (slotCell and
+// the same page entry and trilinear weights as its data value (SlotCell and
 // fetchTrilinear in shaders/common.glsl). It remembers which brick each
 // slot's values belong to, so a streaming pool's new arrivals are computed
 // and nothing else, and it runs the compute passes that fill it.

@@ -47,31 +47,74 @@ layout(constant_id = 0) const bool kInterblockBlend = true;
 uint pageIndex(uvec3 b0) { return b0.x + frame.pageDims.x * (b0.y + frame.pageDims.y * b0.z); }
 
 // Page-table entry of the level-0 brick holding index position p (clamped).
+// The brick size is a power of two (8, 16, 32 or 64), so a shift finds the
+// brick: an integer division has no vector instruction on a CPU, and
+// llvmpipe runs it lane by lane.
 uint pageEntry(vec3 p, out vec3 pc, out uvec3 b0) {
     vec3 hi = vec3(frame.volumeDims.xyz) - 1.0;
     pc = clamp(p, vec3(0.0), hi);
-    b0 = min(uvec3(pc) / frame.volumeDims.w, frame.pageDims.xyz - 1u);
+    b0 = min(uvec3(pc) >> findLSB(frame.volumeDims.w), frame.pageDims.xyz - 1u);
     return page[pageIndex(b0)];
 }
 
-// Where level-0 index position pc inside brick b0 (entry e, resident) falls
-// in the slot grid: the texel i0 at the low corner of its trilinear cell and
-// the weights t. Every image that shares the atlas's slot grid (the volume,
-// a technique's cache) is read through it.
-void slotCell(uint entry, vec3 pc, uvec3 b0, out ivec3 i0, out vec3 t) {
+// A resident brick's slot, resolved once for all the samples a ray takes in
+// the brick (raycast.glsl walks the brick grid). A level-0 index position p
+// maps to slot coordinates u = ((p - c) / s - bl B) + 1 (s = 2^level,
+// c = (s - 1) / 2, bl the brick at its level, the apron at u = 0), clamped
+// to [lo, hi]: the images of the volume's and the level's borders, so the
+// clamp equals clamping p to the volume and the level position to the level
+// first (every step is monotone). The slot repeats the border voxel beyond
+// the border (streaming/brick_assembler.h), so the clamp only keeps the
+// eight fetches inside the slot.
+struct BrickSlot {
+    vec3 lo, hi;    // clamp bounds of u
+    vec3 blB;       // bl * B
+    float c, invS;  // (s - 1) / 2 and 1 / s (exact: s is a power of two)
+    ivec3 origin;   // texel of the slot's apron corner in the atlas
+};
+
+BrickSlot brickSlot(uint entry, uvec3 b0) {
+    BrickSlot bs;
     uint slot = (entry & kPageSlotMask) - 1u;
     uint level = (entry >> kPageLevelShift) & kPageLevelMask;
     float s = float(1u << level);
-    vec3 pl = clamp((pc - 0.5 * (s - 1.0)) / s, vec3(0.0), vec3(frame.levelDims[level].xyz) - 1.0);
-    uvec3 bl = b0 >> level;
-    uint edge = frame.atlasLayout.z;
-    // Slot coordinates, apron at 0, kept inside the slot.
-    vec3 u = clamp(pl - vec3(bl * frame.volumeDims.w) + 1.0, vec3(0.0), vec3(float(edge - 1u)));
+    bs.c = 0.5 * (s - 1.0);
+    bs.invS = 1.0 / s;
+    bs.blB = vec3((b0 >> level) * frame.volumeDims.w);
+    float edge = float(frame.atlasLayout.z);
+    vec3 levelHi = vec3(frame.levelDims[level].xyz) - 1.0;
+    vec3 lo = clamp((vec3(0.0) - bs.c) * bs.invS, vec3(0.0), levelHi);
+    vec3 hi = clamp((vec3(frame.volumeDims.xyz) - 1.0 - bs.c) * bs.invS, vec3(0.0), levelHi);
+    bs.lo = clamp(lo - bs.blB + 1.0, vec3(0.0), vec3(edge - 1.0));
+    bs.hi = clamp(hi - bs.blB + 1.0, vec3(0.0), vec3(edge - 1.0));
     uvec3 cell = uvec3(slot & ((1u << frame.atlasLayout.x) - 1u), (slot >> frame.atlasLayout.x) & ((1u << frame.atlasLayout.y) - 1u),
                        slot >> (frame.atlasLayout.x + frame.atlasLayout.y));
-    vec3 fl = min(floor(u), vec3(float(edge) - 2.0));
-    t = u - fl;
-    i0 = ivec3(cell * edge) + ivec3(fl);
+    bs.origin = ivec3(cell * frame.atlasLayout.z);
+    return bs;
+}
+
+// The trilinear cell of level-0 index position p in a resolved slot: the
+// texel i0 at its low corner and the weights t. Every image that shares the
+// atlas's slot grid (the volume, a technique's cache) is read through it.
+struct SlotCell {
+    ivec3 i0;
+    vec3 t;
+};
+
+SlotCell cellAt(BrickSlot bs, vec3 p) {
+    vec3 u = clamp(((p - bs.c) * bs.invS - bs.blB) + 1.0, bs.lo, bs.hi);
+    vec3 fl = min(floor(u), vec3(float(frame.atlasLayout.z) - 2.0));
+    SlotCell cell;
+    cell.t = u - fl;
+    cell.i0 = bs.origin + ivec3(fl);
+    return cell;
+}
+
+// The same for one position, with the brick looked up (entry e, resident).
+void slotCell(uint entry, vec3 pc, uvec3 b0, out ivec3 i0, out vec3 t) {
+    SlotCell cell = cellAt(brickSlot(entry, b0), pc);
+    i0 = cell.i0;
+    t = cell.t;
 }
 
 // Trilinear by hand from eight texel fetches at integer coordinates, not
@@ -86,16 +129,6 @@ float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) {
     float c001 = texelFetch(img, i0 + ivec3(0,0,1), 0).r, c101 = texelFetch(img, i0 + ivec3(1,0,1), 0).r;
     float c011 = texelFetch(img, i0 + ivec3(0,1,1), 0).r, c111 = texelFetch(img, i0 + ivec3(1,1,1), 0).r;
     return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
-}
-
-// A technique's cache on the atlas's slot grid at level-0 index position p
-// (illumination/slot_cache.h): the same entry and weights as the data value.
-float fetchSlotCache(sampler3D cache, vec3 p) {
-    vec3 pc; uvec3 b0;
-    uint e = pageEntry(p, pc, b0);
-    ivec3 i0; vec3 t;
-    slotCell(e, pc, b0, i0, t);
-    return fetchTrilinear(cache, i0, t);
 }
 
 // Data value at level-0 index position p; valid only where the entry is resident.
@@ -120,8 +153,10 @@ float sampleResident(uint entry, vec3 pc, uvec3 b0) {
 // the visible ones. Neighbours of the same level hold the same field there
 // and cost no fetch; where all of them do, the entry's blend bit is clear and
 // the value is exactly the slot's sample (one level everywhere: no cost).
-float sampleVolume(uint e, vec3 pc, uvec3 b0) {
-    float v = sampleResident(e, pc, b0);
+// v is the resident slot's own sample at pc; the ray caster, which walks a
+// brick's samples with the slot resolved once, passes it in (its positions
+// may overshoot the face by rounding, hence the clamp of w).
+float blendAcrossLevels(float v, uint e, vec3 pc, uvec3 b0) {
     // Decided per subgroup (lanes without the bit that go on find no
     // neighbour of another level and return v unchanged). Even so, on
     // lavapipe the code's presence costs 17% of an ea frame and 27% of a
@@ -131,7 +166,7 @@ float sampleVolume(uint e, vec3 pc, uvec3 b0) {
     float B = float(frame.volumeDims.w);
     uvec3 zone = uvec3(greaterThan(pc, vec3(b0) * B + (B - 1.0))) & uvec3(lessThan(b0 + 1u, frame.pageDims.xyz));
     if (zone == uvec3(0u)) return v;
-    vec3 w = (pc - (vec3(b0) * B + (B - 1.0))) * vec3(zone);  // weight of the +side per axis
+    vec3 w = min(pc - (vec3(b0) * B + (B - 1.0)), 1.0) * vec3(zone);  // weight of the +side per axis
     uint level = (e >> kPageLevelShift) & kPageLevelMask;
     float own = (1.0 - w.x) * (1.0 - w.y) * (1.0 - w.z);
     float sum = 0.0, wsum = own;
@@ -151,6 +186,8 @@ float sampleVolume(uint e, vec3 pc, uvec3 b0) {
     }
     return v + sum / wsum;
 }
+
+float sampleVolume(uint e, vec3 pc, uvec3 b0) { return blendAcrossLevels(sampleResident(e, pc, b0), e, pc, b0); }
 
 // Opacity alpha(f(p)); 0 in bricks the transfer function makes invisible.
 float opacityAt(vec3 p) {

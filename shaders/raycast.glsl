@@ -108,12 +108,14 @@ void main() {
             requests[pi] = 1u;
             lastPage = pi;
         }
-        vec4 rgba = transfer(sampleVolume(e, pc, b0));
+        SlotCell cell = cellAt(brickSlot(e, b0), pc);
+        float f = frame.decode.x + frame.decode.y * fetchTrilinear(atlas, cell.i0, cell.t);
+        vec4 rgba = transfer(blendAcrossLevels(f, e, pc, b0));
         ++samples;
         if (rgba.a > 0.0) {
             float sigma = -log(1.0 - min(rgba.a, kAlphaMax)) / deltaRef;
             float a = 1.0 - exp(-sigma * seg);
-            C += T * a * shade(rgba.rgb, xw, p, -d);
+            C += T * a * shade(rgba.rgb, xw, p, -d, cell);
             T *= 1.0 - a;
             if (T < frame.march.y) break;
         }

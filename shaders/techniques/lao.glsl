@@ -8,6 +8,6 @@
 // illumination/lao.cpp owns it. Reference: tests/reference/.
 layout(binding = 9) uniform sampler3D aoCache;
 
-vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye) {
-    return color * frame.ambient.rgb * fetchSlotCache(aoCache, pIndex);
+vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
+    return color * frame.ambient.rgb * fetchTrilinear(aoCache, cell.i0, cell.t);
 }

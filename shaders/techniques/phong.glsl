@@ -6,7 +6,7 @@
 // Reference: tests/reference/ (written from docs/rendering.md).
 const float kMinGradient = 1e-4;
 
-vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye) {
+vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
     vec3 radiance = frame.ambient.rgb * frame.material.x;
     vec3 g = opacityGradient(pIndex);
     float gl = length(g);

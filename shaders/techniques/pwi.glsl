@@ -7,6 +7,6 @@
 // weights as the volume. Reference: tests/reference/.
 layout(binding = 9) uniform sampler3D lightCache;
 
-vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye) {
-    return color * (frame.ambient.rgb * frame.material.x + lights[0].color.rgb * fetchSlotCache(lightCache, pIndex));
+vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
+    return color * (frame.ambient.rgb * frame.material.x + lights[0].color.rgb * fetchTrilinear(lightCache, cell.i0, cell.t));
 }
