@@ -41,6 +41,50 @@ vec4 transfer(float f) {
     return textureLod(tfTable, f * frame.tfMap.x + frame.tfMap.y, 0.0);
 }
 
+// The camera ray through the centre of pixel pix (docs/rendering.md, "Camera"), world.
+void cameraRay(uvec2 pix, out vec3 o, out vec3 d) {
+    float sx = 2.0 * (float(pix.x) + 0.5) / float(frame.image.x) - 1.0;
+    float sy = 1.0 - 2.0 * (float(pix.y) + 0.5) / float(frame.image.y);
+    if (floatBitsToUint(frame.forward.w) == kProjectionOrthographic) {
+        o = frame.eye.xyz + sx * frame.right.xyz + sy * frame.up.xyz;
+        d = frame.forward.xyz;
+    } else {
+        o = frame.eye.xyz;
+        d = normalize(frame.forward.xyz + sx * frame.right.xyz + sy * frame.up.xyz);
+    }
+}
+
+// Into level-0 index space (the map is affine, so a ray stays a line there;
+// its t keeps measuring world distance, so steps, sigma_t and delta_ref keep
+// their meaning).
+vec3 indexVector(vec3 w) {
+    return vec3(dot(frame.worldToIndex[0].xyz, w), dot(frame.worldToIndex[1].xyz, w), dot(frame.worldToIndex[2].xyz, w));
+}
+vec3 indexPoint(vec3 w) {
+    return indexVector(w) + vec3(frame.worldToIndex[0].w, frame.worldToIndex[1].w, frame.worldToIndex[2].w);
+}
+
+// Ray o + t d (level-0 index space, t in world distance) against the voxel
+// cells [-1/2, dims - 1/2]: in world a parallelepiped, in index space a box.
+// False on a miss. Rays parallel to a face are handled without dividing by
+// zero (no NaN from 0 * inf).
+bool intersectBox(vec3 o, vec3 d, out float t0, out float t1) {
+    t0 = 0.0;
+    t1 = 3.0e38;
+    vec3 dims = vec3(frame.volumeDims.xyz);
+    for (int a = 0; a < 3; ++a) {
+        float lo = -0.5, hi = dims[a] - 0.5;
+        if (abs(d[a]) < 1e-20) {
+            if (o[a] < lo || o[a] > hi) return false;
+            continue;
+        }
+        float ta = (lo - o[a]) / d[a], tb = (hi - o[a]) / d[a];
+        t0 = max(t0, min(ta, tb));
+        t1 = min(t1, max(ta, tb));
+    }
+    return t0 < t1;
+}
+
 // Specialisation constant 0: whether sampleVolume blends across levels.
 layout(constant_id = 0) const bool kInterblockBlend = true;
 

@@ -9,27 +9,6 @@ layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_
 // alpha = 1 would make sigma_t infinite; clamped here and in the CPU reference.
 const float kAlphaMax = 0.999999;
 
-// Ray o + t d (level-0 index space, t in world distance) against the voxel
-// cells [-1/2, dims - 1/2]: in world a parallelepiped, in index space a box.
-// False on a miss. Rays parallel to a face are handled without dividing by
-// zero (no NaN from 0 * inf).
-bool intersectBox(vec3 o, vec3 d, out float t0, out float t1) {
-    t0 = 0.0;
-    t1 = 3.0e38;
-    vec3 dims = vec3(frame.volumeDims.xyz);
-    for (int a = 0; a < 3; ++a) {
-        float lo = -0.5, hi = dims[a] - 0.5;
-        if (abs(d[a]) < 1e-20) {
-            if (o[a] < lo || o[a] > hi) return false;
-            continue;
-        }
-        float ta = (lo - o[a]) / d[a], tb = (hi - o[a]) / d[a];
-        t0 = max(t0, min(ta, tb));
-        t1 = min(t1, max(ta, tb));
-    }
-    return t0 < t1;
-}
-
 // Ray parameter where the ray leaves the level-0 brick b0 (index space).
 float brickExit(vec3 p, vec3 dIdx, uvec3 b0) {
     float B = float(frame.volumeDims.w);
@@ -51,26 +30,9 @@ void main() {
     if (pix.x >= W || pix.y >= H || gl_GlobalInvocationID.y >= frame.tile.y) return;
     uint outIndex = gl_GlobalInvocationID.y * W + pix.x;
 
-    float sx = 2.0 * (float(pix.x) + 0.5) / float(W) - 1.0;
-    float sy = 1.0 - 2.0 * (float(pix.y) + 0.5) / float(H);
     vec3 o, d;
-    if (floatBitsToUint(frame.forward.w) == kProjectionOrthographic) {
-        o = frame.eye.xyz + sx * frame.right.xyz + sy * frame.up.xyz;
-        d = frame.forward.xyz;
-    } else {
-        o = frame.eye.xyz;
-        d = normalize(frame.forward.xyz + sx * frame.right.xyz + sy * frame.up.xyz);
-    }
-
-    // Into level-0 index space once per ray (the map is affine, so the ray
-    // stays a line there); t keeps measuring world distance, so the step,
-    // sigma_t and delta_ref keep their meaning, and a sample costs what it
-    // cost with an axis-aligned box.
-    vec3 oIdx = vec3(dot(frame.worldToIndex[0].xyz, o), dot(frame.worldToIndex[1].xyz, o),
-                     dot(frame.worldToIndex[2].xyz, o)) +
-                vec3(frame.worldToIndex[0].w, frame.worldToIndex[1].w, frame.worldToIndex[2].w);
-    vec3 dIdx = vec3(dot(frame.worldToIndex[0].xyz, d), dot(frame.worldToIndex[1].xyz, d),
-                     dot(frame.worldToIndex[2].xyz, d));
+    cameraRay(pix, o, d);
+    vec3 oIdx = indexPoint(o), dIdx = indexVector(d);
     float tNear, tFar;
     if (!intersectBox(oIdx, dIdx, tNear, tFar)) {
         outColor[outIndex] = vec4(0.0);
