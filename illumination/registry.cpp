@@ -11,6 +11,7 @@ const std::vector<const Technique*>& techniques() {
         &phongTechnique(),
         &laoTechnique(),
         &pwiTechnique(),
+        &pathTechnique(),
     };
     return table;
 }

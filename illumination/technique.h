@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <glm/vec3.hpp>
 #include <memory>
 #include <string>
@@ -25,6 +26,9 @@ class ComputePipeline;
 struct BindingSpec;
 struct FrameParams;
 }  // namespace svi::gpu
+namespace svi::sparse {
+class Store;
+}
 namespace svi::streaming {
 class BrickPool;
 class MemoryBudget;
@@ -53,10 +57,21 @@ struct PwiParams {
 };
 void validate(const PwiParams&);
 
+/// Path tracing (path.cpp): samples per pixel, scattering events per path
+/// at most, the seed of the random numbers (a seed gives the same image bit
+/// for bit), the Henyey-Greenstein phase parameter (0: isotropic).
+struct PathParams {
+    uint32_t spp = 64, bounces = 8, seed = 0;
+    double g = 0;
+    bool operator==(const PathParams&) const = default;
+};
+void validate(const PathParams&);
+
 /// The parameters of every technique, one member per technique that has any.
 struct TechniqueParams {
     AoParams ao;
     PwiParams pwi;
+    PathParams path;
     /// Keep a host copy of every cache brick computed (tests read it back
     /// through Cache::values).
     bool keepCacheValues = false;
@@ -76,6 +91,10 @@ struct VolumeOnDevice {
     const streaming::BrickPool* pool = nullptr;
     streaming::MemoryBudget* memory = nullptr;
     const std::vector<Light>* lights = nullptr;  // the frame's lights (after defaults)
+    const sparse::Store* store = nullptr;
+    /// Largest opacity the ray caster's transfer-function table gives any
+    /// value in [lo, hi] (a bound: table cells and decoding included).
+    std::function<double(double, double)> maxOpacity;
 };
 
 /// A technique's illumination cache for one volume.
@@ -103,8 +122,9 @@ public:
     virtual ~Technique() = default;
     virtual std::string_view name() const = 0;
     virtual std::string_view description() const = 0;
-    /// The embedded SPIR-V module of the ray caster with this technique.
-    std::string shaderName() const { return "raycast_" + std::string(name()); }
+    /// The embedded SPIR-V module of the frame shader: the ray caster with
+    /// this technique's shade(), unless the technique has its own.
+    virtual std::string shaderName() const { return "raycast_" + std::string(name()); }
     virtual bool needsGradient() const = 0;
     virtual bool usesLights() const = 0;
     virtual unsigned invalidatedBy() const { return kNone; }
@@ -123,12 +143,13 @@ public:
 const std::vector<const Technique*>& techniques();
 /// The technique called `name`; throws InputError listing the valid names.
 const Technique& findTechnique(std::string_view name, const std::string& field = "--technique");
-std::string techniqueNames();  // "ea, phong, lao, pwi"
+std::string techniqueNames();  // "ea, phong, lao, pwi, path"
 
 // Registration: one function per technique file.
 const Technique& eaTechnique();
 const Technique& phongTechnique();
 const Technique& laoTechnique();
 const Technique& pwiTechnique();
+const Technique& pathTechnique();
 
 }  // namespace svi::illumination

@@ -202,6 +202,13 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.pool = &pool_->pool();
         vod.memory = &pool_->deviceMemory();
         vod.lights = &lights;
+        vod.store = store_;
+        vod.maxOpacity = [this, scale = double(fp.decode.y)](double lo, double hi) {
+            // A table cell on each side (the table interpolates its entries)
+            // and a decoding quantum.
+            const double pad = (tfHi_ - tfLo_) / double(gpu::kTfTableSize - 1) + std::abs(scale) / 255.0;
+            return tf_.maxOpacity(lo - pad, hi + pad);
+        };
         updateSeconds = cache->update(vod, s.params);
         cache->bind(*pipe);
     }

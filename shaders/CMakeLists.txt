@@ -61,7 +61,7 @@ foreach(tech IN LISTS SVI_TECHNIQUE_SHADERS)
 endforeach()
 
 # Shaders other than the ray caster: shaders/<name>.comp.
-foreach(name IN ITEMS probe ao_update pwi_chain)
+foreach(name IN ITEMS probe ao_update pwi_chain path_trace)
   svi_embed_shader(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.comp)
 endforeach()
 

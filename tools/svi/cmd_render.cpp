@@ -45,6 +45,8 @@ struct RenderArgs {
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
     // pwi (illumination::PwiParams)
     std::string pwiSegment = "8", pwiStep = "0.5";
+    // path (illumination::PathParams)
+    std::string spp = "64", bounces = "8", seed = "0", phaseG = "0";
 };
 
 // Limits of the options (docs/rendering.md, Options).
@@ -162,6 +164,18 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.params.pwi.segment = sparse::parseNumber(a.pwiSegment, "--pwi-segment");
     fs.params.pwi.step = sparse::parseNumber(a.pwiStep, "--pwi-step");
     illumination::validate(fs.params.pwi);
+    auto whole = [](const std::string& text, const std::string& field, double lo, double hi) {
+        const double v = sparse::parseNumber(text, field);
+        if (v != std::floor(v) || v < lo || v > hi)
+            throw InputError("", field, "'" + text + "' is not a whole number from " + std::to_string(uint64_t(lo)) +
+                                            " to " + std::to_string(uint64_t(hi)));
+        return uint32_t(v);
+    };
+    fs.params.path.spp = whole(a.spp, "--spp", 1, 1u << 20);
+    fs.params.path.bounces = whole(a.bounces, "--bounces", 0, 1024);
+    fs.params.path.seed = whole(a.seed, "--seed", 0, 4294967295.0);
+    fs.params.path.g = sparse::parseNumber(a.phaseG, "--phase-g");
+    illumination::validate(fs.params.path);
 
     const auto bg = sparse::parseNumbers<3>(a.background, "--background", "R,G,B");
     for (double c : bg)
@@ -556,6 +570,10 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--pwi-segment", args->pwiSegment, "pwi: segment length L in units of the smallest voxel spacing, at most the brick size")->capture_default_str();
     c->add_option("--pwi-step", args->pwiStep, "pwi: step along each segment, same units")->capture_default_str();
     c->add_option("--ao-form", args->aoForm, "lao: volumetric (light all along each ray) or dirac (at radius R only)")->capture_default_str();
+    c->add_option("--spp", args->spp, "path: samples per pixel")->capture_default_str();
+    c->add_option("--bounces", args->bounces, "path: scattering events per path at most, 0 to 1024")->capture_default_str();
+    c->add_option("--seed", args->seed, "path: seed of the random numbers (the same seed, the same image)")->capture_default_str();
+    c->add_option("--phase-g", args->phaseG, "path: Henyey-Greenstein phase parameter g in (-0.99, 0.99); 0 isotropic")->capture_default_str();
     c->add_option("--device", args->device, "device index, or 'list' to list the devices");
     c->add_option("--stats", args->stats, "write what the render did as JSON");
     c->add_option("--scene", args->scene, "built-in scene when no STORE is given")->capture_default_str();

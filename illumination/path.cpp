@@ -1,0 +1,153 @@
+// path: Monte Carlo volumetric path tracing, the ground truth of the lit
+// techniques (survey section 4.6). The shader (shaders/path_trace.comp) is a
+// whole frame shader rather than a shade() in the ray-cast template: it
+// tracks free paths by delta tracking, shadow rays by ratio tracking, with
+// next-event estimation of directional lights and a uniform environment.
+//
+// Its "cache" is what the tracking needs beside the pool: a majorant of
+// sigma_t per level-0 brick, from the store's brick statistics and the
+// transfer function (no voxel is read). It is rebuilt whenever the page
+// table changes (a streaming pool's arrivals, a new level), so an ancestor
+// standing in for a brick is bounded by its own statistics.
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "gpu/buffer.h"
+#include "gpu/context.h"
+#include "gpu/pipeline.h"
+#include "illumination/technique.h"
+#include "shaders/shared/frame_params.h"
+#include "sparse/errors.h"
+#include "sparse/types.h"
+#include "streaming/brick_assembler.h"
+#include "streaming/brick_pool.h"
+#include "streaming/memory_budget.h"
+
+namespace svi::illumination {
+
+void validate(const PathParams& p) {
+    if (p.spp < 1 || p.spp > (1u << 20)) throw InputError("", "--spp", "must be a whole number from 1 to 1048576");
+    if (p.bounces > 1024) throw InputError("", "--bounces", "must be a whole number from 0 to 1024");
+    if (!(p.g > -0.99 && p.g < 0.99)) throw InputError("", "--phase-g", "must be in (-0.99, 0.99)");
+}
+
+namespace {
+
+// Matches the PathBlock uniform of shaders/path_trace.comp.
+struct PathBlock {
+    gpu::uvec4 count;  // spp, bounces, seed, first sample index
+    gpu::vec4 phase;   // g
+};
+
+// alpha = 1 would make sigma_t infinite; the shader clamps the same way.
+constexpr double kAlphaMax = 0.999999;
+
+class PathCache final : public Cache {
+public:
+    double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
+        validate(tp.path);
+        for (const Light& l : *v.lights)
+            if (l.kind != Light::Kind::Directional)
+                throw InputError("", "--light", "path takes directional lights (dir:X,Y,Z), for now");
+        const auto t0 = std::chrono::steady_clock::now();
+        const PathBlock block{{tp.path.spp, tp.path.bounces, tp.path.seed, 0}, {float(tp.path.g), 0, 0, 0}};
+        if (!params_.size()) {
+            params_ = gpu::Buffer(*v.ctx, sizeof(PathBlock), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+        }
+        params_.upload(std::as_bytes(std::span(&block, 1)));
+        const auto& page = v.pool->pageTable();
+        if (page == lastPage_ && majorants_.size()) return 0;
+        fit(v, page.size());
+        std::vector<float> m(page.size(), 0.0f);
+        const auto& dims = v.pool->pageDims();
+        const double deltaRef = v.volume->march.w;
+        for (uint32_t z = 0; z < dims[2]; ++z)
+            for (uint32_t y = 0; y < dims[1]; ++y)
+                for (uint32_t x = 0; x < dims[0]; ++x) {
+                    const size_t i = v.pool->pageIndex(x, y, z);
+                    if (!usable(page[i])) continue;
+                    auto range = rangeOf(v, i);
+                    // Where the entry blends towards +side neighbours of
+                    // another level, a sample mixes their values too.
+                    if (page[i] & gpu::kPageBlendBit)
+                        for (uint32_t c = 1; c < 8; ++c) {
+                            const uint32_t nx = x + (c & 1), ny = y + ((c >> 1) & 1), nz = z + (c >> 2);
+                            if (nx >= dims[0] || ny >= dims[1] || nz >= dims[2]) continue;
+                            const size_t j = v.pool->pageIndex(nx, ny, nz);
+                            if (!usable(page[j])) continue;
+                            const auto r = rangeOf(v, j);
+                            range = {std::min(range[0], r[0]), std::max(range[1], r[1])};
+                        }
+                    const double alpha = std::min(v.maxOpacity(range[0], range[1]), kAlphaMax);
+                    // A little above the bound: float rounding in the shader must not exceed it.
+                    m[i] = float(-std::log1p(-alpha) / deltaRef * 1.001);
+                }
+        majorants_.upload(std::as_bytes(std::span(m)));
+        lastPage_ = page;
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+
+    void bind(gpu::ComputePipeline& pipe) const override {
+        pipe.bind(9, majorants_);
+        pipe.bind(10, params_);
+    }
+    uint64_t bytes() const override { return majorants_.size() + params_.size(); }
+    uint64_t bricks() const override { return 0; }
+
+private:
+    static bool usable(uint32_t e) { return (e & gpu::kPageVisibleBit) && (e & gpu::kPageSlotMask); }
+
+    // Values a sample in page entry i can read: the resident brick's and its
+    // apron's (the 26 neighbours of its level).
+    static std::array<double, 2> rangeOf(const VolumeOnDevice& v, size_t i) {
+        const auto key = v.pool->residentKey(i);
+        if (!key) return {0, 0};
+        return streaming::neighbourhoodRange(*v.store, *key);
+    }
+
+    void fit(const VolumeOnDevice& v, size_t entries) {
+        const uint64_t bytes = entries * sizeof(float);
+        if (majorants_.size() == bytes) return;
+        majorants_ = gpu::Buffer();
+        reservation_.reset();
+        reservation_ = v.memory->reserve(bytes + sizeof(PathBlock), "path majorants");
+        if (!reservation_)
+            throw streaming::BudgetError("the path majorants need " + sparse::formatBytes(bytes) + ", the budget has " +
+                                         sparse::formatBytes(v.memory->available()) + " left");
+        majorants_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
+    }
+
+    gpu::Buffer majorants_, params_;
+    std::optional<streaming::Reservation> reservation_;
+    std::vector<uint32_t> lastPage_;
+};
+
+class PathTracing final : public Technique {
+public:
+    std::string_view name() const override { return "path"; }
+    std::string_view description() const override {
+        return "Monte Carlo path tracing (delta and ratio tracking, multiple scattering): the ground truth";
+    }
+    std::string shaderName() const override { return "path_trace"; }
+    bool needsGradient() const override { return false; }
+    bool usesLights() const override { return true; }
+    unsigned invalidatedBy() const override { return kOnTransferFunction; }
+    std::vector<gpu::BindingSpec> extraBindings() const override {
+        return {{9, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
+    }
+    std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PathCache>(); }
+    // The same light as pwi, so the two compare under one light by default.
+    std::vector<Light> defaultLights(const glm::dvec3& view) const override {
+        return pwiTechnique().defaultLights(view);
+    }
+};
+
+}  // namespace
+
+const Technique& pathTechnique() {
+    static const PathTracing t;
+    return t;
+}
+
+}  // namespace svi::illumination

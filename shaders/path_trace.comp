@@ -1,0 +1,251 @@
+#version 460
+// path: Monte Carlo volumetric path tracing (survey section 4.6), the ground
+// truth of the lit techniques. The medium is the ray caster's: extinction
+// sigma_t(x) = -ln(1 - alpha(f(x))) / delta_ref from the transfer function,
+// single-scattering albedo its colour c(f(x)), on the same sampled field
+// (page table, atlas, blending across levels). Light: the uniform
+// environment of radiance La (frame.ambient) and directional lights; the
+// phase function is Henyey-Greenstein with parameter g (0: isotropic).
+//
+// Per sample of a pixel: the camera ray through the pixel centre; free
+// paths by delta (null-collision) tracking against a majorant per level-0
+// brick (illumination/path.cpp); at each real collision the throughput
+// takes the albedo, next-event estimation adds each directional light
+// through a ratio-tracked shadow ray, and a direction drawn from the phase
+// continues the path; a path that leaves the volume after a collision adds
+// the environment. A directional light of colour Ll has irradiance
+// 4 pi Ll, so that single scattering under the isotropic phase is
+// c Ll T_l, pwi's source term (docs/rendering.md, "path").
+//
+// Output per pixel: the mean over the samples of the radiance (zero on
+// paths whose camera ray does not collide) and of whether the camera ray
+// collided, which estimates alpha = 1 - T: the same premultiplied colour and
+// alpha as the ray caster, composited over the background the same way.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
+layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_z = 1) in;
+
+// Per level-0 brick (x fastest, like the page table): an upper bound of
+// sigma_t (world units^-1) over everything a sample there can read; 0 where
+// the brick is invisible or has no slot.
+layout(std430, binding = 9) readonly buffer MajorantBlock { float majorant[]; };
+layout(std140, binding = 10) uniform PathBlock {
+    uvec4 count;  // x: samples per pixel, y: bounces (scattering events per path), z: seed, w: first sample index
+    vec4 phase;   // x: Henyey-Greenstein g
+} path;
+
+const float kPi = 3.14159265358979;
+const float kAlphaMax = 0.999999;  // as the ray caster
+
+// Random numbers: a PCG state per path, seeded from pixel, sample and seed.
+uint pcgHash(uint v) {
+    uint s = v * 747796405u + 2891336453u;
+    uint w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
+    return (w >> 22u) ^ w;
+}
+float rand(inout uint state) {
+    state = state * 747796405u + 2891336453u;
+    uint w = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    w = (w >> 22u) ^ w;
+    return float(w >> 8u) * (1.0 / 16777216.0);  // [0, 1)
+}
+
+uint samplesTaken = 0u;
+
+// The medium at index position p inside level-0 brick b (entry e, resident
+// and visible): sigma_t (world^-1) and the albedo.
+vec4 mediumAt(vec3 p, uint e, uvec3 b) {
+    vec3 pc = clamp(p, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0);
+    vec4 rgba = transfer(sampleVolume(e, pc, b));
+    ++samplesTaken;
+    return vec4(rgba.rgb, -log(1.0 - min(rgba.a, kAlphaMax)) / frame.march.w);
+}
+
+// A walk over the level-0 bricks a ray oI + t dI crosses (a 3D DDA on the
+// brick grid, faces at multiples of B; the border bricks reach to the box).
+struct BrickWalk {
+    ivec3 b, stepDir;
+    vec3 tNext, tDelta;
+};
+
+// A border brick reaches to the box's face, where the ray's range ends anyway.
+void walkBorder(inout BrickWalk w) {
+    for (int a = 0; a < 3; ++a)
+        if ((w.stepDir[a] < 0 && w.b[a] == 0) || (w.stepDir[a] > 0 && w.b[a] == int(frame.pageDims[a]) - 1)) w.tNext[a] = 3.0e38;
+}
+
+BrickWalk walkStart(vec3 oI, vec3 dI, float t) {
+    BrickWalk w;
+    float B = float(frame.volumeDims.w);
+    vec3 p = clamp(oI + t * dI, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0);
+    w.b = ivec3(min(uvec3(p) >> findLSB(frame.volumeDims.w), frame.pageDims.xyz - 1u));
+    for (int a = 0; a < 3; ++a) {
+        if (abs(dI[a]) < 1e-20) {
+            w.stepDir[a] = 0;
+            w.tNext[a] = 3.0e38;
+            w.tDelta[a] = 3.0e38;
+        } else if (dI[a] > 0.0) {
+            w.stepDir[a] = 1;
+            w.tNext[a] = (float(w.b[a] + 1) * B - oI[a]) / dI[a];
+            w.tDelta[a] = B / dI[a];
+        } else {
+            w.stepDir[a] = -1;
+            w.tNext[a] = (float(w.b[a]) * B - oI[a]) / dI[a];
+            w.tDelta[a] = -B / dI[a];
+        }
+    }
+    walkBorder(w);
+    return w;
+}
+
+float walkExit(BrickWalk w) { return min(w.tNext.x, min(w.tNext.y, w.tNext.z)); }
+
+// To the next brick; false once the walk leaves the brick grid.
+bool walkAdvance(inout BrickWalk w) {
+    int a = w.tNext.x <= w.tNext.y ? (w.tNext.x <= w.tNext.z ? 0 : 2) : (w.tNext.y <= w.tNext.z ? 1 : 2);
+    w.b[a] += w.stepDir[a];
+    w.tNext[a] += w.tDelta[a];
+    walkBorder(w);
+    return all(greaterThanEqual(w.b, ivec3(0))) && all(lessThan(w.b, ivec3(frame.pageDims.xyz)));
+}
+
+// Delta tracking over [t, tMax]: true with the collision's t and medium at
+// the first real collision, false when the ray leaves the range.
+bool freeFlight(vec3 oI, vec3 dI, float t, float tMax, inout uint rng, out float tHit, out vec4 medium) {
+    BrickWalk w = walkStart(oI, dI, t);
+    for (;;) {
+        float tEnd = min(walkExit(w), tMax);
+        uint pi = pageIndex(uvec3(w.b));
+        float m = majorant[pi];
+        if (m > 0.0) {
+            uint e = page[pi];
+            requests[pi] = 1u;
+            for (;;) {
+                t -= log(1.0 - rand(rng)) / m;
+                if (t >= tEnd) break;
+                medium = mediumAt(oI + t * dI, e, uvec3(w.b));
+                if (rand(rng) * m < medium.a) {
+                    tHit = t;
+                    return true;
+                }
+            }
+        }
+        t = tEnd;
+        if (t >= tMax || !walkAdvance(w)) return false;
+    }
+}
+
+// Ratio tracking over [0, tMax]: an unbiased estimate of the transmittance,
+// ended by Russian roulette once small.
+float transmittance(vec3 oI, vec3 dI, float tMax, inout uint rng) {
+    float T = 1.0, t = 0.0;
+    BrickWalk w = walkStart(oI, dI, 0.0);
+    for (;;) {
+        float tEnd = min(walkExit(w), tMax);
+        uint pi = pageIndex(uvec3(w.b));
+        float m = majorant[pi];
+        if (m > 0.0) {
+            uint e = page[pi];
+            requests[pi] = 1u;
+            for (;;) {
+                t -= log(1.0 - rand(rng)) / m;
+                if (t >= tEnd) break;
+                T *= max(1.0 - mediumAt(oI + t * dI, e, uvec3(w.b)).a / m, 0.0);
+                if (T < 0.05) {
+                    if (rand(rng) < 0.5) return 0.0;
+                    T *= 2.0;
+                }
+            }
+        }
+        t = tEnd;
+        if (t >= tMax || !walkAdvance(w)) return T;
+    }
+}
+
+// Henyey-Greenstein phase of the angle between two propagation directions.
+float phaseHG(float cosTheta, float g) {
+    float d = 1.0 + g * g - 2.0 * g * cosTheta;
+    return (1.0 - g * g) / (4.0 * kPi * d * sqrt(d));
+}
+
+// A direction drawn from the phase about propagation direction d (pdf = the phase).
+vec3 samplePhase(vec3 d, float g, inout uint rng) {
+    float u1 = rand(rng), u2 = rand(rng);
+    float cosTheta;
+    if (abs(g) < 1e-3) {
+        cosTheta = 1.0 - 2.0 * u1;
+    } else {
+        float s = (1.0 - g * g) / (1.0 - g + 2.0 * g * u1);
+        cosTheta = clamp((1.0 + g * g - s * s) / (2.0 * g), -1.0, 1.0);
+    }
+    float sinTheta = sqrt(max(1.0 - cosTheta * cosTheta, 0.0)), phi = 2.0 * kPi * u2;
+    vec3 t1 = normalize(abs(d.x) > 0.9 ? cross(d, vec3(0.0, 1.0, 0.0)) : cross(d, vec3(1.0, 0.0, 0.0)));
+    vec3 t2 = cross(d, t1);
+    return normalize(sinTheta * cos(phi) * t1 + sinTheta * sin(phi) * t2 + cosTheta * d);
+}
+
+void main() {
+    uvec2 pix = gl_GlobalInvocationID.xy + uvec2(0u, frame.tile.x);
+    uint W = frame.image.x, H = frame.image.y;
+    if (pix.x >= W || pix.y >= H || gl_GlobalInvocationID.y >= frame.tile.y) return;
+    uint outIndex = gl_GlobalInvocationID.y * W + pix.x;
+
+    vec3 o0, d0;
+    cameraRay(pix, o0, d0);
+    vec3 oI0 = indexPoint(o0), dI0 = indexVector(d0);
+    float tNear, tFar;
+    if (!intersectBox(oI0, dI0, tNear, tFar)) {
+        outColor[outIndex] = vec4(0.0);
+        outSamples[outIndex] = 0u;
+        return;
+    }
+    float g = path.phase.x;
+    vec3 sum = vec3(0.0);
+    float hits = 0.0;
+    uint spp = path.count.x, bounces = path.count.y;
+    for (uint s = 0u; s < spp; ++s) {
+        uint rng = pcgHash(pcgHash(pcgHash(pix.x + 7919u * path.count.z) ^ pix.y) ^ (s + path.count.w));
+        vec3 d = d0, oI = oI0, dI = dI0;
+        float t0 = tNear, t1 = tFar;
+        vec3 beta = vec3(1.0), L = vec3(0.0);
+        for (uint vertex = 0u;; ++vertex) {
+            float t;
+            vec4 medium;
+            if (!freeFlight(oI, dI, t0, t1, rng, t, medium)) {
+                // Escaped after scattering: the environment, of radiance La ka
+                // (the ambient light pwi adds unoccluded).
+                if (vertex > 0u) L += beta * frame.ambient.rgb * frame.material.x;
+                break;
+            }
+            if (vertex == 0u) hits += 1.0;
+            if (vertex == bounces) break;  // no further scattering event allowed
+            beta *= medium.rgb;
+            vec3 p = oI + t * dI;
+            // Next-event estimation: every directional light (irradiance 4 pi Ll).
+            for (uint i = 0u; i < frame.image.w; ++i) {
+                if (lights[i].position.w != 0.0) continue;  // path.cpp refuses point lights
+                vec3 wl = -lights[i].position.xyz;  // towards the light, unit (host)
+                vec3 dl = indexVector(wl);
+                float tn, tf;
+                float Tl = intersectBox(p, dl, tn, tf) ? transmittance(p, dl, tf, rng) : 1.0;
+                L += beta * lights[i].color.rgb * (4.0 * kPi * phaseHG(dot(wl, d), g)) * Tl;
+            }
+            // Russian roulette once the path has scattered a few times.
+            if (vertex >= 3u) {
+                float q = clamp(max(beta.r, max(beta.g, beta.b)), 0.05, 1.0);
+                if (rand(rng) >= q) break;
+                beta /= q;
+            }
+            d = samplePhase(d, g, rng);
+            dI = indexVector(d);
+            oI = p;
+            float tn;
+            if (!intersectBox(oI, dI, tn, t1)) t1 = 0.0;  // on the box's surface, leaving it
+            t0 = 0.0;
+        }
+        sum += L;
+    }
+    outColor[outIndex] = vec4(sum, hits) / float(spp);
+    outSamples[outIndex] = samplesTaken;
+}
