@@ -359,6 +359,13 @@ private:
         if (s_.shading == Shading::AmbientOcclusion)
             return colour * s_.ambient *
                    interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+        if (s_.shading == Shading::SingleScattering) {
+            // The light's transmittance at q itself, a shadow ray per sample.
+            glm::dvec3 radiance = s_.ambient * s_.ka;
+            for (const auto& l : lights_)
+                radiance += l.color * transmittanceToLight(vol_, s_.tf, s_.level, q, -l.vector, s_.shadowStep);
+            return colour * radiance;
+        }
         if (s_.shading == Shading::Shadowed)
             return colour * (s_.ambient * s_.ka + lights_.at(0).color * interpolate(ambient_, vol_.info().levels[s_.level].dims,
                                                                                    vol_.info().dims, s_.level, q));

@@ -76,7 +76,12 @@ struct Light {
     glm::dvec3 color{1, 1, 1};
 };
 
-enum class Shading { Emission, BlinnPhong, AmbientOcclusion, Shadowed };
+/// Shadowed: pwi's model, s = c (La ka + Ll T_l) with T_l marched from the
+/// level's voxel centres and interpolated like pwi's cache.
+/// SingleScattering: the same source with T_l marched from the sample point
+/// itself for every directional light (the limit the path tracer reaches
+/// with one scattering event and the isotropic phase).
+enum class Shading { Emission, BlinnPhong, AmbientOcclusion, Shadowed, SingleScattering };
 
 /// Local ambient occlusion (docs/rendering.md, "lao"), lengths in units of Δref.
 struct AoModel {

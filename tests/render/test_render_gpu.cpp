@@ -112,8 +112,9 @@ TEST_F(RenderGpu, NoNanOrInf) {
         inside.camera.target = c + glm::dvec3(1, 0.2, 0.1);
         inside.lights = {illumination::parseLight("point:" + std::to_string(std::round(c.x)) + "," +
                                                   std::to_string(std::round(c.y)) + "," + std::to_string(std::round(c.z)))};
-        // pwi takes one directional light: inside the volume it is the camera only.
-        if (t == &illumination::pwiTechnique()) inside.lights = {illumination::parseLight("dir:0.2,-1,0.3")};
+        // pwi and path take directional lights: inside the volume it is the camera only.
+        if (t == &illumination::pwiTechnique() || t == &illumination::pathTechnique())
+            inside.lights = {illumination::parseLight("dir:0.2,-1,0.3")};
         EXPECT_TRUE(allFinite(r.render(inside).rgba)) << t->name() << ": camera and light inside";
 
         FrameSettings graze = inside;

@@ -1,0 +1,215 @@
+// The path tracer against answers it must reach in expectation: the
+// transmittance of a homogeneous box (closed form), the single-scattering
+// limit (the independent reference's shadow-ray integral, the model pwi
+// approximates), and a white furnace (energy kept exactly). The statistical
+// checks compare means with bounds from the variance the renders themselves
+// show (independent seeds), not with a loose fixed tolerance.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <glm/glm.hpp>
+
+#include "gpu_fixture.h"
+#include "reference/model_reference.h"
+#include "render/renderer.h"
+#include "sparse/errors.h"
+
+namespace svi::test {
+namespace {
+
+class Path : public GpuTest {
+protected:
+    render::FrameSettings frame(const sparse::Store& store, uint32_t w, uint32_t h) {
+        render::FrameSettings fs;
+        fs.technique = &illumination::pathTechnique();
+        fs.width = w;
+        fs.height = h;
+        auto g = render::geometryOf(store.info());
+        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        return fs;
+    }
+
+    // Per pixel and channel, the mean over `batches` renders with seeds 1, 2, ...
+    // and the standard error of that mean from their spread.
+    struct Estimate {
+        std::vector<double> mean, stderr_;
+    };
+    Estimate estimate(render::Renderer& r, render::FrameSettings fs, uint32_t batches) {
+        Estimate e;
+        std::vector<double> sum, sum2;
+        for (uint32_t b = 0; b < batches; ++b) {
+            fs.params.path.seed = b + 1;
+            const auto img = r.render(fs);
+            if (sum.empty()) sum.assign(img.rgba.size(), 0), sum2.assign(img.rgba.size(), 0);
+            for (size_t i = 0; i < img.rgba.size(); ++i) sum[i] += img.rgba[i], sum2[i] += double(img.rgba[i]) * img.rgba[i];
+        }
+        const double n = batches;
+        for (size_t i = 0; i < sum.size(); ++i) {
+            const double m = sum[i] / n, var = std::max(0.0, (sum2[i] - n * m * m) / (n - 1));
+            e.mean.push_back(m);
+            e.stderr_.push_back(std::sqrt(var / n));
+        }
+        return e;
+    }
+
+    // Means against expected values: every pixel's t statistic, and one
+    // pooled z over all pixels (what a small bias everywhere would move).
+    struct Agreement {
+        double pooledZ = 0, fractionOver4 = 0, relativeRmse = 0;
+        size_t tested = 0;
+    };
+    static Agreement agree(const Estimate& e, const std::vector<double>& want, int channel) {
+        Agreement a;
+        double diff = 0, var = 0, d2 = 0, w2 = 0;
+        size_t over = 0;
+        for (size_t i = channel; i < want.size(); i += 4) {
+            const double d = e.mean[i] - want[i];
+            d2 += d * d;
+            w2 += want[i] * want[i];
+            if (e.stderr_[i] == 0) continue;
+            ++a.tested;
+            diff += d;
+            var += e.stderr_[i] * e.stderr_[i];
+            if (std::abs(d) > 4 * e.stderr_[i]) ++over;
+        }
+        a.pooledZ = var > 0 ? diff / std::sqrt(var) : 0;
+        a.fractionOver4 = a.tested ? double(over) / a.tested : 0;
+        a.relativeRmse = w2 > 0 ? std::sqrt(d2 / w2) : 0;
+
+        return a;
+    }
+};
+
+// alpha estimates 1 − T, T = exp(−σt L) with L the chord of the pixel's ray
+// through the box: delta tracking through the brick walk, with majorants a
+// little above σt, must reach the closed form in expectation. The box spans
+// 2 x 2 x 2 bricks, so rays cross brick faces.
+TEST_F(Path, HomogeneousBoxTransmittance) {
+    auto store = homogeneousStore(24, 1.0);
+    const double alpha = 0.04;
+    render::TransferFunction tf({{0, {0.6, 0.6, 0.6, alpha}}, {2, {0.6, 0.6, 0.6, alpha}}});
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 40, 32);
+    fs.params.path.spp = 64;
+    fs.params.path.bounces = 0;  // the camera ray only
+    fs.lights = {illumination::parseLight("dir:0,-1,0:0")};
+    const auto est = estimate(r, fs, 8);
+    // The expected alpha from the independent reference (same camera, the box
+    // with the volume's geometry), whose converged integral of a constant
+    // medium is exp(−σt L).
+    auto sfs = fs;
+    sfs.technique = &illumination::eaTechnique();
+    auto scene = reference::sceneOf(tf, sfs, 0, reference::Integration::Converged);
+    const reference::DenseLevels dense(*store);
+    const auto want = reference::render(dense, scene);
+    const auto a = agree(est, want, 3);
+    std::printf("[ figures ] path, homogeneous box, alpha over %zu pixels: pooled z %.2f, |t| > 4 in %.2f%%, "
+                "relative RMSE %.3g\n",
+                a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
+    ASSERT_GT(a.tested, 400u);
+    EXPECT_LT(std::abs(a.pooledZ), 4.0);
+    EXPECT_LT(a.fractionOver4, 0.03);
+}
+
+// One scattering event, no environment, one directional light: the estimate
+// converges to ∫ T σt c Ll T_l dx, the independent reference's Shadowed
+// shading with ka = 0 (shadow rays marched to the exit at Δref/8), on the
+// phantom, whose bricks differ in majorant. A wrong phase normalisation,
+// irradiance, albedo weight or shadow-ray estimate moves the pooled z far
+// beyond its bound.
+TEST_F(Path, SingleScatteringConvergesToTheShadowRayIntegral) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 40, 36);
+    fs.params.path.spp = 64;
+    fs.params.path.bounces = 1;
+    fs.material.ka = 0;  // no environment
+    fs.lights = {illumination::parseLight("dir:-0.3,-1,-0.5")};
+    const auto est = estimate(r, fs, 8);
+    auto sfs = fs;
+    sfs.technique = &illumination::eaTechnique();
+    auto scene = reference::sceneOf(tf, sfs, 0, reference::Integration::Converged);
+    scene.shading = reference::Shading::SingleScattering;
+    scene.substepsPerDeltaRef = 8;
+    scene.shadowStep = 0.25;
+    const reference::DenseLevels dense(*store);
+    const auto want = reference::render(dense, scene);
+    for (int c : {0, 3}) {
+        const auto a = agree(est, want, c);
+        std::printf("[ figures ] path, single scattering, channel %d over %zu pixels: pooled z %.2f, |t| > 4 in "
+                    "%.2f%%, relative RMSE %.3g\n",
+                    c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
+        ASSERT_GT(a.tested, 200u);
+        EXPECT_LT(std::abs(a.pooledZ), 4.0) << "channel " << c;
+        EXPECT_LT(a.fractionOver4, 0.03) << "channel " << c;
+    }
+}
+
+// White furnace: albedo 1, a uniform environment of radiance 1 and no other
+// light. Every path whose camera ray scatters leaves with weight 1 and
+// brings the environment back, so each pixel's colour equals its alpha
+// exactly, under an isotropic and a forward-scattering phase.
+TEST_F(Path, WhiteFurnaceKeepsEnergy) {
+    auto store = sceneStore("phantom", 32, 16);
+    const auto vr = store->info().valueRange;
+    render::TransferFunction tf({{vr[0], {1, 1, 1, 0}}, {vr[1], {1, 1, 1, 0.3}}});
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    for (double g : {0.0, 0.6}) {
+        auto fs = frame(*store, 32, 28);
+        fs.params.path.spp = 32;
+        fs.params.path.bounces = 1024;
+        fs.params.path.g = g;
+        fs.material.ka = 1;
+        fs.ambient = {1, 1, 1};
+        fs.lights = {illumination::parseLight("dir:0,-1,0:0")};
+        const auto img = r.render(fs);
+        double worst = 0, alphaSum = 0;
+        for (size_t i = 0; i < img.rgba.size(); i += 4) {
+            alphaSum += img.rgba[i + 3];
+            for (int c = 0; c < 3; ++c) worst = std::max(worst, double(std::abs(img.rgba[i + c] - img.rgba[i + 3])));
+        }
+        std::printf("[ figures ] path, white furnace, g %.1f: mean alpha %.3f, worst |C − alpha| %.3g\n", g,
+                    alphaSum / (img.rgba.size() / 4), worst);
+        EXPECT_GT(alphaSum, 0.1 * double(img.rgba.size() / 4));
+        EXPECT_LE(worst, 1e-6);
+    }
+}
+
+// A seed gives the same image bit for bit; another seed another image.
+TEST_F(Path, SeedsAreReproducible) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 24, 20);
+    fs.params.path.spp = 4;
+    fs.params.path.seed = 7;
+    const auto a = r.render(fs), b = r.render(fs);
+    fs.params.path.seed = 8;
+    const auto c = r.render(fs);
+    EXPECT_EQ(a.rgba, b.rgba);
+    EXPECT_NE(a.rgba, c.rgba);
+    EXPECT_GT(a.samplesTotal, 0u);
+}
+
+TEST_F(Path, RefusesPointLightsAndBadParameters) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 8, 8);
+    fs.params.path.spp = 1;
+    fs.lights = {illumination::parseLight("point:0,0,0")};
+    EXPECT_THROW(r.render(fs), InputError);
+    fs.lights = {};
+    fs.params.path.g = 1.0;
+    EXPECT_THROW(r.render(fs), InputError);
+}
+
+}  // namespace
+}  // namespace svi::test
