@@ -707,25 +707,6 @@ std::string formatVec(const Vec3d& v) {
     std::snprintf(buf, sizeof buf, "%.9g,%.9g,%.9g", v[0], v[1], v[2]);
     return buf;
 }
-
-double decodeVoxel(ValueType t, const std::byte* p) {
-    auto get = [p]<class T>(T) {
-        T v;
-        std::memcpy(&v, p, sizeof v);
-        return double(v);
-    };
-    switch (t) {
-    case ValueType::U8: return get(uint8_t{});
-    case ValueType::I8: return get(int8_t{});
-    case ValueType::U16: return get(uint16_t{});
-    case ValueType::I16: return get(int16_t{});
-    case ValueType::U32: return get(uint32_t{});
-    case ValueType::I32: return get(int32_t{});
-    case ValueType::F32: return get(float{});
-    case ValueType::F64: return get(double{});
-    }
-    return 0;
-}
 }  // namespace
 
 std::optional<std::string> firstDifference(const Store& a, const Store& b) {
@@ -766,8 +747,8 @@ std::optional<std::string> firstDifference(const Store& a, const Store& b) {
                     const uint64_t vx = uint64_t(k.x) * B + v % B, vy = uint64_t(k.y) * B + v / B % B,
                                    vz = uint64_t(k.z) * B + v / (size_t(B) * B);
                     return where + ": voxel " + std::to_string(vx) + "," + std::to_string(vy) + "," + std::to_string(vz) +
-                           " of level " + std::to_string(l) + " differs (" + num(decodeVoxel(x.type, pa.data() + i)) +
-                           " against " + num(decodeVoxel(x.type, pb.data() + i)) + ")";
+                           " of level " + std::to_string(l) + " differs (" + num(valueAt(x.type, pa.data(), v)) +
+                           " against " + num(valueAt(x.type, pb.data(), v)) + ")";
                 }
             const auto sa = a.stats(k), sb = b.stats(k);
             if (sa->min != sb->min || sa->max != sb->max) return where + ": min/max statistics differ";

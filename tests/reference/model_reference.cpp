@@ -11,29 +11,11 @@
 // but accessors.
 #include "render/renderer.h"
 #include "render/transfer_function.h"
+#include "sparse/types.h"
 
 namespace svi::reference {
 
 namespace {
-
-// The native voxel at `index` of a decoded brick, as a double.
-double decode(sparse::ValueType type, const std::byte* bytes, size_t index) {
-    auto get = [&](auto v) {
-        std::memcpy(&v, bytes + index * sizeof(v), sizeof(v));
-        return double(v);
-    };
-    switch (type) {
-    case sparse::ValueType::U8: return get(uint8_t{});
-    case sparse::ValueType::I8: return get(int8_t{});
-    case sparse::ValueType::U16: return get(uint16_t{});
-    case sparse::ValueType::I16: return get(int16_t{});
-    case sparse::ValueType::U32: return get(uint32_t{});
-    case sparse::ValueType::I32: return get(int32_t{});
-    case sparse::ValueType::F32: return get(float{});
-    case sparse::ValueType::F64: return get(double{});
-    }
-    return std::nan("");
-}
 
 constexpr double kAlphaMax = 1 - 1e-6;   // α clamp: σt stays finite
 constexpr double kMinGradient = 1e-4;    // |∇α|·Δref at or below: no normal
@@ -89,7 +71,7 @@ DenseLevels::DenseLevels(const sparse::Store& store) : info_(store.info()) {
                                                z = uint64_t(bz) * B + k;
                                 if (x < lv.dims[0] && y < lv.dims[1] && z < lv.dims[2])
                                     d[x + lv.dims[0] * (y + lv.dims[1] * z)] =
-                                        decode(info_.type, buf.data(), i + B * (j + B * size_t(k)));
+                                        sparse::valueAt(info_.type, buf.data(), i + B * (j + B * size_t(k)));
                             }
                 }
     }

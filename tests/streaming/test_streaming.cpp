@@ -20,6 +20,7 @@
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
 #include "sparse/slab_source.h"
+#include "sparse/types.h"
 #include "streaming/brick_assembler.h"
 #include "streaming/brick_pool.h"
 #include "streaming/host_cache.h"
@@ -198,27 +199,6 @@ void expectSlotsEncodeEveryVoxel(sparse::ValueType type, double lo, double hi) {
 }
 }  // namespace
 
-namespace {
-double voxelAsDouble(sparse::ValueType t, const std::byte* p) {
-    auto get = [p]<class T>(T) {
-        T v;
-        std::memcpy(&v, p, sizeof v);
-        return double(v);
-    };
-    switch (t) {
-    case sparse::ValueType::U8: return get(uint8_t{});
-    case sparse::ValueType::I8: return get(int8_t{});
-    case sparse::ValueType::U16: return get(uint16_t{});
-    case sparse::ValueType::I16: return get(int16_t{});
-    case sparse::ValueType::U32: return get(uint32_t{});
-    case sparse::ValueType::I32: return get(int32_t{});
-    case sparse::ValueType::F32: return get(float{});
-    case sparse::ValueType::F64: return get(double{});
-    }
-    return NAN;
-}
-}  // namespace
-
 // neighbourhoodRange decides what is skipped (a brick the transfer function
 // makes transparent over it) and what is loaded. It must equal the min and
 // max of the dense level over the brick and its 26 neighbours (clamped at the
@@ -230,7 +210,6 @@ TEST(NeighbourhoodRange, EqualsTheDenseMinMaxOverTheBrickAndItsNeighbours) {
     auto store = writeScene(dir, "sparse", 136, 16);
     const auto& info = store->info();
     const uint32_t B = info.brickSize;
-    const size_t vb = sparse::bytesOf(info.type);
     std::vector<std::byte> buf(info.brickBytes());
     for (uint32_t l : {0u, 1u}) {
         SCOPED_TRACE("level " + std::to_string(l));
@@ -251,7 +230,7 @@ TEST(NeighbourhoodRange, EqualsTheDenseMinMaxOverTheBrickAndItsNeighbours) {
                     for (uint32_t k = 0; k < B && bz * B + k < lv.dims[2]; ++k)
                         for (uint32_t j = 0; j < B && by * B + j < lv.dims[1]; ++j)
                             for (uint32_t i = 0; i < B && bx * B + i < lv.dims[0]; ++i) {
-                                const double v = voxelAsDouble(info.type, buf.data() + ((size_t(k) * B + j) * B + i) * vb);
+                                const double v = sparse::valueAt(info.type, buf.data(), (size_t(k) * B + j) * B + i);
                                 r[0] = std::min(r[0], v);
                                 r[1] = std::max(r[1], v);
                             }
