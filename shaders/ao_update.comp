@@ -17,8 +17,6 @@
 layout(std140, binding = 10) uniform AoBlock { AoParams ao; };
 layout(std430, binding = 12) readonly buffer DirectionBlock { vec4 directions[]; };
 
-const float kAlphaMax = 0.999999;
-
 float opacityInside(vec3 q) { return insideVolume(q) ? opacityAt(q) : 0.0; }
 
 float ambientAt(vec3 p0, float j) {
@@ -32,7 +30,7 @@ float ambientAt(vec3 p0, float j) {
             float s0 = a + float(k) * dt;
             float seg = min(dt, R - s0);
             float alpha = opacityInside(p0 + (s0 + j * seg) * dq);
-            float sigma = -log(1.0 - min(alpha, kAlphaMax)) / deltaRef;
+            float sigma = sigmaT(alpha, deltaRef);
             float x = sigma * seg, tr = exp(-x);
             // (1 - e^-x) / sigma, without the cancellation of 1 - e^-x in
             // 32-bit floats where x is small (1 - tr is 0 below x ~ 6e-8).

@@ -24,16 +24,22 @@ layout(std430, binding = 6) writeonly buffer RequestBlock { uint requests[]; };
 
 layout(binding = 8) uniform sampler3D atlas;
 
-// Per-pixel start offset in [0,1): a 32-bit integer hash (PCG output
-// permutation), so images are reproducible and the CPU reference gets the
-// same offsets bit for bit.
-float jitter(uint x, uint y) {
-    uint v = x * 1973u + y * 9277u + 26699u;
+// A 32-bit integer hash: one PCG step and its output permutation.
+uint pcgHash(uint v) {
     v = v * 747796405u + 2891336453u;
     uint w = ((v >> ((v >> 28u) + 4u)) ^ v) * 277803737u;
-    w = (w >> 22u) ^ w;
-    return float(w >> 8u) * (1.0 / 16777216.0);
+    return (w >> 22u) ^ w;
 }
+
+// Per-pixel start offset in [0,1) from pcgHash, so images are reproducible
+// and the CPU reference gets the same offsets bit for bit.
+float jitter(uint x, uint y) { return float(pcgHash(x * 1973u + y * 9277u + 26699u) >> 8u) * (1.0 / 16777216.0); }
+
+// alpha = 1 would make sigma_t infinite; clamped here and in the CPU reference.
+const float kAlphaMax = 0.999999;
+
+// Extinction (world units^-1) of opacity alpha per delta_ref (docs/rendering.md).
+float sigmaT(float alpha, float deltaRef) { return -log(1.0 - min(alpha, kAlphaMax)) / deltaRef; }
 
 // Piecewise-linear transfer function, read from its table (frame_params.h:
 // kTfTableSize); clamps outside the first/last point.

@@ -36,19 +36,12 @@ layout(std140, binding = 10) uniform PathBlock {
 } path;
 
 const float kPi = 3.14159265358979;
-const float kAlphaMax = 0.999999;  // as the ray caster
 
 // Random numbers: a PCG state per path, seeded from pixel, sample and seed.
-uint pcgHash(uint v) {
-    uint s = v * 747796405u + 2891336453u;
-    uint w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
-    return (w >> 22u) ^ w;
-}
 float rand(inout uint state) {
+    float r = float(pcgHash(state) >> 8u) * (1.0 / 16777216.0);  // [0, 1)
     state = state * 747796405u + 2891336453u;
-    uint w = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
-    w = (w >> 22u) ^ w;
-    return float(w >> 8u) * (1.0 / 16777216.0);  // [0, 1)
+    return r;
 }
 
 uint samplesTaken = 0u;
@@ -59,7 +52,7 @@ vec4 mediumAt(vec3 p, uint e, uvec3 b) {
     vec3 pc = clamp(p, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0);
     vec4 rgba = transfer(sampleVolume(e, pc, b));
     ++samplesTaken;
-    return vec4(rgba.rgb, -log(1.0 - min(rgba.a, kAlphaMax)) / frame.march.w);
+    return vec4(rgba.rgb, sigmaT(rgba.a, frame.march.w));
 }
 
 // A walk over the level-0 bricks a ray oI + t dI crosses (a 3D DDA on the

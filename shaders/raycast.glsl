@@ -6,9 +6,6 @@
 // docs/rendering.md. The build wraps it per technique (raycast_<name>.comp).
 layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_z = 1) in;
 
-// alpha = 1 would make sigma_t infinite; clamped here and in the CPU reference.
-const float kAlphaMax = 0.999999;
-
 // Ray parameter where the ray leaves the level-0 brick b0 (index space).
 float brickExit(vec3 p, vec3 dIdx, uvec3 b0) {
     float B = float(frame.volumeDims.w);
@@ -75,7 +72,7 @@ void main() {
         vec4 rgba = transfer(blendAcrossLevels(f, e, pc, b0));
         ++samples;
         if (rgba.a > 0.0) {
-            float sigma = -log(1.0 - min(rgba.a, kAlphaMax)) / deltaRef;
+            float sigma = sigmaT(rgba.a, deltaRef);
             float a = 1.0 - exp(-sigma * seg);
             C += T * a * shade(rgba.rgb, xw, p, -d, cell);
             T *= 1.0 - a;
