@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <glm/glm.hpp>
 
+#include "cache_voxels.h"
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
 #include "render/renderer.h"
@@ -16,11 +17,6 @@
 
 namespace svi::test {
 namespace {
-
-struct VoxelErrors {
-    double rms = 0, max = 0;
-    uint64_t voxels = 0;
-};
 
 reference::AoModel modelOf(const illumination::AoParams& p) {
     return {p.radius, p.offset, p.step, p.directions, p.dirac};
@@ -33,45 +29,13 @@ protected:
     VoxelErrors cacheAgainst(render::Renderer& r, const reference::DenseLevels& dense,
                              const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1,
                              bool midpoints = false) {
-        const auto* cache = r.cache(illumination::laoTechnique());
-        EXPECT_NE(cache, nullptr);
-        if (!cache) return {};
         std::vector<reference::ControlPoint> points;
         for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
-        const auto& pool = r.pool().pool();
-        const uint32_t edge = pool.layout().slotEdge, B = dense.info().brickSize;
-        VoxelErrors e;
-        double sum = 0;
-        for (uint32_t slot = 0; slot < pool.layout().capacity; ++slot) {
-            const auto key = pool.keyOfSlot(slot);
-            if (!key) continue;
-            const auto values = cache->values(slot);
-            EXPECT_EQ(values.size(), size_t(edge) * edge * edge) << "slot " << slot;
-            if (values.size() != size_t(edge) * edge * edge) continue;
-            const auto& lv = dense.info().levels[key->level].dims;
-            const double s = std::ldexp(1.0, int(key->level));
-            for (uint32_t w = 0; w < edge; ++w)
-                for (uint32_t v = 0; v < edge; ++v)
-                    for (uint32_t u = 0; u < edge; ++u) {
-                        if ((u + edge * (v + size_t(edge) * w)) % stride != 0) continue;
-                        const int64_t b[3] = {key->x, key->y, key->z};
-                        const uint32_t loc[3] = {u, v, w};
-                        glm::dvec3 p;
-                        int64_t idx[3];
-                        for (int a = 0; a < 3; ++a) {
-                            idx[a] = std::clamp<int64_t>(b[a] * B + loc[a] - 1, 0, int64_t(lv[a]) - 1);
-                            p[a] = s * double(idx[a]) + (s - 1) / 2;
-                        }
-                        const double j = midpoints ? 0.5 : reference::voxelJitter(idx[0], idx[1], idx[2], key->level);
-                        const double want = reference::ambientOcclusion(dense, points, r.pool().level(), p, model, j);
-                        const double d = values[u + edge * (v + size_t(edge) * w)] - want;
-                        sum += d * d;
-                        e.max = std::max(e.max, std::abs(d));
-                        ++e.voxels;
-                    }
-        }
-        e.rms = e.voxels ? std::sqrt(sum / e.voxels) : 0;
-        return e;
+        return cacheErrors(r, illumination::laoTechnique(), dense.info(), stride,
+                           [&](const glm::dvec3& p, const std::array<int64_t, 3>& v, uint32_t level) {
+                               const double j = midpoints ? 0.5 : reference::voxelJitter(v[0], v[1], v[2], level);
+                               return reference::ambientOcclusion(dense, points, r.pool().level(), p, model, j);
+                           });
     }
 
     render::FrameSettings laoFrame(const sparse::Store& store, uint32_t w, uint32_t h) {

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstdio>
 #include <glm/glm.hpp>
+#include <memory>
+#include <utility>
 
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
@@ -20,6 +22,13 @@ namespace {
 
 class Path : public GpuTest {
 protected:
+    // The phantom 32³ in 16³ bricks (bricks of different majorants) under ct-soft.
+    std::pair<std::unique_ptr<sparse::Store>, render::TransferFunction> phantom() {
+        auto store = sceneStore("phantom", 32, 16);
+        auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+        return {std::move(store), std::move(tf)};
+    }
+
     render::FrameSettings frame(const sparse::Store& store, uint32_t w, uint32_t h) {
         render::FrameSettings fs;
         fs.technique = &illumination::pathTechnique();
@@ -120,8 +129,7 @@ TEST_F(Path, HomogeneousBoxTransmittance) {
 // irradiance, albedo weight or shadow-ray estimate moves the pooled z far
 // beyond its bound.
 TEST_F(Path, SingleScatteringConvergesToTheShadowRayIntegral) {
-    auto store = sceneStore("phantom", 32, 16);
-    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto [store, tf] = phantom();
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
     auto fs = frame(*store, 40, 36);
@@ -182,8 +190,7 @@ TEST_F(Path, WhiteFurnaceKeepsEnergy) {
 
 // A seed gives the same image bit for bit; another seed another image.
 TEST_F(Path, SeedsAreReproducible) {
-    auto store = sceneStore("phantom", 32, 16);
-    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto [store, tf] = phantom();
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
     auto fs = frame(*store, 24, 20);
@@ -198,8 +205,7 @@ TEST_F(Path, SeedsAreReproducible) {
 }
 
 TEST_F(Path, RefusesPointLightsAndBadParameters) {
-    auto store = sceneStore("phantom", 32, 16);
-    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto [store, tf] = phantom();
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
     auto fs = frame(*store, 8, 8);

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <glm/glm.hpp>
 
+#include "cache_voxels.h"
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
 #include "render/renderer.h"
@@ -16,11 +17,6 @@
 
 namespace svi::test {
 namespace {
-
-struct VoxelErrors {
-    double rms = 0, max = 0;
-    uint64_t voxels = 0;
-};
 
 class Pwi : public GpuTest {
 protected:
@@ -40,38 +36,12 @@ protected:
     // transmittance to the light from the same point.
     VoxelErrors cacheAgainstShadowRays(render::Renderer& r, const reference::DenseLevels& dense,
                                        const render::TransferFunction& tf, const glm::dvec3& toLight, uint32_t stride) {
-        const auto* cache = r.cache(illumination::pwiTechnique());
-        EXPECT_NE(cache, nullptr);
-        if (!cache) return {};
         std::vector<reference::ControlPoint> points;
         for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
-        const auto& pool = r.pool().pool();
-        const uint32_t edge = pool.layout().slotEdge, B = dense.info().brickSize;
-        VoxelErrors e;
-        double sum = 0;
-        for (uint32_t slot = 0; slot < pool.layout().capacity; ++slot) {
-            const auto key = pool.keyOfSlot(slot);
-            if (!key) continue;
-            const auto values = cache->values(slot);
-            EXPECT_EQ(values.size(), size_t(edge) * edge * edge);
-            if (values.size() != size_t(edge) * edge * edge) continue;
-            const auto& lv = dense.info().levels[key->level].dims;
-            const double s = std::ldexp(1.0, int(key->level));
-            for (size_t i = 0; i < values.size(); i += stride) {
-                const uint32_t loc[3] = {uint32_t(i % edge), uint32_t(i / edge % edge), uint32_t(i / edge / edge)};
-                const int64_t b[3] = {key->x, key->y, key->z};
-                glm::dvec3 p;
-                for (int a = 0; a < 3; ++a)
-                    p[a] = s * double(std::clamp<int64_t>(b[a] * B + loc[a] - 1, 0, int64_t(lv[a]) - 1)) + (s - 1) / 2;
-                const double want = reference::transmittanceToLight(dense, points, r.pool().level(), p, toLight, 0.125);
-                const double d = values[i] - want;
-                sum += d * d;
-                e.max = std::max(e.max, std::abs(d));
-                ++e.voxels;
-            }
-        }
-        e.rms = e.voxels ? std::sqrt(sum / e.voxels) : 0;
-        return e;
+        return cacheErrors(r, illumination::pwiTechnique(), dense.info(), stride,
+                           [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t) {
+                               return reference::transmittanceToLight(dense, points, r.pool().level(), p, toLight, 0.125);
+                           });
     }
 };
 
