@@ -10,7 +10,6 @@ class EmissionAbsorption final : public Technique {
 public:
     std::string_view name() const override { return "ea"; }
     std::string_view description() const override { return "emission-absorption (Max 1995), unlit"; }
-    bool needsGradient() const override { return false; }
     bool usesLights() const override { return false; }
 };
 }  // namespace

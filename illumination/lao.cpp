@@ -115,9 +115,7 @@ public:
     std::string_view description() const override {
         return "local ambient occlusion (Hernell et al. 2010): ambient light through a neighbourhood of radius R, cached per brick";
     }
-    bool needsGradient() const override { return false; }
     bool usesLights() const override { return false; }
-    unsigned invalidatedBy() const override { return kOnTransferFunction; }
     std::vector<gpu::BindingSpec> extraBindings() const override {
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }

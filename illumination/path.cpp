@@ -9,6 +9,7 @@
 // transfer function (no voxel is read). It is rebuilt whenever the page
 // table changes (a streaming pool's arrivals, a new level), so an ancestor
 // standing in for a brick is bounded by its own statistics.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -85,6 +86,7 @@ public:
                 }
         majorants_.upload(std::as_bytes(std::span(m)));
         lastPage_ = page;
+        bricks_ = uint64_t(std::count_if(m.begin(), m.end(), [](float x) { return x > 0; }));
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
 
@@ -93,7 +95,7 @@ public:
         pipe.bind(10, params_);
     }
     uint64_t bytes() const override { return majorants_.size() + params_.size(); }
-    uint64_t bricks() const override { return 0; }
+    uint64_t bricks() const override { return bricks_; }  // level-0 bricks with a majorant
 
 private:
     static bool usable(uint32_t e) { return (e & gpu::kPageVisibleBit) && (e & gpu::kPageSlotMask); }
@@ -121,6 +123,7 @@ private:
     gpu::Buffer majorants_, params_;
     std::optional<streaming::Reservation> reservation_;
     std::vector<uint32_t> lastPage_;
+    uint64_t bricks_ = 0;
 };
 
 class PathTracing final : public Technique {
@@ -130,9 +133,7 @@ public:
         return "Monte Carlo path tracing (delta and ratio tracking, multiple scattering): the ground truth";
     }
     std::string shaderName() const override { return "path_trace"; }
-    bool needsGradient() const override { return false; }
     bool usesLights() const override { return true; }
-    unsigned invalidatedBy() const override { return kOnTransferFunction; }
     std::vector<gpu::BindingSpec> extraBindings() const override {
         return {{9, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
     }

@@ -22,7 +22,6 @@ public:
     std::string_view description() const override {
         return "gradient-based Blinn-Phong (Levoy 1988): ambient + diffuse + specular, directional and point lights";
     }
-    bool needsGradient() const override { return true; }
     bool usesLights() const override { return true; }
 };
 }  // namespace

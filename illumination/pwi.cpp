@@ -112,9 +112,7 @@ public:
     std::string_view description() const override {
         return "piecewise integration (Hernell et al. 2008): transmittance to one directional light chained from cached segments";
     }
-    bool needsGradient() const override { return false; }
     bool usesLights() const override { return true; }
-    unsigned invalidatedBy() const override { return kOnTransferFunction | kOnLights; }
     std::vector<gpu::BindingSpec> extraBindings() const override {
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }

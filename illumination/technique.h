@@ -113,10 +113,6 @@ public:
     virtual std::vector<float> values(uint32_t /*slot*/) const { return {}; }
 };
 
-/// Which changes make a technique's caches stale (the later techniques keep
-/// illumination volumes; ea and phong keep none).
-enum Invalidation : unsigned { kNone = 0, kOnTransferFunction = 1, kOnLights = 2, kOnCamera = 4 };
-
 class Technique {
 public:
     virtual ~Technique() = default;
@@ -125,9 +121,7 @@ public:
     /// The embedded SPIR-V module of the frame shader: the ray caster with
     /// this technique's shade(), unless the technique has its own.
     virtual std::string shaderName() const { return "raycast_" + std::string(name()); }
-    virtual bool needsGradient() const = 0;
     virtual bool usesLights() const = 0;
-    virtual unsigned invalidatedBy() const { return kNone; }
     /// Bindings of the ray-cast pipeline beyond the common ones (the cache's).
     virtual std::vector<gpu::BindingSpec> extraBindings() const;
     /// A new, empty cache for one volume; null for techniques without one.
