@@ -228,6 +228,17 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--pwi-step", "2x"}, "--pwi-step"},
         {{"--technique", "pwi", "--scene-size", "8", "--pwi-segment", "33"}, "--pwi-segment"},
         {{"--technique", "pwi", "--scene-size", "8", "--light", "point:1,2,3"}, "--light"},
+        // path: --spp 1..2^20 and --bounces 0..1024 whole, --seed 0..2^32-1, --phase-g (-0.99, 0.99); directional lights
+        {{"--spp", "0"}, "--spp"},
+        {{"--spp", "1.5"}, "--spp"},
+        {{"--spp", "1048577"}, "--spp"},
+        {{"--bounces", "1025"}, "--bounces"},
+        {{"--bounces", "-1"}, "--bounces"},
+        {{"--seed", "4294967296"}, "--seed"},
+        {{"--seed", "x"}, "--seed"},
+        {{"--phase-g", "0.99"}, "--phase-g"},
+        {{"--phase-g", "nan"}, "--phase-g"},
+        {{"--technique", "path", "--scene-size", "8", "--light", "point:1,2,3"}, "--light"},
         // --scene-size (the built-in scene): 2..1024
         {{"--scene-size", "0"}, "--scene-size"},
         {{"--scene-size", "1"}, "--scene-size"},
@@ -262,6 +273,8 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--technique", "lao", "--scene-size", "8", "--ao-directions", "1", "--ao-form", "dirac"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--pwi-segment", "32", "--pwi-step", "0.015625"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--light", "dir:0,0,-1:2"}, ""},
+        {{"--technique", "path", "--scene-size", "8", "--size", "32x32", "--spp", "1", "--bounces", "0", "--seed",
+          "4294967295", "--phase-g", "-0.98"}, ""},
         {{"--technique", "lao", "--scene-size", "8", "--ao-radius", "1e4", "--ao-offset", "9999", "--ao-step", "1e4"}, ""},
     };
     for (const auto& c : valid) check(c);

@@ -49,6 +49,15 @@ struct RenderArgs {
     std::string spp = "64", bounces = "8", seed = "0", phaseG = "0";
 };
 
+// A whole number in [lo, hi], read by sparse::parseNumber.
+uint32_t whole(const std::string& text, const std::string& field, double lo, double hi) {
+    const double v = sparse::parseNumber(text, field);
+    if (v != std::floor(v) || v < lo || v > hi)
+        throw InputError("", field, "'" + text + "' is not a whole number from " + std::to_string(uint64_t(lo)) + " to " +
+                                        std::to_string(uint64_t(hi)));
+    return uint32_t(v);
+}
+
 // Limits of the options (docs/rendering.md, Options).
 //
 // --step floor: at most 64 segments per Δref of ray path. A ray along the
@@ -153,10 +162,7 @@ RenderPlan planRender(const RenderArgs& a) {
     ao.radius = sparse::parseNumber(a.aoRadius, "--ao-radius");
     ao.offset = sparse::parseNumber(a.aoOffset, "--ao-offset");
     ao.step = sparse::parseNumber(a.aoStep, "--ao-step");
-    const double dirs = sparse::parseNumber(a.aoDirections, "--ao-directions");
-    if (dirs != std::floor(dirs) || dirs < 1 || dirs > 4096)
-        throw InputError("", "--ao-directions", a.aoDirections + " is not a whole number from 1 to 4096");
-    ao.directions = uint32_t(dirs);
+    ao.directions = whole(a.aoDirections, "--ao-directions", 1, 4096);
     if (a.aoForm != "volumetric" && a.aoForm != "dirac")
         throw InputError("", "--ao-form", "'" + a.aoForm + "' (valid: volumetric, dirac)");
     ao.dirac = a.aoForm == "dirac";
@@ -164,13 +170,6 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.params.pwi.segment = sparse::parseNumber(a.pwiSegment, "--pwi-segment");
     fs.params.pwi.step = sparse::parseNumber(a.pwiStep, "--pwi-step");
     illumination::validate(fs.params.pwi);
-    auto whole = [](const std::string& text, const std::string& field, double lo, double hi) {
-        const double v = sparse::parseNumber(text, field);
-        if (v != std::floor(v) || v < lo || v > hi)
-            throw InputError("", field, "'" + text + "' is not a whole number from " + std::to_string(uint64_t(lo)) +
-                                            " to " + std::to_string(uint64_t(hi)));
-        return uint32_t(v);
-    };
     fs.params.path.spp = whole(a.spp, "--spp", 1, 1u << 20);
     fs.params.path.bounces = whole(a.bounces, "--bounces", 0, 1024);
     fs.params.path.seed = whole(a.seed, "--seed", 0, 4294967295.0);
