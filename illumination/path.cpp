@@ -37,7 +37,7 @@ namespace {
 
 // Matches the PathBlock uniform of shaders/path_trace.comp.
 struct PathBlock {
-    gpu::uvec4 count;  // spp, bounces, seed, first sample index
+    gpu::uvec4 count;  // spp, bounces, seed, unused
     gpu::vec4 phase;   // g
 };
 

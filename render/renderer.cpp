@@ -205,7 +205,8 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.store = store_;
         vod.maxOpacity = [this, scale = double(fp.decode.y)](double lo, double hi) {
             // A table cell on each side (the table interpolates its entries)
-            // and a decoding quantum.
+            // and 1/255 of the decoded range, at least one decoding quantum
+            // of either atlas format.
             const double pad = (tfHi_ - tfLo_) / double(gpu::kTfTableSize - 1) + std::abs(scale) / 255.0;
             return tf_.maxOpacity(lo - pad, hi + pad);
         };

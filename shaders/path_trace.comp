@@ -31,7 +31,7 @@ layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_
 // the brick is invisible or has no slot.
 layout(std430, binding = 9) readonly buffer MajorantBlock { float majorant[]; };
 layout(std140, binding = 10) uniform PathBlock {
-    uvec4 count;  // x: samples per pixel, y: bounces (scattering events per path), z: seed, w: first sample index
+    uvec4 count;  // x: samples per pixel, y: bounces (scattering events per path), z: seed, w: unused
     vec4 phase;   // x: Henyey-Greenstein g
 } path;
 
@@ -198,7 +198,7 @@ void main() {
     float hits = 0.0;
     uint spp = path.count.x, bounces = path.count.y;
     for (uint s = 0u; s < spp; ++s) {
-        uint rng = pcgHash(pcgHash(pcgHash(pix.x + 7919u * path.count.z) ^ pix.y) ^ (s + path.count.w));
+        uint rng = pcgHash(pcgHash(pcgHash(pix.x + 7919u * path.count.z) ^ pix.y) ^ s);
         vec3 d = d0, oI = oI0, dI = dI0;
         float t0 = tNear, t1 = tFar;
         vec3 beta = vec3(1.0), L = vec3(0.0);
