@@ -37,22 +37,6 @@
 
 namespace svi::illumination {
 
-namespace {
-
-/// N unit directions spread evenly over the sphere (spherical Fibonacci).
-std::vector<glm::dvec3> fibonacciDirections(uint32_t n) {
-    std::vector<glm::dvec3> d(n);
-    const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
-    for (uint32_t i = 0; i < n; ++i) {
-        const double z = 1 - (2 * (i + 0.5)) / n, r = std::sqrt(std::max(0.0, 1 - z * z)), phi = golden * i;
-        d[i] = {r * std::cos(phi), r * std::sin(phi), z};
-    }
-    return d;
-}
-
-
-}  // namespace
-
 void validate(const AoParams& p) {
     if (!(p.radius > 0 && std::isfinite(p.radius) && p.radius <= 1e4))
         throw InputError("", "--ao-radius", "must be in (0, 10000] delta_ref");
@@ -120,7 +104,7 @@ public:
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<LaoCache>(); }
-    uint32_t cacheBytesPerVoxel() const override { return 2; }
+    double cacheBytesPerVoxel(const TechniqueParams&, uint32_t) const override { return 2; }
 };
 
 }  // namespace

@@ -117,7 +117,7 @@ public:
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PwiCache>(); }
-    uint32_t cacheBytesPerVoxel() const override { return 4; }  // segments and chains, 2 bytes each
+    double cacheBytesPerVoxel(const TechniqueParams&, uint32_t) const override { return 4; }  // segments and chains, 2 bytes each
     std::vector<Light> defaultLights(const glm::dvec3&) const override {
         Light sun;
         sun.kind = Light::Kind::Directional;

@@ -12,6 +12,7 @@ const std::vector<const Technique*>& techniques() {
         &laoTechnique(),
         &pwiTechnique(),
         &pathTechnique(),
+        &shTechnique(),
     };
     return table;
 }

@@ -1,6 +1,8 @@
 #include "illumination/slot_cache.h"
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 
 #include "gpu/buffer.h"
 #include "gpu/context.h"
@@ -12,9 +14,28 @@
 namespace svi::illumination {
 
 namespace {
-constexpr VkFormat kCacheFormat = VK_FORMAT_R16_UNORM;
 constexpr uint64_t kMaxBatchBytes = 4u << 20;  // output of one batch, like the pool's upload staging
 }  // namespace
+
+uint32_t SlotCacheFormat::channels() const { return format == VK_FORMAT_R16_UNORM ? layers : 4 * layers; }
+
+uint32_t SlotCacheFormat::texelBytes() const {
+    switch (format) {
+    case VK_FORMAT_R16_UNORM: return 2;
+    case VK_FORMAT_R8G8B8A8_SNORM: return 4;
+    default: return 8;  // R16G16B16A16_SNORM
+    }
+}
+
+std::vector<glm::dvec3> fibonacciDirections(uint32_t n) {
+    std::vector<glm::dvec3> d(n);
+    const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+    for (uint32_t i = 0; i < n; ++i) {
+        const double z = 1 - (2 * (i + 0.5)) / n, r = std::sqrt(std::max(0.0, 1 - z * z)), phi = golden * i;
+        d[i] = {r * std::cos(phi), r * std::sin(phi), z};
+    }
+    return d;
+}
 
 std::vector<gpu::BindingSpec> slotPassBindings(std::vector<gpu::BindingSpec> own) {
     std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},         {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
@@ -41,19 +62,40 @@ gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu:
     return *pipe;
 }
 
-void SlotCache::fit(const VolumeOnDevice& v) {
-    const auto extent = v.atlas->extent();
-    if (image_.view() && image_.extent() == extent && computed_.size() == v.pool->layout().capacity) return;
-    image_ = gpu::Image();
+void SlotCache::setFormat(const SlotCacheFormat& f) {
+    if (f == format_) return;
+    format_ = f;
+    images_.clear();
     reservation_.reset();
-    const uint64_t bytes = gpu::Image::requiredBytes(*v.ctx, VK_IMAGE_TYPE_3D, kCacheFormat, extent);
+    computed_.clear();
+    kept_.clear();
+}
+
+uint32_t SlotCache::texelEdge(const streaming::BrickPool& pool) const {
+    return pool.layout().brickSize / format_.spacing + 2;
+}
+
+void SlotCache::fit(const VolumeOnDevice& v) {
+    const uint32_t slotEdge = v.pool->layout().slotEdge, edge = texelEdge(*v.pool);
+    const auto atlas = v.atlas->extent();
+    const std::array<uint32_t, 3> extent{atlas[0] / slotEdge * edge, atlas[1] / slotEdge * edge, atlas[2] / slotEdge * edge};
+    if (!images_.empty() && images_[0].extent() == extent && computed_.size() == v.pool->layout().capacity) return;
+    images_.clear();
+    reservation_.reset();
+    const uint64_t bytes = format_.layers * gpu::Image::requiredBytes(*v.ctx, VK_IMAGE_TYPE_3D, format_.format, extent);
     reservation_ = v.memory->reserve(bytes, owner_);
     if (!reservation_)
         throw streaming::BudgetError("the " + owner_ + " needs " + sparse::formatBytes(bytes) + ", the budget has " +
                                      sparse::formatBytes(v.memory->available()) + " left");
-    image_ = gpu::Image(*v.ctx, VK_IMAGE_TYPE_3D, kCacheFormat, extent);
+    for (uint32_t l = 0; l < format_.layers; ++l) images_.emplace_back(*v.ctx, VK_IMAGE_TYPE_3D, format_.format, extent);
     computed_.assign(v.pool->layout().capacity, std::nullopt);
     kept_.clear();
+}
+
+uint64_t SlotCache::bytes() const {
+    uint64_t b = 0;
+    for (const auto& i : images_) b += i.bytes();
+    return b;
 }
 
 void SlotCache::invalidate() {
@@ -74,8 +116,12 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
                         bool keepValues) {
     if (slots.empty()) return;
     const streaming::BrickPool& pool = *v.pool;
-    const uint32_t edge = pool.layout().slotEdge;
-    const uint64_t slotWords = uint64_t(edge) * edge * edge / 2;
+    const uint32_t slotEdge = pool.layout().slotEdge, edge = texelEdge(pool);
+    const uint64_t layerWords = uint64_t(edge) * edge * edge * format_.texelBytes() / 4;
+    const uint64_t slotWords = layerWords * format_.layers;
+    // One invocation per output word of R16 (two texels), else per texel (all its layers).
+    const uint64_t texels = uint64_t(edge) * edge * edge;
+    const uint64_t invocations = format_.format == VK_FORMAT_R16_UNORM ? texels / 2 : texels;
     const uint32_t batchSlots = uint32_t(std::clamp<uint64_t>(kMaxBatchBytes / (slotWords * 4), 1, slots.size()));
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
     const uint64_t outBytes = slotWords * 4 * batchSlots;
@@ -100,33 +146,36 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     for (size_t first = 0; first < slots.size(); first += batchSlots) {
         const uint32_t n = uint32_t(std::min<size_t>(batchSlots, slots.size() - first));
         std::vector<gpu::uvec4> batch(n);
-        std::vector<VkBufferImageCopy> copies(n);
+        std::vector<std::vector<VkBufferImageCopy>> copies(format_.layers, std::vector<VkBufferImageCopy>(n));
         for (uint32_t b = 0; b < n; ++b) {
             const uint32_t slot = slots[first + b];
             const sparse::BrickKey k = *pool.keyOfSlot(slot);
             batch[b] = {slot, k.level, k.x, k.y | (k.z << 16)};
             const streaming::SlotAddress at = pool.address(slot);
-            VkBufferImageCopy& c = copies[b];
-            c.bufferOffset = b * slotWords * 4;
-            c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-            c.imageOffset = {int32_t(at.x), int32_t(at.y), int32_t(at.z)};
-            c.imageExtent = {edge, edge, edge};
+            for (uint32_t l = 0; l < format_.layers; ++l) {
+                VkBufferImageCopy& c = copies[l][b];
+                c.bufferOffset = (b * slotWords + l * layerWords) * 4;
+                c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+                c.imageOffset = {int32_t(at.x / slotEdge * edge), int32_t(at.y / slotEdge * edge),
+                                 int32_t(at.z / slotEdge * edge)};
+                c.imageExtent = {edge, edge, edge};
+            }
         }
         batchBuf.upload(std::as_bytes(std::span(batch)));
         v.ctx->submitAndWait([&](VkCommandBuffer cb) {
-            pipe.dispatch(cb, uint32_t((slotWords + 63) / 64), n, 1);
+            pipe.dispatch(cb, uint32_t((invocations + 63) / 64), n, 1);
             VkMemoryBarrier written{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, VK_ACCESS_SHADER_WRITE_BIT,
                                     VK_ACCESS_TRANSFER_READ_BIT};
             vkCmdPipelineBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &written,
                                  0, nullptr, 0, nullptr);
-            image_.copy(cb, out, copies);
+            for (uint32_t l = 0; l < format_.layers; ++l) images_[l].copy(cb, out, copies[l]);
         });
         for (uint32_t b = 0; b < n; ++b) {
             const uint32_t slot = slots[first + b];
             computed_[slot] = pool.keyOfSlot(slot);
             if (!keepValues) continue;
             auto& k = kept_[slot];
-            k.resize(slotWords * 2);
+            k.resize(slotWords);
             out.download(std::as_writable_bytes(std::span(k)), b * slotWords * 4);
         }
     }
@@ -139,8 +188,25 @@ uint64_t SlotCache::bricks() const {
 std::vector<float> SlotCache::values(uint32_t slot) const {
     auto it = kept_.find(slot);
     if (it == kept_.end()) return {};
-    std::vector<float> v(it->second.size());
-    for (size_t i = 0; i < v.size(); ++i) v[i] = float(it->second[i]) / 65535.0f;
+    const std::vector<uint32_t>& w = it->second;
+    const uint32_t C = format_.channels(), perLayer = C / format_.layers;
+    const size_t texels = w.size() * 4 / format_.texelBytes() / format_.layers;
+    std::vector<float> v(texels * C);
+    for (uint32_t l = 0; l < format_.layers; ++l) {
+        const uint32_t* layer = w.data() + l * (w.size() / format_.layers);
+        for (size_t t = 0; t < texels; ++t)
+            for (uint32_t c = 0; c < perLayer; ++c) {
+                float x;
+                if (format_.format == VK_FORMAT_R16_UNORM) {
+                    x = float((layer[(t * 1 + c) / 2] >> (16 * (t % 2))) & 0xFFFFu) / 65535.0f;
+                } else if (format_.format == VK_FORMAT_R8G8B8A8_SNORM) {
+                    x = std::max(float(int8_t(layer[t] >> (8 * c))) / 127.0f, -1.0f);
+                } else {
+                    x = std::max(float(int16_t(layer[t * 2 + c / 2] >> (16 * (c % 2)))) / 32767.0f, -1.0f);
+                }
+                v[t * C + l * perLayer + c] = x;
+            }
+    }
     return v;
 }
 

@@ -1,16 +1,22 @@
-// SlotCache: an illumination cache on the atlas's slot grid. One R16 UNORM
-// value per voxel of every resident slot, apron included, in an image with
-// the atlas's extent, so that a shader reads a voxel's cache value through
-// the same page entry and trilinear weights as its data value (SlotCell and
-// fetchTrilinear in shaders/common.glsl). It remembers which brick each
-// slot's values belong to, so a streaming pool's new arrivals are computed
-// and nothing else, and it runs the compute passes that fill it.
+// SlotCache: an illumination cache on the atlas's slot grid. By default one
+// R16 UNORM value per voxel of every resident slot, apron included, in an
+// image with the atlas's extent, so that a shader reads a voxel's cache value
+// through the same page entry and trilinear weights as its data value
+// (SlotCell and fetchTrilinear in shaders/common.glsl). A cache may instead
+// hold several channels per texel (layers of RGBA images: sh's coefficients)
+// and a coarser grid: `spacing` slot voxels per texel along each axis, B/spacing
+// + 2 texels per slot edge (an apron texel on each side). It remembers which
+// brick each slot's values belong to, so a streaming pool's new arrivals are
+// computed and nothing else, and it runs the compute passes that fill it.
 //
 // A pass is a compute shader with the bindings of slotPassBindings(): the
 // ray caster's 0 (frame), 1 (page table), 2 (transfer-function table),
 // 6 (requests) and 8 (atlas), 11 (the batch: per slot uvec4(slot, level,
 // brick x, brick y | brick z << 16)) and 13 (output: per slot of the batch,
-// (B+2)^3 values as unorm16 pairs, x fastest), plus its own.
+// layer after layer, the slot's texels x fastest, packed into 32-bit words:
+// two R16 values, one RGBA8 texel or half an RGBA16 one), plus its own. The
+// dispatch has one invocation per R16 word (a texel pair) or per RGBA texel
+// (writing it in every layer) in x, one slot of the batch per y.
 #pragma once
 
 #include <cstdint>
@@ -20,6 +26,7 @@
 #include <span>
 #include <string>
 #include <vector>
+#include <glm/vec3.hpp>
 
 #include "gpu/image.h"
 #include "gpu/pipeline.h"
@@ -40,9 +47,28 @@ gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w);
 /// for the level blend changes.
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe);
 
+/// What a cache texel holds and how densely texels sit in a slot.
+struct SlotCacheFormat {
+    VkFormat format = VK_FORMAT_R16_UNORM;  // R16_UNORM, R8G8B8A8_SNORM or R16G16B16A16_SNORM
+    uint32_t layers = 1;                    // images, each the whole slot grid
+    uint32_t spacing = 1;                   // slot voxels per texel along an axis: 1, 2, 4, ... < B
+    bool operator==(const SlotCacheFormat&) const = default;
+    uint32_t channels() const;   // per texel, all layers together
+    uint32_t texelBytes() const; // of one layer
+};
+
+/// N unit directions spread evenly over the sphere (spherical Fibonacci,
+/// docs/rendering.md "lao").
+std::vector<glm::dvec3> fibonacciDirections(uint32_t n);
+
 class SlotCache {
 public:
-    explicit SlotCache(std::string owner) : owner_(std::move(owner)) {}
+    explicit SlotCache(std::string owner, SlotCacheFormat format = {}) : owner_(std::move(owner)), format_(format) {}
+    /// A new format drops every value (the next fit makes the images again).
+    void setFormat(const SlotCacheFormat& f);
+    const SlotCacheFormat& format() const { return format_; }
+    /// Texels per slot edge: B / spacing + 2.
+    uint32_t texelEdge(const streaming::BrickPool& pool) const;
     /// Matches the image to the atlas (a new pool: everything stale), its
     /// bytes reserved in the ledger as the owner; throws BudgetError.
     void fit(const VolumeOnDevice& v);
@@ -54,17 +80,19 @@ public:
     /// caller has bound the pass's own. keepValues: a host copy per slot.
     void compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots, bool keepValues);
 
-    const gpu::Image& image() const { return image_; }
-    uint64_t bytes() const { return image_.bytes(); }
+    const gpu::Image& image(uint32_t layer = 0) const { return images_[layer]; }
+    uint64_t bytes() const;
     uint64_t bricks() const;
+    /// Per texel (x fastest) its channels() values, decoded to floats.
     std::vector<float> values(uint32_t slot) const;
 
 private:
     std::string owner_;
-    gpu::Image image_;
+    SlotCacheFormat format_;
+    std::vector<gpu::Image> images_;
     std::optional<streaming::Reservation> reservation_;
     std::vector<std::optional<sparse::BrickKey>> computed_;  // per slot
-    std::map<uint32_t, std::vector<uint16_t>> kept_;
+    std::map<uint32_t, std::vector<uint32_t>> kept_;  // the pass's words
 };
 
 }  // namespace svi::illumination

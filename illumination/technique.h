@@ -35,6 +35,9 @@ class MemoryBudget;
 }  // namespace svi::streaming
 
 namespace svi::illumination {
+namespace sh {
+struct Environment;
+}
 
 /// Local ambient occlusion (lao.cpp): the neighbourhood's radius R and the
 /// offset a in units of delta_ref, the number of directions, the step in
@@ -67,11 +70,29 @@ struct PathParams {
 };
 void validate(const PathParams&);
 
+/// Spherical-harmonic visibility (sh.cpp): bands (2 to 4: 4 to 16
+/// coefficients), the local neighbourhood's radius R and the step of its
+/// rays in units of delta_ref (R at most the brick size), the number of
+/// directions, the cache's texel spacing in slot voxels (1, 2, 4, 8), its
+/// bits per coefficient (8 or 16, snorm), which visibility shades (global:
+/// to the volume's boundary; local: to R), and the environment (null: the
+/// uniform ambient La).
+struct ShParams {
+    uint32_t bands = 3;
+    double radius = 8, step = 1;
+    uint32_t directions = 64, spacing = 4, bits = 16;
+    bool global = true;
+    std::shared_ptr<const sh::Environment> environment;
+    bool operator==(const ShParams&) const = default;
+};
+void validate(const ShParams&);
+
 /// The parameters of every technique, one member per technique that has any.
 struct TechniqueParams {
     AoParams ao;
     PwiParams pwi;
     PathParams path;
+    ShParams sh;
     /// Keep a host copy of every cache brick computed (tests read it back
     /// through Cache::values).
     bool keepCacheValues = false;
@@ -126,8 +147,9 @@ public:
     virtual std::vector<gpu::BindingSpec> extraBindings() const;
     /// A new, empty cache for one volume; null for techniques without one.
     virtual std::unique_ptr<Cache> makeCache() const { return nullptr; }
-    /// Bytes per atlas voxel the cache needs beside the atlas (for sizing the pool).
-    virtual uint32_t cacheBytesPerVoxel() const { return 0; }
+    /// Bytes per atlas voxel the cache needs beside the atlas (for sizing the
+    /// pool; fractional where the cache is coarser than the atlas).
+    virtual double cacheBytesPerVoxel(const TechniqueParams&, uint32_t /*brickSize*/) const { return 0; }
     /// The lights of a frame that gives none (usesLights() techniques):
     /// one headlight along `view` (the unit view direction).
     virtual std::vector<Light> defaultLights(const glm::dvec3& view) const;
@@ -137,7 +159,7 @@ public:
 const std::vector<const Technique*>& techniques();
 /// The technique called `name`; throws InputError listing the valid names.
 const Technique& findTechnique(std::string_view name, const std::string& field = "--technique");
-std::string techniqueNames();  // "ea, phong, lao, pwi, path"
+std::string techniqueNames();  // "ea, phong, lao, pwi, path, sh"
 
 // Registration: one function per technique file.
 const Technique& eaTechnique();
@@ -145,5 +167,6 @@ const Technique& phongTechnique();
 const Technique& laoTechnique();
 const Technique& pwiTechnique();
 const Technique& pathTechnique();
+const Technique& shTechnique();
 
 }  // namespace svi::illumination

@@ -154,7 +154,7 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
         if (options.budgetBytes) atlasBytes = std::min(atlasBytes, options.budgetBytes);
         if (options.cacheBytesPerVoxel) {
             const uint64_t voxelBytes = encoding_.format == streaming::AtlasFormat::U8 ? 1 : 2;
-            atlasBytes = atlasBytes / (voxelBytes + options.cacheBytesPerVoxel) * voxelBytes;
+            atlasBytes = uint64_t(double(atlasBytes) / (voxelBytes + options.cacheBytesPerVoxel) * voxelBytes);
         }
         const bool bounded = (cpu && limited) || options.budgetBytes != 0;
         limits.budgetBytes = bounded ? std::max<uint64_t>(atlasBytes, 1) : 0;  // 0: device limits only

@@ -58,7 +58,7 @@ struct PoolOptions {
     uint32_t maxLoadsPerFrame = 0;  // streaming: bricks loaded between two frames; 0: all requested
     /// Bytes per atlas voxel a technique's cache will need beside the atlas
     /// (Technique::cacheBytesPerVoxel): the atlas leaves them room.
-    uint32_t cacheBytesPerVoxel = 0;
+    double cacheBytesPerVoxel = 0;
     unsigned loaderThreads = 1;  // host cache loader threads
     std::function<void(const std::string&)> log;
 };

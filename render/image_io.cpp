@@ -10,6 +10,7 @@
 #include <cmath>
 #include <png.h>
 
+#include "illumination/spherical_harmonics.h"
 #include "sparse/errors.h"
 
 namespace svi::render {
@@ -59,6 +60,44 @@ std::vector<float> readExr(const std::string& path, uint32_t& w, uint32_t& h, st
     } catch (const std::exception& e) {
         throw IoError(path + ": cannot read EXR: " + e.what());
     }
+}
+
+std::shared_ptr<const illumination::sh::Environment> readEnvironment(const std::string& path) {
+    auto env = std::make_shared<illumination::sh::Environment>();
+    env->name = path;
+    try {
+        Imf::InputFile file(path.c_str());
+        for (const char* c : {"R", "G", "B"})
+            if (!file.header().channels().findChannel(c))
+                throw InputError(path, "channels", std::string("an environment map needs R, G and B; ") + c + " is missing");
+        const auto dw = file.header().dataWindow();
+        const int64_t w = int64_t(dw.max.x) - dw.min.x + 1, h = int64_t(dw.max.y) - dw.min.y + 1;
+        if (w < 4 || h < 2 || w * h > (int64_t(1) << 24))
+            throw InputError(path, "dataWindow", std::to_string(w) + " x " + std::to_string(h) +
+                                                     " texels (an environment map has 4 x 2 to 2^24)");
+        env->width = uint32_t(w);
+        env->height = uint32_t(h);
+        std::vector<float> rgb(size_t(w) * h * 3);
+        Imf::FrameBuffer fb;
+        char* base = (char*)(rgb.data()) - (dw.min.x + size_t(dw.min.y) * w) * 12;
+        const char* names[3] = {"R", "G", "B"};
+        for (int c = 0; c < 3; ++c) fb.insert(names[c], Imf::Slice(Imf::FLOAT, base + 4 * c, 12, size_t(12) * w));
+        file.setFrameBuffer(fb);
+        file.readPixels(dw.min.y, dw.max.y);
+        env->texels.resize(size_t(w) * h);
+        for (size_t i = 0; i < env->texels.size(); ++i) {
+            for (int c = 0; c < 3; ++c)
+                if (!(std::isfinite(rgb[3 * i + c]) && rgb[3 * i + c] >= 0))
+                    throw InputError(path, "pixel " + std::to_string(i % w) + "," + std::to_string(i / w),
+                                     "radiance must be finite and >= 0");
+            env->texels[i] = {rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]};
+        }
+    } catch (const InputError&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw InputError(path, "file", std::string("cannot read the environment map: ") + e.what());
+    }
+    return env;
 }
 
 void writePng(const std::string& path, uint32_t w, uint32_t h, const std::vector<float>& rgba, const glm::dvec3& bg) {

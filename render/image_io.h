@@ -5,8 +5,13 @@
 
 #include <glm/vec3.hpp>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
+
+namespace svi::illumination::sh {
+struct Environment;
+}
 
 namespace svi::render {
 
@@ -18,6 +23,12 @@ void writePng(const std::string& path, uint32_t width, uint32_t height, const st
 /// Reads an RGBA float EXR (for tests). Throws IoError.
 std::vector<float> readExr(const std::string& path, uint32_t& width, uint32_t& height,
                            std::map<std::string, std::string>* attributes = nullptr);
+
+/// Reads a lat-long environment map (RGB or RGBA EXR, linear radiance, +y up;
+/// layout in illumination/spherical_harmonics.h). Throws InputError naming
+/// the file and the field: not an EXR, no R/G/B channels, fewer than 4 x 2 or
+/// more than 2^24 texels, a texel negative or not finite.
+std::shared_ptr<const illumination::sh::Environment> readEnvironment(const std::string& path);
 
 /// Linear -> sRGB encoded 8-bit value (clamped).
 uint8_t toSrgb8(double linear);

@@ -4,10 +4,12 @@
 # and its name below (and its C++ side in illumination/).
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
-set(SVI_TECHNIQUE_SHADERS ea phong lao pwi)
+set(SVI_TECHNIQUE_SHADERS ea phong lao pwi sh)
 set(SHADER_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/shared/frame_params.h
   ${CMAKE_CURRENT_SOURCE_DIR}/shared/ao_params.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/shared/sh_params.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/sh_common.glsl
   ${CMAKE_CURRENT_SOURCE_DIR}/common.glsl
   ${CMAKE_CURRENT_SOURCE_DIR}/raycast.glsl
   ${CMAKE_CURRENT_SOURCE_DIR}/slot_pass.glsl)
@@ -61,7 +63,7 @@ foreach(tech IN LISTS SVI_TECHNIQUE_SHADERS)
 endforeach()
 
 # Shaders other than the ray caster: shaders/<name>.comp.
-foreach(name IN ITEMS probe ao_update pwi_chain path_trace)
+foreach(name IN ITEMS probe ao_update pwi_chain path_trace sh_visibility)
   svi_embed_shader(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.comp)
 endforeach()
 

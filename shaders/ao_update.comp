@@ -17,8 +17,6 @@
 layout(std140, binding = 10) uniform AoBlock { AoParams ao; };
 layout(std430, binding = 12) readonly buffer DirectionBlock { vec4 directions[]; };
 
-float opacityInside(vec3 q) { return insideVolume(q) ? opacityAt(q) : 0.0; }
-
 float ambientAt(vec3 p0, float j) {
     float a = ao.ray.x, R = ao.ray.y, dt = ao.ray.z, deltaRef = ao.ray.w;
     uint segments = ao.count.y;

@@ -121,6 +121,7 @@ struct BrickSlot {
     vec3 blB;       // bl * B
     float c, invS;  // (s - 1) / 2 and 1 / s (exact: s is a power of two)
     ivec3 origin;   // texel of the slot's apron corner in the atlas
+    ivec3 cell;     // the slot's cell in the slot grid (origin = cell * slot edge)
 };
 
 BrickSlot brickSlot(uint entry, uvec3 b0) {
@@ -139,6 +140,7 @@ BrickSlot brickSlot(uint entry, uvec3 b0) {
     bs.hi = clamp(hi - bs.blB + 1.0, vec3(0.0), vec3(edge - 1.0));
     uvec3 cell = uvec3(slot & ((1u << frame.atlasLayout.x) - 1u), (slot >> frame.atlasLayout.x) & ((1u << frame.atlasLayout.y) - 1u),
                        slot >> (frame.atlasLayout.x + frame.atlasLayout.y));
+    bs.cell = ivec3(cell);
     bs.origin = ivec3(cell * frame.atlasLayout.z);
     return bs;
 }
@@ -149,6 +151,7 @@ BrickSlot brickSlot(uint entry, uvec3 b0) {
 struct SlotCell {
     ivec3 i0;
     vec3 t;
+    ivec3 slot;  // the slot's grid cell: where a coarser cache on the same grid finds its texels (sh)
 };
 
 SlotCell cellAt(BrickSlot bs, vec3 p) {
@@ -157,6 +160,7 @@ SlotCell cellAt(BrickSlot bs, vec3 p) {
     SlotCell cell;
     cell.t = u - fl;
     cell.i0 = bs.origin + ivec3(fl);
+    cell.slot = bs.cell;
     return cell;
 }
 
@@ -268,3 +272,14 @@ vec3 opacityGradient(vec3 p) {
     return vec3(dot(frame.gradientToWorld[0].xyz, g), dot(frame.gradientToWorld[1].xyz, g),
                 dot(frame.gradientToWorld[2].xyz, g));
 }
+
+// The per-voxel offset j of a pass's ray segments (docs/rendering.md, "lao").
+float voxelJitter(ivec3 v, uint m) { return jitter(uint(v.x) + 7919u * uint(v.z), uint(v.y) + 104729u * m); }
+
+// Level-0 index position inside the volume's voxel cells.
+bool insideVolume(vec3 q) {
+    return all(greaterThanEqual(q, vec3(-0.5))) && all(lessThanEqual(q, vec3(frame.volumeDims.xyz) - 0.5));
+}
+
+// Opacity with the medium empty outside the volume box (rays of the update passes).
+float opacityInside(vec3 q) { return insideVolume(q) ? opacityAt(q) : 0.0; }

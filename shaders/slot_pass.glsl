@@ -30,11 +30,3 @@ void main() {
     }
     slotOut[b * pairs + pair] = packUnorm2x16(v2);
 }
-
-// The per-voxel offset j of a pass's ray segments (docs/rendering.md, "lao").
-float voxelJitter(ivec3 v, uint m) { return jitter(uint(v.x) + 7919u * uint(v.z), uint(v.y) + 104729u * m); }
-
-// Level-0 index position inside the volume's voxel cells.
-bool insideVolume(vec3 q) {
-    return all(greaterThanEqual(q, vec3(-0.5))) && all(lessThanEqual(q, vec3(frame.volumeDims.xyz) - 0.5));
-}

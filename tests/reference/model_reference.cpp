@@ -10,6 +10,7 @@
 // Data members only: the scene is read from these, nothing in them is called
 // but accessors.
 #include "render/renderer.h"
+#include "illumination/spherical_harmonics.h"
 #include "render/transfer_function.h"
 #include "sparse/types.h"
 
@@ -145,11 +146,24 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     s.shading = technique == "phong" ? Shading::BlinnPhong
                 : technique == "lao" ? Shading::AmbientOcclusion
                 : technique == "pwi" ? Shading::Shadowed
+                : technique == "sh"  ? Shading::ShVisibility
                                      : Shading::Emission;
-    if (technique != "phong" && technique != "ea" && technique != "lao" && technique != "pwi")
+    if (technique != "phong" && technique != "ea" && technique != "lao" && technique != "pwi" && technique != "sh")
         std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
     const auto& ao = fs.params.ao;
     s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac};
+    const auto& sh = fs.params.sh;
+    if (technique == "sh" && (sh.global || sh.spacing != 1))
+        std::fprintf(stderr, "reference: the sh image model is local visibility at texel spacing 1\n");
+    s.sh.bands = sh.bands;
+    s.sh.radius = sh.radius;
+    s.sh.step = sh.step;
+    s.sh.directions = sh.directions;
+    if (sh.environment) {
+        s.sh.envWidth = sh.environment->width;
+        s.sh.envHeight = sh.environment->height;
+        for (const auto& t : sh.environment->texels) s.sh.environment.push_back(glm::dvec3(t));
+    }
     for (const auto& l : fs.lights)
         s.lights.push_back({l.kind == illumination::Light::Kind::Directional, l.vector, l.color});
     s.ka = fs.material.ka;
@@ -198,6 +212,121 @@ double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoin
         sum += ao.dirac ? T : lit / (R - a);
     }
     return sum / ao.directions;
+}
+
+std::vector<double> shBasis(uint32_t bands, const glm::dvec3& w) {
+    const double theta = std::acos(std::clamp(w.z, -1.0, 1.0)), phi = std::atan2(w.y, w.x);
+    std::vector<double> y;
+    for (int l = 0; l < int(bands); ++l)
+        for (int m = -l; m <= l; ++m) {
+            const int am = std::abs(m);
+            double ratio = 1;  // (l - |m|)! / (l + |m|)!
+            for (int i = l - am + 1; i <= l + am; ++i) ratio /= i;
+            const double K = std::sqrt((2 * l + 1) / (4 * std::numbers::pi) * ratio);
+            const double P = std::assoc_legendre(unsigned(l), unsigned(am), std::cos(theta));
+            y.push_back(m == 0 ? K * P
+                        : m > 0 ? std::sqrt(2.0) * K * std::cos(m * phi) * P
+                                : std::sqrt(2.0) * K * std::sin(am * phi) * P);
+        }
+    return y;
+}
+
+std::vector<double> localTransmittances(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
+                                        uint32_t level, const glm::dvec3& p, const ShModel& sh, double j) {
+    const auto& info = volume.info();
+    const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
+    const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
+    const double R = sh.radius * deltaRef, dt = sh.step * deltaRef;
+    const uint64_t segments = uint64_t(std::ceil(R / dt - 1e-9));
+    std::vector<double> T;
+    for (const auto& w : sphericalFibonacci(sh.directions)) {
+        const glm::dvec3 dq = toIndex * w;
+        double tau = 0;
+        for (uint64_t k = 0; k < segments; ++k) {
+            const double s0 = double(k) * dt, seg = std::min(dt, R - s0);
+            const glm::dvec3 q = p + (s0 + j * seg) * dq;
+            bool inside = true;
+            for (int c = 0; c < 3; ++c) inside = inside && q[c] >= -0.5 && q[c] <= double(info.dims[c]) - 0.5;
+            const double alpha = inside ? transfer(tf, volume.field(level, q)).a : 0.0;
+            tau += -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef * seg;
+        }
+        T.push_back(std::exp(-tau));
+    }
+    return T;
+}
+
+std::vector<double> shProject(const ShModel& sh, const std::vector<double>& T) {
+    const auto dirs = sphericalFibonacci(sh.directions);
+    std::vector<double> v(sh.bands * sh.bands, 0.0);
+    for (size_t i = 0; i < dirs.size(); ++i) {
+        const auto y = shBasis(sh.bands, dirs[i]);
+        for (size_t k = 0; k < v.size(); ++k) v[k] += 4 * std::numbers::pi / dirs.size() * T[i] * y[k];
+    }
+    return v;
+}
+
+namespace {
+// The map's texel (i, j) direction and solid angle (docs/rendering.md, "sh").
+glm::dvec3 envDirection(const ShModel& sh, uint32_t i, uint32_t j, double& dOmega) {
+    const double theta = std::numbers::pi * (j + 0.5) / sh.envHeight, phi = 2 * std::numbers::pi * (i + 0.5) / sh.envWidth;
+    dOmega = (2 * std::numbers::pi / sh.envWidth) * (std::numbers::pi / sh.envHeight) * std::sin(theta);
+    return {std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)};
+}
+}  // namespace
+
+std::vector<glm::dvec3> shLight(const ShModel& sh, const std::vector<Light>& lights, double ka, const glm::dvec3& La) {
+    std::vector<glm::dvec3> L(sh.bands * sh.bands, glm::dvec3(0.0));
+    if (sh.environment.empty()) {
+        L[0] = ka * La * std::sqrt(4 * std::numbers::pi);
+    } else {
+        for (uint32_t j = 0; j < sh.envHeight; ++j)
+            for (uint32_t i = 0; i < sh.envWidth; ++i) {
+                double dOmega;
+                const auto y = shBasis(sh.bands, envDirection(sh, i, j, dOmega));
+                for (size_t k = 0; k < L.size(); ++k) L[k] += sh.environment[j * sh.envWidth + i] * y[k] * dOmega;
+            }
+    }
+    for (const auto& l : lights) {
+        if (!l.directional) continue;
+        const auto y = shBasis(sh.bands, -glm::normalize(l.vector));
+        for (size_t k = 0; k < L.size(); ++k) L[k] += 4 * std::numbers::pi * l.color * y[k];
+    }
+    return L;
+}
+
+glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level, const glm::dvec3& p,
+                   const ShModel& sh, bool global, const std::vector<Light>& lights, double ka, const glm::dvec3& La) {
+    const auto& info = volume.info();
+    const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
+    const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
+    auto V = [&](const glm::dvec3& w) {
+        const glm::dvec3 dq = toIndex * w;
+        double t0, t1;
+        if (!clip(p, dq, info.dims, t0, t1)) return 1.0;
+        const double len = global ? t1 : std::min(t1, sh.radius * deltaRef), h = deltaRef / 8;
+        const uint64_t n = std::max<uint64_t>(1, uint64_t(std::ceil(len / h)));
+        double tau = 0;
+        for (uint64_t k = 0; k < n; ++k) {
+            const double alpha = transfer(tf, volume.field(level, p + (double(k) + 0.5) * (len / n) * dq)).a;
+            tau += -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef * (len / n);
+        }
+        return std::exp(-tau);
+    };
+    glm::dvec3 sum(0.0);
+    if (sh.environment.empty()) {
+        const auto dirs = sphericalFibonacci(1024);
+        for (const auto& w : dirs) sum += ka * La * V(w) / double(dirs.size());
+    } else {
+        for (uint32_t j = 0; j < sh.envHeight; ++j)
+            for (uint32_t i = 0; i < sh.envWidth; ++i) {
+                double dOmega;
+                const glm::dvec3 w = envDirection(sh, i, j, dOmega);
+                sum += sh.environment[j * sh.envWidth + i] * V(w) * dOmega / (4 * std::numbers::pi);
+            }
+    }
+    for (const auto& l : lights)
+        if (l.directional) sum += l.color * V(-glm::normalize(l.vector));
+    return sum;
 }
 
 double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
@@ -286,6 +415,20 @@ public:
             if (l.directional) l.vector = glm::normalize(l.vector);
         gradientStep_ = std::ldexp(1.0, int(s.level));
         if (s.shading == Shading::AmbientOcclusion) ambient_ = ambientGrid(v, s);
+        if (s.shading == Shading::ShVisibility) {
+            const auto& lv = v.info().levels[s.level].dims;
+            const double m = std::ldexp(1.0, int(s.level));
+            shGrid_.assign(s.sh.bands * s.sh.bands, std::vector<double>(lv[0] * lv[1] * lv[2]));
+            for (uint64_t z = 0; z < lv[2]; ++z)
+                for (uint64_t y = 0; y < lv[1]; ++y)
+                    for (uint64_t x = 0; x < lv[0]; ++x) {
+                        const auto T = localTransmittances(v, s.tf, s.level, m * glm::dvec3(x, y, z) + (m - 1) / 2, s.sh,
+                                                           voxelJitter(int64_t(x), int64_t(y), int64_t(z), s.level));
+                        const auto c = shProject(s.sh, T);
+                        for (size_t k = 0; k < c.size(); ++k) shGrid_[k][x + lv[0] * (y + lv[1] * z)] = c[k];
+                    }
+            shLight_ = shLight(s.sh, lights_, s.ka, s.ambient);
+        }
         if (s.shading == Shading::Shadowed) {
             // T to the one directional light on the level's voxels, shading interpolates it like pwi's cache.
             const auto& lv = v.info().levels[s.level].dims;
@@ -341,6 +484,23 @@ private:
         if (s_.shading == Shading::AmbientOcclusion)
             return colour * s_.ambient *
                    interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+        if (s_.shading == Shading::ShVisibility) {
+            std::vector<double> v(shGrid_.size());
+            for (size_t k = 0; k < v.size(); ++k)
+                v[k] = interpolate(shGrid_[k], vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+            glm::dvec3 radiance(0.0);
+            for (size_t k = 0; k < v.size(); ++k) radiance += v[k] * shLight_[k] / (4 * std::numbers::pi);
+            for (const auto& l : lights_) {
+                if (l.directional) continue;
+                const glm::dvec3 d = l.vector - x;
+                if (glm::length(d) < 1e-6) continue;
+                const auto y = shBasis(s_.sh.bands, glm::normalize(d));
+                double vis = 0;
+                for (size_t k = 0; k < v.size(); ++k) vis += v[k] * y[k];
+                radiance += l.color * std::clamp(vis, 0.0, 1.0);
+            }
+            return colour * glm::max(radiance, glm::dvec3(0.0));
+        }
         if (s_.shading == Shading::SingleScattering) {
             // The light's transmittance at q itself, a shadow ray per sample.
             glm::dvec3 radiance = s_.ambient * s_.ka;
@@ -391,6 +551,8 @@ private:
     double deltaRef_ = 1, gradientStep_ = 1;
     std::vector<Light> lights_;
     std::vector<double> ambient_;  // A (lao) or T to the light (pwi) on the level's voxels
+    std::vector<std::vector<double>> shGrid_;  // sh: V_k on the level's voxels, one grid per k
+    std::vector<glm::dvec3> shLight_;          // sh: L_k
 };
 
 }  // namespace

@@ -81,7 +81,11 @@ struct Light {
 /// SingleScattering: the same source with T_l marched from the sample point
 /// itself for every directional light (the limit the path tracer reaches
 /// with one scattering event and the isotropic phase).
-enum class Shading { Emission, BlinnPhong, AmbientOcclusion, Shadowed, SingleScattering };
+/// ShVisibility: sh's model, s = c (1/4π) Σ_k V_k L_k with V_k the local
+/// visibility's coefficients on the level's voxel centres (shVisibility,
+/// interpolated like the cache at texel spacing 1) and L_k the light's
+/// (shLight), plus Ll clamp(Σ_k V_k Y_k(w_p), 0, 1) per point light.
+enum class Shading { Emission, BlinnPhong, AmbientOcclusion, Shadowed, SingleScattering, ShVisibility };
 
 /// Local ambient occlusion (docs/rendering.md, "lao"), lengths in units of Δref.
 struct AoModel {
@@ -109,6 +113,41 @@ double transmittanceToLight(const DenseLevels& volume, const std::vector<Control
 
 /// The segment offset j of voxel (x, y, z) of level m (docs/rendering.md, "lao").
 double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m);
+/// Spherical-harmonic visibility (docs/rendering.md, "sh"), lengths in Δref.
+struct ShModel {
+    uint32_t bands = 3;
+    double radius = 8, step = 1;
+    uint32_t directions = 64;
+    /// A lat-long map (docs/rendering.md: row 0 at the top, +y up), or none:
+    /// the uniform ambient ka La.
+    uint32_t envWidth = 0, envHeight = 0;
+    std::vector<glm::dvec3> environment;
+};
+
+/// Y_k(w) for k < bands² (k = l(l + 1) + m), built from std::assoc_legendre
+/// with the polar axis z: K_l^m P_l^|m|(cos θ) times √2 cos(mφ) (m > 0),
+/// √2 sin(|m|φ) (m < 0) or 1, without the Condon-Shortley phase.
+std::vector<double> shBasis(uint32_t bands, const glm::dvec3& w);
+/// The transmittances T(p, p + R w_i) over the model's N spherical Fibonacci
+/// directions, each ray cut into segments of the step from 0 (the last one
+/// shorter) with the opacity at offset j of each (lao's Dirac form, a = 0).
+std::vector<double> localTransmittances(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
+                                        uint32_t level, const glm::dvec3& p, const ShModel& sh, double j);
+/// V_k = (4π/N) Σ_i T_i Y_k(w_i) of those transmittances.
+std::vector<double> shProject(const ShModel& sh, const std::vector<double>& transmittances);
+/// L_k per channel: the environment's ∫ E Y_k dω over the map's texels (each
+/// its solid angle) or ka La √(4π) δ_k0, plus 4π Ll Y_k(−light direction)
+/// for every directional light.
+std::vector<glm::dvec3> shLight(const ShModel& sh, const std::vector<Light>& lights, double ka, const glm::dvec3& La);
+/// The exact in-scattered light at p, (1/4π) ∫ V(w) L_in(w) dw, with V the
+/// true transmittance over R (local) or to the volume box's exit (global),
+/// marched by the midpoint rule on steps of Δref/8 along each of the
+/// quadrature directions: the map's texel centres (weights their solid
+/// angles) or, for the uniform ambient, 1024 spherical Fibonacci directions;
+/// directional lights add Ll V(−direction).
+glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level, const glm::dvec3& p,
+                   const ShModel& sh, bool global, const std::vector<Light>& lights, double ka, const glm::dvec3& La);
+
 enum class Integration { Converged, Segments };
 
 /// One frame, as plain values.
@@ -125,6 +164,7 @@ struct Scene {
     double ka = 0.25, kd = 0.75, ks = 0.35, shininess = 32;
     glm::dvec3 ambient{1, 1, 1};
     AoModel ao;                       // AmbientOcclusion
+    ShModel sh;                       // ShVisibility
     double shadowStep = 0.125;        // Shadowed: Δref of the brute-force shadow rays
     uint32_t level = 0;               // store level sampled
     // discretisation

@@ -111,13 +111,13 @@ TEST(Lights, ParseAndReject) {
 }
 
 TEST(Techniques, RegistryListsNamesOnUnknown) {
-    EXPECT_EQ(illumination::techniqueNames(), "ea, phong, lao, pwi, path");
+    EXPECT_EQ(illumination::techniqueNames(), "ea, phong, lao, pwi, path, sh");
     EXPECT_EQ(illumination::findTechnique("phong").name(), "phong");
     try {
-        illumination::findTechnique("sh");
+        illumination::findTechnique("ssao");
         ADD_FAILURE();
     } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("ea, phong, lao, pwi, path"), std::string::npos);
+        EXPECT_NE(std::string(e.what()).find("ea, phong, lao, pwi, path, sh"), std::string::npos);
     }
 }
 

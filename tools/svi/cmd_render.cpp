@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "cli_common.h"
+#include "illumination/spherical_harmonics.h"
 #include "illumination/technique.h"
 #include "gpu/context.h"
 #include "render/image_io.h"
@@ -47,6 +48,9 @@ struct RenderArgs {
     std::string pwiSegment = "8", pwiStep = "0.5";
     // path (illumination::PathParams)
     std::string spp = "64", bounces = "8", seed = "0", phaseG = "0";
+    // sh (illumination::ShParams)
+    std::string shBands = "3", shRadius = "8", shStep = "1", shDirections = "64", shSpacing = "4", shPrecision = "16";
+    std::string shVisibility = "global", env = "sky";
 };
 
 // A whole number in [lo, hi], read by sparse::parseNumber.
@@ -175,6 +179,21 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.params.path.seed = whole(a.seed, "--seed", 0, 4294967295.0);
     fs.params.path.g = sparse::parseNumber(a.phaseG, "--phase-g");
     illumination::validate(fs.params.path);
+    illumination::ShParams& sh = fs.params.sh;
+    sh.bands = whole(a.shBands, "--sh-bands", 2, 4);
+    sh.radius = sparse::parseNumber(a.shRadius, "--sh-radius");
+    sh.step = sparse::parseNumber(a.shStep, "--sh-step");
+    sh.directions = whole(a.shDirections, "--sh-directions", 1, 4096);
+    sh.spacing = whole(a.shSpacing, "--sh-spacing", 1, 8);
+    sh.bits = whole(a.shPrecision, "--sh-precision", 8, 16);
+    if (a.shVisibility != "global" && a.shVisibility != "local")
+        throw InputError("", "--sh-visibility", "'" + a.shVisibility + "' (valid: global, local)");
+    sh.global = a.shVisibility == "global";
+    illumination::validate(sh);
+    // The environment is read only for the technique that uses it.
+    if (a.env == "sky") sh.environment = illumination::sh::proceduralSky();
+    else if (a.env == "uniform") sh.environment = nullptr;
+    else if (fs.technique->name() == "sh") sh.environment = render::readEnvironment(a.env);
 
     const auto bg = sparse::parseNumbers<3>(a.background, "--background", "R,G,B");
     for (double c : bg)
@@ -456,7 +475,7 @@ int runRender(const RenderArgs& a) {
     // The frame buffers come after the pool: hold their bytes back (+ 1 MiB
     // for the transfer function, lights and parameters).
     po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
-    po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel();
+    po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store->info().brickSize);
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
     render::FrameResult r;
     double updateSeconds = 0;  // the technique's cache updates, all frames
@@ -572,6 +591,14 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--spp", args->spp, "path: samples per pixel")->capture_default_str();
     c->add_option("--bounces", args->bounces, "path: scattering events per path at most, 0 to 1024")->capture_default_str();
     c->add_option("--seed", args->seed, "path: seed of the random numbers (the same seed, the same image)")->capture_default_str();
+    c->add_option("--sh-bands", args->shBands, "sh: SH bands, 2 to 4 (4, 9 or 16 coefficients)")->capture_default_str();
+    c->add_option("--sh-radius", args->shRadius, "sh: local neighbourhood radius in units of delta_ref, at most the brick size")->capture_default_str();
+    c->add_option("--sh-step", args->shStep, "sh: step of the visibility rays, same units")->capture_default_str();
+    c->add_option("--sh-directions", args->shDirections, "sh: visibility rays per cache texel, 1 to 4096")->capture_default_str();
+    c->add_option("--sh-spacing", args->shSpacing, "sh: cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8")->capture_default_str();
+    c->add_option("--sh-precision", args->shPrecision, "sh: bits per stored coefficient, 8 or 16")->capture_default_str();
+    c->add_option("--sh-visibility", args->shVisibility, "sh: global (to the volume's boundary) or local (to the radius)")->capture_default_str();
+    c->add_option("--env", args->env, "sh: environment light: sky (procedural), uniform (the ambient light) or a lat-long EXR, +y up")->capture_default_str();
     c->add_option("--phase-g", args->phaseG, "path: Henyey-Greenstein phase parameter g in (-0.99, 0.99); 0 isotropic")->capture_default_str();
     c->add_option("--device", args->device, "device index, or 'list' to list the devices");
     c->add_option("--stats", args->stats, "write what the render did as JSON");

@@ -1,0 +1,37 @@
+// sh: spherical-harmonic visibility (Kronander et al. 2012; survey section
+// 4.5). The in-scattered light with an isotropic phase is
+//   s = c * (1 / 4 pi) * integral V(w) L_in(w) dw  ~  c * (1 / 4 pi) sum_k V_k L_k
+// with V_k the visibility's coefficients, read from the technique's cache
+// (illumination/sh.cpp; the local or the global one, bound as
+// layers 9, 10, 11, 12) at the sample's cell, and L_k the environment's and
+// the directional lights' coefficients, projected on the host every frame:
+// a light change costs no visibility update. A point light's direction
+// changes along the ray, so its term Ll V(w_p) evaluates the visibility's
+// expansion at the sample's direction to it. Reference: tests/reference/.
+#include "sh_common.glsl"
+
+layout(binding = 9) uniform sampler3D shLayer0;
+layout(binding = 10) uniform sampler3D shLayer1;
+layout(binding = 11) uniform sampler3D shLayer2;
+layout(binding = 12) uniform sampler3D shLayer3;
+layout(std140, binding = 14) uniform ShLightBlock { ShLightParams shLight; };
+
+vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
+    float v[16];
+    shCoefficients(shLight.cache, shLayer0, shLayer1, shLayer2, shLayer3, shCell(shLight.cache, cell), v);
+    uint K = shLight.cache.grid.w;
+    vec3 radiance = vec3(0.0);
+    for (uint k = 0u; k < K; ++k) radiance += v[k] * shLight.light[k].rgb;
+    for (uint i = 0u; i < frame.image.w; ++i) {
+        if (lights[i].position.w == 0.0) continue;  // directional: in shLight.light
+        vec3 toLight = lights[i].position.xyz - xWorld;
+        float dist = length(toLight);
+        if (dist < 1e-6) continue;
+        float y[16];
+        shBasis(toLight / dist, y);
+        float vis = 0.0;
+        for (uint k = 0u; k < K; ++k) vis += v[k] * y[k];
+        radiance += lights[i].color.rgb * clamp(vis, 0.0, 1.0);
+    }
+    return color * max(radiance, vec3(0.0));
+}

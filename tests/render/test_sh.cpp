@@ -1,0 +1,341 @@
+// Spherical-harmonic visibility against the independent reference: the
+// basis against one built another way, the cache's coefficients and the
+// image at matched parameters (local visibility, texel spacing 1), closed
+// forms in a homogeneous medium, the error of every band count and of local
+// and global visibility against the exact sphere integral, and what a light
+// or parameter change recomputes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <glm/glm.hpp>
+#include <numbers>
+#include <map>
+#include <random>
+#include <tuple>
+
+#include "cache_voxels.h"
+#include "gpu_fixture.h"
+#include "illumination/spherical_harmonics.h"
+#include "reference/model_reference.h"
+#include "render/image_io.h"
+#include "render/renderer.h"
+#include "streaming/memory_budget.h"
+
+namespace svi::test {
+namespace {
+
+const double kSqrt4Pi = std::sqrt(4 * std::numbers::pi);
+
+reference::ShModel modelOf(const illumination::ShParams& p) {
+    reference::ShModel m;
+    m.bands = p.bands;
+    m.radius = p.radius;
+    m.step = p.step;
+    m.directions = p.directions;
+    if (p.environment) {
+        m.envWidth = p.environment->width;
+        m.envHeight = p.environment->height;
+        for (const auto& t : p.environment->texels) m.environment.push_back(glm::dvec3(t));
+    }
+    return m;
+}
+
+std::vector<reference::ControlPoint> pointsOf(const render::TransferFunction& tf) {
+    std::vector<reference::ControlPoint> points;
+    for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
+    return points;
+}
+
+// A lat-long map: a soft sky (low frequency) and, where `sun` is set, a
+// small bright disc of 12° radius around `sunDir` (high frequency), 32 x 16
+// texels (the exact integral's quadrature directions).
+std::shared_ptr<const illumination::sh::Environment> testEnvironment(bool sun, glm::dvec3 sunDir = {0.3, 0.8, 0.52}) {
+    auto e = std::make_shared<illumination::sh::Environment>();
+    e->width = 32;
+    e->height = 16;
+    e->name = sun ? "test sky with sun" : "test sky";
+    sunDir = glm::normalize(sunDir);
+    for (uint32_t j = 0; j < e->height; ++j)
+        for (uint32_t i = 0; i < e->width; ++i) {
+            const double theta = std::numbers::pi * (j + 0.5) / e->height, phi = 2 * std::numbers::pi * (i + 0.5) / e->width;
+            const glm::dvec3 w(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
+            glm::dvec3 L = glm::dvec3(0.4, 0.5, 0.7) + 0.3 * w.y * glm::dvec3(1, 1, 1);
+            if (sun && glm::dot(w, sunDir) > std::cos(12 * std::numbers::pi / 180)) L += glm::dvec3(20.0);
+            e->texels.push_back(glm::vec3(L));
+        }
+    return e;
+}
+
+class Sh : public GpuTest {
+protected:
+    render::FrameSettings shFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
+        render::FrameSettings fs;
+        fs.technique = &illumination::shTechnique();
+        fs.width = w;
+        fs.height = h;
+        auto g = render::geometryOf(store.info());
+        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        fs.params.keepCacheValues = true;
+        auto& sh = fs.params.sh;
+        sh.bands = 4;
+        sh.radius = 6;
+        sh.step = 0.5;
+        sh.directions = 48;
+        sh.spacing = 1;
+        sh.global = false;
+        return fs;
+    }
+};
+
+// The renderer's basis equals the reference's, built from associated
+// Legendre functions instead of polynomials; the two projections of one map
+// agree; a constant map projects onto Y_0 alone.
+TEST(ShBasis, MatchesAnIndependentConstruction) {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n;
+    double worst = 0;
+    for (int t = 0; t < 500; ++t) {
+        const glm::dvec3 w = glm::normalize(glm::dvec3(n(rng), n(rng), n(rng)));
+        const auto a = illumination::sh::basis(w);
+        const auto b = reference::shBasis(4, w);
+        for (size_t k = 0; k < 16; ++k) worst = std::max(worst, std::abs(a[k] - b[k]));
+    }
+    EXPECT_LT(worst, 1e-12);
+
+    const auto env = testEnvironment(true);
+    reference::ShModel m;
+    m.bands = 4;
+    m.envWidth = env->width;
+    m.envHeight = env->height;
+    for (const auto& t : env->texels) m.environment.push_back(glm::dvec3(t));
+    const auto want = reference::shLight(m, {}, 1, {1, 1, 1});
+    const auto got = illumination::sh::project(*env);
+    double diff = 0;
+    for (size_t k = 0; k < 16; ++k)
+        for (int c = 0; c < 3; ++c) diff = std::max(diff, std::abs(got[c][k] - want[k][c]) / (1 + std::abs(want[k][c])));
+    EXPECT_LT(diff, 1e-6);
+
+    illumination::sh::Environment one{64, 32, std::vector<glm::vec3>(64 * 32, glm::vec3(1)), "one"};
+    const auto c1 = illumination::sh::project(one);
+    // The midpoint rule over 32 rows of θ: relative error ~ (π/32)²/24.
+    EXPECT_NEAR(c1[0][0], kSqrt4Pi, 1e-3 * kSqrt4Pi);
+    for (size_t k = 1; k < 16; ++k) EXPECT_NEAR(c1[0][k], 0, 1e-2) << "k " << k;
+}
+
+// Deep inside a homogeneous medium every direction sees exp(−σt R): the
+// local coefficients are √(4π) e^(−σt R) δ_k0. The global visibility there
+// is the mean of exp(−σt d(w)) over the distance d to the box's faces.
+TEST_F(Sh, HomogeneousMediumHasTheClosedForm) {
+    auto store = homogeneousStore(48, 0.5);
+    const double alpha = 0.1;
+    render::TransferFunction tf({{0, {1, 1, 1, alpha}}, {2, {1, 1, 1, alpha}}});
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = shFrame(*store, 8, 8);
+    fs.params.sh.radius = 8;
+    fs.params.sh.step = 1;
+    fs.params.sh.directions = 64;
+    fs.params.sh.spacing = 2;  // the footprint (±1 voxel) and R stay inside the medium
+    const auto& pool = r.pool().pool();
+    for (bool global : {false, true}) {
+        fs.params.sh.global = global;
+        r.render(fs);
+        // Texel 5 of brick (1, 1, 1) per axis: level voxel 16 + 2 (5 − 1) + 1/2 = 24.5.
+        const auto slot = pool.slotOf({0, 1, 1, 1});
+        ASSERT_TRUE(slot);
+        const auto values = r.cache(illumination::shTechnique())->values(*slot);
+        const uint32_t edge = 16 / 2 + 2;
+        ASSERT_EQ(values.size(), size_t(edge) * edge * edge * 16);
+        const float* v = values.data() + (5 + edge * (5 + size_t(edge) * 5)) * 16;
+        double want0;
+        if (!global) {
+            want0 = std::pow(1 - alpha, 8);  // σt R = −ln(1 − α) / Δref · 8 Δref
+        } else {
+            const reference::DenseLevels dense(*store);
+            reference::ShModel m;
+            want0 = reference::shTruth(dense, pointsOf(tf), 0, glm::dvec3(24.5), m, true, {}, 1, {1, 1, 1}).x;
+        }
+        double rest = 0;
+        for (int k = 1; k < 16; ++k) rest = std::max(rest, std::abs(double(v[k])));
+        std::printf("[ figures ] sh %s visibility in a homogeneous medium: V_0/sqrt(4 pi) %.6f, closed form %.6f, "
+                    "max |V_k>0| %.2e\n",
+                    global ? "global" : "local", v[0] / kSqrt4Pi, want0, rest);
+        // Local: snorm16 rounding (1.1e-4 of √(4π)). Global: chaining the
+        // local expansion 3-4 times (measured 4e-3).
+        EXPECT_NEAR(v[0] / kSqrt4Pi, want0, global ? 1e-2 : 2e-4);
+        // Y_k>0 over 64 Fibonacci directions sums to nearly 0.
+        EXPECT_LT(rest, global ? 0.1 : 2e-2);
+    }
+}
+
+// At matched parameters (local visibility, spacing 1, the same directions,
+// segments and offsets) the cache equals the reference's coefficients texel
+// by texel, and the image the reference image shaded with them: an
+// environment, a directional and a point light together.
+TEST_F(Sh, CacheAndImageMatchTheReference) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    const auto points = pointsOf(tf);
+    for (uint32_t bits : {16u, 8u}) {
+        auto fs = shFrame(*store, 48, 40);
+        fs.params.sh.bits = bits;
+        fs.params.sh.environment = testEnvironment(false);
+        illumination::Light sun, lamp;
+        sun.vector = glm::normalize(glm::dvec3(-0.3, -1, -0.5));
+        sun.color = {0.8, 0.7, 0.6};
+        lamp.kind = illumination::Light::Kind::Point;
+        lamp.vector = {40, 10, 16};
+        lamp.color = {0.3, 0.3, 0.4};
+        fs.lights = {sun, lamp};
+        const auto frame = r.render(fs);
+        EXPECT_GT(frame.updateSeconds, 0);
+        EXPECT_EQ(frame.cacheBricks, frame.bricksResident);
+        const auto model = modelOf(fs.params.sh);
+        double worst = 0, sum = 0;
+        const uint64_t texels = forEachCacheTexel(
+            r, illumination::shTechnique(), dense.info(), 1, 16, 5,
+            [&](const glm::dvec3& p, const std::array<int64_t, 3>& v, uint32_t level, const float* got) {
+                // The rays sample the field the page table shows: the pool's level.
+                const auto T = reference::localTransmittances(dense, points, r.pool().level(), p, model,
+                                                              reference::voxelJitter(v[0], v[1], v[2], level));
+                const auto want = reference::shProject(model, T);
+                for (size_t k = 0; k < want.size(); ++k) {
+                    const double d = got[k] - want[k];
+                    worst = std::max(worst, std::abs(d));
+                    sum += d * d;
+                }
+            });
+        std::printf("[ figures ] sh %u-bit local cache vs matched reference: %llu texels, rms %.3g, max %.3g\n", bits,
+                    (unsigned long long)texels, std::sqrt(sum / (16.0 * texels)), worst);
+        EXPECT_GT(texels, 2000u);
+        // Half a quantum of √(4π)/32767 (5.4e-5) or √(4π)/127 (1.4e-2), plus 32-bit sums.
+        EXPECT_LT(worst, bits == 16 ? 2e-4 : 1.5e-2);
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+        const auto ie = reference::compare(frame.rgba, ref);
+        std::printf("[ figures ] sh %u-bit image vs matched reference: %s\n", bits, ie.describe().c_str());
+        EXPECT_LE(ie.worstRelativeRmse(), bits == 16 ? 1e-3 : 2e-2) << ie.describe();
+    }
+}
+
+// The error against the exact sphere integral (1/4π) ∫ V L_in dω, the true
+// V the transmittance over R (local) or to the volume's exit (global), for
+// 2, 3 and 4 bands, under a soft sky and under the sky with a small bright
+// sun (where truncation rings), at the default texel spacing 4 and at 1.
+TEST_F(Sh, ErrorAgainstTheExactIntegral) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    const auto points = pointsOf(tf);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    struct Row {
+        bool sun, global;
+        uint32_t spacing, bands;
+        double rel;
+    };
+    std::vector<Row> rows;
+    // Visibility is computed once per spacing and band count: the
+    // environment and the local/global switch change no cache.
+    std::map<std::tuple<uint32_t, bool, bool>, std::vector<glm::dvec3>> truths;  // per texel visited
+    for (uint32_t spacing : {1u, 4u})
+        for (uint32_t bands : {2u, 3u, 4u})
+            for (bool global : {false, true})
+                for (bool sun : {false, true}) {
+                    auto fs = shFrame(*store, 8, 8);
+                    fs.params.sh.bands = bands;
+                    fs.params.sh.spacing = spacing;
+                    fs.params.sh.global = global;
+                    fs.params.sh.environment = testEnvironment(sun);
+                    r.render(fs);
+                    const auto model = modelOf(fs.params.sh);
+                    const auto L = reference::shLight(model, {}, 1, {1, 1, 1});
+                    auto& truth = truths[{spacing, global, sun}];
+                    const bool first = truth.empty();
+                    double e2 = 0, t2 = 0;
+                    size_t n = 0;
+                    forEachCacheTexel(
+                        r, illumination::shTechnique(), dense.info(), spacing, 4 * ((bands * bands + 3) / 4),
+                        spacing == 1 ? 211 : 23, [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t, const float* v) {
+                            glm::dvec3 got(0.0);
+                            for (size_t k = 0; k < L.size(); ++k) got += double(v[k]) * L[k] / (4 * std::numbers::pi);
+                            if (first)
+                                truth.push_back(
+                                    reference::shTruth(dense, points, r.pool().level(), p, model, global, {}, 1, {1, 1, 1}));
+                            const glm::dvec3 want = truth.at(n++), d = got - want;
+                            e2 += glm::dot(d, d);
+                            t2 += glm::dot(want, want);
+                        });
+                    rows.push_back({sun, global, spacing, bands, std::sqrt(e2 / t2)});
+                    std::printf("[ figures ] sh vs exact integral: %s, spacing %u, %s, %u bands: relative rms %.4f (%zu texels)\n",
+                                sun ? "sky+sun" : "sky", spacing, global ? "global" : "local", bands, rows.back().rel, n);
+                }
+    auto at = [&](bool sun, bool global, uint32_t spacing, uint32_t bands) {
+        for (const auto& row : rows)
+            if (row.sun == sun && row.global == global && row.spacing == spacing && row.bands == bands) return row.rel;
+        ADD_FAILURE() << "no row";
+        return 1.0;
+    };
+    for (const auto& row : rows) {
+        // Bounds about 1.3 times the measured errors (docs/rendering.md).
+        const double bound = row.global ? (row.bands == 2 ? 0.16 : 0.12) : (row.spacing == 1 ? 0.045 : 0.055);
+        EXPECT_LT(row.rel, bound) << (row.sun ? "sun " : "sky ") << (row.global ? "global " : "local ") << row.spacing
+                                  << " " << row.bands;
+    }
+    // Under the sun at spacing 1 truncation dominates: more bands, less error.
+    EXPECT_LT(at(true, false, 1, 4), at(true, false, 1, 3));
+    EXPECT_LT(at(true, false, 1, 3), at(true, false, 1, 2));
+    // The global chain reads the local expansion in each direction: 2 bands blur it.
+    EXPECT_LT(at(false, true, 1, 3), at(false, true, 1, 2));
+}
+
+// A light or environment change re-projects the light only; switching
+// between local and global visibility costs no update; a visibility
+// parameter recomputes both caches; both are counted in the ledger, and
+// hold only the resident (visible) bricks.
+TEST_F(Sh, LightChangesReprojectOnlyAndCachesAreAccounted) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    streaming::MemoryBudget ledger;
+    render::PoolOptions po;
+    po.memory = &ledger;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    auto fs = shFrame(*store, 24, 24);
+    fs.params.sh.spacing = 2;
+    fs.params.sh.global = true;
+    illumination::Light sun;
+    sun.vector = glm::normalize(glm::dvec3(0, -1, 0));
+    fs.lights = {sun};
+    const auto first = r.render(fs);
+    EXPECT_GT(first.updateSeconds, 0);
+    EXPECT_GT(first.cacheBytes, 0u);
+    EXPECT_GE(ledger.peakByOwner().at("sh local cache") + ledger.peakByOwner().at("sh global cache"), first.cacheBytes);
+    // 16 coefficients in 4 RGBA16 layers, (16/2 + 2)^3 texels per slot, two caches.
+    const uint64_t perSlot = 2ull * 4 * 8 * 10 * 10 * 10;
+    EXPECT_GE(first.cacheBytes, perSlot * first.bricksResident);
+    EXPECT_LE(first.cacheBytes, perSlot * r.pool().pool().layout().capacity * 3 / 2);
+
+    fs.lights[0].vector = glm::normalize(glm::dvec3(1, -0.2, 0));
+    const auto turned = r.render(fs);
+    EXPECT_EQ(turned.updateSeconds, 0) << "a light rotation re-projects the light only";
+    EXPECT_NE(turned.rgba, first.rgba);
+    fs.params.sh.environment = testEnvironment(false);
+    const auto lit = r.render(fs);
+    EXPECT_EQ(lit.updateSeconds, 0) << "so does a new environment";
+    EXPECT_NE(lit.rgba, turned.rgba);
+    fs.params.sh.global = false;
+    const auto local = r.render(fs);
+    EXPECT_EQ(local.updateSeconds, 0) << "both visibilities are kept";
+    EXPECT_NE(local.rgba, lit.rgba);
+    fs.params.sh.bands = 2;
+    const auto fewer = r.render(fs);
+    EXPECT_GT(fewer.updateSeconds, 0) << "new bands recompute the visibility";
+    EXPECT_LT(fewer.cacheBytes, first.cacheBytes);
+}
+
+}  // namespace
+}  // namespace svi::test
