@@ -239,6 +239,25 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--phase-g", "0.99"}, "--phase-g"},
         {{"--phase-g", "nan"}, "--phase-g"},
         {{"--technique", "path", "--scene-size", "8", "--light", "point:1,2,3"}, "--light"},
+        // sh: --sh-bands 2..4, --sh-radius (0, 1e4] and at most the brick, --sh-step [1/64, 1e4],
+        // --sh-directions 1..4096, --sh-spacing 1|2|4|8 (and below the brick), --sh-precision 8|16,
+        // --sh-visibility global|local, --env sky|uniform|a readable EXR
+        {{"--sh-bands", "1"}, "--sh-bands"},
+        {{"--sh-bands", "5"}, "--sh-bands"},
+        {{"--sh-bands", "2.5"}, "--sh-bands"},
+        {{"--sh-radius", "0"}, "--sh-radius"},
+        {{"--sh-radius", "nan"}, "--sh-radius"},
+        {{"--sh-step", "1e-9"}, "--sh-step"},
+        {{"--sh-radius", "1e4", "--sh-step", "0.015625"}, "--sh-step"},
+        {{"--sh-directions", "0"}, "--sh-directions"},
+        {{"--sh-directions", "4097"}, "--sh-directions"},
+        {{"--sh-spacing", "3"}, "--sh-spacing"},
+        {{"--sh-spacing", "16"}, "--sh-spacing"},
+        {{"--sh-precision", "12"}, "--sh-precision"},
+        {{"--sh-precision", "32"}, "--sh-precision"},
+        {{"--sh-visibility", "both"}, "--sh-visibility"},
+        {{"--technique", "sh", "--scene-size", "8", "--sh-radius", "100"}, "--sh-radius"},
+        {{"--technique", "sh", "--scene-size", "8", "--env", "no-such-map.exr"}, "no-such-map.exr"},
         // --scene-size (the built-in scene): 2..1024
         {{"--scene-size", "0"}, "--scene-size"},
         {{"--scene-size", "1"}, "--scene-size"},
@@ -276,6 +295,10 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--technique", "path", "--scene-size", "8", "--size", "32x32", "--spp", "1", "--bounces", "0", "--seed",
           "4294967295", "--phase-g", "-0.98"}, ""},
         {{"--technique", "lao", "--scene-size", "8", "--ao-radius", "1e4", "--ao-offset", "9999", "--ao-step", "1e4"}, ""},
+        {{"--technique", "sh", "--scene-size", "8", "--sh-bands", "2", "--sh-radius", "8", "--sh-step", "8",
+          "--sh-directions", "1", "--sh-spacing", "4", "--sh-precision", "8", "--env", "uniform"}, ""},
+        {{"--technique", "sh", "--scene-size", "8", "--sh-bands", "4", "--sh-radius", "0.5", "--sh-spacing", "1",
+          "--sh-visibility", "local", "--light", "point:4,4,20", "--light", "dir:0,-1,0"}, ""},
     };
     for (const auto& c : valid) check(c);
     check({{"--step", "1e6", "--technique", "ea"}, ""}, ".exr");

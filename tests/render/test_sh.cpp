@@ -18,6 +18,8 @@
 #include "gpu_fixture.h"
 #include "illumination/spherical_harmonics.h"
 #include "reference/model_reference.h"
+#include "sparse/errors.h"
+#include "test_util.h"
 #include "render/image_io.h"
 #include "render/renderer.h"
 #include "streaming/memory_budget.h"
@@ -121,6 +123,46 @@ TEST(ShBasis, MatchesAnIndependentConstruction) {
     // The midpoint rule over 32 rows of θ: relative error ~ (π/32)²/24.
     EXPECT_NEAR(c1[0][0], kSqrt4Pi, 1e-3 * kSqrt4Pi);
     for (size_t k = 1; k < 16; ++k) EXPECT_NEAR(c1[0][k], 0, 1e-2) << "k " << k;
+}
+
+// A lat-long EXR is read as radiance (RGB; alpha ignored); what cannot be
+// one is refused naming the file and the field.
+TEST(ShEnvironment, ReadsMapsAndRefusesBadOnes) {
+    ScratchDir dir;
+    std::vector<float> rgba(8 * 4 * 4, 0.5f);
+    rgba[4 * 9 + 1] = 2.0f;  // texel (1, 1), green
+    const std::string good = dir.file("good.exr");
+    render::writeExr(good, 8, 4, rgba, {});
+    const auto env = render::readEnvironment(good);
+    ASSERT_EQ(env->width, 8u);
+    ASSERT_EQ(env->height, 4u);
+    EXPECT_EQ(env->texels[9], glm::vec3(0.5f, 2.0f, 0.5f));
+    EXPECT_EQ(env->name, good);
+    auto refused = [&](const std::string& path, const std::string& field) {
+        try {
+            render::readEnvironment(path);
+            ADD_FAILURE() << path << " was accepted";
+        } catch (const InputError& e) {
+            EXPECT_EQ(e.file(), path);
+            EXPECT_EQ(e.field(), field) << e.what();
+        }
+    };
+    refused(dir.file("missing.exr"), "file");
+    const std::string text = dir.file("text.exr");
+    std::FILE* f = std::fopen(text.c_str(), "w");
+    std::fputs("not an image", f);
+    std::fclose(f);
+    refused(text, "file");
+    const std::string tiny = dir.file("tiny.exr");
+    render::writeExr(tiny, 2, 1, std::vector<float>(8, 1.0f), {});
+    refused(tiny, "dataWindow");
+    for (float bad : {-1.0f, std::nanf(""), INFINITY}) {
+        auto b = rgba;
+        b[4 * 5 + 2] = bad;
+        const std::string p = dir.file("bad.exr");
+        render::writeExr(p, 8, 4, b, {});
+        refused(p, "pixel 5,0");
+    }
 }
 
 // Deep inside a homogeneous medium every direction sees exp(−σt R): the
