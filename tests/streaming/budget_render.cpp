@@ -154,6 +154,38 @@ TEST_F(Budget, StreamedEqualsResidentWhenTheBudgetHoldsIt) {
     EXPECT_EQ(a, b) << "streamed and resident images differ";
 }
 
+// sh streams like every technique: a 512^3 store (128 MiB at level 0) under
+// --memory 8M, 16 times the budget, its two coefficient caches and their
+// update staging in the ledger. The fixed overhead is sh's own (its two
+// pipelines' JIT code) on the tiny store.
+TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
+    generate("phantom", 512, "huge.vdb");
+    const std::vector<std::string> common = {"--size", "96x96", "--tf", "ct-soft", "--technique", "sh", "--memory", "8M",
+                                             "--stream", "--stats", dir_->file("sh.json")};
+    auto run = [&](const std::string& store) {
+        std::vector<std::string> args = {"render", dir_->file(store), "-o", dir_->file("sh.png")};
+        args.insert(args.end(), common.begin(), common.end());
+        auto r = runSvi(args);
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        return r;
+    };
+    const uint64_t overhead = run("tiny.vdb").peakRssBytes;
+    const auto r = run("huge.vdb");
+    if (r.exitCode != 0) return;
+    auto j = nlohmann::json::parse(readFile(dir_->file("sh.json")));
+    const auto& owners = j["memory"]["peak_accounted_by_owner"];
+    const uint64_t peak = j["memory"]["peak_accounted_bytes"];
+    std::printf("[ figures ] sh, 512^3 store under --memory 8M: ledger peak %.1f MiB (caches %.1f + %.1f MiB), peak RSS "
+                "%.1f MiB (sh overhead %.1f), %d frames, converged %d\n",
+                peak / 1048576.0, double(owners["sh local cache"]) / 1048576.0, double(owners["sh global cache"]) / 1048576.0,
+                r.peakRssBytes / 1048576.0, overhead / 1048576.0, int(j["frames"]), int(bool(j["converged"])));
+    EXPECT_LE(peak, 8ull << 20);
+    EXPECT_GT(uint64_t(owners["sh local cache"]), 0u);
+    EXPECT_GT(uint64_t(owners["sh global cache"]), 0u);
+    EXPECT_LE(r.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack);
+    EXPECT_TRUE(bool(j["converged"])) << r.output;
+}
+
 TEST_F(Budget, TooSmallForTheFrameIsBadInputNamingMemory) {
     auto r = runSvi({"render", dir_->file("big.vdb"), "-o", dir_->file("o.png"), "--size", "2048x2048",
                      "--memory", "4M"});
