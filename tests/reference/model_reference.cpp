@@ -153,8 +153,8 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     const auto& ao = fs.params.ao;
     s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac};
     const auto& sh = fs.params.sh;
-    if (technique == "sh" && (sh.global || sh.spacing != 1))
-        std::fprintf(stderr, "reference: the sh image model is local visibility at texel spacing 1\n");
+    if (technique == "sh" && sh.global) std::fprintf(stderr, "reference: the sh image model is local visibility\n");
+    s.sh.spacing = sh.spacing;
     s.sh.bands = sh.bands;
     s.sh.radius = sh.radius;
     s.sh.step = sh.step;
@@ -233,14 +233,21 @@ std::vector<double> shBasis(uint32_t bands, const glm::dvec3& w) {
 
 std::vector<double> localTransmittances(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
                                         uint32_t level, const glm::dvec3& p, const ShModel& sh, double j) {
+    const auto dirs = sphericalFibonacci(sh.directions);
+    return localTransmittances(volume, tf, level, std::vector<glm::dvec3>(dirs.size(), p), sh, j);
+}
+
+std::vector<double> localTransmittances(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
+                                        uint32_t level, const std::vector<glm::dvec3>& starts, const ShModel& sh, double j) {
     const auto& info = volume.info();
     const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
     const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
     const double R = sh.radius * deltaRef, dt = sh.step * deltaRef;
     const uint64_t segments = uint64_t(std::ceil(R / dt - 1e-9));
+    const auto dirs = sphericalFibonacci(sh.directions);
     std::vector<double> T;
-    for (const auto& w : sphericalFibonacci(sh.directions)) {
-        const glm::dvec3 dq = toIndex * w;
+    for (size_t i = 0; i < dirs.size(); ++i) {
+        const glm::dvec3 dq = toIndex * dirs[i], p = starts[i];
         double tau = 0;
         for (uint64_t k = 0; k < segments; ++k) {
             const double s0 = double(k) * dt, seg = std::min(dt, R - s0);
@@ -253,6 +260,34 @@ std::vector<double> localTransmittances(const DenseLevels& volume, const std::ve
         T.push_back(std::exp(-tau));
     }
     return T;
+}
+
+namespace {
+uint32_t pcg(uint32_t v) {
+    v = v * 747796405u + 2891336453u;
+    const uint32_t w = ((v >> ((v >> 28u) + 4u)) ^ v) * 277803737u;
+    return (w >> 22u) ^ w;
+}
+}  // namespace
+
+std::vector<double> shTexelCoefficients(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
+                                        uint32_t level, uint32_t fieldLevel, const glm::dvec3& v, const ShModel& sh) {
+    const auto& lv = volume.info().levels[level].dims;
+    const double m = std::ldexp(1.0, int(level)), s = sh.spacing;
+    const uint32_t seed = pcg(uint32_t(v.x) + 7919u * uint32_t(v.z) + 104729u * uint32_t(v.y) + 15485863u * level);
+    std::vector<glm::dvec3> starts;
+    for (uint32_t d = 0; d < sh.directions; ++d) {
+        glm::dvec3 q = v;
+        if (sh.spacing > 1)
+            for (int a = 0; a < 3; ++a) {
+                const double h = double(pcg(seed + 3 * d + a) >> 8) / 16777216.0;
+                q[a] = std::clamp(v[a] + s * (h - 0.5), 0.0, double(lv[a]) - 1);
+            }
+        starts.push_back(m * q + (m - 1) / 2);
+    }
+    const glm::dvec3 f = glm::floor(v);
+    return shProject(sh, localTransmittances(volume, tf, fieldLevel, starts, sh,
+                                             voxelJitter(int64_t(f.x), int64_t(f.y), int64_t(f.z), level)));
 }
 
 std::vector<double> shProject(const ShModel& sh, const std::vector<double>& T) {
@@ -416,16 +451,22 @@ public:
         gradientStep_ = std::ldexp(1.0, int(s.level));
         if (s.shading == Shading::AmbientOcclusion) ambient_ = ambientGrid(v, s);
         if (s.shading == Shading::ShVisibility) {
+            // The lattice j = -1, 0, 1, ... per axis at level voxel
+            // clamp(sp j + (sp - 1)/2, 0, d - 1): every texel of the cache,
+            // the aprons' included, is one of its points.
             const auto& lv = v.info().levels[s.level].dims;
-            const double m = std::ldexp(1.0, int(s.level));
-            shGrid_.assign(s.sh.bands * s.sh.bands, std::vector<double>(lv[0] * lv[1] * lv[2]));
-            for (uint64_t z = 0; z < lv[2]; ++z)
-                for (uint64_t y = 0; y < lv[1]; ++y)
-                    for (uint64_t x = 0; x < lv[0]; ++x) {
-                        const auto T = localTransmittances(v, s.tf, s.level, m * glm::dvec3(x, y, z) + (m - 1) / 2, s.sh,
-                                                           voxelJitter(int64_t(x), int64_t(y), int64_t(z), s.level));
-                        const auto c = shProject(s.sh, T);
-                        for (size_t k = 0; k < c.size(); ++k) shGrid_[k][x + lv[0] * (y + lv[1] * z)] = c[k];
+            const uint32_t sp = s.sh.spacing;
+            for (int a = 0; a < 3; ++a) shDims_[a] = (lv[a] + sp - 1) / sp + 2;
+            shGrid_.assign(s.sh.bands * s.sh.bands, std::vector<double>(shDims_[0] * shDims_[1] * shDims_[2]));
+            for (uint64_t z = 0; z < shDims_[2]; ++z)
+                for (uint64_t y = 0; y < shDims_[1]; ++y)
+                    for (uint64_t x = 0; x < shDims_[0]; ++x) {
+                        const glm::dvec3 j(x, y, z);
+                        glm::dvec3 at;
+                        for (int a = 0; a < 3; ++a)
+                            at[a] = std::clamp(double(sp) * (j[a] - 1) + (sp - 1) / 2.0, 0.0, double(lv[a]) - 1);
+                        const auto c = shTexelCoefficients(v, s.tf, s.level, s.level, at, s.sh);
+                        for (size_t k = 0; k < c.size(); ++k) shGrid_[k][x + shDims_[0] * (y + shDims_[1] * z)] = c[k];
                     }
             shLight_ = shLight(s.sh, lights_, s.ka, s.ambient);
         }
@@ -485,9 +526,30 @@ private:
             return colour * s_.ambient *
                    interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
         if (s_.shading == Shading::ShVisibility) {
-            std::vector<double> v(shGrid_.size());
-            for (size_t k = 0; k < v.size(); ++k)
-                v[k] = interpolate(shGrid_[k], vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+            // Trilinear on the lattice at j = (x - (sp - 1)/2) / sp, x the level
+            // position of q clamped to the level's voxel centres.
+            const auto& lv = vol_.info().levels[s_.level].dims;
+            const double m = std::ldexp(1.0, int(s_.level)), sp = s_.sh.spacing;
+            glm::dvec3 jf;
+            for (int a = 0; a < 3; ++a) {
+                const double p0 = std::clamp(q[a], 0.0, double(vol_.info().dims[a]) - 1);
+                const double x = std::clamp((p0 - (m - 1) / 2) / m, 0.0, double(lv[a]) - 1);
+                jf[a] = (x - (sp - 1) / 2) / sp + 1;  // + 1: lattice index of j
+            }
+            const glm::dvec3 f = glm::floor(jf), t = jf - f;
+            std::vector<double> v(shGrid_.size(), 0.0);
+            for (int c = 0; c < 8; ++c) {
+                const int d[3] = {c & 1, (c >> 1) & 1, c >> 2};
+                double w = 1;
+                size_t idx = 0, stride = 1;
+                for (int a = 0; a < 3; ++a) {
+                    w *= d[a] ? t[a] : 1 - t[a];
+                    idx += size_t(std::min<int64_t>(int64_t(f[a]) + d[a], int64_t(shDims_[a]) - 1)) * stride;
+                    stride *= shDims_[a];
+                }
+                if (w != 0)
+                    for (size_t k = 0; k < v.size(); ++k) v[k] += w * shGrid_[k][idx];
+            }
             glm::dvec3 radiance(0.0);
             for (size_t k = 0; k < v.size(); ++k) radiance += v[k] * shLight_[k] / (4 * std::numbers::pi);
             for (const auto& l : lights_) {
@@ -551,7 +613,8 @@ private:
     double deltaRef_ = 1, gradientStep_ = 1;
     std::vector<Light> lights_;
     std::vector<double> ambient_;  // A (lao) or T to the light (pwi) on the level's voxels
-    std::vector<std::vector<double>> shGrid_;  // sh: V_k on the level's voxels, one grid per k
+    std::vector<std::vector<double>> shGrid_;  // sh: V_k on the texel lattice, one grid per k
+    uint64_t shDims_[3] = {0, 0, 0};
     std::vector<glm::dvec3> shLight_;          // sh: L_k
 };
 

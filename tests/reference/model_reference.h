@@ -82,9 +82,9 @@ struct Light {
 /// itself for every directional light (the limit the path tracer reaches
 /// with one scattering event and the isotropic phase).
 /// ShVisibility: sh's model, s = c (1/4π) Σ_k V_k L_k with V_k the local
-/// visibility's coefficients on the level's voxel centres (shVisibility,
-/// interpolated like the cache at texel spacing 1) and L_k the light's
-/// (shLight), plus Ll clamp(Σ_k V_k Y_k(w_p), 0, 1) per point light.
+/// visibility's coefficients on the texel lattice of the model's spacing
+/// (shTexelCoefficients), interpolated trilinearly like the cache, and L_k
+/// the light's (shLight), plus Ll clamp(Σ_k V_k Y_k(w_p), 0, 1) per point light.
 enum class Shading { Emission, BlinnPhong, AmbientOcclusion, Shadowed, SingleScattering, ShVisibility };
 
 /// Local ambient occlusion (docs/rendering.md, "lao"), lengths in units of Δref.
@@ -118,6 +118,7 @@ struct ShModel {
     uint32_t bands = 3;
     double radius = 8, step = 1;
     uint32_t directions = 64;
+    uint32_t spacing = 1;  // the cache's texel spacing in voxels of the level
     /// A lat-long map (docs/rendering.md: row 0 at the top, +y up), or none:
     /// the uniform ambient ka La.
     uint32_t envWidth = 0, envHeight = 0;
@@ -133,6 +134,16 @@ std::vector<double> shBasis(uint32_t bands, const glm::dvec3& w);
 /// shorter) with the opacity at offset j of each (lao's Dirac form, a = 0).
 std::vector<double> localTransmittances(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
                                         uint32_t level, const glm::dvec3& p, const ShModel& sh, double j);
+/// The same with ray i starting at starts[i].
+std::vector<double> localTransmittances(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
+                                        uint32_t level, const std::vector<glm::dvec3>& starts, const ShModel& sh, double j);
+/// The coefficients of the cache texel at level voxel position v (level
+/// coordinates) of `level`, sampling the field of `fieldLevel`: at spacing
+/// 1 the rays start at v; at spacing s > 1 ray i starts at
+/// clamp(v + s (h_i − 1/2), 0, d − 1) with h_i three hashes of the texel and
+/// i (docs/rendering.md, "sh"). Offset j: the voxel jitter of floor(v).
+std::vector<double> shTexelCoefficients(const DenseLevels& volume, const std::vector<ControlPoint>& tf,
+                                        uint32_t level, uint32_t fieldLevel, const glm::dvec3& v, const ShModel& sh);
 /// V_k = (4π/N) Σ_i T_i Y_k(w_i) of those transmittances.
 std::vector<double> shProject(const ShModel& sh, const std::vector<double>& transmittances);
 /// L_k per channel: the environment's ∫ E Y_k dω over the map's texels (each

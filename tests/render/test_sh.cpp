@@ -22,6 +22,8 @@
 #include "test_util.h"
 #include "render/image_io.h"
 #include "render/renderer.h"
+#include "sparse/slab_source.h"
+#include "sparse/store.h"
 #include "streaming/memory_budget.h"
 
 namespace svi::test {
@@ -35,6 +37,7 @@ reference::ShModel modelOf(const illumination::ShParams& p) {
     m.radius = p.radius;
     m.step = p.step;
     m.directions = p.directions;
+    m.spacing = p.spacing;
     if (p.environment) {
         m.envWidth = p.environment->width;
         m.envHeight = p.environment->height;
@@ -117,6 +120,23 @@ TEST(ShBasis, MatchesAnIndependentConstruction) {
     for (size_t k = 0; k < 16; ++k)
         for (int c = 0; c < 3; ++c) diff = std::max(diff, std::abs(got[c][k] - want[k][c]) / (1 + std::abs(want[k][c])));
     EXPECT_LT(diff, 1e-6);
+
+    // Known failure (ringing): truncated to few bands, the small bright sun
+    // overshoots around itself and goes negative on the far side.
+    for (uint32_t bands : {2u, 3u, 4u}) {
+        double lo = 1e30, hi = -1e30;
+        for (int t = 0; t < 4000; ++t) {
+            const glm::dvec3 w = glm::normalize(glm::dvec3(n(rng), n(rng), n(rng)));
+            const auto y = illumination::sh::basis(w);
+            double L = 0;
+            for (uint32_t k = 0; k < bands * bands; ++k) L += got[0][k] * y[k];
+            lo = std::min(lo, L);
+            hi = std::max(hi, L);
+        }
+        std::printf("[ figures ] sky with a 12-degree sun of radiance 20 at %u bands: radiance from %.3f to %.3f "
+                    "(the map: 0.1 to 21.0)\n", bands, lo, hi);
+        EXPECT_LT(lo, 0) << "ringing: the truncated sun goes negative somewhere";
+    }
 
     illumination::sh::Environment one{64, 32, std::vector<glm::vec3>(64 * 32, glm::vec3(1)), "one"};
     const auto c1 = illumination::sh::project(one);
@@ -211,10 +231,11 @@ TEST_F(Sh, HomogeneousMediumHasTheClosedForm) {
     }
 }
 
-// At matched parameters (local visibility, spacing 1, the same directions,
-// segments and offsets) the cache equals the reference's coefficients texel
-// by texel, and the image the reference image shaded with them: an
-// environment, a directional and a point light together.
+// At matched parameters (local visibility, the same directions, segments,
+// offsets and footprint starts) the cache equals the reference's
+// coefficients texel by texel, and the image the reference image shaded
+// with them: an environment, a directional and a point light together.
+// 16 and 8 bits at texel spacing 1, and 16 bits at the default spacing 4.
 TEST_F(Sh, CacheAndImageMatchTheReference) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
@@ -222,9 +243,10 @@ TEST_F(Sh, CacheAndImageMatchTheReference) {
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
     const auto points = pointsOf(tf);
-    for (uint32_t bits : {16u, 8u}) {
+    for (const auto& [bits, spacing] : {std::pair{16u, 1u}, std::pair{8u, 1u}, std::pair{16u, 4u}}) {
         auto fs = shFrame(*store, 48, 40);
         fs.params.sh.bits = bits;
+        fs.params.sh.spacing = spacing;
         fs.params.sh.environment = testEnvironment(false);
         illumination::Light sun, lamp;
         sun.vector = glm::normalize(glm::dvec3(-0.3, -1, -0.5));
@@ -239,26 +261,26 @@ TEST_F(Sh, CacheAndImageMatchTheReference) {
         const auto model = modelOf(fs.params.sh);
         double worst = 0, sum = 0;
         const uint64_t texels = forEachCacheTexel(
-            r, illumination::shTechnique(), dense.info(), 1, 16, 5,
-            [&](const glm::dvec3& p, const std::array<int64_t, 3>& v, uint32_t level, const float* got) {
+            r, illumination::shTechnique(), dense.info(), spacing, 16, spacing == 1 ? 5 : 1,
+            [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t level, const float* got) {
+                const double m = std::ldexp(1.0, int(level));
                 // The rays sample the field the page table shows: the pool's level.
-                const auto T = reference::localTransmittances(dense, points, r.pool().level(), p, model,
-                                                              reference::voxelJitter(v[0], v[1], v[2], level));
-                const auto want = reference::shProject(model, T);
+                const auto want =
+                    reference::shTexelCoefficients(dense, points, level, r.pool().level(), (p - (m - 1) / 2) / m, model);
                 for (size_t k = 0; k < want.size(); ++k) {
                     const double d = got[k] - want[k];
                     worst = std::max(worst, std::abs(d));
                     sum += d * d;
                 }
             });
-        std::printf("[ figures ] sh %u-bit local cache vs matched reference: %llu texels, rms %.3g, max %.3g\n", bits,
-                    (unsigned long long)texels, std::sqrt(sum / (16.0 * texels)), worst);
-        EXPECT_GT(texels, 2000u);
+        std::printf("[ figures ] sh %u-bit local cache, spacing %u, vs matched reference: %llu texels, rms %.3g, max %.3g\n",
+                    bits, spacing, (unsigned long long)texels, std::sqrt(sum / (16.0 * texels)), worst);
+        EXPECT_GT(texels, spacing == 1 ? 2000u : 500u);
         // Half a quantum of √(4π)/32767 (5.4e-5) or √(4π)/127 (1.4e-2), plus 32-bit sums.
         EXPECT_LT(worst, bits == 16 ? 2e-4 : 1.5e-2);
         const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
         const auto ie = reference::compare(frame.rgba, ref);
-        std::printf("[ figures ] sh %u-bit image vs matched reference: %s\n", bits, ie.describe().c_str());
+        std::printf("[ figures ] sh %u-bit image, spacing %u, vs matched reference: %s\n", bits, spacing, ie.describe().c_str());
         EXPECT_LE(ie.worstRelativeRmse(), bits == 16 ? 1e-3 : 2e-2) << ie.describe();
     }
 }
@@ -332,6 +354,68 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
     EXPECT_LT(at(true, false, 1, 3), at(true, false, 1, 2));
     // The global chain reads the local expansion in each direction: 2 bands blur it.
     EXPECT_LT(at(false, true, 1, 3), at(false, true, 1, 2));
+}
+
+// Known failure (light leaking through thin occluders): a one-voxel plate
+// of opacity 0.95 (0.19 transmitted through its trilinear profile) under a
+// light from straight above. Light leaks through it: the visibility's sharp
+// edge truncated to 4 bands and sampled by 32 directions, and at the default
+// texel spacing 4 footprints that reach above the plate. Shading clamps what
+// ringing makes negative.
+TEST_F(Sh, ThinOccluderLeaksBoundedLight) {
+    sparse::VolumeInfo vi;
+    vi.dims = {32, 32, 32};
+    vi.type = sparse::ValueType::F32;
+    vi.sourceFormat = "generated";
+    std::vector<float> voxels(32 * 32 * 32, 0.0f);
+    for (int z = 2; z < 30; ++z)
+        for (int x = 2; x < 30; ++x) voxels[x + 32 * (20 + 32 * z)] = 1.0f;  // the plate at y = 20
+    auto src = sparse::memorySource(vi, std::as_bytes(std::span(voxels)));
+    sparse::WriteOptions wo;
+    wo.brickSize = 16;
+    const std::string path = scratch_.file("plate.vdb");
+    sparse::writeStore(*src, path, wo);
+    auto store = sparse::Store::open(path);
+    render::TransferFunction tf({{0, {1, 1, 1, 0}}, {1, {1, 1, 1, 0.95}}});
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    const glm::dvec3 up(0, 1, 0);
+    std::map<uint32_t, double> leak;
+    for (uint32_t spacing : {1u, 4u}) {
+        auto fs = shFrame(*store, 32, 32);
+        fs.params.sh.spacing = spacing;
+        fs.params.sh.global = true;
+        fs.params.sh.directions = 32;
+        fs.params.sh.environment = testEnvironment(true, up);
+        const auto frame = r.render(fs);
+        for (float c : frame.rgba) ASSERT_GE(c, 0.0f);
+        const auto y = illumination::sh::basis(up);
+        double sum = 0, truth = 0;
+        int count = 0;
+        forEachCacheTexel(r, illumination::shTechnique(), dense.info(), spacing, 16, 1,
+                          [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t level, const float* v) {
+                              // texels 1 to 3 voxels below the plate, away from its edges
+                              if (level != 0 || p.y < 17 || p.y > 19 || p.x < 8 || p.x > 24 || p.z < 8 || p.z > 24) return;
+                              double V = 0;
+                              for (int k = 0; k < 16; ++k) V += v[k] * y[k];
+                              sum += V;
+                              reference::ShModel m;
+                              truth += reference::shTruth(dense, pointsOf(tf), 0, p, m, true, {{true, -up, {1, 1, 1}}}, 0,
+                                                          {0, 0, 0}).x;
+                              ++count;
+                          });
+        ASSERT_GT(count, 0);
+        leak[spacing] = sum / count - truth / count;
+        std::printf("[ figures ] sh thin plate, spacing %u: visibility towards the light below it %.3f, true %.3f "
+                    "(%d texels)\n", spacing, sum / count, truth / count, count);
+    }
+    // Measured (32 directions): 0.11 at spacing 1, 0.135 at spacing 4. The
+    // leak is there at both, and bounded.
+    for (const auto& [spacing, l] : leak) {
+        EXPECT_GT(l, 0.05) << "the known leak, spacing " << spacing;
+        EXPECT_LT(l, 0.2) << "spacing " << spacing;
+    }
 }
 
 // A light or environment change re-projects the light only; switching
