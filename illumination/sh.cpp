@@ -166,7 +166,9 @@ private:
         }
         for (uint32_t k = 0; k < sh::kMaxCoefficients; ++k) {
             const glm::dvec3 c = k < p.bands * p.bands ? L[k] / (4 * std::numbers::pi) : glm::dvec3(0.0);
-            lp.light[k] = {float(c.x), float(c.y), float(c.z), 0};
+            (&lp.red[k / 4].x)[k % 4] = float(c.x);
+            (&lp.green[k / 4].x)[k % 4] = float(c.y);
+            (&lp.blue[k / 4].x)[k % 4] = float(c.z);
         }
         if (!lightBuf_) lightBuf_ = std::make_unique<gpu::Buffer>(*v.ctx, sizeof(lp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
         lightBuf_->upload(std::as_bytes(std::span(&lp, 1)));

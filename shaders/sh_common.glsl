@@ -3,24 +3,26 @@
 // the atlas's slot grid, and reading a texel's coefficients.
 #include "shared/sh_params.h"
 
-void shBasis(vec3 w, out float y[16]) {
-    float x = w.x, yy = w.y, z = w.z;
-    y[0] = 0.28209479177387814;
-    y[1] = 0.4886025119029199 * yy;
-    y[2] = 0.4886025119029199 * z;
-    y[3] = 0.4886025119029199 * x;
-    y[4] = 1.0925484305920792 * x * yy;
-    y[5] = 1.0925484305920792 * yy * z;
-    y[6] = 0.31539156525252005 * (3.0 * z * z - 1.0);
-    y[7] = 1.0925484305920792 * x * z;
-    y[8] = 0.5462742152960396 * (x * x - yy * yy);
-    y[9] = 0.5900435899266435 * yy * (3.0 * x * x - yy * yy);
-    y[10] = 2.890611442640554 * x * yy * z;
-    y[11] = 0.4570457994644658 * yy * (5.0 * z * z - 1.0);
-    y[12] = 0.3731763325901154 * z * (5.0 * z * z - 3.0);
-    y[13] = 0.4570457994644658 * x * (5.0 * z * z - 1.0);
-    y[14] = 1.445305721320277 * z * (x * x - yy * yy);
-    y[15] = 0.5900435899266435 * x * (x * x - 3.0 * yy * yy);
+// Sixteen coefficients as four vec4s (k = 4 g + component): sums over k
+// are four dot products, and no array is indexed at run time (llvmpipe
+// keeps such arrays in memory).
+struct Sh16 {
+    vec4 g0, g1, g2, g3;
+};
+
+float shDot(Sh16 a, Sh16 b) { return dot(a.g0, b.g0) + dot(a.g1, b.g1) + dot(a.g2, b.g2) + dot(a.g3, b.g3); }
+
+Sh16 shBasis(vec3 w) {
+    float x = w.x, y = w.y, z = w.z;
+    Sh16 r;
+    r.g0 = vec4(0.28209479177387814, 0.4886025119029199 * y, 0.4886025119029199 * z, 0.4886025119029199 * x);
+    r.g1 = vec4(1.0925484305920792 * x * y, 1.0925484305920792 * y * z, 0.31539156525252005 * (3.0 * z * z - 1.0),
+                1.0925484305920792 * x * z);
+    r.g2 = vec4(0.5462742152960396 * (x * x - y * y), 0.5900435899266435 * y * (3.0 * x * x - y * y),
+                2.890611442640554 * x * y * z, 0.4570457994644658 * y * (5.0 * z * z - 1.0));
+    r.g3 = vec4(0.3731763325901154 * z * (5.0 * z * z - 3.0), 0.4570457994644658 * x * (5.0 * z * z - 1.0),
+                1.445305721320277 * z * (x * x - y * y), 0.5900435899266435 * x * (x * x - 3.0 * y * y));
+    return r;
 }
 
 // The cache's cell for an atlas cell: slot coordinate u (apron at 0) maps
@@ -48,18 +50,26 @@ vec4 fetchTrilinear4(sampler3D img, ivec3 i0, vec3 t) {
     return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
 }
 
-// The K coefficients at a cache cell, from up to four RGBA layers (the
-// coefficients beyond K read 0).
-void shCoefficients(ShGrid g, sampler3D l0, sampler3D l1, sampler3D l2, sampler3D l3, SlotCell c, out float v[16]) {
-    vec4 a = fetchTrilinear4(l0, c.i0, c.t), b = vec4(0.0), d = vec4(0.0), e = vec4(0.0);
-    if (g.grid.z > 1u) b = fetchTrilinear4(l1, c.i0, c.t);
-    if (g.grid.z > 2u) d = fetchTrilinear4(l2, c.i0, c.t);
-    if (g.grid.z > 3u) e = fetchTrilinear4(l3, c.i0, c.t);
+// The same at the cell's nearest texel: one fetch per layer instead of eight.
+Sh16 shCoefficientsNearest(ShGrid g, sampler3D l0, sampler3D l1, sampler3D l2, sampler3D l3, SlotCell c) {
     float k = g.scale.x;
-    for (int i = 0; i < 4; ++i) {
-        v[i] = a[i] * k;
-        v[4 + i] = b[i] * k;
-        v[8 + i] = d[i] * k;
-        v[12 + i] = e[i] * k;
-    }
+    ivec3 i = c.i0 + ivec3(greaterThan(c.t, vec3(0.5)));
+    Sh16 v;
+    v.g0 = k * texelFetch(l0, i, 0);
+    v.g1 = g.grid.z > 1u ? k * texelFetch(l1, i, 0) : vec4(0.0);
+    v.g2 = g.grid.z > 2u ? k * texelFetch(l2, i, 0) : vec4(0.0);
+    v.g3 = g.grid.z > 3u ? k * texelFetch(l3, i, 0) : vec4(0.0);
+    return v;
+}
+
+// The coefficients at a cache cell, from up to four RGBA layers (those
+// beyond the cache's layers read 0; a layer's unused channels hold 0).
+Sh16 shCoefficients(ShGrid g, sampler3D l0, sampler3D l1, sampler3D l2, sampler3D l3, SlotCell c) {
+    float k = g.scale.x;
+    Sh16 v;
+    v.g0 = k * fetchTrilinear4(l0, c.i0, c.t);
+    v.g1 = g.grid.z > 1u ? k * fetchTrilinear4(l1, c.i0, c.t) : vec4(0.0);
+    v.g2 = g.grid.z > 2u ? k * fetchTrilinear4(l2, c.i0, c.t) : vec4(0.0);
+    v.g3 = g.grid.z > 3u ? k * fetchTrilinear4(l3, c.i0, c.t) : vec4(0.0);
+    return v;
 }

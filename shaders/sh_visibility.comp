@@ -10,7 +10,7 @@
 //   global: prod_n clamp(V_L(x + n R w_i, w_i), 0, 1) while the point is in
 //           the volume: piecewise integration (Hernell et al. 2008) of the
 //           local visibility's expansion V_L(y, w) = sum_k V_k^L(y) Y_k(w),
-//           read trilinearly from the local cache; a point in a brick the
+//           read from the local cache's nearest texel; a point in a brick the
 //           transfer function makes invisible has V_L = 1 (R is at most a
 //           brick, as pwi's L).
 // Each direction's ray starts at its own point of the texel's footprint
@@ -45,21 +45,24 @@ float localVisibility(vec3 p0, vec3 dq, float j) {
     return T;
 }
 
-float localExpansion(vec3 q, uint d) {
+// V_L(q, w): the local cache's expansion at q in direction w (basis y), at
+// the nearest texel. Trilinear costs 8 fetches per layer and step, and was
+// 90 % of the update (default scene: 9.2 s of 13.5); nearest takes 0.9 s,
+// at errors against the exact integral that differ by -0.01 to +0.008
+// (docs/rendering.md, "sh").
+float localExpansion(vec3 q, Sh16 y) {
     vec3 pc; uvec3 b0;
     uint e = pageEntry(q, pc, b0);
     if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) return 1.0;
-    float v[16];
-    shCoefficients(sh.cache, local0, local1, local2, local3, shCell(sh.cache, cellAt(brickSlot(e, b0), pc)), v);
-    float sum = 0.0;
-    for (uint k = 0u; k < sh.cache.grid.w; ++k) sum += v[k] * dirs[d].basis[k >> 2u][k & 3u];
-    return clamp(sum, 0.0, 1.0);
+    Sh16 v = shCoefficientsNearest(sh.cache, local0, local1, local2, local3, shCell(sh.cache, cellAt(brickSlot(e, b0), pc)));
+    return clamp(shDot(v, y), 0.0, 1.0);
 }
 
 float globalVisibility(vec3 p0, vec3 dq, uint d) {
     vec3 step = dq * sh.ray.x;
+    Sh16 y = Sh16(dirs[d].basis[0], dirs[d].basis[1], dirs[d].basis[2], dirs[d].basis[3]);
     float T = 1.0;
-    [[dont_unroll]] for (vec3 q = p0; insideVolume(q) && T > 1e-5; q += step) T *= localExpansion(q, d);
+    [[dont_unroll]] for (vec3 q = p0; insideVolume(q) && T > 1e-5; q += step) T *= localExpansion(q, y);
     return T;
 }
 

@@ -30,10 +30,11 @@ struct ShDirection {
 };
 
 // The frame: the light's coefficients per colour channel, divided by 4 pi
-// (shading is (1 / 4 pi) sum_k V_k L_k; isotropic phase).
+// (shading is (1 / 4 pi) sum_k V_k L_k; isotropic phase): L_k of red in
+// component k % 4 of red[k / 4], 0 from the cache's K on.
 struct ShLightParams {
     ShGrid cache;
-    vec4 light[16];  // rgb: L_k / (4 pi); a unused
+    vec4 red[4], green[4], blue[4];
 };
 
 #ifdef __cplusplus

@@ -17,21 +17,16 @@ layout(binding = 12) uniform sampler3D shLayer3;
 layout(std140, binding = 14) uniform ShLightBlock { ShLightParams shLight; };
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
-    float v[16];
-    shCoefficients(shLight.cache, shLayer0, shLayer1, shLayer2, shLayer3, shCell(shLight.cache, cell), v);
-    uint K = shLight.cache.grid.w;
-    vec3 radiance = vec3(0.0);
-    for (uint k = 0u; k < K; ++k) radiance += v[k] * shLight.light[k].rgb;
+    Sh16 v = shCoefficients(shLight.cache, shLayer0, shLayer1, shLayer2, shLayer3, shCell(shLight.cache, cell));
+    vec3 radiance = vec3(shDot(v, Sh16(shLight.red[0], shLight.red[1], shLight.red[2], shLight.red[3])),
+                         shDot(v, Sh16(shLight.green[0], shLight.green[1], shLight.green[2], shLight.green[3])),
+                         shDot(v, Sh16(shLight.blue[0], shLight.blue[1], shLight.blue[2], shLight.blue[3])));
     for (uint i = 0u; i < frame.image.w; ++i) {
-        if (lights[i].position.w == 0.0) continue;  // directional: in shLight.light
+        if (lights[i].position.w == 0.0) continue;  // directional: in shLight
         vec3 toLight = lights[i].position.xyz - xWorld;
         float dist = length(toLight);
         if (dist < 1e-6) continue;
-        float y[16];
-        shBasis(toLight / dist, y);
-        float vis = 0.0;
-        for (uint k = 0u; k < K; ++k) vis += v[k] * y[k];
-        radiance += lights[i].color.rgb * clamp(vis, 0.0, 1.0);
+        radiance += lights[i].color.rgb * clamp(shDot(v, shBasis(toLight / dist)), 0.0, 1.0);
     }
     return color * max(radiance, vec3(0.0));
 }

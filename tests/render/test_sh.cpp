@@ -358,10 +358,9 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
 
 // Known failure (light leaking through thin occluders): a one-voxel plate
 // of opacity 0.95 (0.19 transmitted through its trilinear profile) under a
-// light from straight above. Light leaks through it: the visibility's sharp
-// edge truncated to 4 bands and sampled by 32 directions, and at the default
-// texel spacing 4 footprints that reach above the plate. Shading clamps what
-// ringing makes negative.
+// light from straight above. Light leaks through it at texel spacing 1: the
+// visibility's sharp edge truncated to 4 bands and sampled by 32
+// directions. Shading clamps what ringing makes negative.
 TEST_F(Sh, ThinOccluderLeaksBoundedLight) {
     sparse::VolumeInfo vi;
     vi.dims = {32, 32, 32};
@@ -410,12 +409,11 @@ TEST_F(Sh, ThinOccluderLeaksBoundedLight) {
         std::printf("[ figures ] sh thin plate, spacing %u: visibility towards the light below it %.3f, true %.3f "
                     "(%d texels)\n", spacing, sum / count, truth / count, count);
     }
-    // Measured (32 directions): 0.11 at spacing 1, 0.135 at spacing 4. The
-    // leak is there at both, and bounded.
-    for (const auto& [spacing, l] : leak) {
-        EXPECT_GT(l, 0.05) << "the known leak, spacing " << spacing;
-        EXPECT_LT(l, 0.2) << "spacing " << spacing;
-    }
+    // Measured (32 directions): 0.11 at spacing 1; 0.006 at spacing 4, where
+    // the footprints average the plate's neighbourhood and the chain reads
+    // the texels nearest below it. The leak is there at spacing 1 and bounded.
+    EXPECT_GT(leak[1], 0.05) << "the known leak at spacing 1";
+    for (const auto& [spacing, l] : leak) EXPECT_LT(std::abs(l), 0.2) << "spacing " << spacing;
 }
 
 // A light or environment change re-projects the light only; switching
