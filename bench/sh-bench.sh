@@ -17,7 +17,7 @@ set -euo pipefail
 build=${1:-build}
 size=${2:-256}
 repeat=${3:-2}
-svi="$build/tools/svi"
+svi=${SVI:-$build/tools/svi}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 export LP_NUM_THREADS=2

@@ -103,11 +103,11 @@ public:
                            gpu::MemoryUse::Device);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
         const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
-        if (!pass_ || pass_->specialization() != std::vector<uint32_t>{blend}) {
+        const std::vector<uint32_t> spec = {blend, fmt.layers};
+        if (!pass_ || pass_->specialization() != spec) {
             std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
             for (uint32_t b = 15; b <= 18; ++b) own.push_back({b, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
-            pass_ = std::make_unique<gpu::ComputePipeline>(*v.ctx, "sh_visibility", slotPassBindings(own),
-                                                           std::vector<uint32_t>{blend});
+            pass_ = std::make_unique<gpu::ComputePipeline>(*v.ctx, "sh_visibility", slotPassBindings(own), spec);
         }
         pass_->bind(12, dirBuf);
         for (uint32_t l = 0; l < 4; ++l) pass_->bind(15 + l, local_.image(std::min(l, fmt.layers - 1)));
@@ -199,6 +199,7 @@ public:
         return b;
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<ShCache>(); }
+    std::vector<uint32_t> specialization(const TechniqueParams& tp) const override { return {cacheFormat(tp.sh).layers}; }
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
         const SlotCacheFormat f = cacheFormat(tp.sh);
         const double ratio = double(brickSize / f.spacing + 2) / (brickSize + 2);

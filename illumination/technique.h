@@ -145,6 +145,9 @@ public:
     virtual bool usesLights() const = 0;
     /// Bindings of the ray-cast pipeline beyond the common ones (the cache's).
     virtual std::vector<gpu::BindingSpec> extraBindings() const;
+    /// Values of the frame shader's specialisation constants 1, 2, ... (0 is
+    /// the renderer's: whether samples blend across levels).
+    virtual std::vector<uint32_t> specialization(const TechniqueParams&) const { return {}; }
     /// A new, empty cache for one volume; null for techniques without one.
     virtual std::unique_ptr<Cache> makeCache() const { return nullptr; }
     /// Bytes per atlas voxel the cache needs beside the atlas (for sizing the

@@ -178,7 +178,8 @@ FrameResult Renderer::render(const FrameSettings& s) {
     // code is compiled out. A streaming pool keeps one variant (its levels
     // change every frame; a second JIT compile would cost more).
     const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
-    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend, s.technique->extraBindings());
+    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend, s.technique->extraBindings(),
+                                           s.technique->specialization(s.params));
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
     pipe->bind(2, tfTable_);
@@ -284,15 +285,19 @@ void Renderer::volumeParams(gpu::FrameParams& fp) const {
 }
 
 gpu::ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend,
-                                         const std::vector<gpu::BindingSpec>& extra) {
-    auto& pipe = pipelines_[shader + (blend ? "" : " (no blend)")];
+                                         const std::vector<gpu::BindingSpec>& extra, const std::vector<uint32_t>& constants) {
+    std::vector<uint32_t> spec = {blend ? 1u : 0u};
+    spec.insert(spec.end(), constants.begin(), constants.end());
+    std::string key = shader;
+    for (uint32_t c : spec) key += " " + std::to_string(c);
+    auto& pipe = pipelines_[key];
     if (!pipe) {
         std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                       {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
                                       {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
         for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
         b.insert(b.end(), extra.begin(), extra.end());
-        pipe = std::make_unique<gpu::ComputePipeline>(ctx_, shader, b, std::vector<uint32_t>{blend ? 1u : 0u});
+        pipe = std::make_unique<gpu::ComputePipeline>(ctx_, shader, b, spec);
     }
     return *pipe;
 }

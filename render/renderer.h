@@ -135,10 +135,12 @@ private:
     double tfLo_ = 0, tfHi_ = 0;  // data values of the table's first and last entries
     /// FrameParams members that describe the volume and the pool.
     void volumeParams(gpu::FrameParams& fp) const;
-    /// The pipeline of `shader`, built on first use; `blend`: the value of
-    /// kInterblockBlend (shaders/common.glsl).
+    /// The pipeline of `shader` with these constants, built on first use;
+    /// `blend`: the value of kInterblockBlend (shaders/common.glsl),
+    /// `constants` those of the technique (Technique::specialization).
     gpu::ComputePipeline& pipeline(const std::string& shader, std::vector<uint32_t> storageBindings, bool blend,
-                                   const std::vector<gpu::BindingSpec>& extra = {});
+                                   const std::vector<gpu::BindingSpec>& extra = {},
+                                   const std::vector<uint32_t>& constants = {});
 
     std::string selectedView_;  // the view the pool's level selection is for
     std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;

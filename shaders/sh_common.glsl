@@ -3,6 +3,10 @@
 // the atlas's slot grid, and reading a texel's coefficients.
 #include "shared/sh_params.h"
 
+// Specialisation constant 1: the cache's RGBA layers (1, 3 or 4). A run-time
+// test would not save the fetches: lavapipe runs both sides of a branch.
+layout(constant_id = 1) const uint kShLayers = 4u;
+
 // Sixteen coefficients as four vec4s (k = 4 g + component): sums over k
 // are four dot products, and no array is indexed at run time (llvmpipe
 // keeps such arrays in memory).
@@ -56,20 +60,20 @@ Sh16 shCoefficientsNearest(ShGrid g, sampler3D l0, sampler3D l1, sampler3D l2, s
     ivec3 i = c.i0 + ivec3(greaterThan(c.t, vec3(0.5)));
     Sh16 v;
     v.g0 = k * texelFetch(l0, i, 0);
-    v.g1 = g.grid.z > 1u ? k * texelFetch(l1, i, 0) : vec4(0.0);
-    v.g2 = g.grid.z > 2u ? k * texelFetch(l2, i, 0) : vec4(0.0);
-    v.g3 = g.grid.z > 3u ? k * texelFetch(l3, i, 0) : vec4(0.0);
+    v.g1 = kShLayers > 1u ? k * texelFetch(l1, i, 0) : vec4(0.0);
+    v.g2 = kShLayers > 2u ? k * texelFetch(l2, i, 0) : vec4(0.0);
+    v.g3 = kShLayers > 3u ? k * texelFetch(l3, i, 0) : vec4(0.0);
     return v;
 }
 
 // The coefficients at a cache cell, from up to four RGBA layers (those
-// beyond the cache's layers read 0; a layer's unused channels hold 0).
+// beyond kShLayers read 0; a layer's unused channels hold 0).
 Sh16 shCoefficients(ShGrid g, sampler3D l0, sampler3D l1, sampler3D l2, sampler3D l3, SlotCell c) {
     float k = g.scale.x;
     Sh16 v;
     v.g0 = k * fetchTrilinear4(l0, c.i0, c.t);
-    v.g1 = g.grid.z > 1u ? k * fetchTrilinear4(l1, c.i0, c.t) : vec4(0.0);
-    v.g2 = g.grid.z > 2u ? k * fetchTrilinear4(l2, c.i0, c.t) : vec4(0.0);
-    v.g3 = g.grid.z > 3u ? k * fetchTrilinear4(l3, c.i0, c.t) : vec4(0.0);
+    v.g1 = kShLayers > 1u ? k * fetchTrilinear4(l1, c.i0, c.t) : vec4(0.0);
+    v.g2 = kShLayers > 2u ? k * fetchTrilinear4(l2, c.i0, c.t) : vec4(0.0);
+    v.g3 = kShLayers > 3u ? k * fetchTrilinear4(l3, c.i0, c.t) : vec4(0.0);
     return v;
 }

@@ -46,10 +46,10 @@ float localVisibility(vec3 p0, vec3 dq, float j) {
 }
 
 // V_L(q, w): the local cache's expansion at q in direction w (basis y), at
-// the nearest texel. Trilinear costs 8 fetches per layer and step, and was
-// 90 % of the update (default scene: 9.2 s of 13.5); nearest takes 0.9 s,
-// at errors against the exact integral that differ by -0.01 to +0.008
-// (docs/rendering.md, "sh").
+// the nearest texel. Trilinear costs 8 fetches per layer and step: the
+// default scene's update took 15.5-16.7 s with it and 8.0 s with nearest
+// (back to back), at errors against the exact integral that differ by
+// -0.01 to +0.008 (docs/rendering.md, "sh").
 float localExpansion(vec3 q, Sh16 y) {
     vec3 pc; uvec3 b0;
     uint e = pageEntry(q, pc, b0);

@@ -330,7 +330,8 @@ std::vector<glm::dvec3> shLight(const ShModel& sh, const std::vector<Light>& lig
 }
 
 glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level, const glm::dvec3& p,
-                   const ShModel& sh, bool global, const std::vector<Light>& lights, double ka, const glm::dvec3& La) {
+                   const ShModel& sh, bool global, const std::vector<Light>& lights, double ka, const glm::dvec3& La,
+                   double stepDeltaRef) {
     const auto& info = volume.info();
     const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
     const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
@@ -338,7 +339,7 @@ glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& t
         const glm::dvec3 dq = toIndex * w;
         double t0, t1;
         if (!clip(p, dq, info.dims, t0, t1)) return 1.0;
-        const double len = global ? t1 : std::min(t1, sh.radius * deltaRef), h = deltaRef / 8;
+        const double len = global ? t1 : std::min(t1, sh.radius * deltaRef), h = deltaRef * stepDeltaRef;
         const uint64_t n = std::max<uint64_t>(1, uint64_t(std::ceil(len / h)));
         double tau = 0;
         for (uint64_t k = 0; k < n; ++k) {

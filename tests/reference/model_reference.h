@@ -152,12 +152,13 @@ std::vector<double> shProject(const ShModel& sh, const std::vector<double>& tran
 std::vector<glm::dvec3> shLight(const ShModel& sh, const std::vector<Light>& lights, double ka, const glm::dvec3& La);
 /// The exact in-scattered light at p, (1/4π) ∫ V(w) L_in(w) dw, with V the
 /// true transmittance over R (local) or to the volume box's exit (global),
-/// marched by the midpoint rule on steps of Δref/8 along each of the
+/// marched by the midpoint rule on steps of `stepDeltaRef` Δref along each of the
 /// quadrature directions: the map's texel centres (weights their solid
 /// angles) or, for the uniform ambient, 1024 spherical Fibonacci directions;
 /// directional lights add Ll V(−direction).
 glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level, const glm::dvec3& p,
-                   const ShModel& sh, bool global, const std::vector<Light>& lights, double ka, const glm::dvec3& La);
+                   const ShModel& sh, bool global, const std::vector<Light>& lights, double ka, const glm::dvec3& La,
+                   double stepDeltaRef = 0.125);
 
 enum class Integration { Converged, Segments };
 

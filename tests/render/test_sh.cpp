@@ -6,6 +6,7 @@
 // or parameter change recomputes.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <glm/glm.hpp>
@@ -337,6 +338,31 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
                     std::printf("[ figures ] sh vs exact integral: %s, spacing %u, %s, %u bands: relative rms %.4f (%zu texels)\n",
                                 sun ? "sky+sun" : "sky", spacing, global ? "global" : "local", bands, rows.back().rel, n);
                 }
+    // The reference's own error and time: its midpoint rule at Δref/8 against
+    // Δref/16 on the first 40 texels of the last row (spacing 4, global, the
+    // sun; the cache is still that row's). Its quadrature is the map's own
+    // texels, exact for the map as given.
+    {
+        const auto& truth = truths[{4, true, true}];
+        auto fs = shFrame(*store, 8, 8);
+        fs.params.sh.environment = testEnvironment(true);
+        const auto model = modelOf(fs.params.sh);
+        double worst = 0;
+        size_t n = 0;
+        const auto t0 = std::chrono::steady_clock::now();
+        forEachCacheTexel(r, illumination::shTechnique(), dense.info(), 4, 16, 23,
+                          [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t, const float*) {
+                              if (n >= 40) return;
+                              const glm::dvec3 fine = reference::shTruth(dense, points, r.pool().level(), p, model, true,
+                                                                         {}, 1, {1, 1, 1}, 1.0 / 16);
+                              worst = std::max(worst, glm::length(truth.at(n++) - fine) / glm::length(fine));
+                          });
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::printf("[ figures ] sh reference: Δref/8 against Δref/16, worst relative difference %.2e over %zu texels; "
+                    "%.0f ms per texel at Δref/16 (512 directions to the volume's exit)\n",
+                    worst, n, 1000 * seconds / std::max<size_t>(n, 1));
+        EXPECT_LT(worst, 1e-3);
+    }
     auto at = [&](bool sun, bool global, uint32_t spacing, uint32_t bands) {
         for (const auto& row : rows)
             if (row.sun == sun && row.global == global && row.spacing == spacing && row.bands == bands) return row.rel;
