@@ -21,7 +21,7 @@ svi=${SVI:-$build/tools/svi}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 export LP_NUM_THREADS=2
-"$svi" generate phantom "$work/p.vdb" --size "$size" >/dev/null
+"$svi" generate phantom "$work/p.vdb" --size "$size" >/dev/null 2>&1
 json() { python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print(j$2)" "$1"; }
 echo "| bands | visibility update (s) | caches (MiB) | bricks | frame 512² (s) |"
 echo "|---|---|---|---|---|"
