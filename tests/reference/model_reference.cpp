@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <glm/glm.hpp>
+#include <limits>
 #include <numbers>
 
 // Data members only: the scene is read from these, nothing in them is called
@@ -129,6 +130,27 @@ IndexToWorld IndexToWorld::of(const sparse::StoreInfo& info) {
     return m;
 }
 
+std::vector<ControlPoint> controlPoints(const render::TransferFunction& tf) {
+    std::vector<ControlPoint> points;
+    for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
+    return points;
+}
+
+ShModel shModelOf(const illumination::ShParams& p) {
+    ShModel m;
+    m.bands = p.bands;
+    m.radius = p.radius;
+    m.step = p.step;
+    m.directions = p.directions;
+    m.spacing = p.spacing;
+    if (p.environment) {
+        m.envWidth = p.environment->width;
+        m.envHeight = p.environment->height;
+        for (const auto& t : p.environment->texels) m.environment.push_back(glm::dvec3(t));
+    }
+    return m;
+}
+
 Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& fs, uint32_t level,
               Integration integration) {
     Scene s;
@@ -140,7 +162,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     s.orthoHeight = fs.camera.orthoHeight;
     s.width = fs.width;
     s.height = fs.height;
-    for (const auto& p : tf.points()) s.tf.push_back({p.value, p.rgba});
+    s.tf = controlPoints(tf);
     std::stable_sort(s.tf.begin(), s.tf.end(), [](const auto& a, const auto& b) { return a.value < b.value; });
     const std::string technique(fs.technique->name());
     s.shading = technique == "phong" ? Shading::BlinnPhong
@@ -152,18 +174,8 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
         std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
     const auto& ao = fs.params.ao;
     s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac};
-    const auto& sh = fs.params.sh;
-    if (technique == "sh" && sh.global) std::fprintf(stderr, "reference: the sh image model is local visibility\n");
-    s.sh.spacing = sh.spacing;
-    s.sh.bands = sh.bands;
-    s.sh.radius = sh.radius;
-    s.sh.step = sh.step;
-    s.sh.directions = sh.directions;
-    if (sh.environment) {
-        s.sh.envWidth = sh.environment->width;
-        s.sh.envHeight = sh.environment->height;
-        for (const auto& t : sh.environment->texels) s.sh.environment.push_back(glm::dvec3(t));
-    }
+    if (technique == "sh" && fs.params.sh.global) std::fprintf(stderr, "reference: the sh image model is local visibility\n");
+    s.sh = shModelOf(fs.params.sh);
     for (const auto& l : fs.lights)
         s.lights.push_back({l.kind == illumination::Light::Kind::Directional, l.vector, l.color});
     s.ka = fs.material.ka;
@@ -334,20 +346,8 @@ glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& t
                    double stepDeltaRef) {
     const auto& info = volume.info();
     const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
-    const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
-    auto V = [&](const glm::dvec3& w) {
-        const glm::dvec3 dq = toIndex * w;
-        double t0, t1;
-        if (!clip(p, dq, info.dims, t0, t1)) return 1.0;
-        const double len = global ? t1 : std::min(t1, sh.radius * deltaRef), h = deltaRef * stepDeltaRef;
-        const uint64_t n = std::max<uint64_t>(1, uint64_t(std::ceil(len / h)));
-        double tau = 0;
-        for (uint64_t k = 0; k < n; ++k) {
-            const double alpha = transfer(tf, volume.field(level, p + (double(k) + 0.5) * (len / n) * dq)).a;
-            tau += -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef * (len / n);
-        }
-        return std::exp(-tau);
-    };
+    const double reach = global ? std::numeric_limits<double>::infinity() : sh.radius * deltaRef;
+    auto V = [&](const glm::dvec3& w) { return transmittanceToLight(volume, tf, level, p, w, stepDeltaRef, reach); };
     glm::dvec3 sum(0.0);
     if (sh.environment.empty()) {
         const auto dirs = sphericalFibonacci(1024);
@@ -366,13 +366,13 @@ glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& t
 }
 
 double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
-                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef) {
+                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef, double maxLength) {
     const auto& info = volume.info();
     const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
     const glm::dvec3 dq = glm::inverse(IndexToWorld::of(info).A) * toLight;
     double t0, t1;
     if (!clip(p, dq, info.dims, t0, t1)) return 1;
-    const double len = t1, h = stepDeltaRef * deltaRef;  // p is inside: the ray starts at 0
+    const double len = std::min(t1, maxLength), h = stepDeltaRef * deltaRef;  // p is inside: the ray starts at 0
     const uint64_t n = std::max<uint64_t>(1, uint64_t(std::ceil(len / h)));
     double tau = 0;
     for (uint64_t k = 0; k < n; ++k) {

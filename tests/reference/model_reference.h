@@ -22,6 +22,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 #include <glm/mat3x3.hpp>
@@ -30,6 +31,9 @@
 
 #include "sparse/store.h"
 
+namespace svi::illumination {
+struct ShParams;
+}
 namespace svi::render {
 class TransferFunction;
 struct FrameSettings;
@@ -105,11 +109,13 @@ double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoin
                         const glm::dvec3& p, const AoModel& ao, double j = 0.5);
 
 /// The transmittance from level-0 index position p to the volume box's exit
-/// along the unit world direction `toLight`, marched through level `level`
-/// by the midpoint rule on steps of `stepDeltaRef` Δref (the exact answer
-/// pwi approximates; Shading::Shadowed uses it with Δref/8).
+/// (or over `maxLength` world units, if sooner) along the unit world
+/// direction `toLight`, marched through level `level` by the midpoint rule
+/// on steps of `stepDeltaRef` Δref (the exact answer pwi approximates;
+/// Shading::Shadowed uses it with Δref/8).
 double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
-                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef);
+                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef,
+                            double maxLength = std::numeric_limits<double>::infinity());
 
 /// The segment offset j of voxel (x, y, z) of level m (docs/rendering.md, "lao").
 double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m);
@@ -161,6 +167,11 @@ glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& t
                    double stepDeltaRef = 0.125);
 
 enum class Integration { Converged, Segments };
+
+/// A transfer function's control points, as given (data, not the table).
+std::vector<ControlPoint> controlPoints(const render::TransferFunction& tf);
+/// sh's parameters as the model's (the environment's texels copied).
+ShModel shModelOf(const illumination::ShParams& p);
 
 /// One frame, as plain values.
 struct Scene {

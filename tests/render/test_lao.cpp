@@ -29,8 +29,7 @@ protected:
     VoxelErrors cacheAgainst(render::Renderer& r, const reference::DenseLevels& dense,
                              const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1,
                              bool midpoints = false) {
-        std::vector<reference::ControlPoint> points;
-        for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
+        const auto points = reference::controlPoints(tf);
         return cacheErrors(r, illumination::laoTechnique(), dense.info(), stride,
                            [&](const glm::dvec3& p, const std::array<int64_t, 3>& v, uint32_t level) {
                                const double j = midpoints ? 0.5 : reference::voxelJitter(v[0], v[1], v[2], level);

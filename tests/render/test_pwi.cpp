@@ -36,8 +36,7 @@ protected:
     // transmittance to the light from the same point.
     VoxelErrors cacheAgainstShadowRays(render::Renderer& r, const reference::DenseLevels& dense,
                                        const render::TransferFunction& tf, const glm::dvec3& toLight, uint32_t stride) {
-        std::vector<reference::ControlPoint> points;
-        for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
+        const auto points = reference::controlPoints(tf);
         return cacheErrors(r, illumination::pwiTechnique(), dense.info(), stride,
                            [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t) {
                                return reference::transmittanceToLight(dense, points, r.pool().level(), p, toLight, 0.125);

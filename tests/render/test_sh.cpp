@@ -32,27 +32,6 @@ namespace {
 
 const double kSqrt4Pi = std::sqrt(4 * std::numbers::pi);
 
-reference::ShModel modelOf(const illumination::ShParams& p) {
-    reference::ShModel m;
-    m.bands = p.bands;
-    m.radius = p.radius;
-    m.step = p.step;
-    m.directions = p.directions;
-    m.spacing = p.spacing;
-    if (p.environment) {
-        m.envWidth = p.environment->width;
-        m.envHeight = p.environment->height;
-        for (const auto& t : p.environment->texels) m.environment.push_back(glm::dvec3(t));
-    }
-    return m;
-}
-
-std::vector<reference::ControlPoint> pointsOf(const render::TransferFunction& tf) {
-    std::vector<reference::ControlPoint> points;
-    for (const auto& p : tf.points()) points.push_back({p.value, p.rgba});
-    return points;
-}
-
 // A lat-long map: a soft sky (low frequency) and, where `sun` is set, a
 // small bright disc of 12° radius around `sunDir` (high frequency), 32 x 16
 // texels (the exact integral's quadrature directions).
@@ -217,7 +196,7 @@ TEST_F(Sh, HomogeneousMediumHasTheClosedForm) {
         } else {
             const reference::DenseLevels dense(*store);
             reference::ShModel m;
-            want0 = reference::shTruth(dense, pointsOf(tf), 0, glm::dvec3(24.5), m, true, {}, 1, {1, 1, 1}).x;
+            want0 = reference::shTruth(dense, reference::controlPoints(tf), 0, glm::dvec3(24.5), m, true, {}, 1, {1, 1, 1}).x;
         }
         double rest = 0;
         for (int k = 1; k < 16; ++k) rest = std::max(rest, std::abs(double(v[k])));
@@ -243,7 +222,7 @@ TEST_F(Sh, CacheAndImageMatchTheReference) {
     const reference::DenseLevels dense(*store);
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
-    const auto points = pointsOf(tf);
+    const auto points = reference::controlPoints(tf);
     for (const auto& [bits, spacing] : {std::pair{16u, 1u}, std::pair{8u, 1u}, std::pair{16u, 4u}}) {
         auto fs = shFrame(*store, 48, 40);
         fs.params.sh.bits = bits;
@@ -259,7 +238,7 @@ TEST_F(Sh, CacheAndImageMatchTheReference) {
         const auto frame = r.render(fs);
         EXPECT_GT(frame.updateSeconds, 0);
         EXPECT_EQ(frame.cacheBricks, frame.bricksResident);
-        const auto model = modelOf(fs.params.sh);
+        const auto model = reference::shModelOf(fs.params.sh);
         double worst = 0, sum = 0;
         const uint64_t texels = forEachCacheTexel(
             r, illumination::shTechnique(), dense.info(), spacing, 16, spacing == 1 ? 5 : 1,
@@ -294,7 +273,7 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     const reference::DenseLevels dense(*store);
-    const auto points = pointsOf(tf);
+    const auto points = reference::controlPoints(tf);
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
     struct Row {
@@ -316,7 +295,7 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
                     fs.params.sh.global = global;
                     fs.params.sh.environment = testEnvironment(sun);
                     r.render(fs);
-                    const auto model = modelOf(fs.params.sh);
+                    const auto model = reference::shModelOf(fs.params.sh);
                     const auto L = reference::shLight(model, {}, 1, {1, 1, 1});
                     auto& truth = truths[{spacing, global, sun}];
                     const bool first = truth.empty();
@@ -346,7 +325,7 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
         const auto& truth = truths[{4, true, true}];
         auto fs = shFrame(*store, 8, 8);
         fs.params.sh.environment = testEnvironment(true);
-        const auto model = modelOf(fs.params.sh);
+        const auto model = reference::shModelOf(fs.params.sh);
         double worst = 0;
         size_t n = 0;
         const auto t0 = std::chrono::steady_clock::now();
@@ -406,6 +385,7 @@ TEST_F(Sh, ThinOccluderLeaksBoundedLight) {
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
     const glm::dvec3 up(0, 1, 0);
+    const auto points = reference::controlPoints(tf);
     std::map<uint32_t, double> leak;
     for (uint32_t spacing : {1u, 4u}) {
         auto fs = shFrame(*store, 32, 32);
@@ -426,7 +406,7 @@ TEST_F(Sh, ThinOccluderLeaksBoundedLight) {
                               for (int k = 0; k < 16; ++k) V += v[k] * y[k];
                               sum += V;
                               reference::ShModel m;
-                              truth += reference::shTruth(dense, pointsOf(tf), 0, p, m, true, {{true, -up, {1, 1, 1}}}, 0,
+                              truth += reference::shTruth(dense, points, 0, p, m, true, {{true, -up, {1, 1, 1}}}, 0,
                                                           {0, 0, 0}).x;
                               ++count;
                           });
