@@ -122,7 +122,7 @@ public:
             cache.compute(v, *pass_, todo, tp.keepCacheValues);
         };
         if (!localTodo.empty()) run(local_, gpu::kShLocal, localTodo);
-        run(global_, gpu::kShGlobal, global_.stale(*v.pool));
+        run(global_, gpu::kShGlobal, globalTodo);
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
 
@@ -145,10 +145,9 @@ private:
     // (a delta of irradiance 4π Ll towards w_l, as path's lights). Point lights
     // are evaluated per sample in the shader.
     void projectLights(const VolumeOnDevice& v, const ShParams& p) {
-        if (p.environment != projected_ || !environmentKnown_) {
-            environmentKnown_ = true;
+        if (p.environment && p.environment != projected_) {  // once per map
             projected_ = p.environment;
-            if (p.environment) envCoefficients_ = sh::project(*p.environment);
+            envCoefficients_ = sh::project(*p.environment);
         }
         const double ka = v.volume->material.x;
         const glm::dvec3 La(v.volume->ambient.x, v.volume->ambient.y, v.volume->ambient.z);
@@ -177,8 +176,7 @@ private:
     SlotCache local_{"sh local cache"}, global_{"sh global cache"};
     ShParams params_;
     gpu::ShGrid grid_{};
-    std::shared_ptr<const sh::Environment> projected_;
-    bool environmentKnown_ = false;
+    std::shared_ptr<const sh::Environment> projected_;  // the map envCoefficients_ holds
     std::array<sh::Coefficients, 3> envCoefficients_{};
     std::unique_ptr<gpu::Buffer> lightBuf_;
     std::unique_ptr<gpu::ComputePipeline> pass_;

@@ -198,7 +198,7 @@ std::vector<float> SlotCache::values(uint32_t slot) const {
             for (uint32_t c = 0; c < perLayer; ++c) {
                 float x;
                 if (format_.format == VK_FORMAT_R16_UNORM) {
-                    x = float((layer[(t * 1 + c) / 2] >> (16 * (t % 2))) & 0xFFFFu) / 65535.0f;
+                    x = float((layer[t / 2] >> (16 * (t % 2))) & 0xFFFFu) / 65535.0f;  // one channel
                 } else if (format_.format == VK_FORMAT_R8G8B8A8_SNORM) {
                     x = std::max(float(int8_t(layer[t] >> (8 * c))) / 127.0f, -1.0f);
                 } else {
