@@ -1,13 +1,19 @@
 #!/usr/bin/env bash
-# sh gallery: engine, vtkjs_lidc2 and the smoke cloud under the procedural
-# sky with 2, 3 and 4 SH bands, under one directional light with 4 bands
-# (global visibility, no ambient: ka = 0), and pwi under that same light.
+# sh galleries: engine, vtkjs_lidc2 and the smoke cloud, two sheets.
 #
 #   bench/sh-gallery.sh [BUILD_DIR] [OUT_DIR]
 #
-# Writes OUT_DIR/gallery-sh.png (one row per data set, 5 tiles of 200 px)
-# and prints each render's command with its update and frame times.
-# Default OUT_DIR: docs/images. Run from the repository root.
+# OUT_DIR/gallery-sh.png (5 tiles of 200 px per row): the procedural sky
+# with 2, 3 and 4 SH bands (global visibility); one directional light L1 =
+# dir:-0.5,-1,-0.7 with 4 bands and no ambient light (ka = 0); pwi under
+# that light and material.
+# OUT_DIR/gallery-sh-light.png (8 tiles of 150 px per row), no ambient:
+# sh with 2, 3 and 4 bands and pwi under L1; then sh with 4 bands and pwi
+# under L1 turned by 120 and 240 degrees about +y.
+# Prints each command with its update and frame times. Each svi render is
+# its own process, so each recomputes the visibility; in one renderer a
+# light change costs none (docs/rendering.md, "sh"). Default OUT_DIR:
+# docs/images. Run from the repository root.
 set -euo pipefail
 build=${1:-build}
 out=${2:-docs/images}
@@ -18,7 +24,8 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 [ -d "$data" ] || { echo "sh-gallery.sh: $data is absent" >&2; exit 1; }
 export LP_NUM_THREADS=${LP_NUM_THREADS:-2}
-light="dir:-0.5,-1,-0.7"
+l1="dir:-0.5,-1,-0.7" l2="dir:0.856,-1,-0.083" l3="dir:-0.356,-1,0.783"
+dark="--material 0,0.75,0.35,32"
 
 # name | source and convert options | render options (preset, camera)
 cases=(
@@ -26,28 +33,50 @@ cases=(
   "lidc2|$data/vtkjs_lidc2/LIDC2.nhdr|--tf ct-soft --view 0.45,-1,0.35 --up 0,0,1"
   "smoke|$data/openvdb_samples/smoke.vdb|--tf cloud"
 )
-tiles=""
+sky=(
+  "sky-2|--technique sh --sh-bands 2"
+  "sky-3|--technique sh --sh-bands 3"
+  "sky-4|--technique sh --sh-bands 4"
+  "dir-4|--technique sh --sh-bands 4 --env uniform $dark --light $l1"
+  "pwi|--technique pwi $dark --light $l1"
+)
+turned=(
+  "sh2-l1|--technique sh --sh-bands 2 --env uniform $dark --light $l1"
+  "sh3-l1|--technique sh --sh-bands 3 --env uniform $dark --light $l1"
+  "sh4-l1|--technique sh --sh-bands 4 --env uniform $dark --light $l1"
+  "pwi-l1|--technique pwi $dark --light $l1"
+  "sh4-l2|--technique sh --sh-bands 4 --env uniform $dark --light $l2"
+  "pwi-l2|--technique pwi $dark --light $l2"
+  "sh4-l3|--technique sh --sh-bands 4 --env uniform $dark --light $l3"
+  "pwi-l3|--technique pwi $dark --light $l3"
+)
+
+# render NAME STORE_OPTS TAG RENDER_OPTS: one tile, its command and times printed.
+render() {
+  local png="$work/$1-$3.png"
+  # shellcheck disable=SC2086  # the option strings are word lists on purpose
+  "$svi" render "$work/$1.vdb" -o "$png" --size 256x256 $2 $4 2>"$work/log" || { cat "$work/log" >&2; exit 1; }
+  echo "svi render $1.vdb --size 256x256 $2 $4    # $(grep -o 'updated in [0-9.]* s' "$work/log" || true), $(grep -o 'frame [0-9.]* s' "$work/log")"
+}
+
+skyTiles="" turnedTiles=""
 for c in "${cases[@]}"; do
   IFS='|' read -r name src opts <<<"$c"
-  # shellcheck disable=SC2086  # the option strings are word lists on purpose
+  # shellcheck disable=SC2086
   "$svi" convert $src "$work/$name.vdb" >/dev/null 2>&1
-  runs=(
-    "sky-2|--technique sh --sh-bands 2"
-    "sky-3|--technique sh --sh-bands 3"
-    "sky-4|--technique sh --sh-bands 4"
-    "dir-4|--technique sh --sh-bands 4 --env uniform --material 0,0.75,0.35,32 --light $light"
-    "pwi|--technique pwi --material 0,0.75,0.35,32 --light $light"
-  )
-  for r in "${runs[@]}"; do
+  for r in "${sky[@]}"; do
     IFS='|' read -r tag ropts <<<"$r"
-    png="$work/$name-$tag.png"
-    # shellcheck disable=SC2086
-    "$svi" render "$work/$name.vdb" -o "$png" --size 256x256 $opts $ropts 2>"$work/log" ||
-      { cat "$work/log" >&2; exit 1; }
-    echo "svi render $name.vdb --size 256x256 $opts $ropts    # $(grep -o 'updated in [0-9.]* s' "$work/log" || true), $(grep -o 'frame [0-9.]* s' "$work/log")"
-    tiles+=" $name-$tag=$png"
+    render "$name" "$opts" "$tag" "$ropts"
+    skyTiles+=" $name-$tag=$work/$name-$tag.png"
+  done
+  for r in "${turned[@]}"; do
+    IFS='|' read -r tag ropts <<<"$r"
+    render "$name" "$opts" "$tag" "$ropts"
+    turnedTiles+=" $name-$tag=$work/$name-$tag.png"
   done
 done
 # shellcheck disable=SC2086
-"$sheet" "$out/gallery-sh.png" 5 --tile 200 $tiles
-echo "wrote $out/gallery-sh.png ($(stat -c %s "$out/gallery-sh.png") bytes)"
+"$sheet" "$out/gallery-sh.png" 5 --tile 200 $skyTiles
+# shellcheck disable=SC2086
+"$sheet" "$out/gallery-sh-light.png" 8 --tile 150 $turnedTiles
+for f in gallery-sh gallery-sh-light; do echo "wrote $out/$f.png ($(stat -c %s "$out/$f.png") bytes)"; done
