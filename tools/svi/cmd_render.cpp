@@ -190,10 +190,9 @@ RenderPlan planRender(const RenderArgs& a) {
         throw InputError("", "--sh-visibility", "'" + a.shVisibility + "' (valid: global, local)");
     sh.global = a.shVisibility == "global";
     illumination::validate(sh);
-    // The environment is read only for the technique that uses it.
-    if (a.env == "sky") sh.environment = illumination::sh::proceduralSky();
-    else if (a.env == "uniform") sh.environment = nullptr;
-    else if (fs.technique->name() == "sh") sh.environment = render::readEnvironment(a.env);
+    // The environment is made or read only for the technique that uses it.
+    if (fs.technique->name() == "sh" && a.env != "uniform")
+        sh.environment = a.env == "sky" ? illumination::sh::proceduralSky() : render::readEnvironment(a.env);
 
     const auto bg = sparse::parseNumbers<3>(a.background, "--background", "R,G,B");
     for (double c : bg)
