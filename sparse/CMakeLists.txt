@@ -7,6 +7,9 @@ add_library(svi_sparse
   store.cpp
   store_format.cpp
   store_writer.cpp
+  region.cpp
+  atomic_file.cpp
+  export.cpp
   scenes.cpp
   byte_stream.cpp
   importers.cpp

@@ -138,6 +138,31 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+/// A box of voxels of one level: [origin, origin + size) along x, y, z.
+struct Region {
+    uint32_t level = 0;
+    Dims origin{0, 0, 0};
+    Dims size{0, 0, 0};
+};
+
+/// The whole of a level as a Region.
+Region wholeLevel(const StoreInfo&, uint32_t level);
+
+/// Decodes the voxels of a region into `out` (voxelCount(size) voxels of the
+/// native type, x fastest), brick by brick: it holds one brick beside `out`,
+/// never the level. Unstored bricks read as background. Throws InputError
+/// (field "level" or "region") when the region is empty or leaves the level,
+/// and when `out` has the wrong size.
+void readRegion(const Store&, const Region&, std::span<std::byte> out);
+
+/// Throws InputError (naming `file` and `field`) unless the region is a
+/// non-empty box inside an existing level.
+void checkRegion(const StoreInfo&, const Region&, const std::string& file, const std::string& field);
+
+/// Parses "X,Y,Z,SX,SY,SZ" (origin and size in voxels of `level`) into a
+/// Region, checked against the store; `option` names it in errors.
+Region parseRegion(const StoreInfo&, uint32_t level, const std::string& text, const std::string& option);
+
 struct WriteOptions {
     uint32_t brickSize = 32;
     uint64_t memoryBytes = 0;              // 0: a quarter of physical memory

@@ -203,6 +203,53 @@ TEST(Store, RoundTripI32) { roundTrip<int32_t>(ValueType::I32, 2.0e9, 16); }
 TEST(Store, RoundTripF32) { roundTrip<float>(ValueType::F32, 3.5, 16); }
 TEST(Store, RoundTripF64) { roundTrip<double>(ValueType::F64, 1e10, 32); }
 
+// readRegion: boxes that start and end inside bricks, span unstored ones and
+// touch the level's far faces, at every level, against the dense pyramid.
+TEST(Store, RegionsMatchTheDensePyramid) {
+    test::ScratchDir dir;
+    const DenseLevel level0 = blobVolume({45, 38, 51}, 60000, true, 11);
+    auto bytes = toBytes<uint16_t>(level0.v);
+    VolumeInfo vi;
+    vi.dims = level0.dims;
+    vi.type = ValueType::U16;
+    vi.sourcePath = "blobs";
+    auto src = memorySource(vi, bytes);
+    WriteOptions wo;
+    wo.brickSize = 8;
+    writeStore(*src, dir.file("s.vdb"), wo);
+    auto store = Store::open(dir.file("s.vdb"));
+    const auto dense = densePyramid<uint16_t>(level0, 8);
+    std::mt19937 rng(3);
+    for (uint32_t l = 0; l < dense.size(); ++l)
+        for (int trial = 0; trial < 12; ++trial) {
+            const Dims& d = dense[l].dims;
+            Region r;
+            r.level = l;
+            for (int a = 0; a < 3; ++a) {
+                r.origin[a] = rng() % d[a];
+                r.size[a] = 1 + rng() % (d[a] - r.origin[a]);
+            }
+            if (trial == 0) r = wholeLevel(store->info(), l);
+            std::vector<std::byte> out(voxelCount(r.size) * 2);
+            readRegion(*store, r, out);
+            for (uint64_t z = 0; z < r.size[2]; ++z)
+                for (uint64_t y = 0; y < r.size[1]; ++y)
+                    for (uint64_t x = 0; x < r.size[0]; ++x)
+                        ASSERT_EQ(valueAt<uint16_t>(out, (z * r.size[1] + y) * r.size[0] + x),
+                                  dense[l].at(r.origin[0] + x, r.origin[1] + y, r.origin[2] + z))
+                            << "level " << l << " trial " << trial << " voxel " << x << "," << y << "," << z;
+        }
+    std::vector<std::byte> out(8);
+    Region outside{0, {40, 0, 0}, {6, 1, 1}};
+    EXPECT_THROW(readRegion(*store, outside, std::span(out).first(8)), InputError);
+    Region empty{0, {0, 0, 0}, {0, 1, 1}};
+    EXPECT_THROW(readRegion(*store, empty, {}), InputError);
+    Region noLevel{uint32_t(dense.size()), {0, 0, 0}, {1, 1, 1}};
+    EXPECT_THROW(readRegion(*store, noLevel, std::span(out).first(2)), InputError);
+    EXPECT_THROW(parseRegion(store->info(), 0, "0,0,0,46,1,1", "--region"), InputError);
+    EXPECT_EQ(parseRegion(store->info(), 1, "1,2,3,4,5,6", "--region").size, (Dims{4, 5, 6}));
+}
+
 TEST(Store, PyramidEndsWhereOneBrickCoversTheVolume) {
     test::ScratchDir dir;
     auto src = makeScene("sparse", 100);
