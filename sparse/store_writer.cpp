@@ -24,6 +24,7 @@
 #include <optional>
 #include <type_traits>
 
+#include "sparse/atomic_file.h"
 #include "sparse/errors.h"
 #include "sparse/store.h"
 #include "sparse/store_format.h"
@@ -63,7 +64,7 @@ template <> struct GridFor<double> { using type = openvdb::DoubleGrid; };
 /// grid as soon as it is built and free it before building the next.
 class StoreArchive : public openvdb::io::Archive {
 public:
-    StoreArchive(std::ostream& os, std::string path) : os_(os), path_(std::move(path)) {
+    StoreArchive(std::ostream& os, int fd, std::string path) : os_(os), fd_(fd), path_(std::move(path)) {
         setCompression(hasBloscCompression() ? (openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK)
                                              : (openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK));
         setGridStatsMetadataEnabled(false);  // the brick table carries our statistics
@@ -107,21 +108,20 @@ private:
     /// OpenVDB's own stream calls, so there is no place to hash it on the way.
     uint32_t crcOfWritten(uint64_t offset, uint64_t bytes) {
         os_.flush();
-        std::ifstream in(path_, std::ios::binary);
-        in.seekg(std::streamoff(offset));
         std::vector<char> buf(1 << 20);
         uint32_t crc = format::checksum(nullptr, 0);
-        while (bytes > 0 && in) {
-            const auto n = std::min<uint64_t>(bytes, buf.size());
-            in.read(buf.data(), std::streamsize(n));
-            crc = format::checksumAppend(crc, buf.data(), size_t(in.gcount()));
-            bytes -= uint64_t(in.gcount());
+        while (bytes > 0) {
+            const ssize_t n = ::pread(fd_, buf.data(), std::min<uint64_t>(bytes, buf.size()), off_t(offset));
+            if (n <= 0) throw IoError("cannot read back " + path_ + " to checksum it: " + std::strerror(errno));
+            crc = format::checksumAppend(crc, buf.data(), size_t(n));
+            bytes -= uint64_t(n);
+            offset += uint64_t(n);
         }
-        if (bytes != 0) throw IoError("cannot read back " + path_ + " to checksum it");
         return crc;
     }
 
     std::ostream& os_;
+    int fd_;
     std::string path_;
     openvdb::io::StreamMetadata::Ptr streamMeta_;
     std::streampos countPos_{};
@@ -503,7 +503,6 @@ WriteSummary writeStore(SlabSource& source, const std::string& path, const Write
                                               "; raise --memory or use a smaller --brick");
 
     const fs::path target(path);
-    const std::string tmp = partialPathFor(path);
     WriteSummary summary;
     StoreInfo& out = summary.info;
     out.dims = info.dims;
@@ -518,10 +517,8 @@ WriteSummary writeStore(SlabSource& source, const std::string& path, const Write
     out.sourceFormat = info.sourceFormat;
     summary.peakBufferBytes = need;
     try {
-        std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
-        if (!os) throw IoError("cannot create " + tmp + ": " + std::strerror(errno));
-        os.exceptions(std::ios::badbit | std::ios::failbit);
-        StoreArchive archive(os, tmp);
+        AtomicFile file(path);
+        StoreArchive archive(file.stream(), file.descriptor(), path);
         switch (info.type) {
         case ValueType::U8: writeAll<uint8_t>(source, archive, opt, out); break;
         case ValueType::I8: writeAll<int8_t>(source, archive, opt, out); break;
@@ -532,17 +529,9 @@ WriteSummary writeStore(SlabSource& source, const std::string& path, const Write
         case ValueType::F32: writeAll<float>(source, archive, opt, out); break;
         case ValueType::F64: writeAll<double>(source, archive, opt, out); break;
         }
-        os.flush();
-        os.close();
-        fs::rename(tmp, target);
+        file.commit();
     } catch (const std::ios_base::failure& e) {
-        std::error_code ec;
-        fs::remove(tmp, ec);
         throw IoError("writing " + path + " failed: " + std::strerror(errno));
-    } catch (...) {
-        std::error_code ec;
-        fs::remove(tmp, ec);
-        throw;
     }
     out.fileBytes = fs::file_size(target);
     return summary;

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "cli_common.h"
+#include "sparse/atomic_file.h"
 #include "sparse/errors.h"
 #include "sparse/scenes.h"
 #include "sparse/store.h"
@@ -22,31 +23,28 @@ struct GenerateArgs {
     bool list = false;
 };
 
-/// Raw output goes through a partial file and a rename too, so an
+/// Raw output appears only when complete too (sparse::AtomicFile), so an
 /// interrupted run leaves nothing that looks complete.
 void writeRaw(sparse::SlabSource& src, const std::string& path, Progress& progress) {
     const auto& vi = src.info();
-    const std::string tmp = sparse::partialPathFor(path);
-    removeOnInterrupt(tmp);
-    std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
-    if (!os) throw IoError("cannot create " + tmp + ": " + std::strerror(errno));
+    removeOnInterrupt(sparse::partialPathFor(path));
+    sparse::AtomicFile file(path);
     const uint64_t slice = vi.dims[0] * vi.dims[1] * sparse::bytesOf(vi.type);
     const uint64_t perRead = std::max<uint64_t>(1, (uint64_t(64) << 20) / slice);
     std::vector<std::byte> buf;
-    for (uint64_t z = 0; z < vi.dims[2];) {
-        const uint64_t n = std::min(perRead, vi.dims[2] - z);
-        buf.resize(n * slice);
-        src.readSlices(n, buf);
-        os.write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size()));
-        if (!os) {
-            std::filesystem::remove(tmp);
-            throw IoError("writing " + tmp + " failed: " + std::strerror(errno));
+    try {
+        for (uint64_t z = 0; z < vi.dims[2];) {
+            const uint64_t n = std::min(perRead, vi.dims[2] - z);
+            buf.resize(n * slice);
+            src.readSlices(n, buf);
+            file.stream().write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size()));
+            z += n;
+            progress.update(z);
         }
-        z += n;
-        progress.update(z);
+    } catch (const std::ios_base::failure&) {
+        throw IoError("writing " + path + " failed: " + std::strerror(errno));
     }
-    os.close();
-    std::filesystem::rename(tmp, path);
+    file.commit();
 }
 
 int runGenerate(const GenerateArgs& a) {
