@@ -27,6 +27,7 @@ void addInfo(CLI::App&, Commands&);
 void addGenerate(CLI::App&, Commands&);
 void addCompare(CLI::App&, Commands&);
 void addRender(CLI::App&, Commands&);
+void addExport(CLI::App&, Commands&);
 
 /// A progress bar with rate and time left on a terminal; silent otherwise.
 /// finish() prints a one-line summary either way.

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
     addInfo(app, commands);
     addGenerate(app, commands);
     addCompare(app, commands);
+    addExport(app, commands);
     addRender(app, commands);
 
     try {
