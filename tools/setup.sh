@@ -11,6 +11,9 @@ packages=(
   glslang-tools glslang-dev spirv-tools
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
   zlib1g-dev libpng-dev time
+  # Python module (pybind11, numpy, pytest), pyopenvdb for checking exports,
+  # clang for the fuzzing harnesses (tools/fuzz.sh).
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-openvdb clang libclang-rt-dev
 )
 
 missing=()
