@@ -81,3 +81,22 @@ target_compile_definitions(svi_cli_tests PRIVATE
 add_dependencies(svi_cli_tests svi svi_shaders)
 gtest_discover_tests(svi_cli_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS cli TIMEOUT 300 ENVIRONMENT "SVI_VALIDATION=1")
+
+# svi export opened by the tools it is for (issue 15): pyopenvdb reads the
+# grid, vdb_render renders it. Debian's python3 carries pyopenvdb and numpy;
+# a python3 first on PATH (a version manager's) may not, so take the first
+# that imports both. tools/setup.sh installs them: without them the test
+# fails rather than skips.
+function(svi_python_has_pyopenvdb result candidate)
+  execute_process(COMMAND "${candidate}" -c "import numpy, pyopenvdb" RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
+  if(NOT rc EQUAL 0)
+    set(${result} FALSE PARENT_SCOPE)
+  endif()
+endfunction()
+find_program(SVI_PYTHON_WITH_PYOPENVDB NAMES python3 VALIDATOR svi_python_has_pyopenvdb)
+if(NOT SVI_PYTHON_WITH_PYOPENVDB)
+  set(SVI_PYTHON_WITH_PYOPENVDB python3)
+endif()
+add_test(NAME export_to_other_tools
+         COMMAND "${SVI_PYTHON_WITH_PYOPENVDB}" "${CMAKE_CURRENT_SOURCE_DIR}/tools/export_to_other_tools.py" "$<TARGET_FILE:svi>")
+set_tests_properties(export_to_other_tools PROPERTIES LABELS export TIMEOUT 120)
