@@ -13,7 +13,8 @@ option(SVI_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(SVI_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
 # Debian installs OpenVDB's find module beside its config files.
-list(APPEND CMAKE_MODULE_PATH "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB")
+set(SVI_OPENVDB_MODULE_DIR "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB")
+list(APPEND CMAKE_MODULE_PATH "${SVI_OPENVDB_MODULE_DIR}")
 
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
@@ -26,6 +27,11 @@ find_package(Vulkan REQUIRED)
 find_package(glm CONFIG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(PNG REQUIRED)
+
+include(GNUInstallDirs)
+# OpenVDB's find module turns BUILD_SHARED_LIBS on, so svi's libraries are
+# shared; an installed svi finds them beside itself.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 # Warnings are an interface target so every svi target opts in the same way.
 add_library(svi_warnings INTERFACE)
@@ -52,3 +58,28 @@ endif()
 if(SVI_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+# `cmake --install`: the libraries, their headers under include/svi (as the
+# sources include them: "sparse/store.h"), the svi command, and a package for
+# find_package(svi) with targets svi::sparse, svi::streaming, svi::gpu,
+# svi::illumination, svi::render (tests/package builds against it).
+set(SVI_LIBRARIES svi_sparse svi_shaders svi_gpu svi_streaming svi_illumination svi_render)
+foreach(lib IN LISTS SVI_LIBRARIES ITEMS svi_warnings)
+  string(REPLACE "svi_" "" short ${lib})
+  set_target_properties(${lib} PROPERTIES EXPORT_NAME ${short})
+endforeach()
+install(TARGETS ${SVI_LIBRARIES} svi_warnings EXPORT sviTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/svi)
+install(TARGETS svi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY sparse streaming gpu illumination render shaders
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/svi FILES_MATCHING PATTERN "*.h")
+set(SVI_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/svi)
+install(EXPORT sviTargets NAMESPACE svi:: DESTINATION ${SVI_CMAKE_DIR})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/sviConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/sviConfig.cmake
+                              INSTALL_DESTINATION ${SVI_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sviConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sviConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/sviConfigVersion.cmake
+        DESTINATION ${SVI_CMAKE_DIR})
+

@@ -4,7 +4,7 @@ add_library(svi_render
   device_pool.cpp renderer.cpp
   camera.cpp transfer_function.cpp image_io.cpp)
 add_library(svi::render ALIAS svi_render)
-target_include_directories(svi_render PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(svi_render PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(svi_render
   PUBLIC svi::illumination svi::streaming svi::gpu svi::sparse glm::glm
   PRIVATE svi::shaders svi::warnings OpenEXR::OpenEXR PNG::PNG nlohmann_json::nlohmann_json)

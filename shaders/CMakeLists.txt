@@ -83,7 +83,7 @@ const size_t kEmbeddedShaderCount = sizeof(kEmbeddedShaders) / sizeof(kEmbeddedS
 
 add_library(svi_shaders shaders.cpp ${SPIRV_DIR}/embedded_table.cpp ${EMBEDDED_HEADERS} ${REFLECTIONS})
 add_library(svi::shaders ALIAS svi_shaders)
-target_include_directories(svi_shaders PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${SPIRV_DIR})
+target_include_directories(svi_shaders PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> PRIVATE ${SPIRV_DIR})
 target_link_libraries(svi_shaders PRIVATE svi::warnings)
 # Where the developer-mode .spv files and glslang's reflection dumps are.
 set(SVI_SPIRV_DIR ${SPIRV_DIR} PARENT_SCOPE)

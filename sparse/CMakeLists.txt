@@ -20,7 +20,7 @@ add_library(svi_sparse
   import_vdb.cpp
 )
 add_library(svi::sparse ALIAS svi_sparse)
-target_include_directories(svi_sparse PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(svi_sparse PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(svi_sparse
   PUBLIC OpenVDB::openvdb
   PRIVATE svi::warnings ZLIB::ZLIB Threads::Threads)

@@ -100,3 +100,10 @@ endif()
 add_test(NAME export_to_other_tools
          COMMAND "${SVI_PYTHON_WITH_PYOPENVDB}" "${CMAKE_CURRENT_SOURCE_DIR}/tools/export_to_other_tools.py" "$<TARGET_FILE:svi>")
 set_tests_properties(export_to_other_tools PROPERTIES LABELS export TIMEOUT 120)
+
+# The CMake package (issue 15): `cmake --install` into a scratch prefix, and a
+# project outside the tree built against it with find_package(svi).
+add_test(NAME package_consumer
+         COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package-consumer
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/package/check.cmake)
+set_tests_properties(package_consumer PROPERTIES LABELS package TIMEOUT 300)
