@@ -83,3 +83,5 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sviConfigVersion.cm
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sviConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/sviConfigVersion.cmake
         DESTINATION ${SVI_CMAKE_DIR})
 
+# After enable_testing(): the fuzz harnesses register their corpus replays as tests.
+add_subdirectory(fuzz)
