@@ -5,15 +5,31 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfStdIO.h>
 #include <ImfStringAttribute.h>
 #include <algorithm>
 #include <cmath>
 #include <png.h>
 
 #include "illumination/spherical_harmonics.h"
+#include "sparse/atomic_file.h"
 #include "sparse/errors.h"
 
 namespace svi::render {
+
+namespace {
+/// Images are encoded in memory and written through an AtomicFile: a render
+/// killed while writing leaves the previous image or none, never a torn one.
+void writeWhole(const std::string& path, const char* bytes, size_t size) {
+    try {
+        sparse::AtomicFile file(path);
+        file.stream().write(bytes, std::streamsize(size));
+        file.commit();
+    } catch (const std::ios_base::failure& e) {
+        throw IoError(path + ": cannot write: " + e.what());
+    }
+}
+}  // namespace
 
 uint8_t toSrgb8(double v) {
     if (!(v > 0)) return 0;
@@ -29,12 +45,19 @@ void writeExr(const std::string& path, uint32_t w, uint32_t h, const std::vector
         const char* names[4] = {"R", "G", "B", "A"};
         for (const char* n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
         for (const auto& [k, v] : attributes) header.insert(k, Imf::StringAttribute(v));
-        Imf::OutputFile file(path.c_str(), header);
-        Imf::FrameBuffer fb;
-        for (int c = 0; c < 4; ++c)
-            fb.insert(names[c], Imf::Slice(Imf::FLOAT, (char*)(rgba.data() + c), 16, size_t(16) * w));
-        file.setFrameBuffer(fb);
-        file.writePixels(int(h));
+        Imf::StdOSStream encoded;
+        {
+            Imf::OutputFile file(encoded, header);
+            Imf::FrameBuffer fb;
+            for (int c = 0; c < 4; ++c)
+                fb.insert(names[c], Imf::Slice(Imf::FLOAT, (char*)(rgba.data() + c), 16, size_t(16) * w));
+            file.setFrameBuffer(fb);
+            file.writePixels(int(h));
+        }
+        const std::string bytes = encoded.str();
+        writeWhole(path, bytes.data(), bytes.size());
+    } catch (const IoError&) {
+        throw;
     } catch (const std::exception& e) {
         throw IoError(path + ": cannot write EXR: " + e.what());
     }
@@ -111,8 +134,13 @@ void writePng(const std::string& path, uint32_t w, uint32_t h, const std::vector
     image.width = w;
     image.height = h;
     image.format = PNG_FORMAT_RGB;
-    if (!png_image_write_to_file(&image, path.c_str(), 0, rgb.data(), 0, nullptr))
+    png_alloc_size_t size = 0;
+    if (!png_image_write_to_memory(&image, nullptr, &size, 0, rgb.data(), 0, nullptr))
         throw IoError(path + ": cannot write PNG: " + image.message);
+    std::vector<char> bytes(size);
+    if (!png_image_write_to_memory(&image, bytes.data(), &size, 0, rgb.data(), 0, nullptr))
+        throw IoError(path + ": cannot write PNG: " + image.message);
+    writeWhole(path, bytes.data(), size);
 }
 
 }  // namespace svi::render
