@@ -63,6 +63,36 @@ Camera frameBox(const glm::dvec3& lo, const glm::dvec3& hi, Projection projectio
     return c;
 }
 
+Camera placeCamera(const CameraPlacement& p, const glm::dvec3& boxMin, const glm::dvec3& boxMax) {
+    Camera c = frameBox(boxMin, boxMax, p.projection, p.view, p.fov);
+    const glm::dvec3 centre = c.target;
+    const double radius = 0.5 * glm::length(boxMax - boxMin);
+    const double framedRadii = glm::length(c.eye - centre) / radius;  // 1 / sin(fov/2)
+    // --view and --zoom move the framed camera without the user working out
+    // world positions: a data set whose slices run along z (most CT and MRI)
+    // wants another side and up vector than the default's.
+    c.eye = c.target + (c.eye - c.target) / p.zoom;
+    c.orthoHeight /= p.zoom;
+    if (p.up) c.up = *p.up;
+    if (p.eye) c.eye = *p.eye;
+    if (p.target) c.target = *p.target;
+    if (p.orthoHeight) c.orthoHeight = *p.orthoHeight;
+    // The shader computes where a ray enters and leaves the box in 32-bit
+    // floats, as distances from the eye: from farther than 10^6 bounding radii
+    // their difference is noise (up to 0.1 radius) and the segment count with it.
+    // The framed eye's distance is r / sin(fov/2) / zoom, so a tiny --fov or
+    // --zoom gets there too: name the option that put it there.
+    const double radii = glm::length(c.eye - centre) / radius;
+    if (!(radii <= kMaxEyeRadii)) {
+        const std::string field = p.eye ? "--eye" : !(framedRadii <= kMaxEyeRadii) ? "--fov" : "--zoom";
+        throw InputError("", field, "puts the eye " + number(radii) +
+                                        " bounding radii from the volume's centre; at most 1e6 (32-bit ray distances "
+                                        "lose their precision beyond)");
+    }
+    c.validate();
+    return c;
+}
+
 CameraBasis basis(const Camera& c, uint32_t width, uint32_t height) {
     CameraBasis b;
     b.forward = glm::normalize(c.target - c.eye);

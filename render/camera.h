@@ -9,6 +9,7 @@
 #pragma once
 
 #include <glm/vec3.hpp>
+#include <optional>
 #include <string>
 
 namespace svi::render {
@@ -36,6 +37,25 @@ inline constexpr glm::dvec3 kDefaultViewDirection{0.55, 0.4, 1.0};
 /// distance * normalize(from)) so that the box's bounding sphere fills the view.
 Camera frameBox(const glm::dvec3& lo, const glm::dvec3& hi, Projection projection,
                 const glm::dvec3& from = kDefaultViewDirection, double vfovDegrees = 30);
+
+/// How `svi render` (and the Python module) places the camera for a volume:
+/// framed on the box from `view` with `fov` (frameBox), moved `zoom` times
+/// closer, then the explicit eye, target, up and ortho height where given.
+struct CameraPlacement {
+    Projection projection = Projection::Perspective;
+    glm::dvec3 view = kDefaultViewDirection;
+    double fov = 30, zoom = 1;
+    std::optional<double> orthoHeight;
+    std::optional<glm::dvec3> eye, target, up;
+};
+
+/// The eye at most this many bounding radii from the volume's centre (placeCamera).
+inline constexpr double kMaxEyeRadii = 1e6;
+
+/// The camera of `p` for a volume in the world box [boxMin, boxMax]. Throws
+/// InputError naming --eye, --fov or --zoom (whichever put it there) when the
+/// eye lies beyond kMaxEyeRadii bounding radii, and Camera::validate's errors.
+Camera placeCamera(const CameraPlacement& p, const glm::dvec3& boxMin, const glm::dvec3& boxMax);
 
 struct CameraBasis {
     glm::dvec3 eye, forward, right, up;  // right and up scaled to half the image plane

@@ -78,8 +78,6 @@ constexpr uint32_t kMaxImageSide = 16384;
 // a millionth of a radius of the centre; farther, placeCamera's eye-distance
 // bound refuses it anyway.
 constexpr double kMinZoom = 1e-6, kMaxZoom = 1e6;
-// The eye at most this many bounding radii from the volume's centre (placeCamera).
-constexpr double kMaxEyeRadii = 1e6;
 // The built-in scene is generated again for every render; a larger one is
 // better written once with `svi generate` and rendered as a store.
 constexpr uint64_t kMaxSceneSize = 1024;
@@ -253,35 +251,19 @@ RenderPlan planRender(const RenderArgs& a) {
 }
 
 // The camera of the plan for a volume in the box of `geo`: framed, then
-// --zoom, then the explicit --eye, --target, --up and --ortho-height.
+// --zoom, then the explicit --eye, --target, --up and --ortho-height
+// (render::placeCamera).
 render::Camera placeCamera(const RenderPlan& p, const render::VolumeGeometry& geo) {
-    render::Camera c = render::frameBox(geo.boxMin, geo.boxMax, p.projection, p.view, p.fov);
-    const glm::dvec3 centre = c.target;
-    const double radius = 0.5 * glm::length(geo.boxMax - geo.boxMin);
-    const double framedRadii = glm::length(c.eye - centre) / radius;  // 1 / sin(fov/2)
-    // --view and --zoom move the framed camera without the user working out
-    // world positions: a data set whose slices run along z (most CT and MRI)
-    // wants another side and up vector than the default's.
-    c.eye = c.target + (c.eye - c.target) / p.zoom;
-    c.orthoHeight /= p.zoom;
-    if (p.up) c.up = *p.up;
-    if (p.eye) c.eye = *p.eye;
-    if (p.target) c.target = *p.target;
-    if (p.orthoHeight) c.orthoHeight = *p.orthoHeight;
-    // The shader computes where a ray enters and leaves the box in 32-bit
-    // floats, as distances from the eye: from farther than 10^6 bounding radii
-    // their difference is noise (up to 0.1 radius) and the segment count with it.
-    // The framed eye's distance is r / sin(fov/2) / zoom, so a tiny --fov or
-    // --zoom gets there too: name the option that put it there.
-    const double radii = glm::length(c.eye - centre) / radius;
-    if (!(radii <= kMaxEyeRadii)) {
-        const std::string field = p.eye ? "--eye" : !(framedRadii <= kMaxEyeRadii) ? "--fov" : "--zoom";
-        throw InputError("", field, "puts the eye " + fmt(radii) +
-                                        " bounding radii from the volume's centre; at most 1e6 (32-bit ray distances "
-                                        "lose their precision beyond)");
-    }
-    c.validate();
-    return c;
+    render::CameraPlacement cp;
+    cp.projection = p.projection;
+    cp.view = p.view;
+    cp.fov = p.fov;
+    cp.zoom = p.zoom;
+    cp.orthoHeight = p.orthoHeight;
+    cp.eye = p.eye;
+    cp.target = p.target;
+    cp.up = p.up;
+    return render::placeCamera(cp, geo.boxMin, geo.boxMax);
 }
 
 int listDevices() {
