@@ -28,6 +28,7 @@ const std::vector<Format>& formats() {
         {"metaimage", {"metaimage", "mhd", "mha", "meta"}, openMetaImage},
         {"nifti", {"nifti", "nii", "nifti1"}, openNifti},
         {"vdb", {"vdb", "openvdb"}, openVdb},
+        {"tiff", {"tiff", "tif"}, openTiff},
     };
     return kFormats;
 }
@@ -51,6 +52,7 @@ Opener byExtension(const std::string& ext, const ImportOptions& opts) {
     if (ext == ".mhd" || ext == ".mha") return openMetaImage;
     if (ext == ".nii" || ext == ".nii.gz") return openNifti;
     if (ext == ".vdb") return openVdb;
+    if (ext == ".tif" || ext == ".tiff") return openTiff;
     if ((ext == ".raw" || ext == ".bin" || ext == ".dat") && opts.dims) return openRaw;
     return nullptr;
 }
@@ -80,6 +82,9 @@ Opener byContent(const std::string& path) {
     const std::string_view text(reinterpret_cast<const char*>(b), n);
 
     if (text.starts_with("NRRD000")) return openNrrd;
+    if (n >= 4 && ((b[0] == 'I' && b[1] == 'I' && (b[2] == 42 || b[2] == 43) && b[3] == 0) ||
+                   (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && (b[3] == 42 || b[3] == 43))))
+        return openTiff;  // classic and BigTIFF, either byte order
     if (n >= 4 && b[0] == 0x20 && b[1] == 0x42 && b[2] == 0x44 && b[3] == 0x56) return openVdb;
     if (n >= 4) {
         const uint32_t le = uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24;
@@ -99,11 +104,14 @@ Opener byContent(const std::string& path) {
 
 std::string knownFormats() {
     return "raw (.raw, .bin, .dat with --dims and --type), nrrd (.nrrd, .nhdr), "
-           "metaimage (.mhd, .mha), nifti (.nii, .nii.gz), vdb (.vdb)";
+           "metaimage (.mhd, .mha), nifti (.nii, .nii.gz), vdb (.vdb), tiff (.tif, .tiff: multi-page, or a folder "
+           "of slices)";
 }
 
 std::unique_ptr<SlabSource> openVolume(const std::string& path, const ImportOptions& opts) {
     if (!opts.format.empty()) return byName(path, opts.format)(path, opts);
+    // A folder is a stack of slices, one file each (TIFF is the format that comes so).
+    if (std::filesystem::is_directory(path)) return openTiff(path, opts);
     fileSizeOf(path, "");  // a clear message for a missing file before any guessing
     const std::string ext = extensionOf(path);
     if (Opener open = byExtension(ext, opts)) return open(path, opts);

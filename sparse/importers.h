@@ -34,5 +34,7 @@ std::unique_ptr<SlabSource> openNrrd(const std::string& path, const ImportOption
 std::unique_ptr<SlabSource> openMetaImage(const std::string& path, const ImportOptions&);
 std::unique_ptr<SlabSource> openNifti(const std::string& path, const ImportOptions&);
 std::unique_ptr<SlabSource> openVdb(const std::string& path, const ImportOptions&);
+/// A multi-page TIFF, or a folder of single-page TIFFs (natural name order).
+std::unique_ptr<SlabSource> openTiff(const std::string& path, const ImportOptions&);
 
 }  // namespace svi::sparse
