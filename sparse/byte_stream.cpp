@@ -572,7 +572,9 @@ std::vector<std::string> expandFilePattern(std::string_view pattern, int64_t fir
                              " must hold exactly one integer conversion such as %d");
     constexpr int64_t kLimit = int64_t(1) << 60;
     if (step == 0) throw InputError(file, field, "file name pattern step must not be 0");
-    if (std::abs(first) > kLimit || std::abs(last) > kLimit || std::abs(step) > kLimit)
+    // Compared, not std::abs'ed: the absolute value of INT64_MIN overflows.
+    auto outside = [&](int64_t v) { return v < -kLimit || v > kLimit; };
+    if (outside(first) || outside(last) || outside(step))
         throw InputError(file, field, "file name pattern numbers are out of range");
     if ((step > 0 && last < first) || (step < 0 && last > first))
         throw InputError(file, field,

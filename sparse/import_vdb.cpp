@@ -13,6 +13,7 @@
 #include "sparse/byte_stream.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
+#include "sparse/store_format.h"
 
 namespace svi::sparse {
 
@@ -163,6 +164,8 @@ openvdb::GridPtrVecPtr readAllGrids(const std::string& path) {
 std::unique_ptr<SlabSource> openVdb(const std::string& path, const ImportOptions& opts) {
     initOpenVdb();
     checkMagic(path);
+    // OpenVDB allocates the lengths its header declares before reading them.
+    format::checkVdbHeader(path, /*stream=*/true);
     try {
         openvdb::GridPtrVecPtr grids = readAllGrids(path);
         openvdb::GridBase::Ptr grid = chooseGrid(path, *grids, opts.grid);

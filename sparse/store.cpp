@@ -409,7 +409,7 @@ struct Store::Impl {
         std::string type;
         try {
             type = file->readGridMetadata(name)->type();
-        } catch (const openvdb::Exception& e) {
+        } catch (const std::exception& e) {  // openvdb::Exception, or a failure of the standard library
             throw CorruptBrick(path + ": chunk grid " + name + " cannot be read: " + e.what());
         }
         const std::string expected = withGridType(info.type, [](auto g) { return decltype(g)::type::gridType(); });
@@ -499,10 +499,12 @@ std::unique_ptr<Store> Store::open(const std::string& path) {
     impl->path = path;
     impl->file = std::make_unique<openvdb::io::File>(path);
     // Step 1: an OpenVDB file at all. Without delayed loading OpenVDB neither
-    // maps nor copies the file: the reader reads leaf buffers itself.
+    // maps nor copies the file: the reader reads leaf buffers itself. Its
+    // header's lengths are checked first: OpenVDB allocates them unchecked.
+    format::checkVdbHeader(path, /*stream=*/false);
     try {
         impl->file->open(/*delayLoad=*/false);
-    } catch (const openvdb::Exception& e) {
+    } catch (const std::exception& e) {  // openvdb::Exception, or a stream failure of the standard library
         throw InputError(path, "", std::string("not a readable OpenVDB file: ") + e.what());
     }
     impl->version = {impl->file->libraryVersion(), impl->file->fileVersion()};
@@ -577,7 +579,7 @@ std::unique_ptr<Store> Store::open(const std::string& path) {
     openvdb::GridBase::Ptr index;
     try {
         index = impl->file->readGridMetadata(format::kIndexGrid);
-    } catch (const openvdb::Exception& e) {
+    } catch (const std::exception& e) {  // openvdb::Exception, or a failure of the standard library
         throw InputError(path, format::kIndexGrid, std::string("index grid missing or unreadable (incomplete store?): ") + e.what());
     }
     auto table = openvdb::DynamicPtrCast<format::IndexTableMetadata>((*index)[format::kIndexTable]);

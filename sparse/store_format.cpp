@@ -3,8 +3,11 @@
 #include <zlib.h>
 
 #include <bit>
+#include <cctype>
 #include <cstring>
+#include <fstream>
 #include <mutex>
+#include <set>
 #include <sstream>
 
 #include "sparse/errors.h"
@@ -171,5 +174,148 @@ uint32_t checksumAppend(uint32_t start, const void* data, size_t bytes) {
     }
     return uint32_t(crc);
 }
+
+namespace {
+
+// The registered metadata types whose value has a size of its own: they read
+// the bytes declared. Every other registered type (a number, vector or matrix)
+// reads its fixed size, whatever the declared one.
+const std::set<std::string> kVariableSizeTypes = {"string", "__delayedload", IndexTableMetadata::kTypeName};
+
+// Reads the file the way OpenVDB's Archive, MetaMap and GridDescriptor do,
+// checking each length against the bytes left before it is trusted.
+class VdbHeaderWalker {
+public:
+    explicit VdbHeaderWalker(const std::string& path) : path_(path), in_(path, std::ios::binary) {
+        if (!in_) throw InputError(path, "header", "cannot open");
+        in_.seekg(0, std::ios::end);
+        size_ = uint64_t(std::max<std::streamoff>(in_.tellg(), 0));
+        in_.seekg(0);
+    }
+
+    void walk(bool stream) {
+        if (get<int64_t>("magic number") != openvdb::OPENVDB_MAGIC)
+            fail("not an OpenVDB file (no VDB magic number)");
+        const uint32_t version = get<uint32_t>("file format version");
+        if (version >= 211) skip(8, "library version");
+        bool offsets = true;
+        if (version >= 212) offsets = get<char>("grid offsets flag") != 0;
+        if (!stream && !offsets) fail("the file has no grid offsets (not written by io::File)");
+        if (version >= openvdb::OPENVDB_FILE_VERSION_SELECTIVE_COMPRESSION &&
+            version < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION)
+            skip(1, "compression flag");
+        if (version >= openvdb::OPENVDB_FILE_VERSION_BOOST_UUID) {
+            // Read as text by operator>>, which skips whitespace before each
+            // character; a malformed one fails the stream and OpenVDB reads
+            // nothing further.
+            for (int i = 0; i < 16; ++i) {
+                if (!hexDigit() || !hexDigit()) return;
+                if ((i == 3 || i == 5 || i == 7 || i == 9) && nextNonSpace() != '-') return;
+            }
+        } else {
+            skip(16, "uuid");
+        }
+        metaMap(size_, "file metadata");
+        const int32_t grids = get<int32_t>("grid count");
+        // io::Stream reserves the count before reading any descriptor.
+        if (grids < 0 || uint64_t(grids) > (size_ - pos_) / 40)
+            fail("grid count " + std::to_string(grids) + " exceeds what the file can hold");
+        for (int32_t g = 0; g < grids; ++g) {
+            string("grid name", size_);
+            string("grid type", size_);
+            if (version >= openvdb::OPENVDB_FILE_VERSION_GRID_INSTANCING) string("grid instance parent", size_);
+            const int64_t gridPos = get<int64_t>("grid offset");
+            skip(8, "grid block offset");
+            const int64_t endPos = get<int64_t>("grid end offset");
+            // A grid follows its descriptor: offsets only move forward, so the walk ends.
+            const bool placed = offsets && gridPos >= int64_t(pos_) && endPos > gridPos && uint64_t(endPos) <= size_;
+            if (offsets && !placed) fail("grid offsets lie outside the file");
+            // io::File reads a grid at its offset, io::Stream right after its
+            // descriptor; either way the grid's own metadata comes first.
+            if (!stream) pos_ = uint64_t(gridPos);
+            const uint64_t end = placed ? uint64_t(endPos) : size_;
+            if (version >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) skip(4, "grid compression", end);
+            metaMap(end, "grid metadata");
+            if (version >= openvdb::OPENVDB_FILE_VERSION_NEW_TRANSFORM) string("grid transform type", end);
+            // The next descriptor: io::File seeks to the end offset; a stream
+            // continues after the grid's buffers, which end there too when
+            // the offsets are written, and otherwise only OpenVDB can find.
+            if (!placed) return;
+            pos_ = uint64_t(endPos);
+        }
+    }
+
+private:
+    [[noreturn]] void fail(const std::string& what) const { throw InputError(path_, "header", what); }
+
+    template <class T>
+    T get(const char* what) {
+        static_assert(std::endian::native == std::endian::little, "OpenVDB files are read on little-endian hosts");
+        if (size_ - pos_ < sizeof(T)) fail(std::string("the file ends inside the ") + what);
+        T v{};
+        if (pos_ != streamPos_) in_.seekg(std::streamoff(pos_));  // skipped bytes: a seek; else read on
+        in_.read(reinterpret_cast<char*>(&v), sizeof v);
+        if (!in_) fail(std::string("cannot read the ") + what);
+        pos_ += sizeof v;
+        streamPos_ = pos_;
+        return v;
+    }
+    void skip(uint64_t n, const std::string& what, uint64_t end = UINT64_MAX) {
+        end = std::min(end, size_);
+        if (pos_ > end || n > end - pos_)
+            fail(what + " declares " + std::to_string(n) + " bytes, but " +
+                 std::to_string(pos_ > end ? 0 : end - pos_) + " are left");
+        pos_ += n;
+    }
+    void string(const std::string& what, uint64_t end) { skip(get<uint32_t>(what.c_str()), what, end); }
+    std::string readString(const std::string& what, uint64_t end) {
+        const uint64_t at = pos_;
+        string(what, end);
+        std::string text(size_t(pos_ - at - 4), '\0');
+        in_.seekg(std::streamoff(at + 4));
+        in_.read(text.data(), std::streamsize(text.size()));
+        if (!in_) fail("cannot read the " + what);
+        streamPos_ = pos_;
+        return text;
+    }
+    void metaMap(uint64_t end, const std::string& what) {
+        const uint32_t count = get<uint32_t>(what.c_str());
+        for (uint32_t i = 0; i < count; ++i) {  // each entry takes 12 bytes or more: bounded by the file
+            string(what + " name", end);
+            const std::string type = readString(what + " type", end);
+            const uint32_t declared = get<uint32_t>(what.c_str());
+            // MetaMap::readMeta: unknown types are skipped by their declared size.
+            uint64_t bytes = declared;
+            if (!kVariableSizeTypes.count(type) && openvdb::Metadata::isRegisteredType(type))
+                bytes = openvdb::Metadata::createMetadata(type)->size();
+            if (type == "__delayedload" && declared >= 4) {
+                // It sizes two arrays by its leaf count before reading them;
+                // every leaf has a 64-byte value mask in the topology that follows.
+                const uint64_t at = pos_;
+                const uint32_t leaves = get<uint32_t>("delayed-load leaf count");
+                pos_ = at;
+                if (leaves > (std::min(end, size_) - at) / 64)
+                    fail(what + " delayed-load table declares " + std::to_string(leaves) + " leaves, more than the file can hold");
+            }
+            skip(bytes, what + " value", end);
+        }
+    }
+    int nextNonSpace() {
+        while (pos_ < size_) {
+            const int c = get<char>("uuid");
+            if (!std::isspace(static_cast<unsigned char>(c))) return c;
+        }
+        return -1;
+    }
+    bool hexDigit() { return std::isxdigit(nextNonSpace()) != 0; }
+
+    std::string path_;
+    std::ifstream in_;
+    uint64_t size_ = 0, pos_ = 0, streamPos_ = 0;
+};
+
+}  // namespace
+
+void checkVdbHeader(const std::string& path, bool stream) { VdbHeaderWalker(path).walk(stream); }
 
 }  // namespace svi::sparse::format

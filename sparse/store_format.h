@@ -101,4 +101,14 @@ uint32_t checksum(const void* data, size_t bytes);
 /// Continues a CRC-32 over more bytes: checksumAppend(checksum(a), b) == checksum(a + b).
 uint32_t checksumAppend(uint32_t crc, const void* data, size_t bytes);
 
+/// OpenVDB allocates every length its header declares (a string, a metadata
+/// value) before reading the bytes, so four damaged bytes can make it fill
+/// gigabytes. This walks what OpenVDB parses first (the file header, the file
+/// metadata, the grid descriptors, each grid's metadata and transform name)
+/// and throws InputError(path, "header", ...) when a length or count exceeds
+/// the bytes left in the file. `stream`: as io::Stream reads the file (grids
+/// inline after their descriptors), else as io::File does, which also
+/// requires grid offsets (without them io::File parses every grid whole).
+void checkVdbHeader(const std::string& path, bool stream);
+
 }  // namespace svi::sparse::format

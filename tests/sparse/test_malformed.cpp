@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
 
+#include <cstring>
 #include <functional>
 #include <random>
 
@@ -11,6 +12,7 @@
 #include "import_fixtures.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
+#include "sparse/store.h"
 
 namespace {
 
@@ -131,6 +133,15 @@ std::string vdbBytes(int extent) {
     return svi::test::readFile(tmp.file("g.vdb"));
 }
 
+// `bytes` with the u32 at `offset` from the first `marker` replaced: a
+// damaged length field of OpenVDB's header.
+std::string withU32(std::string bytes, const std::string& marker, std::ptrdiff_t offset, uint32_t value) {
+    const size_t at = bytes.find(marker);
+    if (at == std::string::npos) throw std::runtime_error("no '" + marker + "' in the file");
+    std::memcpy(bytes.data() + std::ptrdiff_t(at) + offset, &value, 4);
+    return bytes;
+}
+
 std::vector<Case> corpus() {
     std::vector<Case> c;
 
@@ -176,6 +187,9 @@ std::vector<Case> corpus() {
                  [](const ScratchDir& d) { writeFile(d.file("nrrd_header_without_end.nrrd"), kNrrdBase); }, {}, {}});
     c.push_back({"nrrd_empty_file", "nrrd_empty_file.nrrd", "magic",
                  [](const ScratchDir& d) { writeFile(d.file("nrrd_empty_file.nrrd"), ""); }, {}, {}});
+    // The absolute value of INT64_MIN overflows: the range check compares instead.
+    c.push_back(nhdr("nrrd_pattern_int64_min", "file name pattern numbers are out of range",
+                     kNrrdBase + "data file: s%d.raw -9223372036854775808 0 1 2\n", {}));
     c.push_back(nhdr("nrrd_missing_detached_file", "data file", kNrrdBase + "data file: nothere.raw\n", {},
                      "nothere.raw"));
     c.push_back(nhdr("nrrd_detached_file_too_small", "data file", kNrrdBase + "data file: small.raw\n",
@@ -374,6 +388,20 @@ std::vector<Case> corpus() {
                      },
                      {}, {}});
     }
+    // OpenVDB allocates a declared length before reading it: a few damaged
+    // bytes would make it fill gigabytes (found by fuzz/fuzz_vdb).
+    c.push_back({"vdb_huge_grid_name_length", "vdb_huge_grid_name_length.vdb", "grid name declares 4294967280 bytes",
+                 [](const ScratchDir& d) {
+                     writeFile(d.file("vdb_huge_grid_name_length.vdb"), withU32(vdbBytes(2), "density", -4, 0xfffffff0u));
+                 },
+                 {}, {}});
+    c.push_back({"vdb_huge_metadata_length", "vdb_huge_metadata_length.vdb", "grid metadata value declares",
+                 [](const ScratchDir& d) {
+                     // The grid's "name" entry: key, type "string", then the value's length.
+                     writeFile(d.file("vdb_huge_metadata_length.vdb"),
+                               withU32(vdbBytes(2), std::string("name\x06\0\0\0string", 14), 14, 0x7ffffff0u));
+                 },
+                 {}, {}});
     Case unknownGrid{"vdb_unknown_grid", "vdb_unknown_grid.vdb", "grid",
                      [](const ScratchDir& d) { writeFile(d.file("vdb_unknown_grid.vdb"), vdbBytes(2)); }, {}, {}};
     unknownGrid.opts.grid = "temperature";
@@ -429,5 +457,42 @@ TEST_P(MalformedInput, IsAnInputErrorNamingFileAndField) {
 
 INSTANTIATE_TEST_SUITE_P(Malformed, MalformedInput, ::testing::ValuesIn(corpus()),
                          [](const ::testing::TestParamInfo<Case>& info) { return info.param.name; });
+
+// Store::open checks the lengths of OpenVDB's header before OpenVDB reads
+// it (found by fuzz/fuzz_store): a damaged length is an InputError naming
+// the header, not gigabytes allocated; and a store must have grid offsets,
+// without which OpenVDB would parse every grid's leaves when opening it.
+TEST(MalformedStore, DamagedHeaderLengthsAreInputErrors) {
+    ScratchDir dir;
+    svi::test::writeScene(dir, "sparse", 12, 8);
+    const std::string good = svi::test::readFile(dir.file("s.vdb"));
+    struct Damage {
+        std::string name, bytes, message;
+    };
+    std::string noOffsets = good;
+    noOffsets[20] = '\0';  // the grid-offsets flag (after magic, file and library versions)
+    const std::vector<Damage> cases = {
+        {"file metadata name", withU32(good, "svi:axis_i", -4, 0xfffffff0u), "file metadata name declares 4294967280 bytes"},
+        {"file metadata value", withU32(good, std::string("svi:format\x06\0\0\0string", 20), 20, 0x7ffffff0u),
+         "file metadata value declares 2147483632 bytes"},
+        {"grid metadata", withU32(good, std::string("name\x06\0\0\0string", 14), 14, 0x7ffffff0u),
+         "grid metadata value declares"},
+        {"no grid offsets", noOffsets, "no grid offsets"},
+    };
+    for (const auto& c : cases) {
+        const std::string path = dir.file("damaged.vdb");
+        writeFile(path, c.bytes);
+        try {
+            Store::open(path);
+            ADD_FAILURE() << c.name << ": no error";
+        } catch (const svi::InputError& e) {
+            EXPECT_EQ(e.field(), "header") << c.name << ": " << e.what();
+            EXPECT_NE(std::string(e.what()).find(c.message), std::string::npos) << c.name << ": " << e.what();
+            EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << c.name << ": " << e.what();
+        } catch (const std::exception& e) {
+            ADD_FAILURE() << c.name << ": not an svi::InputError: " << e.what();
+        }
+    }
+}
 
 }  // namespace
