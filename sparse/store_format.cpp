@@ -197,23 +197,21 @@ public:
         if (get<int64_t>("magic number") != openvdb::OPENVDB_MAGIC)
             fail("not an OpenVDB file (no VDB magic number)");
         const uint32_t version = get<uint32_t>("file format version");
-        if (version >= 211) skip(8, "library version");
-        bool offsets = true;
-        if (version >= 212) offsets = get<char>("grid offsets flag") != 0;
+        // Older formats lay the header out differently (OpenVDB 2.x and
+        // before, 2013), newer ones are unknown here: neither can be walked.
+        if (version < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION || version > openvdb::OPENVDB_FILE_VERSION)
+            fail("OpenVDB file format " + std::to_string(version) + " is not supported (svi reads " +
+                 std::to_string(openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) + " to " +
+                 std::to_string(openvdb::OPENVDB_FILE_VERSION) + ")");
+        skip(8, "library version");
+        const bool offsets = get<char>("grid offsets flag") != 0;
         if (!stream && !offsets) fail("the file has no grid offsets (not written by io::File)");
-        if (version >= openvdb::OPENVDB_FILE_VERSION_SELECTIVE_COMPRESSION &&
-            version < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION)
-            skip(1, "compression flag");
-        if (version >= openvdb::OPENVDB_FILE_VERSION_BOOST_UUID) {
-            // Read as text by operator>>, which skips whitespace before each
-            // character; a malformed one fails the stream and OpenVDB reads
-            // nothing further.
-            for (int i = 0; i < 16; ++i) {
-                if (!hexDigit() || !hexDigit()) return;
-                if ((i == 3 || i == 5 || i == 7 || i == 9) && nextNonSpace() != '-') return;
-            }
-        } else {
-            skip(16, "uuid");
+        // The uuid, read as text by operator>>, which skips whitespace before
+        // each character; a malformed one fails the stream and OpenVDB reads
+        // nothing further.
+        for (int i = 0; i < 16; ++i) {
+            if (!hexDigit() || !hexDigit()) return;
+            if ((i == 3 || i == 5 || i == 7 || i == 9) && nextNonSpace() != '-') return;
         }
         metaMap(size_, "file metadata");
         const int32_t grids = get<int32_t>("grid count");
@@ -223,7 +221,7 @@ public:
         for (int32_t g = 0; g < grids; ++g) {
             string("grid name", size_);
             string("grid type", size_);
-            if (version >= openvdb::OPENVDB_FILE_VERSION_GRID_INSTANCING) string("grid instance parent", size_);
+            string("grid instance parent", size_);
             const int64_t gridPos = get<int64_t>("grid offset");
             skip(8, "grid block offset");
             const int64_t endPos = get<int64_t>("grid end offset");
@@ -234,9 +232,9 @@ public:
             // descriptor; either way the grid's own metadata comes first.
             if (!stream) pos_ = uint64_t(gridPos);
             const uint64_t end = placed ? uint64_t(endPos) : size_;
-            if (version >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) skip(4, "grid compression", end);
+            skip(4, "grid compression", end);
             metaMap(end, "grid metadata");
-            if (version >= openvdb::OPENVDB_FILE_VERSION_NEW_TRANSFORM) string("grid transform type", end);
+            string("grid transform type", end);
             // The next descriptor: io::File seeks to the end offset; a stream
             // continues after the grid's buffers, which end there too when
             // the offsets are written, and otherwise only OpenVDB can find.

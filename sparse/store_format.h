@@ -106,7 +106,8 @@ uint32_t checksumAppend(uint32_t crc, const void* data, size_t bytes);
 /// gigabytes. This walks what OpenVDB parses first (the file header, the file
 /// metadata, the grid descriptors, each grid's metadata and transform name)
 /// and throws InputError(path, "header", ...) when a length or count exceeds
-/// the bytes left in the file. `stream`: as io::Stream reads the file (grids
+/// the bytes left in the file, or the file format is older than 222 (OpenVDB
+/// 2.x, another header layout) or newer than this OpenVDB's. `stream`: as io::Stream reads the file (grids
 /// inline after their descriptors), else as io::File does, which also
 /// requires grid offsets (without them io::File parses every grid whole).
 void checkVdbHeader(const std::string& path, bool stream);

@@ -28,6 +28,9 @@ targets=()
 for h in "${HARNESSES[@]}"; do targets+=("fuzz_$h"); done
 cmake --build "$BUILD" -j1 --target "${targets[@]}"
 
+# The one leak the sanitizer build knows of lies inside OpenVDB (tools/lsan.supp).
+export LSAN_OPTIONS=suppressions=$PWD/tools/lsan.supp
+
 summary=()
 for h in "${HARNESSES[@]}"; do
   corpus="$BUILD/corpus/$h" artifacts="$BUILD/artifacts/$h"
@@ -46,9 +49,12 @@ for h in "${HARNESSES[@]}"; do
   set -e
   ticks=$(getconf CLK_TCK)
   cpu=$(awk -v s="$start_cpu" -v t="$ticks" '{printf "%.0f", ($14 + $15 + $16 + $17 - s) / t}' /proc/$$/stat)
-  execs=$(grep -o 'exec/s' "$log" >/dev/null && grep -E '^#[0-9]+' "$log" | tail -1 | sed -E 's/^#([0-9]+).*/\1/' || echo "?")
-  crashes=$(find "$artifacts" -type f | wc -l)
-  summary+=("fuzz_$h: exit $rc, ${cpu} CPU-s, ${execs} executions, ${crashes} artifacts in $artifacts")
+  # Fork mode's status lines: "#EXECS: cov: ... oom/timeout/crash: O/T/C ...".
+  last=$(grep -E '^#[0-9]+:' "$log" | tail -1 || true)
+  execs=$(sed -E 's/^#([0-9]+):.*/\1/' <<<"$last")
+  findings=$(sed -nE 's#.*oom/timeout/crash: ([0-9]+/[0-9]+/[0-9]+).*#\1#p' <<<"$last")
+  artifacts_found=$(find "$artifacts" -type f | wc -l)
+  summary+=("fuzz_$h: exit $rc, ${cpu} CPU-s, ${execs:-?} executions, oom/timeout/crash ${findings:-?}, ${artifacts_found} inputs in $artifacts")
 done
 
 echo

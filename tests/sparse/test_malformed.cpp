@@ -389,7 +389,7 @@ std::vector<Case> corpus() {
                      {}, {}});
     }
     // OpenVDB allocates a declared length before reading it: a few damaged
-    // bytes would make it fill gigabytes (found by fuzz/fuzz_vdb).
+    // bytes would make it fill gigabytes.
     c.push_back({"vdb_huge_grid_name_length", "vdb_huge_grid_name_length.vdb", "grid name declares 4294967280 bytes",
                  [](const ScratchDir& d) {
                      writeFile(d.file("vdb_huge_grid_name_length.vdb"), withU32(vdbBytes(2), "density", -4, 0xfffffff0u));
@@ -400,6 +400,15 @@ std::vector<Case> corpus() {
                      // The grid's "name" entry: key, type "string", then the value's length.
                      writeFile(d.file("vdb_huge_metadata_length.vdb"),
                                withU32(vdbBytes(2), std::string("name\x06\0\0\0string", 14), 14, 0x7ffffff0u));
+                 },
+                 {}, {}});
+    // Format 0 lays the header out differently: OpenVDB then sized a
+    // reservation by garbage (found by fuzz/fuzz_vdb).
+    c.push_back({"vdb_file_version_0", "vdb_file_version_0.vdb", "OpenVDB file format 0 is not supported",
+                 [](const ScratchDir& d) {
+                     std::string v = vdbBytes(2);
+                     std::memset(v.data() + 8, 0, 4);  // the file format version, after the 8-byte magic
+                     writeFile(d.file("vdb_file_version_0.vdb"), v);
                  },
                  {}, {}});
     Case unknownGrid{"vdb_unknown_grid", "vdb_unknown_grid.vdb", "grid",
@@ -459,7 +468,7 @@ INSTANTIATE_TEST_SUITE_P(Malformed, MalformedInput, ::testing::ValuesIn(corpus()
                          [](const ::testing::TestParamInfo<Case>& info) { return info.param.name; });
 
 // Store::open checks the lengths of OpenVDB's header before OpenVDB reads
-// it (found by fuzz/fuzz_store): a damaged length is an InputError naming
+// it: a damaged length is an InputError naming
 // the header, not gigabytes allocated; and a store must have grid offsets,
 // without which OpenVDB would parse every grid's leaves when opening it.
 TEST(MalformedStore, DamagedHeaderLengthsAreInputErrors) {
