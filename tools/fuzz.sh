@@ -28,22 +28,29 @@ targets=()
 for h in "${HARNESSES[@]}"; do targets+=("fuzz_$h"); done
 cmake --build "$BUILD" -j1 --target "${targets[@]}"
 
-# The one leak the sanitizer build knows of lies inside OpenVDB (tools/lsan.supp).
-export LSAN_OPTIONS=suppressions=$PWD/tools/lsan.supp
+# Leaks inside OpenVDB when a damaged grid makes its reader throw (fuzz/lsan.supp).
+export LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan.supp
 
 summary=()
 for h in "${HARNESSES[@]}"; do
   corpus="$BUILD/corpus/$h" artifacts="$BUILD/artifacts/$h"
   mkdir -p "$corpus" "$artifacts"
-  cp -n fuzz/corpus/"$h"/* "$corpus"/ 2>/dev/null || true
+  # Seeds and regression inputs; not those of OpenVDB's own faults, which
+  # the sanitizers would report again at the start of every job.
+  find fuzz/corpus/"$h" -type f ! -name 'regression-openvdb-*' -exec cp -n {} "$corpus"/ \;
   log="$BUILD/fuzz-$h.log"
   echo "== fuzz_$h: ${SECONDS_EACH} s, log $log"
   # -fork=1 with -ignore_*: one child process (one core) that keeps going
   # after a finding, so a run lasts its whole time and reports every crash.
   start_cpu=$(awk '{print $14 + $15 + $16 + $17}' /proc/$$/stat)
   set +e
+  # fuzz_vdb without leak checks: OpenVDB leaks a node on most damaged grids
+  # (fuzz/lsan.supp), and the check each such input triggers took 90 % of
+  # the run (10 executions a second instead of 70 and more).
+  extra=()
+  [ "$h" = vdb ] && extra=(-detect_leaks=0)
   "$BUILD/fuzz/fuzz_$h" "$corpus" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
-    -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
+    -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 "${extra[@]}" \
     -artifact_prefix="$artifacts/" -print_final_stats=1 >"$log" 2>&1
   rc=$?
   set -e
