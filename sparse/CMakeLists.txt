@@ -19,9 +19,10 @@ add_library(svi_sparse
   import_nifti.cpp
   import_vdb.cpp
   import_tiff.cpp
+  import_dicom.cpp
 )
 add_library(svi::sparse ALIAS svi_sparse)
 target_include_directories(svi_sparse PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(svi_sparse
   PUBLIC OpenVDB::openvdb
-  PRIVATE svi::warnings ZLIB::ZLIB TIFF::TIFF Threads::Threads)
+  PRIVATE svi::warnings ZLIB::ZLIB TIFF::TIFF gdcmMSFF Threads::Threads)

@@ -29,6 +29,7 @@ const std::vector<Format>& formats() {
         {"nifti", {"nifti", "nii", "nifti1"}, openNifti},
         {"vdb", {"vdb", "openvdb"}, openVdb},
         {"tiff", {"tiff", "tif"}, openTiff},
+        {"dicom", {"dicom", "dcm"}, openDicom},
     };
     return kFormats;
 }
@@ -53,6 +54,7 @@ Opener byExtension(const std::string& ext, const ImportOptions& opts) {
     if (ext == ".nii" || ext == ".nii.gz") return openNifti;
     if (ext == ".vdb") return openVdb;
     if (ext == ".tif" || ext == ".tiff") return openTiff;
+    if (ext == ".dcm") return openDicom;
     if ((ext == ".raw" || ext == ".bin" || ext == ".dat") && opts.dims) return openRaw;
     return nullptr;
 }
@@ -82,6 +84,7 @@ Opener byContent(const std::string& path) {
     const std::string_view text(reinterpret_cast<const char*>(b), n);
 
     if (text.starts_with("NRRD000")) return openNrrd;
+    if (n >= 132 && std::memcmp(b + 128, "DICM", 4) == 0) return openDicom;  // the DICOM file preamble
     if (n >= 4 && ((b[0] == 'I' && b[1] == 'I' && (b[2] == 42 || b[2] == 43) && b[3] == 0) ||
                    (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && (b[3] == 42 || b[3] == 43))))
         return openTiff;  // classic and BigTIFF, either byte order
@@ -105,13 +108,20 @@ Opener byContent(const std::string& path) {
 std::string knownFormats() {
     return "raw (.raw, .bin, .dat with --dims and --type), nrrd (.nrrd, .nhdr), "
            "metaimage (.mhd, .mha), nifti (.nii, .nii.gz), vdb (.vdb), tiff (.tif, .tiff: multi-page, or a folder "
-           "of slices)";
+           "of slices), dicom (a folder holding one series, or one .dcm slice)";
 }
 
 std::unique_ptr<SlabSource> openVolume(const std::string& path, const ImportOptions& opts) {
     if (!opts.format.empty()) return byName(path, opts.format)(path, opts);
-    // A folder is a stack of slices, one file each (TIFF is the format that comes so).
-    if (std::filesystem::is_directory(path)) return openTiff(path, opts);
+    // A folder is a stack of slices, one file each: TIFF when it holds TIFF
+    // files, else a DICOM series.
+    if (std::filesystem::is_directory(path)) {
+        for (const auto& e : std::filesystem::directory_iterator(path)) {
+            const std::string x = toLower(e.path().extension().string());
+            if (x == ".tif" || x == ".tiff") return openTiff(path, opts);
+        }
+        return openDicom(path, opts);
+    }
     fileSizeOf(path, "");  // a clear message for a missing file before any guessing
     const std::string ext = extensionOf(path);
     if (Opener open = byExtension(ext, opts)) return open(path, opts);

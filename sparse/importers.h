@@ -36,5 +36,7 @@ std::unique_ptr<SlabSource> openNifti(const std::string& path, const ImportOptio
 std::unique_ptr<SlabSource> openVdb(const std::string& path, const ImportOptions&);
 /// A multi-page TIFF, or a folder of single-page TIFFs (natural name order).
 std::unique_ptr<SlabSource> openTiff(const std::string& path, const ImportOptions&);
+/// A DICOM series: a folder of single-frame slices (or one slice's file).
+std::unique_ptr<SlabSource> openDicom(const std::string& path, const ImportOptions&);
 
 }  // namespace svi::sparse

@@ -1,0 +1,252 @@
+// DICOM series: a folder of single-frame slices of one series, read through
+// GDCM (which decodes every transfer syntax it knows, compressed ones too).
+//
+// At open only the headers are read (up to the pixel data): the slices are
+// sorted by their position along the slice normal, not by file name, and
+// checked to form one regular volume (one series, one size, one pixel
+// format, one orientation, evenly spaced). Pixels are decoded slice by slice
+// as the conversion asks for them, so a series of any length converts in the
+// memory of a few slices.
+//
+// Geometry, DICOM's patient frame being LPS: ImageOrientationPatient gives
+// the directions of index axes i (along a row) and j (down a column),
+// PixelSpacing their spacing, and the sorted ImagePositionPatient the origin
+// and the k axis; all converted to RAS (x and y negated), like NRRD and
+// MetaImage LPS. Values: RescaleSlope and RescaleIntercept are applied; the
+// result is int16 when both are whole numbers and every stored value maps
+// inside int16 (CT in Hounsfield units), else float32; without a rescale the
+// stored type is kept.
+#include <gdcmImageHelper.h>
+#include <gdcmImageReader.h>
+#include <gdcmReader.h>
+#include <gdcmStringFilter.h>
+#include <gdcmTrace.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <vector>
+
+#include "sparse/byte_stream.h"
+#include "sparse/errors.h"
+#include "sparse/importers.h"
+
+namespace svi::sparse {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Slice {
+    std::string path;
+    Vec3d position{0, 0, 0};  // ImagePositionPatient, LPS
+    double along = 0;         // position along the slice normal
+    double slope = 1, intercept = 0;
+};
+
+struct SeriesFormat {
+    std::vector<unsigned int> dims;
+    gdcm::PixelFormat pixel;
+    std::vector<double> cosines, spacing;
+    std::string series;
+};
+
+std::string tagText(const gdcm::File& f, uint16_t group, uint16_t element) {
+    gdcm::StringFilter sf;
+    sf.SetFile(f);
+    std::string s = sf.ToString(gdcm::Tag(group, element));
+    while (!s.empty() && (s.back() == ' ' || s.back() == '\0')) s.pop_back();
+    return s;
+}
+
+/// Header of one file, up to the pixel data; nothing when it is not DICOM.
+std::optional<std::pair<Slice, SeriesFormat>> readHeader(const std::string& path) {
+    gdcm::Reader reader;
+    reader.SetFileName(path.c_str());
+    if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return std::nullopt;
+    const gdcm::File& f = reader.GetFile();
+    if (!f.GetDataSet().FindDataElement(gdcm::Tag(0x0028, 0x0010))) return std::nullopt;  // no Rows: not an image
+    Slice s;
+    s.path = path;
+    SeriesFormat fmt;
+    fmt.dims = gdcm::ImageHelper::GetDimensionsValue(f);
+    fmt.pixel = gdcm::ImageHelper::GetPixelFormatValue(f);
+    fmt.cosines = gdcm::ImageHelper::GetDirectionCosinesValue(f);
+    fmt.spacing = gdcm::ImageHelper::GetSpacingValue(f);
+    fmt.series = tagText(f, 0x0020, 0x000e);
+    const auto origin = gdcm::ImageHelper::GetOriginValue(f);
+    for (int a = 0; a < 3 && a < int(origin.size()); ++a) s.position[a] = origin[a];
+    const auto is = gdcm::ImageHelper::GetRescaleInterceptSlopeValue(f);
+    if (is.size() == 2) {
+        s.intercept = is[0];
+        s.slope = is[1];
+    }
+    return std::make_pair(s, fmt);
+}
+
+ValueType storedType(const gdcm::PixelFormat& p, const std::string& file) {
+    if (p.GetSamplesPerPixel() != 1)
+        throw InputError(file, "SamplesPerPixel", std::to_string(p.GetSamplesPerPixel()) +
+                                                      " samples per pixel; svi reads one-channel (grey) images");
+    const bool sign = p.GetPixelRepresentation() == 1;
+    switch (p.GetBitsAllocated()) {
+    case 8: return sign ? ValueType::I8 : ValueType::U8;
+    case 16: return sign ? ValueType::I16 : ValueType::U16;
+    case 32: return sign ? ValueType::I32 : ValueType::U32;
+    default:
+        throw InputError(file, "BitsAllocated", std::to_string(p.GetBitsAllocated()) + " bits allocated; svi reads 8, 16 and 32");
+    }
+}
+
+class DicomSource : public SlabSource {
+public:
+    DicomSource(VolumeInfo info, std::vector<Slice> slices, ValueType stored, bool rescale)
+        : info_(std::move(info)), slices_(std::move(slices)), stored_(stored), rescale_(rescale) {}
+
+    const VolumeInfo& info() const override { return info_; }
+
+    void readSlices(uint64_t count, std::span<std::byte> out) override {
+        const size_t n = size_t(info_.dims[0]) * info_.dims[1];
+        const size_t inBytes = bytesOf(stored_), outBytes = bytesOf(info_.type);
+        std::vector<char> buf;
+        for (uint64_t k = 0; k < count; ++k) {
+            const Slice& s = slices_[slicesRead_ + k];
+            gdcm::ImageReader reader;
+            reader.SetFileName(s.path.c_str());
+            if (!reader.Read()) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
+            const gdcm::Image& image = reader.GetImage();
+            if (image.GetBufferLength() != n * inBytes)
+                throw InputError(s.path, "PixelData", "decodes to " + std::to_string(image.GetBufferLength()) +
+                                                          " bytes, the slice needs " + std::to_string(n * inBytes));
+            buf.resize(image.GetBufferLength());
+            if (!image.GetBuffer(buf.data())) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
+            std::byte* dst = out.data() + k * n * outBytes;
+            if (!rescale_) {
+                std::memcpy(dst, buf.data(), n * inBytes);
+                continue;
+            }
+            for (size_t i = 0; i < n; ++i) {
+                const double v = valueAt(stored_, reinterpret_cast<const std::byte*>(buf.data()), i) * s.slope + s.intercept;
+                if (info_.type == ValueType::I16) {
+                    const int16_t t = int16_t(std::lround(v));
+                    std::memcpy(dst + i * 2, &t, 2);
+                } else {
+                    const float t = float(v);
+                    std::memcpy(dst + i * 4, &t, 4);
+                }
+            }
+        }
+        slicesRead_ += count;
+    }
+
+private:
+    VolumeInfo info_;
+    std::vector<Slice> slices_;
+    ValueType stored_;
+    bool rescale_;
+};
+
+Vec3d cross(const Vec3d& a, const Vec3d& b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+
+}  // namespace
+
+std::unique_ptr<SlabSource> openDicom(const std::string& path, const ImportOptions& opts) {
+    // GDCM prints its guesses (a default PhotometricInterpretation, ...) on
+    // stderr; what matters to a user comes back as an InputError instead.
+    gdcm::Trace::WarningOff();
+    std::vector<std::string> files;
+    if (fs::is_directory(path)) {
+        for (const auto& e : fs::directory_iterator(path))
+            if (e.is_regular_file()) files.push_back(e.path().string());
+        std::sort(files.begin(), files.end());
+    } else {
+        files.push_back(path);
+    }
+    std::vector<Slice> slices;
+    std::optional<SeriesFormat> first;
+    std::map<std::string, int> series;
+    for (const auto& file : files) {
+        auto h = readHeader(file);
+        if (!h) {
+            if (!fs::is_directory(path)) throw InputError(path, "file", "not a readable DICOM image");
+            continue;  // other files beside a series (DICOMDIR, notes) are left alone
+        }
+        auto& [slice, fmt] = *h;
+        series[fmt.series]++;
+        if (!first) first = fmt;
+        slices.push_back(slice);
+        if (fmt.series != first->series) continue;  // refused below, with the count of each
+        if (fmt.dims.size() > 2 && fmt.dims[2] > 1)
+            throw InputError(file, "NumberOfFrames", "multi-frame images are not read; svi reads series of single-frame slices");
+        if (fmt.dims[0] != first->dims[0] || fmt.dims[1] != first->dims[1])
+            throw InputError(file, "Rows", "slice size differs from " + slices.front().path + "'s");
+        if (!(fmt.pixel == first->pixel))
+            throw InputError(file, "BitsAllocated", "pixel format differs from " + slices.front().path + "'s");
+        for (int c = 0; c < 6; ++c)
+            if (std::abs(fmt.cosines[c] - first->cosines[c]) > 1e-4)
+                throw InputError(file, "ImageOrientationPatient", "orientation differs from " + slices.front().path + "'s");
+    }
+    if (slices.empty()) throw InputError(path, "file", "the folder holds no DICOM images");
+    if (series.size() > 1) {
+        std::string list;
+        for (const auto& [uid, count] : series) list += (list.empty() ? "" : ", ") + uid + " (" + std::to_string(count) + " files)";
+        throw InputError(path, "SeriesInstanceUID", "the folder holds " + std::to_string(series.size()) +
+                                                        " series: " + list + "; put each series in a folder of its own");
+    }
+    const ValueType stored = storedType(first->pixel, slices.front().path);
+
+    // Sort along the normal; the k axis points from the first slice to the last.
+    const Vec3d row{first->cosines[0], first->cosines[1], first->cosines[2]};
+    const Vec3d col{first->cosines[3], first->cosines[4], first->cosines[5]};
+    const Vec3d normal = cross(row, col);
+    for (auto& s : slices) s.along = s.position[0] * normal[0] + s.position[1] * normal[1] + s.position[2] * normal[2];
+    std::sort(slices.begin(), slices.end(), [](const Slice& a, const Slice& b) { return a.along < b.along; });
+    double step = first->spacing.size() > 2 ? first->spacing[2] : 1;
+    if (slices.size() > 1) {
+        step = (slices.back().along - slices.front().along) / double(slices.size() - 1);
+        for (size_t i = 1; i < slices.size(); ++i) {
+            const double d = slices[i].along - slices[i - 1].along;
+            if (d <= 1e-6 * std::max(1.0, std::abs(step)))
+                throw InputError(slices[i].path, "ImagePositionPatient", "lies where " + slices[i - 1].path + " does");
+            if (std::abs(d - step) > 1e-3 * step + 1e-4)
+                throw InputError(slices[i].path, "ImagePositionPatient",
+                                 "slices are not evenly spaced (" + std::to_string(d) + " mm here, " + std::to_string(step) +
+                                     " mm on average); svi stores regular grids");
+        }
+    }
+
+    VolumeInfo info;
+    info.dims = {first->dims[0], first->dims[1], slices.size()};
+    info.sourcePath = path;
+    info.sourceFormat = "dicom";
+    info.worldFrame = "RAS";
+    info.spacing = {first->spacing[0], first->spacing[1], step};
+    const std::array<Vec3d, 3> lps{row, col, normal};  // sorted ascending along the normal
+    for (int a = 0; a < 3; ++a) info.axes[a] = {-lps[a][0] + 0.0, -lps[a][1] + 0.0, lps[a][2] + 0.0};  // + 0.0: no -0
+    info.origin = {-slices.front().position[0] + 0.0, -slices.front().position[1] + 0.0, slices.front().position[2]};
+
+    // Rescale: int16 when exact and in range, else float32.
+    bool rescale = false, integral = true;
+    double lo = 0, hi = 0;
+    const unsigned bitsStored = first->pixel.GetBitsStored() ? first->pixel.GetBitsStored() : first->pixel.GetBitsAllocated();
+    const bool sign = first->pixel.GetPixelRepresentation() == 1;
+    const double smin = sign ? -std::ldexp(1.0, int(bitsStored) - 1) : 0;
+    const double smax = sign ? std::ldexp(1.0, int(bitsStored) - 1) - 1 : std::ldexp(1.0, int(bitsStored)) - 1;
+    for (const auto& s : slices) {
+        if (s.slope != 1 || s.intercept != 0) rescale = true;
+        if (s.slope != std::floor(s.slope) || s.intercept != std::floor(s.intercept)) integral = false;
+        const double a = smin * s.slope + s.intercept, b = smax * s.slope + s.intercept;
+        lo = std::min({lo, a, b});
+        hi = std::max({hi, a, b});
+    }
+    info.type = !rescale ? stored : (integral && lo >= -32768 && hi <= 32767) ? ValueType::I16 : ValueType::F32;
+    checkedVolumeBytes(info.dims, info.type, path, "Rows");
+    finishInfo(info, opts, path, "--spacing");
+    return std::make_unique<DicomSource>(std::move(info), std::move(slices), stored, rescale);
+}
+
+}  // namespace svi::sparse

@@ -1,0 +1,197 @@
+// DICOM series: the real three-slice MR series of ../shared/data, and CT
+// series written with GDCM's own writer (rescaled, oblique, files named out
+// of slice order), read back through svi's importer; series that do not
+// form one regular volume refused naming the tag.
+#include <gdcmAttribute.h>
+#include <gdcmImageReader.h>
+#include <gdcmImageWriter.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+
+#include "sparse/errors.h"
+#include "sparse/importers.h"
+#include "../test_util.h"
+
+namespace svi {
+namespace {
+
+using namespace sparse;
+namespace fs = std::filesystem;
+
+std::vector<std::byte> readAll(SlabSource& src) {
+    const auto& vi = src.info();
+    std::vector<std::byte> out(voxelCount(vi.dims) * bytesOf(vi.type));
+    src.readSlices(vi.dims[2], out);
+    return out;
+}
+
+TEST(Dicom, RealSeriesSortsByPositionAndLandsInRas) {
+    const std::string dir = test::sharedData("tcia_dicom_stack");
+    if (dir.empty()) GTEST_SKIP() << "../shared/data/tcia_dicom_stack is absent";
+    auto src = openVolume(dir);
+    const auto& vi = src->info();
+    EXPECT_EQ(vi.sourceFormat, "dicom");
+    EXPECT_EQ(vi.dims, (Dims{512, 512, 3}));
+    EXPECT_EQ(vi.type, ValueType::U16);
+    EXPECT_EQ(vi.worldFrame, "RAS");
+    EXPECT_NEAR(vi.spacing[0], 0.9765625, 1e-9);
+    EXPECT_NEAR(vi.spacing[2], 12, 1e-9);
+    // The README: 1-3.dcm at z = -12 is the first slice. LPS (-250, -250, -12) is RAS (250, 250, -12).
+    EXPECT_NEAR(vi.origin[0], 250, 1e-6);
+    EXPECT_NEAR(vi.origin[1], 250, 1e-6);
+    EXPECT_NEAR(vi.origin[2], -12, 1e-6);
+    EXPECT_EQ(vi.axes[0], (Vec3d{-1, 0, 0}));
+    EXPECT_EQ(vi.axes[1], (Vec3d{0, -1, 0}));
+    EXPECT_EQ(vi.axes[2], (Vec3d{0, 0, 1}));
+    const auto voxels = readAll(*src);
+    for (auto [file, z] : {std::pair{"1-3.dcm", 0}, std::pair{"1-2.dcm", 1}, std::pair{"1-1.dcm", 2}}) {
+        gdcm::ImageReader r;
+        r.SetFileName((fs::path(dir) / file).c_str());
+        ASSERT_TRUE(r.Read());
+        std::vector<char> buf(r.GetImage().GetBufferLength());
+        r.GetImage().GetBuffer(buf.data());
+        ASSERT_EQ(buf.size(), size_t(512) * 512 * 2);
+        EXPECT_EQ(std::memcmp(buf.data(), voxels.data() + size_t(z) * buf.size(), buf.size()), 0) << file << " is slice " << z;
+    }
+}
+
+struct CtSlice {
+    double position;  // along the normal, mm
+    std::string series = "1.2.826.0.1.3680043.2.1125.1";
+    double slope = 1, intercept = -1024;
+};
+
+constexpr uint32_t kW = 16, kH = 12;
+uint16_t stored(uint32_t x, uint32_t y, uint32_t z) { return uint16_t((x * 37 + y * 101 + z * 509) % 4096); }
+
+/// An oblique CT slice (rows rotated 30 degrees about z, then tilted),
+/// 12 bits stored in 16, written by GDCM.
+void writeCt(const std::string& path, uint32_t z, const CtSlice& s, const double cosines[6], const double normal[3]) {
+    gdcm::ImageWriter w;
+    gdcm::Image& im = w.GetImage();
+    im.SetNumberOfDimensions(2);
+    im.SetDimension(0, kW);
+    im.SetDimension(1, kH);
+    gdcm::PixelFormat pf(gdcm::PixelFormat::UINT16);
+    pf.SetBitsStored(12);
+    pf.SetHighBit(11);
+    im.SetPixelFormat(pf);
+    im.SetPhotometricInterpretation(gdcm::PhotometricInterpretation::MONOCHROME2);
+    im.SetDirectionCosines(cosines);
+    im.SetSpacing(0, 0.7);
+    im.SetSpacing(1, 0.8);
+    for (int a = 0; a < 3; ++a) im.SetOrigin(a, 10.0 * (a + 1) + s.position * normal[a]);
+    im.SetIntercept(s.intercept);
+    im.SetSlope(s.slope);
+    std::vector<uint16_t> px(kW * kH);
+    for (uint32_t y = 0; y < kH; ++y)
+        for (uint32_t x = 0; x < kW; ++x) px[y * kW + x] = stored(x, y, z);
+    gdcm::DataElement pixels(gdcm::Tag(0x7fe0, 0x0010));
+    pixels.SetByteValue(reinterpret_cast<const char*>(px.data()), uint32_t(px.size() * 2));
+    im.SetDataElement(pixels);
+    gdcm::DataSet& ds = w.GetFile().GetDataSet();
+    gdcm::Attribute<0x0008, 0x0016> sop;
+    sop.SetValue("1.2.840.10008.5.1.4.1.1.2");  // CT Image Storage
+    ds.Replace(sop.GetAsDataElement());
+    gdcm::Attribute<0x0020, 0x000e> series;
+    series.SetValue(s.series);
+    ds.Replace(series.GetAsDataElement());
+    w.SetFileName(path.c_str());
+    ASSERT_TRUE(w.Write()) << path;
+}
+
+struct Oblique {
+    double cosines[6], normal[3];
+    Oblique() {
+        const double c = std::cos(0.5236), s = std::sin(0.5236), t = std::cos(0.3), u = std::sin(0.3);
+        const double row[3] = {c, s, 0}, col[3] = {-s * t, c * t, u};
+        for (int i = 0; i < 3; ++i) cosines[i] = row[i], cosines[3 + i] = col[i];
+        normal[0] = row[1] * col[2] - row[2] * col[1];
+        normal[1] = row[2] * col[0] - row[0] * col[2];
+        normal[2] = row[0] * col[1] - row[1] * col[0];
+    }
+};
+
+/// Writes slices at the given positions into `dir`, named so that a name
+/// sort would put them out of order.
+void writeSeries(const std::string& dir, const std::vector<CtSlice>& slices) {
+    fs::create_directories(dir);
+    const Oblique o;
+    for (uint32_t i = 0; i < slices.size(); ++i)
+        writeCt(dir + "/IM" + std::to_string((7 * i + 3) % 10) + "_" + std::to_string(i) + ".dcm", i, slices[i], o.cosines,
+                o.normal);
+}
+
+TEST(Dicom, RescaledObliqueCtSeries) {
+    test::ScratchDir dir;
+    // Written in slice order 0..4 at positions that are not sorted.
+    writeSeries(dir.file("ct"), {{5.0}, {-2.5}, {2.5}, {0.0}, {7.5}});
+    auto src = openVolume(dir.file("ct"));
+    const auto& vi = src->info();
+    ASSERT_EQ(vi.dims, (Dims{kW, kH, 5}));
+    EXPECT_EQ(vi.type, ValueType::I16) << "slope 1, intercept -1024 over 12 bits fits int16";
+    EXPECT_NEAR(vi.spacing[0], 0.7, 1e-9);
+    EXPECT_NEAR(vi.spacing[1], 0.8, 1e-9);
+    EXPECT_NEAR(vi.spacing[2], 2.5, 1e-9);
+    const Oblique o;
+    for (int a = 0; a < 3; ++a) {
+        const double* lps = a == 0 ? o.cosines : a == 1 ? o.cosines + 3 : o.normal;
+        EXPECT_NEAR(vi.axes[a][0], -lps[0], 1e-6) << "axis " << a;
+        EXPECT_NEAR(vi.axes[a][1], -lps[1], 1e-6) << "axis " << a;
+        EXPECT_NEAR(vi.axes[a][2], lps[2], 1e-6) << "axis " << a;
+        // The first slice is the one at -2.5 along the normal (written second).
+        const double first = 10.0 * (a + 1) - 2.5 * o.normal[a];
+        EXPECT_NEAR(vi.origin[a], a < 2 ? -first : first, 1e-4);
+    }
+    const auto voxels = readAll(*src);
+    const uint32_t order[5] = {1, 3, 2, 0, 4};  // written index of each sorted slice
+    for (uint32_t z = 0; z < 5; ++z)
+        for (uint32_t y = 0; y < kH; ++y)
+            for (uint32_t x = 0; x < kW; ++x) {
+                int16_t v;
+                std::memcpy(&v, voxels.data() + ((size_t(z) * kH + y) * kW + x) * 2, 2);
+                ASSERT_EQ(v, int(stored(x, y, order[z])) - 1024) << x << "," << y << "," << z;
+            }
+}
+
+TEST(Dicom, FractionalSlopeGivesFloat) {
+    test::ScratchDir dir;
+    writeSeries(dir.file("ct"), {{0.0, "1.2.3", 0.5, -10}, {1.0, "1.2.3", 0.5, -10}});
+    auto src = openVolume(dir.file("ct"));
+    ASSERT_EQ(src->info().type, ValueType::F32);
+    const auto voxels = readAll(*src);
+    float v;
+    std::memcpy(&v, voxels.data() + (size_t(kH) * kW + 3) * 4, 4);
+    EXPECT_EQ(v, float(stored(3, 0, 1) * 0.5 - 10));
+}
+
+TEST(Dicom, IrregularSeriesAreRefusedNamingTheTag) {
+    test::ScratchDir dir;
+    const auto refused = [](const std::string& path, const std::string& field) {
+        try {
+            auto src = openVolume(path);
+            ADD_FAILURE() << path << " accepted";
+        } catch (const InputError& e) {
+            EXPECT_EQ(e.field(), field) << e.what();
+        }
+    };
+    writeSeries(dir.file("mixed"), {{0.0, "1.2.3"}, {1.0, "1.2.3"}, {2.0, "1.2.4"}});
+    refused(dir.file("mixed"), "SeriesInstanceUID");
+    writeSeries(dir.file("uneven"), {{0.0}, {1.0}, {3.0}});
+    refused(dir.file("uneven"), "ImagePositionPatient");
+    writeSeries(dir.file("twice"), {{0.0}, {1.0}, {1.0}});
+    refused(dir.file("twice"), "ImagePositionPatient");
+    fs::create_directories(dir.file("none"));
+    test::writeFile(dir.file("none/readme.txt"), "no images here");
+    refused(dir.file("none"), "file");
+    const auto r = test::runSvi({"convert", dir.file("uneven"), dir.file("u.vdb")});
+    EXPECT_EQ(r.exitCode, 2) << r.output;
+    EXPECT_NE(r.output.find("ImagePositionPatient"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir.file("u.vdb")));
+}
+
+}  // namespace
+}  // namespace svi
