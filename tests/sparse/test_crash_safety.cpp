@@ -175,5 +175,34 @@ TEST(CrashSafety, KilledConversionsLeaveThePreviousStoreOrTheWholeNewOne) {
     EXPECT_GT(keptPrevious, 10) << "the kills should mostly land before the rename";
 }
 
+// `svi render` without a store converts the default scene into a temporary
+// store. Killed while rendering, it leaves that store behind; the next svi
+// writing in that folder removes it (and never a live render's).
+TEST(CrashSafety, AKilledRendersTemporaryStoreIsRemovedByTheNextRun) {
+    test::ScratchDir dir;
+    setenv("TMPDIR", dir.path().c_str(), 1);
+    const pid_t pid = spawnSvi({"render", "-o", dir.file("x.png"), "--size", "512x512"});
+    const auto temporary = [&] {
+        std::vector<std::string> out;
+        for (const auto& e : fs::directory_iterator(dir.path()))
+            if (e.path().filename().string().starts_with(".svi-default-scene.vdb.partial-")) out.push_back(e.path());
+        return out;
+    };
+    for (int i = 0; i < 600 && temporary().empty(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_EQ(temporary().size(), 1u) << "the render did not write its temporary store";
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const auto live = test::runSvi({"generate", "phantom", dir.file("g.vdb"), "--size", "16"});
+    EXPECT_EQ(temporary().size(), 1u) << "a live render's store was removed";
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the render finished before it was killed";
+    EXPECT_EQ(temporary().size(), 1u);
+    const auto next = test::runSvi({"generate", "phantom", dir.file("g.vdb"), "--size", "16"});
+    ASSERT_EQ(next.exitCode, 0) << next.output;
+    EXPECT_TRUE(temporary().empty()) << "the killed render's store survived the next run";
+    unsetenv("TMPDIR");
+}
+
 }  // namespace
 }  // namespace svi

@@ -1,5 +1,7 @@
 // svi render [STORE] -o out.png|out.exr: ray-casts a store (or, without one,
 // the built-in default scene) on a Vulkan device. docs/rendering.md is the manual.
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -407,15 +409,24 @@ int runRender(const RenderArgs& a) {
     std::filesystem::path tempStore;
     struct Cleanup {
         std::filesystem::path p;
-        ~Cleanup() { if (!p.empty()) std::filesystem::remove(p); }
+        int lock = -1;
+        ~Cleanup() {
+            if (!p.empty()) std::filesystem::remove(p);
+            if (lock >= 0) ::close(lock);
+        }
     } cleanup;
     if (storePath.empty()) {
+        // Named like a partial file (sparse/atomic_file.h) and held locked
+        // while the render runs: one killed before it removes the store
+        // leaves a file that the next svi writing in that folder removes.
         tempStore = std::filesystem::temp_directory_path() /
-                    ("svi-default-scene-" + std::to_string(::getpid()) + ".vdb");
+                    (".svi-default-scene.vdb.partial-" + std::to_string(::getpid()));
         auto src = sparse::makeScene(a.scene, a.sceneSize);
         removeOnInterrupt(tempStore.string());
         sparse::writeStore(*src, tempStore.string());
         cleanup.p = tempStore;
+        cleanup.lock = ::open(tempStore.c_str(), O_RDONLY | O_CLOEXEC);
+        if (cleanup.lock >= 0) ::flock(cleanup.lock, LOCK_EX);
         storePath = tempStore.string();
         std::fprintf(stderr, "svi render: no store given, rendering the built-in scene '%s' (%llu^3)\n", a.scene.c_str(),
                      (unsigned long long)a.sceneSize);
