@@ -28,27 +28,6 @@ public:
     }
 };
 
-template <class T>
-double valueOf(const std::byte* p) {
-    T t;
-    std::memcpy(&t, p, sizeof t);
-    return double(t);
-}
-
-double valueAt(ValueType type, const std::byte* p) {
-    switch (type) {
-    case ValueType::U8: return valueOf<uint8_t>(p);
-    case ValueType::I8: return valueOf<int8_t>(p);
-    case ValueType::U16: return valueOf<uint16_t>(p);
-    case ValueType::I16: return valueOf<int16_t>(p);
-    case ValueType::U32: return valueOf<uint32_t>(p);
-    case ValueType::I32: return valueOf<int32_t>(p);
-    case ValueType::F32: return valueOf<float>(p);
-    case ValueType::F64: return valueOf<double>(p);
-    }
-    return 0;
-}
-
 struct Normalizer {
     double lo = 0, scale = 1;
     float operator()(double v) const { return float((v - lo) * scale); }
@@ -109,7 +88,6 @@ ExportSummary writeVdb(const Store& store, std::ostream& os, const ExportOptions
 
     auto acc = grid->getAccessor();
     std::vector<std::byte> brick(info.brickBytes());
-    const size_t vb = bytesOf(info.type);
     for (const auto& k : bricks) {
         store.read(k, brick);
         const uint64_t b0[3] = {k.x * B, k.y * B, k.z * B};
@@ -122,7 +100,7 @@ ExportSummary writeVdb(const Store& store, std::ostream& os, const ExportOptions
             for (uint64_t y = lo[1]; y < hi[1]; ++y)
                 for (uint64_t x = lo[0]; x < hi[0]; ++x) {
                     const uint64_t i = ((z - b0[2]) * B + (y - b0[1])) * B + (x - b0[0]);
-                    const double v = valueAt(info.type, brick.data() + i * vb);
+                    const double v = valueAt(info.type, brick.data(), i);
                     if (v == info.background) continue;  // background stays inactive: the grid is as sparse as the store
                     acc.setValueOn(openvdb::Coord(int(x), int(y), int(z)), norm(v));
                 }
@@ -195,7 +173,7 @@ ExportSummary writeVoxels(const Store& store, std::ostream& os, ExportFormat for
         if (opt.normalize) {
             converted.resize(voxelCount(slab.size) * 4);
             for (size_t i = 0; i < voxelCount(slab.size); ++i) {
-                const float f = norm(valueAt(info.type, layer.data() + i * inBytes));
+                const float f = norm(valueAt(info.type, layer.data(), i));
                 std::memcpy(converted.data() + i * 4, &f, 4);
             }
             out = converted.data();
