@@ -72,17 +72,7 @@ ExportSummary writeVdb(const Store& store, std::ostream& os, const ExportOptions
     grid->setName(opt.gridName);
     grid->setGridClass(openvdb::GRID_FOG_VOLUME);
     // Level voxel (i,j,k) sits where Store::voxelToWorld puts it.
-    openvdb::Mat4d m = openvdb::Mat4d::identity();
-    const double scale = double(1u << r.level);
-    for (int row = 0; row < 3; ++row) {
-        double t = info.origin[row];
-        for (int a = 0; a < 3; ++a) {
-            m[a][row] = info.axes[a][row] * info.spacing[a] * scale;
-            t += info.axes[a][row] * info.spacing[a] * (scale - 1) / 2;
-        }
-        m[3][row] = t;
-    }
-    grid->setTransform(openvdb::math::Transform::createLinearTransform(m));
+    grid->setTransform(format::gridTransform(info.spacing, info.origin, info.axes, double(1u << r.level)));
     grid->insertMeta("svi:level", openvdb::Int32Metadata(int32_t(r.level)));
     grid->insertMeta("svi:normalized", openvdb::BoolMetadata(opt.normalize));
 

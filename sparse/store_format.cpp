@@ -316,4 +316,20 @@ private:
 
 void checkVdbHeader(const std::string& path, bool stream) { VdbHeaderWalker(path).walk(stream); }
 
+// OpenVDB's matrices act on row vectors (world = index * M), so row a holds
+// the world step of index axis a.
+openvdb::math::Transform::Ptr gridTransform(const Vec3d& spacing, const Vec3d& origin, const std::array<Vec3d, 3>& axes,
+                                            double scale) {
+    openvdb::Mat4d m = openvdb::Mat4d::identity();
+    for (int r = 0; r < 3; ++r) {
+        double t = origin[r];
+        for (int a = 0; a < 3; ++a) {
+            m[a][r] = axes[a][r] * spacing[a] * scale;
+            t += axes[a][r] * spacing[a] * (scale - 1) / 2;
+        }
+        m[3][r] = t;
+    }
+    return openvdb::math::Transform::createLinearTransform(m);
+}
+
 }  // namespace svi::sparse::format

@@ -89,6 +89,13 @@ protected:
     void writeValue(std::ostream&) const override;
 };
 
+/// The affine map taking a grid's index coordinates to world, for a grid
+/// whose voxel (i,j,k) covers `scale` level-0 voxels per axis starting at
+/// level-0 voxel scale * (i,j,k): its centre lies at level-0 index
+/// scale * (i,j,k) + (scale - 1) / 2 (Store::voxelToWorld for scale 2^level).
+openvdb::math::Transform::Ptr gridTransform(const Vec3d& spacing, const Vec3d& origin, const std::array<Vec3d, 3>& axes,
+                                            double scale);
+
 /// openvdb::initialize() plus our metadata type; safe to call repeatedly.
 void initialize();
 

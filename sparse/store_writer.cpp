@@ -128,28 +128,6 @@ private:
     int32_t count_ = 0;
 };
 
-// The affine map taking a grid's index coordinates to world, for a grid
-// whose voxel (i,j,k) covers `scale` level-0 voxels per axis starting at
-// level-0 voxel scale * (i,j,k): its centre lies at level-0 index
-// scale * (i,j,k) + (scale - 1) / 2. OpenVDB's matrices act on row vectors
-// (world = index * M), so row a holds the world step of index axis a.
-openvdb::math::Transform::Ptr gridTransform(const VolumeInfo& info, double scale) {
-    openvdb::Mat4d m = openvdb::Mat4d::identity();
-    for (int r = 0; r < 3; ++r) {
-        double t = info.origin[r];
-        for (int a = 0; a < 3; ++a) {
-            m[a][r] = info.axes[a][r] * info.spacing[a] * scale;
-            t += info.axes[a][r] * info.spacing[a] * (scale - 1) / 2;
-        }
-        m[3][r] = t;
-    }
-    return openvdb::math::Transform::createLinearTransform(m);
-}
-
-openvdb::math::Transform::Ptr levelTransform(const VolumeInfo& info, uint32_t level) {
-    return gridTransform(info, double(1u << level));
-}
-
 template <class T>
 class Writer {
 public:
@@ -363,7 +341,7 @@ private:
     typename GridT::Ptr newChunkGrid(uint32_t l, uint32_t cx, uint32_t cy, uint32_t cz) const {
         auto grid = GridT::create(GridValue(background_));
         grid->setName(format::chunkGridName(l, cx, cy, cz));
-        grid->setTransform(levelTransform(info_, l));
+        grid->setTransform(format::gridTransform(info_.spacing, info_.origin, info_.axes, double(1u << l)));
         grid->insertMeta("svi:level", openvdb::Int32Metadata(int32_t(l)));
         if constexpr (std::is_floating_point_v<T>) grid->setGridClass(openvdb::GRID_FOG_VOLUME);
         return grid;
@@ -455,7 +433,8 @@ void writeAll(SlabSource& src, StoreArchive& archive, const WriteOptions& opt, S
     // carries what is known only now: the brick table and the value range.
     auto index = openvdb::MaskGrid::create();
     index->setName(format::kIndexGrid);
-    index->setTransform(gridTransform(src.info(), double(opt.brickSize)));
+    const VolumeInfo& vi = src.info();
+    index->setTransform(format::gridTransform(vi.spacing, vi.origin, vi.axes, double(opt.brickSize)));
     auto acc = index->getAccessor();
     format::IndexTableMetadata table;
     table.bricks = std::move(w.records());

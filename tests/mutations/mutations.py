@@ -109,7 +109,7 @@ MUTATIONS = [
      "if (::flock(fd, LOCK_EX | LOCK_NB) == 0 && ::fstat", "if (::fstat",
      "svi_sparse_tests", "AtomicFile.ALiveWritersPartialIsKept"),
     ("export-offset", "an exported level's voxels sit where the store puts them", "sparse/export.cpp",
-     "t += info.axes[a][row] * info.spacing[a] * (scale - 1) / 2;", "t += 0;",
+     "double(1u << r.level)));", "double(1u << r.level) * 1.01));",
      "svi_sparse_tests", "Export.NormalizedLevelOneRegion"),
     ("export-sparse", "an exported grid is as sparse as the store", "sparse/export.cpp",
      "if (v == info.background) continue;", "if (false) continue;",

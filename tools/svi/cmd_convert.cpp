@@ -81,7 +81,7 @@ int runConvert(const ConvertArgs& a) {
 void addConvert(CLI::App& app, Commands& commands) {
     auto a = std::make_shared<ConvertArgs>();
     auto* c = app.add_subcommand("convert", "Convert a volume (" + sparse::knownFormats() + ") into a brick store");
-    c->add_option("INPUT", a->input, "Source volume")->required();
+    c->add_option("INPUT", a->input, "Source volume: a file, or a folder of TIFF or DICOM slices")->required();
     c->add_option("STORE", a->output, "Store to write (.vdb)")->required();
     c->add_option("--dims", a->dims, "raw: voxels along x,y,z, e.g. 256,256,128");
     c->add_option("--type", a->type, "raw: u8|i8|u16|i16|u32|i32|f32|f64");
@@ -89,7 +89,7 @@ void addConvert(CLI::App& app, Commands& commands) {
     c->add_option("--header-bytes", a->headerBytes, "raw: bytes to skip before the voxels")->capture_default_str();
     c->add_option("--spacing", a->spacing, "voxel spacing SX,SY,SZ (overrides the header)");
     c->add_option("--grid", a->grid, "vdb: name of the scalar grid (default: the first)");
-    c->add_option("--format", a->format, "force the input format: raw|nrrd|metaimage|nifti|vdb");
+    c->add_option("--format", a->format, "force the input format: raw|nrrd|metaimage|nifti|vdb|tiff|dicom");
     c->add_option("--brick", a->brick, "brick size in voxels: 8|16|32|64")->capture_default_str();
     c->add_option("--memory", a->memory, "working-memory budget, e.g. 512M (default: a quarter of RAM)");
     c->add_option("--background", a->background, "value of voxels that are not stored")->capture_default_str();
