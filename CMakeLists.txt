@@ -19,6 +19,13 @@ list(APPEND CMAKE_MODULE_PATH "${SVI_OPENVDB_MODULE_DIR}")
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+# libdeflate: CRC-32 with carry-less multiply, several times zlib's speed
+# (the store checksums every brick it writes and reads).
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+# LZ4: the store writer encodes leaf buffers itself, in OpenVDB's Blosc/LZ4
+# layout (sparse/blosc_leaf.h).
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 find_package(TIFF REQUIRED)
 find_package(GDCM REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)

@@ -7,6 +7,7 @@ add_library(svi_sparse
   store.cpp
   store_format.cpp
   store_writer.cpp
+  blosc_leaf.cpp
   region.cpp
   atomic_file.cpp
   export.cpp
@@ -25,4 +26,8 @@ add_library(svi::sparse ALIAS svi_sparse)
 target_include_directories(svi_sparse PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(svi_sparse
   PUBLIC OpenVDB::openvdb
-  PRIVATE svi::warnings ZLIB::ZLIB TIFF::TIFF gdcmMSFF Threads::Threads)
+  PRIVATE svi::warnings ZLIB::ZLIB PkgConfig::DEFLATE PkgConfig::LZ4 TIFF::TIFF gdcmMSFF Threads::Threads)
+# The writer's per-voxel loops (brick min/max, range, box filter) are the
+# conversion's hot path; -O3 lets GCC vectorize them, which -O2's cheap cost
+# model declines.
+set_source_files_properties(store_writer.cpp blosc_leaf.cpp PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3>")

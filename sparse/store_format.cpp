@@ -1,6 +1,6 @@
 #include "sparse/store_format.h"
 
-#include <zlib.h>
+#include <libdeflate.h>
 
 #include <bit>
 #include <cctype>
@@ -160,20 +160,11 @@ uint32_t levelCount(const Dims& dims, uint32_t brickSize) {
     return levels;
 }
 
-uint32_t checksum(const void* data, size_t bytes) { return checksumAppend(uint32_t(crc32(0L, Z_NULL, 0)), data, bytes); }
+// CRC-32 (the zlib/gzip polynomial) through libdeflate, which computes the
+// same values as zlib's crc32 several times faster.
+uint32_t checksum(const void* data, size_t bytes) { return checksumAppend(0, data, bytes); }
 
-uint32_t checksumAppend(uint32_t start, const void* data, size_t bytes) {
-    uLong crc = start;
-    const auto* p = static_cast<const Bytef*>(data);
-    // zlib's length is a uInt: feed large payloads in pieces.
-    while (bytes > 0) {
-        uInt n = uInt(std::min<size_t>(bytes, 1u << 30));
-        crc = crc32(crc, p, n);
-        p += n;
-        bytes -= n;
-    }
-    return uint32_t(crc);
-}
+uint32_t checksumAppend(uint32_t start, const void* data, size_t bytes) { return libdeflate_crc32(start, data, bytes); }
 
 namespace {
 

@@ -7,7 +7,10 @@ set(SVI_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data")
 
 file(GLOB SPARSE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sparse/*.cpp)
 add_executable(svi_sparse_tests ${SPARSE_TEST_SOURCES} test_util.cpp)
-target_link_libraries(svi_sparse_tests PRIVATE svi::sparse svi::warnings GTest::gtest_main ZLIB::ZLIB TIFF::TIFF gdcmMSFF)
+# Blosc itself, to check the writer's leaf encoder against it (OpenVDB links it).
+find_library(BLOSC_LIBRARY blosc REQUIRED)
+target_link_libraries(svi_sparse_tests PRIVATE svi::sparse svi::warnings GTest::gtest_main ZLIB::ZLIB TIFF::TIFF gdcmMSFF
+  ${BLOSC_LIBRARY})
 target_compile_definitions(svi_sparse_tests PRIVATE
   SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
 add_dependencies(svi_sparse_tests svi)

@@ -10,7 +10,7 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   glslang-tools glslang-dev spirv-tools
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-  zlib1g-dev libpng-dev libtiff-dev libgdcm-dev libgdcm-tools time
+  zlib1g-dev libdeflate-dev liblz4-dev libpng-dev libtiff-dev libgdcm-dev libgdcm-tools time
   # Python module (pybind11, numpy, pytest), pyopenvdb for checking exports,
   # clang for the fuzzing harnesses (tools/fuzz.sh).
   pybind11-dev python3-dev python3-numpy python3-pytest python3-openvdb clang libclang-rt-dev

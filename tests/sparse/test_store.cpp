@@ -3,6 +3,8 @@
 // the file-level guarantees (atomic write, vdb_print readable, corruption
 // detected, bad stores refused).
 #include <gtest/gtest.h>
+#include <openvdb/io/File.h>
+#include <openvdb/openvdb.h>
 #include <zlib.h>
 
 #include <cmath>
@@ -421,6 +423,67 @@ TEST(Store, NotAStoreIsRefusedWithTheFileNamed) {
     std::string bytes = test::readFile(dir.file("s.vdb"));
     test::writeFile(dir.file("cut.vdb"), bytes.substr(0, bytes.size() / 2));
     EXPECT_THROW(Store::open(dir.file("cut.vdb")), InputError);
+}
+
+// The chunk grids hold each voxel's own value at the grid's width, as
+// OpenVDB reads it (not only as the store's reader, which narrows int32 back
+// to u8 and so would not see wrong high bytes). The writer encodes leaves
+// itself (sparse/blosc_leaf.h); every value type goes through it here, with
+// dims that leave partial bricks and leaves, and values that set every byte
+// of the widened integer (negative ones sign-extend).
+template <class T> void expectChunkGridValues(ValueType type, const char* what) {
+    test::ScratchDir dir;
+    VolumeInfo info;
+    info.dims = {37, 21, 19};
+    info.type = type;
+    std::vector<T> voxels(info.dims[0] * info.dims[1] * info.dims[2]);
+    std::mt19937 rng(3);
+    for (auto& v : voxels) {
+        if constexpr (std::is_floating_point_v<T>) v = T(std::uniform_real_distribution<double>(-1e3, 1e3)(rng));
+        else v = T(std::uniform_int_distribution<int64_t>(std::numeric_limits<T>::lowest(), std::numeric_limits<T>::max())(rng));
+    }
+    auto src = memorySource(info, std::as_bytes(std::span(voxels)));
+    WriteOptions wo;
+    wo.brickSize = 16;
+    writeStore(*src, dir.file("s.vdb"), wo);
+
+    openvdb::io::File file(dir.file("s.vdb"));
+    file.open(false);
+    size_t checked = 0;
+    for (auto it = file.beginName(); it != file.endName(); ++it) {
+        if (it.gridName().rfind("L0.", 0) != 0) continue;
+        auto grid = file.readGrid(it.gridName());
+        openvdb::Coord c;
+        auto check = [&](auto typed) {
+            auto acc = typed->getConstAccessor();
+            for (c.z() = 0; c.z() < int(info.dims[2]); ++c.z())
+                for (c.y() = 0; c.y() < int(info.dims[1]); ++c.y())
+                    for (c.x() = 0; c.x() < int(info.dims[0]); ++c.x()) {
+                        if (!acc.isValueOn(c)) continue;
+                        const T want = voxels[(size_t(c.z()) * info.dims[1] + c.y()) * info.dims[0] + c.x()];
+                        ASSERT_EQ(acc.getValue(c), decltype(acc.getValue(c))(want)) << what << " at " << c;
+                        ++checked;
+                    }
+        };
+        if (auto g = openvdb::GridBase::grid<openvdb::Int32Grid>(grid)) check(g);
+        else if (auto g = openvdb::GridBase::grid<openvdb::Int64Grid>(grid)) check(g);
+        else if (auto g = openvdb::GridBase::grid<openvdb::FloatGrid>(grid)) check(g);
+        else if (auto g = openvdb::GridBase::grid<openvdb::DoubleGrid>(grid)) check(g);
+        else FAIL() << what << ": grid " << it.gridName() << " of type " << grid->type();
+    }
+    EXPECT_EQ(checked, voxels.size()) << what << ": every level-0 voxel is active in exactly one chunk grid";
+}
+
+TEST(Store, ChunkGridsHoldTheSourceValuesForOpenVDB) {
+    openvdb::initialize();
+    expectChunkGridValues<uint8_t>(ValueType::U8, "u8");
+    expectChunkGridValues<int8_t>(ValueType::I8, "i8");
+    expectChunkGridValues<uint16_t>(ValueType::U16, "u16");
+    expectChunkGridValues<int16_t>(ValueType::I16, "i16");
+    expectChunkGridValues<int32_t>(ValueType::I32, "i32");
+    expectChunkGridValues<uint32_t>(ValueType::U32, "u32");
+    expectChunkGridValues<float>(ValueType::F32, "f32");
+    expectChunkGridValues<double>(ValueType::F64, "f64");
 }
 
 TEST(Store, VdbPrintReadsTheStore) {
