@@ -486,6 +486,36 @@ TEST(Store, ChunkGridsHoldTheSourceValuesForOpenVDB) {
     expectChunkGridValues<double>(ValueType::F64, "f64");
 }
 
+// Every voxel of a brick lands in the bin the documented rule gives it,
+// bin = floor((v - min) / (max - min) * 32), evaluated here in double for
+// each voxel: for u8 (the writer bins each distinct value once), u16 with a
+// wide range and i16 with negatives (binned voxel by voxel).
+template <class T> void expectBrickHistogram(ValueType type, int64_t lo, int64_t hi, const char* what) {
+    test::ScratchDir dir;
+    VolumeInfo info;
+    info.dims = {32, 32, 32};
+    info.type = type;
+    std::vector<T> voxels(32 * 32 * 32);
+    std::mt19937 rng(11);
+    for (auto& v : voxels) v = T(std::uniform_int_distribution<int64_t>(lo, hi)(rng));
+    voxels[0] = T(lo);
+    voxels[1] = T(hi);
+    auto src = memorySource(info, std::as_bytes(std::span(voxels)));
+    writeStore(*src, dir.file("s.vdb"));
+    auto stats = Store::open(dir.file("s.vdb"))->stats({0, 0, 0, 0});
+    ASSERT_TRUE(stats.has_value()) << what;
+    std::array<uint32_t, kHistogramBins> want{};
+    for (T v : voxels) want[std::min(int((double(v) - double(lo)) / (double(hi) - double(lo)) * kHistogramBins), kHistogramBins - 1)]++;
+    EXPECT_EQ(stats->histogram, want) << what;
+}
+
+TEST(Store, BrickHistogramsFollowTheDocumentedRule) {
+    expectBrickHistogram<uint8_t>(ValueType::U8, 0, 255, "u8 0..255");
+    expectBrickHistogram<uint8_t>(ValueType::U8, 3, 250, "u8 3..250");
+    expectBrickHistogram<uint16_t>(ValueType::U16, 7, 65000, "u16 7..65000");
+    expectBrickHistogram<int16_t>(ValueType::I16, -30000, 29999, "i16 -30000..29999");
+}
+
 TEST(Store, VdbPrintReadsTheStore) {
     if (std::system("command -v vdb_print >/dev/null 2>&1") != 0) GTEST_SKIP() << "vdb_print (libopenvdb-tools) not installed";
     test::ScratchDir dir;
