@@ -76,7 +76,11 @@ template <> struct GridFor<double> { using type = openvdb::DoubleGrid; };
 /// seekable, which is all OpenVDB's writers ask.
 class ReservedBuffer : public std::streambuf {
 public:
-    explicit ReservedBuffer(size_t reserve) { s_.reserve(reserve); }
+    /// `storage`: a string to write into (its capacity is kept), cleared first.
+    ReservedBuffer(size_t reserve, std::string storage) : s_(std::move(storage)) {
+        s_.clear();
+        s_.reserve(reserve);
+    }
     std::string take() { return std::move(s_); }
 
 protected:
@@ -145,10 +149,11 @@ public:
     /// `writeBuffers`: writes the leaf buffers in the tree's leaf order, in
     /// place of grid->writeBuffers (which needs leaves with values).
     using BufferWriter = std::function<void(std::ostream&)>;
+    /// `storage`: a string whose memory the body reuses.
     SerializedGrid serialize(const openvdb::GridBase::ConstPtr& grid, size_t reserve = 0,
-                             const BufferWriter& writeBuffers = {}) const {
+                             const BufferWriter& writeBuffers = {}, std::string storage = {}) const {
         SerializedGrid out{openvdb::io::GridDescriptor(grid->getName(), grid->type(), grid->saveFloatAsHalf()), {}, 0, 0};
-        ReservedBuffer buffer(reserve);
+        ReservedBuffer buffer(reserve, std::move(storage));
         std::ostream body(&buffer);
         body.copyfmt(prototype_);
         auto meta = std::make_shared<openvdb::io::StreamMetadata>(*streamMeta_);
@@ -230,6 +235,35 @@ private:
     uint64_t span_;
     double scale_ = 0;
     std::array<uint64_t, kHistogramBins + 1> edge_{};
+};
+
+/// Strings handed back and forth between tiles, so that their memory is
+/// reused: a fresh tile-sized buffer is a fresh mapping, and the kernel's
+/// zeroing of its pages cost a fifth of a conversion's time. At most as many
+/// strings as tiles in flight use at once are kept.
+class StringPool {
+public:
+    std::string take(size_t reserve) {
+        std::string s;
+        {
+            std::lock_guard lock(mutex_);
+            if (!free_.empty()) {
+                s = std::move(free_.back());
+                free_.pop_back();
+            }
+        }
+        s.clear();
+        s.reserve(reserve);
+        return s;
+    }
+    void give(std::string&& s) {
+        std::lock_guard lock(mutex_);
+        free_.push_back(std::move(s));
+    }
+
+private:
+    std::mutex mutex_;
+    std::vector<std::string> free_;
 };
 
 template <class T>
@@ -457,7 +491,7 @@ private:
         leaves.offset.assign(size_t(bx1 - bx0) * (by1 - by0) * leavesPerBrick, LeafBytes::kNone);
         // Reserved for every leaf, touched only as leaves are stored: growing
         // by doubling would hold two copies at once.
-        leaves.bytes.reserve(leaves.offset.size() * format::BloscLeafEncoder::bound(LeafT::SIZE * sizeof(GridValue)));
+        leaves.bytes = buffers_.take(leaves.offset.size() * format::BloscLeafEncoder::bound(LeafT::SIZE * sizeof(GridValue)));
         format::BloscLeafEncoder encoder;
         typename GridT::Ptr grid;
         for (uint32_t by = by0; by < by1; ++by) {
@@ -490,7 +524,9 @@ private:
                 os.write(leaves.bytes.data() + at, std::streamsize(encodedLeafBytes(leaves, at)));
             }
         };
-        t.grid = archive_.serialize(grid, serializedBound(t.records.size()), writeBuffers);
+        const size_t bound = serializedBound(t.records.size());
+        t.grid = archive_.serialize(grid, bound, writeBuffers, buffers_.take(bound));
+        buffers_.give(std::move(leaves.bytes));
     }
 
     /// Bytes of the encoded leaf at `at`: the metadata byte, the Int64 size
@@ -702,7 +738,8 @@ private:
         li.storedBricks += t.records.size();
         li.storedBytes += t.records.size() * brickVoxels() * sizeof(T);
         records_.insert(records_.end(), t.records.begin(), t.records.end());
-        t = Tile{};  // frees the serialized grid
+        buffers_.give(std::move(t.grid->body));
+        t = Tile{};
     }
 
     SlabSource& src_;
@@ -714,6 +751,7 @@ private:
     uint32_t B_ = 32, chunkBricks_ = 16;
     T background_{};
     std::mutex poolMutex_;
+    mutable StringPool buffers_;
     std::vector<Level> levels_;
     std::deque<std::shared_ptr<Tile>> pending_;
     uint64_t nextSlice_ = 0;
