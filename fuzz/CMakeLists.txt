@@ -5,7 +5,7 @@
 # input that once found a bug.
 option(SVI_FUZZ "Build the fuzz harnesses with libFuzzer, ASan and UBSan (clang only)" OFF)
 
-set(SVI_FUZZ_HARNESSES nrrd metaimage nifti vdb store)
+set(SVI_FUZZ_HARNESSES nrrd metaimage nifti vdb store tiff dicom)
 
 if(SVI_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

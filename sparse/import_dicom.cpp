@@ -24,8 +24,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <vector>
 
@@ -61,8 +64,145 @@ std::string tagText(const gdcm::File& f, uint16_t group, uint16_t element) {
     return s;
 }
 
+/// Walks a Part 10 file's data elements (the meta group, then the data set
+/// in explicit or implicit VR little endian, to the end of the file) and
+/// checks that each fits in the file and that the attributes GDCM reads as
+/// numbers have their dictionary's value representation. GDCM, as Debian builds it, keeps its
+/// assertions, and a file cut inside an element aborts the process there
+/// rather than failing the read; this walk refuses such files first. Other
+/// layouts (no preamble, big endian, deflated) are left to GDCM.
+class Part10Walk {
+public:
+    explicit Part10Walk(const std::string& path) : path_(path) {
+        std::ifstream in(path, std::ios::binary);
+        bytes_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+
+    void check() {
+        if (bytes_.size() < 132 || std::memcmp(bytes_.data() + 128, "DICM", 4) != 0) return;
+        size_t pos = 132;
+        std::string syntax;
+        while (pos + 4 <= bytes_.size() && u16(pos) == 0x0002) {
+            const bool isSyntax = u16(pos + 2) == 0x0010;  // TransferSyntaxUID
+            const size_t value = element(pos, /*explicitVr=*/true, 0);
+            if (isSyntax) syntax.assign(bytes_.data() + value, pos - value);
+        }
+        while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
+        if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return;  // big endian, deflated
+        const bool explicitVr = syntax != "1.2.840.10008.1.2";
+        // To the end: GDCM's full read parses what follows the pixel data too.
+        while (pos < bytes_.size()) element(pos, explicitVr, 0);
+    }
+
+private:
+    static constexpr uint32_t kUndefined = 0xffffffffu;
+
+    [[noreturn]] void truncated(size_t at) const {
+        throw InputError(path_, "file", "truncated: a data element at byte " + std::to_string(at) +
+                                            " runs past the end of the file (" + std::to_string(bytes_.size()) +
+                                            " bytes)");
+    }
+    void need(size_t at, size_t n) const {
+        if (at > bytes_.size() || bytes_.size() - at < n) truncated(at);
+    }
+    uint16_t u16(size_t at) const {
+        need(at, 2);
+        return uint16_t(uint8_t(bytes_[at]) | uint8_t(bytes_[at + 1]) << 8);
+    }
+    uint32_t u32(size_t at) const {
+        need(at, 4);
+        uint32_t v;
+        std::memcpy(&v, bytes_.data() + at, 4);
+        return v;
+    }
+
+    /// Steps over the element at pos; returns where its value starts.
+    size_t element(size_t& pos, bool explicitVr, int depth) {
+        if (depth > 32) throw InputError(path_, "file", "sequences nested more than 32 deep");
+        const size_t start = pos;
+        const uint16_t group = u16(pos), elem = u16(pos + 2);
+        pos += 4;
+        uint32_t length;
+        bool sequence = false;
+        if (group == 0xfffe) {  // an item or a delimiter: always a 4-byte length
+            length = u32(pos);
+            pos += 4;
+        } else if (explicitVr) {
+            need(pos, 2);
+            const std::string vr(bytes_.data() + pos, 2);
+            static const char* const kVrs[] = {"AE", "AS", "AT", "CS", "DA", "DS", "DT", "FD", "FL", "IS", "LO",
+                                               "LT", "OB", "OD", "OF", "OL", "OV", "OW", "PN", "SH", "SL", "SQ",
+                                               "SS", "ST", "SV", "TM", "UC", "UI", "UL", "UN", "UR", "US", "UT", "UV"};
+            if (std::find_if(std::begin(kVrs), std::end(kVrs), [&](const char* v) { return vr == v; }) == std::end(kVrs))
+                throw InputError(path_, "file", "a data element at byte " + std::to_string(start) +
+                                                    " has no valid value representation");  // GDCM asserts on it
+            if (const char* want = typedVr(group, elem); want && depth == 0 && vr != want)
+                throw InputError(path_, tagName(group, elem), "has value representation " + vr + ", not " + want);
+            pos += 2;
+            static const char* const kLong[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
+            if (std::find_if(std::begin(kLong), std::end(kLong), [&](const char* v) { return vr == v; }) != std::end(kLong)) {
+                length = u32(pos + 2);
+                pos += 6;
+            } else {
+                length = u16(pos);
+                pos += 2;
+            }
+            sequence = vr == "SQ" || (length == kUndefined && vr == "UN");
+        } else {
+            length = u32(pos);
+            pos += 4;
+            sequence = length == kUndefined;
+        }
+        const size_t value = pos;
+        if (group == 0x0028 && elem == 0x0002 && length == 2 && depth == 0 && u16(pos) != 1)
+            // GDCM asserts on more than 4; svi reads one sample per pixel.
+            throw InputError(path_, "SamplesPerPixel", "is " + std::to_string(u16(pos)) +
+                                                           ": only single-sample (grey) images are read");
+        if (length != kUndefined) {
+            need(pos, length);
+            pos += length;
+            return value;
+        }
+        if (group == 0xfffe && elem == 0xe000) {  // an item of undefined length: a nested data set
+            while (!(u16(pos) == 0xfffe && u16(pos + 2) == 0xe00d)) element(pos, explicitVr, depth + 1);
+            element(pos, explicitVr, depth + 1);  // the item delimiter
+            return value;
+        }
+        if (!sequence && !(group == 0x7fe0 && elem == 0x0010)) truncated(start);  // undefined length elsewhere
+        // A sequence (or encapsulated pixel data): items up to the sequence delimiter.
+        while (!(u16(pos) == 0xfffe && u16(pos + 2) == 0xe0dd)) element(pos, explicitVr, depth + 1);
+        element(pos, explicitVr, depth + 1);
+        return value;
+    }
+
+    /// The attributes GDCM reads into typed values, which it asserts on when
+    /// the file gives them another value representation.
+    static const char* typedVr(uint16_t group, uint16_t elem) {
+        if (group == 0x0028) {
+            switch (elem) {
+            case 0x0002: case 0x0006: case 0x0010: case 0x0011: case 0x0100: case 0x0101: case 0x0102: case 0x0103:
+                return "US";
+            case 0x0004: return "CS";
+            case 0x0008: return "IS";
+            case 0x0030: case 0x1052: case 0x1053: return "DS";
+            }
+        }
+        if (group == 0x0020 && (elem == 0x0032 || elem == 0x0037)) return "DS";
+        return nullptr;
+    }
+    static std::string tagName(uint16_t group, uint16_t elem) {
+        char buf[16];
+        std::snprintf(buf, sizeof buf, "(%04x,%04x)", group, elem);
+        return buf;
+    }
+
+    std::string path_;
+    std::vector<char> bytes_;
+};
+
 /// Header of one file, up to the pixel data; nothing when it is not DICOM.
 std::optional<std::pair<Slice, SeriesFormat>> readHeader(const std::string& path) {
+    Part10Walk(path).check();
     gdcm::Reader reader;
     reader.SetFileName(path.c_str());
     if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return std::nullopt;

@@ -211,8 +211,14 @@ std::unique_ptr<SlabSource> openTiff(const std::string& path, const ImportOption
     const PageFormat page = pageFormat(first.get(), files[0]);
     uint64_t slices = files.size();
     if (files.size() == 1) {
+        tLastTiffMessage.clear();
         slices = TIFFNumberOfDirectories(first.get());
         if (slices == 0) throw InputError(path, "pages", "the file has no pages");
+        // A page whose directory lies past the end (a cut file) ends the
+        // chain early; libtiff says so, and the stack would read short.
+        if (!tLastTiffMessage.empty())
+            throw InputError(path, "pages", "the chain of page directories breaks after " + std::to_string(slices) +
+                                                " pages (truncated?): " + tLastTiffMessage);
         // A cut file loses its last pages' directories, and reads as a
         // shorter stack: the page count the writer recorded tells.
         uint16_t page = 0, pages = 0;
