@@ -28,7 +28,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <map>
 #include <vector>
 
@@ -73,25 +72,32 @@ std::string tagText(const gdcm::File& f, uint16_t group, uint16_t element) {
 /// layouts (no preamble, big endian, deflated) are left to GDCM.
 class Part10Walk {
 public:
-    explicit Part10Walk(const std::string& path) : path_(path) {
-        std::ifstream in(path, std::ios::binary);
-        bytes_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    /// Reads element headers only (and the transfer syntax), seeking over
+    /// values: the pixel data is read once, later, by GDCM.
+    explicit Part10Walk(const std::string& path) : path_(path), in_(path, std::ios::binary) {
+        std::error_code ec;
+        size_ = size_t(fs::file_size(path, ec));
+        if (ec || !in_) size_ = 0;  // unreadable: GDCM says so
     }
 
     void check() {
-        if (bytes_.size() < 132 || std::memcmp(bytes_.data() + 128, "DICM", 4) != 0) return;
+        if (size_ < 132 || bytesAt(128, 4) != "DICM") return;
         size_t pos = 132;
         std::string syntax;
-        while (pos + 4 <= bytes_.size() && u16(pos) == 0x0002) {
+        // The meta group starts with its own length, (0002,0000) UL: a file cut
+        // between meta elements must not pass for one that ends there.
+        if (u16(pos) == 0x0002 && u16(pos + 2) == 0x0000 && bytesAt(pos + 4, 2) == "UL" && u16(pos + 6) == 4)
+            need(pos + 12, u32(pos + 8));
+        while (pos + 4 <= size_ && u16(pos) == 0x0002) {
             const bool isSyntax = u16(pos + 2) == 0x0010;  // TransferSyntaxUID
             const size_t value = element(pos, /*explicitVr=*/true, 0);
-            if (isSyntax) syntax.assign(bytes_.data() + value, pos - value);
+            if (isSyntax) syntax = bytesAt(value, std::min<size_t>(pos - value, 64));
         }
         while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
         if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return;  // big endian, deflated
         const bool explicitVr = syntax != "1.2.840.10008.1.2";
         // To the end: GDCM's full read parses what follows the pixel data too.
-        while (pos < bytes_.size()) element(pos, explicitVr, 0);
+        while (pos < size_) element(pos, explicitVr, 0);
     }
 
 private:
@@ -99,20 +105,27 @@ private:
 
     [[noreturn]] void truncated(size_t at) const {
         throw InputError(path_, "file", "truncated: a data element at byte " + std::to_string(at) +
-                                            " runs past the end of the file (" + std::to_string(bytes_.size()) +
+                                            " runs past the end of the file (" + std::to_string(size_) +
                                             " bytes)");
     }
     void need(size_t at, size_t n) const {
-        if (at > bytes_.size() || bytes_.size() - at < n) truncated(at);
+        if (at > size_ || size_ - at < n) truncated(at);
     }
-    uint16_t u16(size_t at) const {
-        need(at, 2);
-        return uint16_t(uint8_t(bytes_[at]) | uint8_t(bytes_[at + 1]) << 8);
+    std::string bytesAt(size_t at, size_t n) {
+        need(at, n);
+        std::string b(n, '\0');
+        in_.seekg(std::streamoff(at));
+        if (!in_.read(b.data(), std::streamsize(n))) throw IoError("cannot read " + path_);
+        return b;
     }
-    uint32_t u32(size_t at) const {
-        need(at, 4);
+    uint16_t u16(size_t at) {
+        const std::string b = bytesAt(at, 2);
+        return uint16_t(uint8_t(b[0]) | uint8_t(b[1]) << 8);
+    }
+    uint32_t u32(size_t at) {
+        const std::string b = bytesAt(at, 4);
         uint32_t v;
-        std::memcpy(&v, bytes_.data() + at, 4);
+        std::memcpy(&v, b.data(), 4);
         return v;
     }
 
@@ -128,8 +141,7 @@ private:
             length = u32(pos);
             pos += 4;
         } else if (explicitVr) {
-            need(pos, 2);
-            const std::string vr(bytes_.data() + pos, 2);
+            const std::string vr = bytesAt(pos, 2);
             static const char* const kVrs[] = {"AE", "AS", "AT", "CS", "DA", "DS", "DT", "FD", "FL", "IS", "LO",
                                                "LT", "OB", "OD", "OF", "OL", "OV", "OW", "PN", "SH", "SL", "SQ",
                                                "SS", "ST", "SV", "TM", "UC", "UI", "UL", "UN", "UR", "US", "UT", "UV"};
@@ -197,7 +209,8 @@ private:
     }
 
     std::string path_;
-    std::vector<char> bytes_;
+    std::ifstream in_;
+    size_t size_ = 0;
 };
 
 /// Header of one file, up to the pixel data; nothing when it is not DICOM.

@@ -3,16 +3,18 @@
 //
 //   1 (in order)  source slices -> level 0 layer buffer (brickSize slices)
 //                   |  every 2 slices: 2x2x2 box filter -> level 1 layer -> ...
-//                   '- when a layer is full: cut into tiles of bricks (a copy)
-//   2 (parallel)  per tile: drop empty bricks, statistics, build the chunk
-//                 grid, serialize it (OpenVDB's own writers, Blosc) to memory
+//                   '- when a layer is full: hand it to its tiles (no copy; the
+//                      level goes on in a pooled buffer)
+//   2 (parallel)  per tile: gather bricks, drop empty ones, statistics, encode
+//                 each leaf (sparse/blosc_leaf.h), serialize the chunk grid
 //   3 (in order)  append the serialized grids to the file, in tile order
 //
 // Each level holds one layer of brickSize slices, so the working set is about
 // 4/3 * dims.x * dims.y * brickSize voxels, plus the tiles in flight (their
-// bricks, chunk tree and serialized grid); workingBytes() counts both, and the
-// number of tiles in flight shrinks to fit --memory. The file's bytes do not
-// depend on that number or on thread timing: stage 3 writes in stage 1's order.
+// layers, encoded leaves and serialized grid); workingSet() counts both, and
+// the number of tiles in flight shrinks to fit --memory. The file's bytes do
+// not depend on that number or on thread timing: stage 3 writes in stage 1's
+// order.
 #include <openvdb/io/Archive.h>
 #include <openvdb/io/GridDescriptor.h>
 #include <openvdb/openvdb.h>
@@ -27,7 +29,6 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
-#include <fstream>
 #include <limits>
 #include <memory>
 #include <mutex>
