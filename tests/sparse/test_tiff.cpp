@@ -55,7 +55,7 @@ std::vector<std::byte> bytesOfPage(const Page& p, uint32_t z) {
 
 /// Writes pages [z0, z0 + n) to `path` with libtiff; "wb": big-endian.
 void writeTiff(const std::string& path, const Page& p, uint32_t z0, uint32_t n, const char* mode = "w",
-               const char* description = nullptr, float resolution = 0) {
+               const char* description = nullptr, float resolution = 0, bool pageNumbers = true) {
     TIFF* t = TIFFOpen(path.c_str(), mode);
     ASSERT_NE(t, nullptr);
     for (uint32_t z = z0; z < z0 + n; ++z) {
@@ -74,7 +74,7 @@ void writeTiff(const std::string& path, const Page& p, uint32_t z0, uint32_t n, 
         }
         if (n > 1) {
             TIFFSetField(t, TIFFTAG_SUBFILETYPE, FILETYPE_PAGE);
-            TIFFSetField(t, TIFFTAG_PAGENUMBER, uint16_t(z - z0), uint16_t(n));
+            if (pageNumbers) TIFFSetField(t, TIFFTAG_PAGENUMBER, uint16_t(z - z0), uint16_t(n));
         }
         const auto bytes = bytesOfPage(p, z);
         const size_t row = size_t(p.w) * p.spp * (p.bits / 8);
@@ -182,6 +182,14 @@ TEST(Tiff, MalformedPagesAreRefusedNamingTheField) {
     const std::string whole = test::readFile(dir.file("cut.tif"));
     test::writeFile(dir.file("cut.tif"), whole.substr(0, whole.size() * 3 / 4));
     refused(dir.file("cut.tif"), "data", "pages");
+    // Cut inside the last page, without PageNumber to tell the count: the
+    // earlier pages read, and the directory chain breaks off (it must not
+    // pass for a shorter stack).
+    writeTiff(dir.file("short.tif"), Page{64, 64, 8, SAMPLEFORMAT_UINT, 1, 0, COMPRESSION_NONE}, 0, 4, "w", nullptr, 0,
+              /*pageNumbers=*/false);
+    const std::string four = test::readFile(dir.file("short.tif"));
+    test::writeFile(dir.file("short.tif"), four.substr(0, four.size() * 7 / 8));
+    refused(dir.file("short.tif"), "pages");
     test::writeFile(dir.file("fake.tif"), "this is no TIFF at all");
     refused(dir.file("fake.tif"), "file");
     std::filesystem::create_directory(dir.file("empty"));
