@@ -138,6 +138,13 @@ public:
         return {{9, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PathCache>(); }
+    // A sample on the phantom loops about 500 times (free flights, shadow
+    // rays, brick walks): lavapipe cut single dispatches of more than about
+    // 130 samples per pixel short, darkening the image by 16 % at 256 spp
+    // and 57 % at 1024 (measured). Eight samples per pass leave the limit
+    // room for paths 16 times longer.
+    uint32_t framePasses(const TechniqueParams& p) const override { return (p.path.spp + kSamplesPerPass - 1) / kSamplesPerPass; }
+    static constexpr uint32_t kSamplesPerPass = 8;
     // The same light as pwi, so the two compare under one light by default.
     std::vector<Light> defaultLights(const glm::dvec3& view) const override {
         return pwiTechnique().defaultLights(view);

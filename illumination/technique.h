@@ -156,6 +156,13 @@ public:
     /// The lights of a frame that gives none (usesLights() techniques):
     /// one headlight along `view` (the unit view direction).
     virtual std::vector<Light> defaultLights(const glm::dvec3& view) const;
+    /// Dispatches per band of rows that one frame takes (FrameParams::tile
+    /// z and w: this pass, of how many); the shader accumulates into the
+    /// output. Lavapipe ends every loop of a shader invocation once the
+    /// invocation has run 65535 loop iterations in all (gallivm's
+    /// LP_MAX_TGSI_LOOP_ITERATIONS), silently: a technique whose pixels
+    /// loop longer than that splits its work into passes.
+    virtual uint32_t framePasses(const TechniqueParams&) const { return 1; }
 };
 
 /// All techniques, in registry order.

@@ -220,25 +220,33 @@ FrameResult Renderer::render(const FrameSettings& s) {
     r.height = s.height;
     r.rgba.resize(pixels * 4);
     r.samples.resize(pixels);
+    const uint32_t passes = std::max(1u, s.technique->framePasses(s.params));
     for (uint32_t row0 = 0; row0 < s.height; row0 += tileRows) {
         const uint32_t rows = std::min(tileRows, s.height - row0);
-        fp.tile = {row0, rows, 0, 0};
-        params.upload(std::as_bytes(std::span(&fp, 1)));
-        auto t0 = std::chrono::steady_clock::now();
-        ctx_.submitAndWait([&](VkCommandBuffer cmd) {
-            if (row0 == 0) {  // the requests gather over every band of the frame
-                vkCmdFillBuffer(cmd, pool_->requests().handle(), 0, VK_WHOLE_SIZE, 0);
-                VkMemoryBarrier clear{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-                clear.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-                clear.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1,
-                                     &clear, 0, nullptr, 0, nullptr);
-            }
-            pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
-                           (rows + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
-            shaderWritesToHost(cmd);
-        });
-        r.frameSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        for (uint32_t pass = 0; pass < passes; ++pass) {
+            fp.tile = {row0, rows, pass, passes};
+            params.upload(std::as_bytes(std::span(&fp, 1)));
+            auto t0 = std::chrono::steady_clock::now();
+            ctx_.submitAndWait([&](VkCommandBuffer cmd) {
+                VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+                if (row0 == 0 && pass == 0) {  // the requests gather over every band of the frame
+                    vkCmdFillBuffer(cmd, pool_->requests().handle(), 0, VK_WHOLE_SIZE, 0);
+                    b.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+                    b.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+                    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1,
+                                         &b, 0, nullptr, 0, nullptr);
+                } else if (pass > 0) {  // this pass adds to what the previous one wrote
+                    b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+                    b.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+                    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0,
+                                         1, &b, 0, nullptr, 0, nullptr);
+                }
+                pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
+                               (rows + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
+                shaderWritesToHost(cmd);
+            });
+            r.frameSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        }
         const size_t first = size_t(row0) * s.width, n = size_t(rows) * s.width;
         out.download(std::as_writable_bytes(std::span(r.rgba).subspan(first * 4, n * 4)));
         samples.download(std::as_writable_bytes(std::span(r.samples).subspan(first, n)));

@@ -18,8 +18,9 @@ layout(std140, binding = 0) uniform FrameBlock { FrameParams frame; };
 layout(std430, binding = 1) readonly buffer PageTable { uint page[]; };
 layout(binding = 2) uniform sampler1D tfTable;
 layout(std430, binding = 3) readonly buffer LightBlock { Light lights[]; };
-layout(std430, binding = 4) writeonly buffer OutBlock { vec4 outColor[]; };
-layout(std430, binding = 5) writeonly buffer SampleBlock { uint outSamples[]; };
+// Read-write: a frame of several passes (FrameParams::tile.z, .w) adds to them.
+layout(std430, binding = 4) buffer OutBlock { vec4 outColor[]; };
+layout(std430, binding = 5) buffer SampleBlock { uint outSamples[]; };
 layout(std430, binding = 6) writeonly buffer RequestBlock { uint requests[]; };
 
 layout(binding = 8) uniform sampler3D atlas;

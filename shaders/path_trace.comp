@@ -197,7 +197,9 @@ void main() {
     vec3 sum = vec3(0.0);
     float hits = 0.0;
     uint spp = path.count.x, bounces = path.count.y;
-    for (uint s = 0u; s < spp; ++s) {
+    // This pass's share of the samples (Technique::framePasses).
+    uint pass = frame.tile.z, perPass = (spp + frame.tile.w - 1u) / frame.tile.w;
+    for (uint s = pass * perPass; s < min(spp, (pass + 1u) * perPass); ++s) {
         uint rng = pcgHash(pcgHash(pcgHash(pix.x + 7919u * path.count.z) ^ pix.y) ^ s);
         vec3 d = d0, oI = oI0, dI = dI0;
         float t0 = tNear, t1 = tFar;
@@ -239,6 +241,7 @@ void main() {
         }
         sum += L;
     }
-    outColor[outIndex] = vec4(sum, hits) / float(spp);
-    outSamples[outIndex] = samplesTaken;
+    vec4 mean = vec4(sum, hits) / float(spp);
+    outColor[outIndex] = pass == 0u ? mean : outColor[outIndex] + mean;
+    outSamples[outIndex] = pass == 0u ? samplesTaken : outSamples[outIndex] + samplesTaken;
 }

@@ -82,7 +82,9 @@ struct FrameParams {
     vec4 ambient;     // rgb: ambient light La
     uvec4 image;      // x: width, y: height, z: tf points, w: lights
     uvec4 tile;       // x: first image row of this dispatch, y: its rows (a frame larger than one
-                      // output binding renders in bands of rows; buffers 4 and 5 hold the band)
+                      // output binding renders in bands of rows; buffers 4 and 5 hold the band);
+                      // z: this pass over the band, w: passes (Technique::framePasses; pass 0
+                      // writes the output, later passes add to it)
     uvec4 volumeDims; // xyz: level-0 voxels; w: brick size B
     uvec4 pageDims;   // xyz: level-0 bricks
     uvec4 atlasLayout;// x: log2 grid x, y: log2 grid y (slots), z: slot edge B+2, w: format

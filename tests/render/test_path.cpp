@@ -204,6 +204,39 @@ TEST_F(Path, SeedsAreReproducible) {
     EXPECT_GT(a.samplesTotal, 0u);
 }
 
+// Many samples per pixel average to what few do: lavapipe ends a shader
+// invocation's loops after 65535 iterations in all, which cut one dispatch
+// of 512 samples short (the image 16 % darker at 256 spp, 57 % at 1024 on
+// the 48^3 phantom); the frame now runs in passes of 8 samples
+// (Technique::framePasses).
+TEST_F(Path, ManySamplesPerPixelAverageLikeFewBatches) {
+    auto [store, tf] = phantom();
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 12, 12);
+    fs.params.path.spp = 32;
+    fs.params.path.bounces = 1;  // single scattering: lighter tails than long paths' roulette
+    const Estimate few = estimate(r, fs, 8);
+    fs.params.path.spp = 512;
+    fs.params.path.seed = 99;
+    const auto many = r.render(fs);
+    // The sums' standard errors: the batches' mean has its spread's; a
+    // 512-spp render has a 32-spp batch's variance (8 times the mean's) over 16.
+    double a = 0, b = 0, varB = 0;
+    for (size_t i = 0; i < many.rgba.size(); ++i) {
+        if (i % 4 == 3) continue;
+        a += many.rgba[i];
+        b += few.mean[i];
+        varB += few.stderr_[i] * few.stderr_[i];
+    }
+    const double sigma = std::sqrt(varB + varB * 8 / 16);
+    std::printf("[ figures ] path, 12x12 pixels: summed radiance at 512 spp %.3f, over 8 x 32 spp %.3f ± %.3f (z %.2f)\n",
+                a, b, sigma, (a - b) / sigma);
+    // Measured z -3.2 (seed 1000: -1.5; eight batches' spread estimates the
+    // error loosely); the cut dispatch was at z -100 and below.
+    EXPECT_LT(std::abs(a - b), 5 * sigma);
+}
+
 TEST_F(Path, RefusesPointLightsAndBadParameters) {
     auto [store, tf] = phantom();
     render::Renderer r(ctx());
