@@ -74,6 +74,15 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
     const auto& pts = tf.points();
     tfLo_ = pts.front().value;
     tfHi_ = pts.back().value;
+    // The shaders work in data values divided by a power of two (exact in
+    // floats) that brings the largest magnitude of the data and the table's
+    // range to at most 1: float voxels spanning +-3e38 have a range wider
+    // than a float holds, and a table scale of 1/range below the smallest
+    // normal float (flushed to 0 on GPUs), which broke the image.
+    const auto& enc = pool_->encoding();
+    const double largest = std::max({std::abs(enc.offset), std::abs(enc.offset + enc.scale * enc.maxCode()),
+                                     std::abs(tfLo_), std::abs(tfHi_)});
+    valueUnit_ = largest > 0 && std::isfinite(largest) ? std::exp2(std::ceil(std::log2(largest))) : 1.0;
     std::vector<float> texels(size_t(gpu::kTfTableSize) * 4);
     for (uint32_t i = 0; i < gpu::kTfTableSize; ++i) {
         const double v = tfLo_ + (tfHi_ - tfLo_) * i / double(gpu::kTfTableSize - 1);
@@ -204,7 +213,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.memory = &pool_->deviceMemory();
         vod.lights = &lights;
         vod.store = store_;
-        vod.maxOpacity = [this, scale = double(fp.decode.y)](double lo, double hi) {
+        vod.maxOpacity = [this, scale = double(fp.decode.y) * valueUnit_](double lo, double hi) {
             // A table cell on each side (the table interpolates its entries)
             // and 1/255 of the decoded range, at least one decoding quantum
             // of either atlas format.
@@ -277,12 +286,13 @@ void Renderer::volumeParams(gpu::FrameParams& fp) const {
     const auto& enc = pool_->encoding();
     const auto& layout = pool_->pool().layout();
     // The atlas is UNORM: a texel fetch returns code / maxCode.
-    fp.decode = {float(enc.offset), float(enc.scale * enc.maxCode()), 0, 0};
+    fp.decode = {float(enc.offset / valueUnit_), float(enc.scale * enc.maxCode() / valueUnit_), 0, 0};
     // Table coordinate of data value v: entry i (value tfLo + i * (tfHi - tfLo) / (N - 1))
     // has its texel centre at (i + 0.5) / N.
     const double n = gpu::kTfTableSize;
-    const double tfScale = tfHi_ > tfLo_ ? (n - 1) / (n * (tfHi_ - tfLo_)) : 0.0;
-    fp.tfMap = {float(tfScale), float(0.5 / n - tfLo_ * tfScale), 0, 0};
+    const double lo = tfLo_ / valueUnit_, hi = tfHi_ / valueUnit_;
+    const double tfScale = hi > lo ? (n - 1) / (n * (hi - lo)) : 0.0;
+    fp.tfMap = {float(tfScale), float(0.5 / n - lo * tfScale), 0, 0};
     fp.volumeDims = {uint32_t(info.dims[0]), uint32_t(info.dims[1]), uint32_t(info.dims[2]), info.brickSize};
     const auto& pd = pool_->pool().pageDims();
     fp.pageDims = {pd[0], pd[1], pd[2], 0};
@@ -339,7 +349,7 @@ std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {
     });
     std::vector<gpu::vec4> res(pts.size());
     out.download(std::as_writable_bytes(std::span(res)));
-    for (size_t i = 0; i < res.size(); ++i) values[i] = res[i].z > 0 ? res[i].x : std::nanf("");
+    for (size_t i = 0; i < res.size(); ++i) values[i] = res[i].z > 0 ? float(res[i].x * valueUnit_) : std::nanf("");
     return values;
 }
 

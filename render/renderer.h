@@ -133,6 +133,7 @@ private:
     gpu::Image tfTable_;
     streaming::Reservation tfTableBytes_;
     double tfLo_ = 0, tfHi_ = 0;  // data values of the table's first and last entries
+    double valueUnit_ = 1;        // the shaders' values are data values / this power of two (setVolume)
     /// FrameParams members that describe the volume and the pool.
     void volumeParams(gpu::FrameParams& fp) const;
     /// The pipeline of `shader` with these constants, built on first use;

@@ -74,8 +74,9 @@ struct FrameParams {
                               // A = [axes[a] * spacing[a]]); the voxel cells are [-1/2, dims - 1/2] there
     vec4 gradientToWorld[3];  // row r: xyz row r of A^-T (index-space gradient -> world)
     vec4 background;  // rgba the image is composited over (host side only for PNG)
-    vec4 decode;      // x: offset, y: scale (data = x + y * fetched UNORM value in [0, 1])
-    vec4 tfMap;       // x: scale, y: offset (table coordinate = x * data + y)
+    vec4 decode;      // x: offset, y: scale (value = x + y * fetched UNORM value in [0, 1]; the
+                      // value is the data value over a power of two, Renderer::valueUnit_)
+    vec4 tfMap;       // x: scale, y: offset (table coordinate = x * value + y)
     vec4 march;       // x: step (world), y: transmittance at which rays stop, z: gradient step (level-0 voxels),
                       // w: delta_ref (smallest spacing)
     vec4 material;    // phong: ka, kd, ks, shininess
