@@ -7,6 +7,6 @@ target_link_libraries(svi_bench_store PRIVATE svi::sparse svi::streaming svi::wa
 add_executable(svi_store_to_fog store_to_fog.cpp)
 target_link_libraries(svi_store_to_fog PRIVATE svi::sparse svi::render svi::warnings)
 
-# Tiles PNGs into a labelled contact sheet (gallery.sh), with libpng only.
+# Tiles PNGs into a labelled contact sheet (gallery.sh), with libpng and the font of svi::render.
 add_executable(svi_contact_sheet contact_sheet.cpp)
-target_link_libraries(svi_contact_sheet PRIVATE PNG::PNG svi::warnings)
+target_link_libraries(svi_contact_sheet PRIVATE svi::render PNG::PNG svi::warnings)

@@ -6,7 +6,7 @@
 //
 // Every tile takes the size of the first image, or N x N pixels with --tile
 // (box-filtered down, to keep the sheet small); each gets its label under it
-// in a built-in 5x7 pixel font (letters, digits, a few signs), white on black.
+// in the 5x7 pixel font of render/bitmap_font.h, white on black.
 #include <png.h>
 
 #include <algorithm>
@@ -18,6 +18,8 @@
 #include <cstring>
 #include <string>
 #include <vector>
+
+#include "render/bitmap_font.h"
 
 namespace {
 
@@ -39,48 +41,11 @@ bool readPng(const std::string& path, Image& out) {
     return true;
 }
 
-// 5x7 glyphs, one byte per row, bit 4 the leftmost column.
-struct Glyph {
-    char c;
-    uint8_t rows[7];
-};
-const Glyph kFont[] = {
-    {'A', {14, 17, 17, 31, 17, 17, 17}}, {'B', {30, 17, 17, 30, 17, 17, 30}}, {'C', {14, 17, 16, 16, 16, 17, 14}},
-    {'D', {30, 17, 17, 17, 17, 17, 30}}, {'E', {31, 16, 16, 30, 16, 16, 31}}, {'F', {31, 16, 16, 30, 16, 16, 16}},
-    {'G', {14, 17, 16, 23, 17, 17, 15}}, {'H', {17, 17, 17, 31, 17, 17, 17}}, {'I', {14, 4, 4, 4, 4, 4, 14}},
-    {'J', {7, 2, 2, 2, 2, 18, 12}},      {'K', {17, 18, 20, 24, 20, 18, 17}}, {'L', {16, 16, 16, 16, 16, 16, 31}},
-    {'M', {17, 27, 21, 21, 17, 17, 17}}, {'N', {17, 17, 25, 21, 19, 17, 17}}, {'O', {14, 17, 17, 17, 17, 17, 14}},
-    {'P', {30, 17, 17, 30, 16, 16, 16}}, {'Q', {14, 17, 17, 17, 21, 18, 13}}, {'R', {30, 17, 17, 30, 20, 18, 17}},
-    {'S', {15, 16, 16, 14, 1, 1, 30}},   {'T', {31, 4, 4, 4, 4, 4, 4}},       {'U', {17, 17, 17, 17, 17, 17, 14}},
-    {'V', {17, 17, 17, 17, 17, 10, 4}},  {'W', {17, 17, 17, 21, 21, 21, 10}}, {'X', {17, 17, 10, 4, 10, 17, 17}},
-    {'Y', {17, 17, 10, 4, 4, 4, 4}},     {'Z', {31, 1, 2, 4, 8, 16, 31}},     {'0', {14, 17, 19, 21, 25, 17, 14}},
-    {'1', {4, 12, 4, 4, 4, 4, 14}},      {'2', {14, 17, 1, 2, 4, 8, 31}},     {'3', {31, 2, 4, 2, 1, 17, 14}},
-    {'4', {2, 6, 10, 18, 31, 2, 2}},     {'5', {31, 16, 30, 1, 1, 17, 14}},   {'6', {6, 8, 16, 30, 17, 17, 14}},
-    {'7', {31, 1, 2, 4, 8, 8, 8}},       {'8', {14, 17, 17, 14, 17, 17, 14}}, {'9', {14, 17, 17, 15, 1, 2, 12}},
-    {'-', {0, 0, 0, 31, 0, 0, 0}},       {'_', {0, 0, 0, 0, 0, 0, 31}},       {'.', {0, 0, 0, 0, 0, 12, 12}},
-    {',', {0, 0, 0, 0, 12, 4, 8}},       {':', {0, 12, 12, 0, 12, 12, 0}},    {'/', {1, 1, 2, 4, 8, 16, 16}},
-    {'(', {2, 4, 8, 8, 8, 4, 2}},        {')', {8, 4, 2, 2, 2, 4, 8}},        {'+', {0, 4, 4, 31, 4, 4, 0}},
-};
-
-const uint8_t* glyph(char c) {
-    c = char(std::toupper(static_cast<unsigned char>(c)));
-    for (const auto& g : kFont)
-        if (g.c == c) return g.rows;
-    return nullptr;  // unknown characters (and space) draw nothing
-}
-
 void drawText(Image& img, uint32_t x0, uint32_t y0, const std::string& text) {
-    for (size_t k = 0; k < text.size(); ++k) {
-        const uint8_t* rows = glyph(text[k]);
-        if (!rows) continue;
-        for (uint32_t r = 0; r < 7; ++r)
-            for (uint32_t c = 0; c < 5; ++c) {
-                if (!(rows[r] & (16 >> c))) continue;
-                const uint32_t x = x0 + uint32_t(k) * 6 + c, y = y0 + r;
-                if (x >= img.width || y >= img.height) continue;
-                std::memset(&img.rgb[3 * (size_t(y) * img.width + x)], 230, 3);
-            }
-    }
+    svi::render::drawText5x7(text, int(x0), int(y0), 1, [&](int x, int y) {
+        if (x < 0 || y < 0 || uint32_t(x) >= img.width || uint32_t(y) >= img.height) return;
+        std::memset(&img.rgb[3 * (size_t(y) * img.width + uint32_t(x))], 230, 3);
+    });
 }
 
 /// Box filter: each output pixel averages the input pixels whose centres fall

@@ -1,8 +1,10 @@
 # svi::render: the ray-cast frame on the device (on svi::gpu), the device
-# brick pool, camera, transfer function and image output.
+# brick pool, camera, transfer function, image output, and the image distances
+# and charts of `svi bench`.
 add_library(svi_render
   device_pool.cpp renderer.cpp
-  camera.cpp transfer_function.cpp image_io.cpp)
+  camera.cpp transfer_function.cpp image_io.cpp
+  image_compare.cpp chart.cpp bitmap_font.cpp)
 add_library(svi::render ALIAS svi_render)
 target_include_directories(svi_render PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(svi_render
