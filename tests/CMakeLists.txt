@@ -41,6 +41,19 @@ add_dependencies(svi_streaming_tests svi svi_shaders)
 gtest_discover_tests(svi_streaming_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS streaming ENVIRONMENT "SVI_VALIDATION=1")
 
+# Stability (docs/testing.md): the scenes where methods are known to fail,
+# each asserting a bound or the documented size of the failure. In the
+# default run; label stability.
+file(GLOB STABILITY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stability/*.cpp)
+add_executable(svi_stability_tests ${STABILITY_TEST_SOURCES} render/gpu_fixture.cpp reference/model_reference.cpp test_util.cpp)
+target_include_directories(svi_stability_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/render)
+target_link_libraries(svi_stability_tests PRIVATE svi::render svi::warnings GTest::gtest_main)
+target_compile_definitions(svi_stability_tests PRIVATE
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>" SVI_SPIRV_DIR="${SVI_SPIRV_DIR}")
+add_dependencies(svi_stability_tests svi_shaders)
+gtest_discover_tests(svi_stability_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS stability ENVIRONMENT "SVI_VALIDATION=1")
+
 # Opt-in: the render and streaming tests again with synchronisation
 # validation (ctest -L sync, SVI_VALIDATION=sync) and with GPU-assisted
 # validation (ctest -L gpuav, SVI_VALIDATION=gpu); docs/rendering.md. Their
