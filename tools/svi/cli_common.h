@@ -28,6 +28,7 @@ void addGenerate(CLI::App&, Commands&);
 void addCompare(CLI::App&, Commands&);
 void addRender(CLI::App&, Commands&);
 void addExport(CLI::App&, Commands&);
+void addBench(CLI::App&, Commands&);
 
 /// A progress bar with rate and time left on a terminal; silent otherwise.
 /// finish() prints a one-line summary either way.

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
     addCompare(app, commands);
     addExport(app, commands);
     addRender(app, commands);
+    addBench(app, commands);
 
     try {
         app.parse(argc, argv);
