@@ -19,7 +19,9 @@
 #include "illumination/spherical_harmonics.h"
 #include "illumination/technique.h"
 #include "gpu/context.h"
+#include "render/image_compare.h"
 #include "render/image_io.h"
+#include "render/quality.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
 #include "sparse/number_list.h"
@@ -53,6 +55,8 @@ struct RenderArgs {
     // sh (illumination::ShParams)
     std::string shBands = "3", shRadius = "8", shStep = "1", shDirections = "64", shSpacing = "4", shPrecision = "16";
     std::string shVisibility = "global", env = "sky";
+    // --quality auto (render/quality.h)
+    std::string quality = "fixed", error;
 };
 
 // A whole number in [lo, hi], read by sparse::parseNumber.
@@ -140,6 +144,7 @@ void parseSize(const std::string& text, uint32_t& w, uint32_t& h) {
 // later, from the store's box (placeCamera).
 struct RenderPlan {
     render::FrameSettings fs;
+    double autoError = 0;                  // --quality auto: the target; 0: fixed
     std::string ext;                       // ".png" or ".exr"
     std::optional<uint32_t> deviceIndex;
     uint64_t deviceMemory = 0, memoryLimit = 0;  // 0: unlimited
@@ -249,6 +254,19 @@ RenderPlan planRender(const RenderArgs& a) {
                                                  std::to_string(kMaxSceneSize) + " (larger: svi generate, then render the store)");
     // A budget means the data may not fit: stream it (ray-guided, refining).
     p.stream = a.stream || p.memoryLimit != 0;
+    if (a.quality != "fixed" && a.quality != "auto")
+        throw InputError("", "--quality", "'" + a.quality + "' (valid: fixed, auto)");
+    if (a.quality == "auto") {
+        if (a.error.empty()) throw InputError("", "--error", "--quality auto needs a target, e.g. --error 0.02");
+        p.autoError = sparse::parseNumber(a.error, "--error");
+        if (!(p.autoError > 0 && p.autoError < 1)) throw InputError("", "--error", a.error + " is outside (0, 1)");
+        if (!render::hasAutoQuality(*fs.technique))
+            throw InputError("", "--quality", "auto is implemented for ea, phong and pwi, not " + a.technique);
+        // The probes compare whole frames: a streaming pool changes between them.
+        if (p.stream) throw InputError("", "--quality", "auto renders resident stores only, not under --memory or --stream");
+    } else if (!a.error.empty()) {
+        throw InputError("", "--error", "is the target of --quality auto");
+    }
     return p;
 }
 
@@ -471,8 +489,16 @@ int runRender(const RenderArgs& a) {
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
     render::FrameResult r;
     double updateSeconds = 0;  // the technique's cache updates, all frames
+    std::optional<render::QualityChoice> autoChoice;
     try {
         renderer.setVolume(*store, tf, po);
+        if (plan.autoError > 0) {
+            autoChoice = render::chooseQuality(renderer, fs, plan.autoError);
+            render::applyQuality(fs, autoChoice->parameter, autoChoice->value);
+            std::fprintf(stderr, "svi render: quality auto for error %g: %s %.4g (%s; probes took %.2f s)\n",
+                         plan.autoError, autoChoice->parameter.c_str(), autoChoice->value, autoChoice->reason.c_str(),
+                         autoChoice->probeSeconds);
+        }
         // Streaming refines over frames until the rays find every brick they
         // enter at its selected level; resident, the first frame is final.
         r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
@@ -492,7 +518,19 @@ int runRender(const RenderArgs& a) {
         std::fprintf(stderr, "svi render: %s after %u frames; peak accounted %s of %s\n",
                      r.converged ? "converged" : "not converged", r.frames, sparse::formatBytes(ledger.peak()).c_str(),
                      memoryLimit ? sparse::formatBytes(memoryLimit).c_str() : "unlimited");
-    const nlohmann::json quality = reportQuality(pool, a.level);
+    nlohmann::json quality = reportQuality(pool, a.level);
+    if (autoChoice) {
+        const double reached = render::relativeRmse(r.rgba, autoChoice->reference);
+        std::fprintf(stderr, "svi render: quality auto: reached error %.3g against %s %g (target %g, predicted %.3g)\n",
+                     reached, autoChoice->parameter.c_str(), autoChoice->referenceValue, plan.autoError,
+                     autoChoice->predictedError);
+        nlohmann::json probes = nlohmann::json::array();
+        for (const auto& p : autoChoice->probes) probes.push_back({{"value", p.value}, {"error", p.error}, {"seconds", p.seconds}});
+        quality["auto"] = {{"target_error", plan.autoError}, {"parameter", autoChoice->parameter},
+                           {"value", autoChoice->value}, {"predicted_error", autoChoice->predictedError},
+                           {"reached_error", reached}, {"reference_value", autoChoice->referenceValue},
+                           {"probes", probes}, {"probe_seconds", autoChoice->probeSeconds}, {"reason", autoChoice->reason}};
+    }
     if (!a.dumpCache.empty()) {
         std::ofstream os(a.dumpCache);
         if (!os) throw IoError("cannot write " + a.dumpCache);
@@ -559,6 +597,11 @@ void addRender(CLI::App& app, Commands& commands) {
         ->capture_default_str();
     c->add_option("--fov", args->fov, "vertical field of view in degrees (perspective), strictly between 0 and 180")->capture_default_str();
     c->add_option("--ortho-height", args->orthoHeight, "image height in world units (orthographic), > 0");
+    c->add_option("--quality", args->quality,
+                  "fixed (the options as given) or auto: the coarsest step (ea, phong) or pwi step predicted to reach "
+                  "--error against the technique's finest setting, from probe renders (docs/bench.md)")
+        ->capture_default_str();
+    c->add_option("--error", args->error, "--quality auto's target: relative RMSE in (0, 1), e.g. 0.02");
     c->add_option("--step", args->step, "ray step in units of the smallest voxel spacing, 1/64 (0.015625) to 1e6")->capture_default_str();
     c->add_option("--level", args->level, "finest store level to render")->capture_default_str();
     c->add_option("--memory", args->memory,
