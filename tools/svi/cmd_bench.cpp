@@ -25,6 +25,7 @@
 #include "render/chart.h"
 #include "render/image_compare.h"
 #include "render/image_io.h"
+#include "render/quality.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
@@ -133,7 +134,7 @@ Setting pathSetting(uint32_t spp, uint32_t seed) {
 std::vector<Sweep> sweeps(bool quick) {
     std::vector<Sweep> s;
     auto steps = [&](const std::string& t) {
-        Sweep w{t, {}, stepSetting(1.0 / 16)};
+        Sweep w{t, {}, stepSetting(1.0 / 32)};  // the reference --quality auto measures against
         for (double st : quick ? std::vector<double>{4, 2, 1, 0.5, 0.25} : std::vector<double>{4, 2, 1, 0.5, 0.25, 0.125})
             w.settings.push_back(stepSetting(st));
         w.settings.push_back(stepSetting(1, 1));
@@ -149,7 +150,7 @@ std::vector<Sweep> sweeps(bool quick) {
     lao.settings.push_back(laoSetting(16, 1, 1));
     s.push_back(std::move(lao));
 
-    Sweep pwi{"pwi", {}, pwiSetting(0.125, 8)};
+    Sweep pwi{"pwi", {}, pwiSetting(1.0 / 16, 8)};  // as --quality auto
     for (double st : {2.0, 1.0, 0.5, 0.25}) pwi.settings.push_back(pwiSetting(st, 8));
     pwi.settings.push_back(pwiSetting(1, 4));
     pwi.settings.push_back(pwiSetting(1, 8, 1));
@@ -290,6 +291,18 @@ public:
     Runner(const Runner&) = delete;
     Runner& operator=(const Runner&) = delete;
 
+    /// A pool built anew for probing (the auto chooser renders on it).
+    render::Renderer& prepare(const render::FrameSettings& fs) {
+        auto ledger = std::make_unique<streaming::MemoryBudget>(0);
+        render::PoolOptions po;
+        po.memory = ledger.get();
+        po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
+        po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
+        renderer_.setVolume(store_, tf_, po);
+        ledger_ = std::move(ledger);
+        return renderer_;
+    }
+
     Measured run(render::FrameSettings fs, const Setting& setting) {
         if (setting.apply) setting.apply(fs);
         auto ledger = std::make_unique<streaming::MemoryBudget>(0);
@@ -344,6 +357,21 @@ std::vector<render::ChartPoint> paretoFront(std::vector<render::ChartPoint> pts)
     return front;
 }
 
+// How many times longer than the front an image of error `e` took: the
+// front's time at e interpolated in log-log between its points (< 1: the
+// point lies below the front; NaN beyond the front's error range).
+double frontTimeRatio(const std::vector<render::ChartPoint>& front, double t, double e) {
+    for (size_t i = 1; i < front.size(); ++i) {
+        const auto &a = front[i - 1], &b = front[i];  // a faster and worse than b
+        if (e <= a.y && e >= b.y) {
+            const double f = a.y == b.y ? 0 : std::log(a.y / e) / std::log(a.y / b.y);
+            return t / std::exp(std::log(a.x) + f * std::log(b.x / a.x));
+        }
+    }
+    if (!front.empty() && e >= front.front().y) return t / front.front().x;
+    return std::nan("");
+}
+
 const std::array<uint8_t, 3> kColors[] = {{110, 110, 110}, {31, 119, 180}, {44, 160, 44},
                                           {214, 39, 40},   {148, 103, 189}, {255, 127, 14}};
 
@@ -367,7 +395,7 @@ void writeCharts(const std::string& dir, const json& scene, const Plan& plan) {
                 if (run["technique"] != sw.technique) continue;
                 const auto& e = run["error"][which]["relative_rmse"];
                 if (e.is_null()) continue;
-                s.points.push_back({run["image_seconds"].get<double>(), e.get<double>()});
+                (run.contains("auto") ? s.rings : s.points).push_back({run["image_seconds"].get<double>(), e.get<double>()});
             }
             s.line = paretoFront(s.points);
             if (!s.points.empty()) c.series.push_back(std::move(s));
@@ -519,6 +547,46 @@ int runBench(const BenchArgs& a) {
                              "error %.2e lit / %.2e own, SSIM %.3f\n",
                              sw.technique.c_str(), s.label.c_str(), m.imageSeconds(), m.updateSeconds, m.frameSeconds,
                              double(m.accountedBytes) / 1048576.0, dl.rmse, dOwn.rmse, dl.ssim);
+            }
+            if (!render::hasAutoQuality(*fs.technique)) continue;
+            // --quality auto at two targets, against the front just measured.
+            std::vector<render::ChartPoint> own_points;
+            for (const auto& run : scene["runs"])
+                if (run["technique"] == sw.technique && !run["error"]["own"]["relative_rmse"].is_null())
+                    own_points.push_back({run["image_seconds"].get<double>(), run["error"]["own"]["relative_rmse"].get<double>()});
+            const auto front = paretoFront(own_points);
+            for (double target : {0.05, 0.01}) {
+                const auto t0 = Clock::now();
+                const render::QualityChoice choice = render::chooseQuality(runner.prepare(fs), fs, target);
+                const double chooseSeconds = since(t0);
+                char label[64];
+                std::snprintf(label, sizeof label, "auto %g: %s %.3g", target, choice.parameter.c_str(), choice.value);
+                const Setting chosen{label, {{choice.parameter.substr(2), choice.value}}, 0,
+                                     [&](render::FrameSettings& f) { render::applyQuality(f, choice.parameter, choice.value); }};
+                const Measured m = runner.run(fs, chosen);
+                const Distance dl = distance(m.rgba, lit, plan.width, plan.height);
+                const Distance dOwn = distance(m.rgba, own, plan.width, plan.height);
+                const double ratio = frontTimeRatio(front, m.imageSeconds(), dOwn.rmse);
+                scene["runs"].push_back({{"technique", sw.technique},
+                                         {"setting", chosen.label},
+                                         {"params", chosen.params},
+                                         {"level", 0},
+                                         {"first_image_seconds", m.firstImageSeconds},
+                                         {"image_seconds", m.imageSeconds()},
+                                         {"pool_build_seconds", m.poolSeconds},
+                                         {"update_seconds", m.updateSeconds},
+                                         {"frame_seconds", m.frameSeconds},
+                                         {"accounted_bytes", m.accountedBytes},
+                                         {"cache_bytes", m.cacheBytes},
+                                         {"error", {{"lit", toJson(dl)}, {"own", toJson(dOwn)}}},
+                                         {"auto", {{"target_error", target}, {"predicted_error", choice.predictedError},
+                                                   {"choose_seconds", chooseSeconds}, {"reason", choice.reason},
+                                                   {"front_time_ratio", std::isfinite(ratio) ? json(ratio) : json(nullptr)}}}});
+                std::fprintf(stderr,
+                             "svi bench:   %-6s %-32s image %6.2f s, error %.2e own (target %g, predicted %.2e); "
+                             "%.2f x the front's time; choosing took %.1f s\n",
+                             sw.technique.c_str(), chosen.label.c_str(), m.imageSeconds(), dOwn.rmse, target,
+                             choice.predictedError, ratio, chooseSeconds);
             }
         }
         writeCharts(a.out, scene, plan);

@@ -1,0 +1,97 @@
+// `svi bench` end to end on a scene small enough for the default run: its
+// JSON holds every run with both distances, and its charts are written; bad
+// options exit 2 naming the option, before any work.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+namespace svi {
+namespace {
+
+TEST(BenchCommand, WritesEveryRunAndTheCharts) {
+    test::ScratchDir dir;
+    const std::string out = dir.file("bench");
+    auto r = test::runSvi({"bench", "-o", out, "--scenes", "phantom", "--techniques", "ea,pwi", "--scene-size", "16",
+                           "--size", "24x24", "--reference-spp", "16"});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    std::ifstream is(out + "/bench.json");
+    const auto j = nlohmann::json::parse(is);
+    EXPECT_FALSE(j["machine"].get<std::string>().empty());
+    EXPECT_FALSE(j["device"].get<std::string>().empty());
+    EXPECT_FALSE(j["commit"].get<std::string>().empty());
+    ASSERT_EQ(j["scenes"].size(), 1u);
+    const auto& s = j["scenes"][0];
+    EXPECT_EQ(s["name"], "phantom");
+    EXPECT_GT(s["lit_reference"]["noise_relative_rmse"].get<double>(), 0);
+    EXPECT_TRUE(s["own_references"].contains("ea"));
+    EXPECT_TRUE(s["own_references"].contains("pwi"));
+    size_t ea = 0, pwi = 0;
+    for (const auto& run : s["runs"]) {
+        (run["technique"] == "ea" ? ea : pwi)++;
+        EXPECT_GT(run["image_seconds"].get<double>(), 0) << run.dump();
+        EXPECT_GT(run["accounted_bytes"].get<double>(), 0) << run.dump();
+        for (const char* which : {"lit", "own"}) {
+            EXPECT_GE(run["error"][which]["relative_rmse"].get<double>(), 0) << run.dump();
+            EXPECT_LE(run["error"][which]["ssim"].get<double>(), 1.0) << run.dump();
+        }
+        if (run["technique"] == "pwi") {
+            EXPECT_GT(run["update_seconds"].get<double>(), 0) << run.dump();
+        }
+    }
+    EXPECT_GE(ea, 5u);
+    EXPECT_GE(pwi, 5u);
+    // The finest ea step is closest to ea's own reference (step 1/32).
+    double coarse = 0, fine = 0;
+    for (const auto& run : s["runs"]) {
+        if (run["setting"] == "step 4") coarse = run["error"]["own"]["relative_rmse"];
+        if (run["setting"] == "step 0.25") fine = run["error"]["own"]["relative_rmse"];
+    }
+    EXPECT_LT(fine, coarse);
+    for (const char* f : {"phantom-lit.png", "phantom-own.png", "phantom-reference.png"})
+        EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
+}
+
+TEST(BenchCommand, BadOptionsExitTwoNamingThem) {
+    test::ScratchDir dir;
+    for (const auto& [args, field] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+             {{"--scenes", "nowhere"}, "--scenes"},
+             {{"--techniques", "raytrace"}, "--techniques"},
+             {{"--size", "10x"}, "--size"},
+             {{"--reference-spp", "3"}, "--reference-spp"},
+             {{"--scene-size", "4"}, "--scene-size"},
+             {{"--scenes", "engine"}, "--scenes"},  // a data set without --data
+         }) {
+        std::vector<std::string> a = {"bench", "-o", dir.file("never")};
+        a.insert(a.end(), args.begin(), args.end());
+        auto r = test::runSvi(a);
+        EXPECT_EQ(r.exitCode, 2) << field << "\n" << r.output;
+        EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
+        EXPECT_FALSE(std::filesystem::exists(dir.file("never"))) << "nothing written for bad input";
+    }
+}
+
+TEST(RenderQualityAuto, BadOptionsExitTwoNamingThem) {
+    test::ScratchDir dir;
+    for (const auto& [args, field] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+             {{"--quality", "auto"}, "--error"},
+             {{"--quality", "best"}, "--quality"},
+             {{"--error", "0.1"}, "--error"},
+             {{"--quality", "auto", "--error", "1.5"}, "--error"},
+             {{"--quality", "auto", "--error", "0.1", "--technique", "lao"}, "--quality"},
+             {{"--quality", "auto", "--error", "0.1", "--memory", "64M"}, "--quality"},
+         }) {
+        std::vector<std::string> a = {"render", "--scene-size", "16", "-o", dir.file("never.png")};
+        a.insert(a.end(), args.begin(), args.end());
+        auto r = test::runSvi(a);
+        EXPECT_EQ(r.exitCode, 2) << field << "\n" << r.output;
+        EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
+        EXPECT_FALSE(std::filesystem::exists(dir.file("never.png")));
+    }
+}
+
+}  // namespace
+}  // namespace svi
