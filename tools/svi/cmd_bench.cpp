@@ -135,7 +135,7 @@ std::vector<Sweep> sweeps(bool quick) {
     std::vector<Sweep> s;
     auto steps = [&](const std::string& t) {
         Sweep w{t, {}, stepSetting(1.0 / 32)};  // the reference --quality auto measures against
-        for (double st : quick ? std::vector<double>{4, 2, 1, 0.5, 0.25} : std::vector<double>{4, 2, 1, 0.5, 0.25, 0.125})
+        for (double st : quick ? std::vector<double>{4, 2, 1, 0.5, 0.25, 0.125} : std::vector<double>{4, 2, 1, 0.5, 0.25, 0.125, 0.0625})
             w.settings.push_back(stepSetting(st));
         w.settings.push_back(stepSetting(1, 1));
         return w;
@@ -151,7 +151,7 @@ std::vector<Sweep> sweeps(bool quick) {
     s.push_back(std::move(lao));
 
     Sweep pwi{"pwi", {}, pwiSetting(1.0 / 16, 8)};  // as --quality auto
-    for (double st : {2.0, 1.0, 0.5, 0.25}) pwi.settings.push_back(pwiSetting(st, 8));
+    for (double st : {2.0, 1.0, 0.5, 0.25, 0.125}) pwi.settings.push_back(pwiSetting(st, 8));
     pwi.settings.push_back(pwiSetting(1, 4));
     pwi.settings.push_back(pwiSetting(1, 8, 1));
     s.push_back(std::move(pwi));
@@ -347,6 +347,22 @@ json toJson(const Distance& d) {
     return {{"relative_rmse", std::isfinite(d.rmse) ? json(d.rmse) : json(nullptr)}, {"ssim", d.ssim}};
 }
 
+// One run's record in bench.json.
+json runJson(const std::string& technique, const Setting& s, const Measured& m, const Distance& lit, const Distance& own) {
+    return {{"technique", technique},
+            {"setting", s.label},
+            {"params", s.params},
+            {"level", s.level},
+            {"first_image_seconds", m.firstImageSeconds},
+            {"image_seconds", m.imageSeconds()},
+            {"pool_build_seconds", m.poolSeconds},
+            {"update_seconds", m.updateSeconds},
+            {"frame_seconds", m.frameSeconds},
+            {"accounted_bytes", m.accountedBytes},
+            {"cache_bytes", m.cacheBytes},
+            {"error", {{"lit", toJson(lit)}, {"own", toJson(own)}}}};
+}
+
 // The technique's points that no other point beats in both time and error,
 // by increasing time.
 std::vector<render::ChartPoint> paretoFront(std::vector<render::ChartPoint> pts) {
@@ -529,18 +545,7 @@ int runBench(const BenchArgs& a) {
                                      base.background);
                 }
                 const Distance dOwn = distance(m.rgba, own, plan.width, plan.height);
-                scene["runs"].push_back({{"technique", sw.technique},
-                                         {"setting", s.label},
-                                         {"params", s.params},
-                                         {"level", s.level},
-                                         {"first_image_seconds", m.firstImageSeconds},
-                                         {"image_seconds", m.imageSeconds()},
-                                         {"pool_build_seconds", m.poolSeconds},
-                                         {"update_seconds", m.updateSeconds},
-                                         {"frame_seconds", m.frameSeconds},
-                                         {"accounted_bytes", m.accountedBytes},
-                                         {"cache_bytes", m.cacheBytes},
-                                         {"error", {{"lit", toJson(dl)}, {"own", toJson(dOwn)}}}});
+                scene["runs"].push_back(runJson(sw.technique, s, m, dl, dOwn));
                 if (!imageName.empty()) scene["runs"].back()["image"] = imageName;
                 std::fprintf(stderr,
                              "svi bench:   %-6s %-32s image %6.2f s (update %5.2f, frame %5.2f), %7.2f MiB, "
@@ -567,21 +572,10 @@ int runBench(const BenchArgs& a) {
                 const Distance dl = distance(m.rgba, lit, plan.width, plan.height);
                 const Distance dOwn = distance(m.rgba, own, plan.width, plan.height);
                 const double ratio = frontTimeRatio(front, m.imageSeconds(), dOwn.rmse);
-                scene["runs"].push_back({{"technique", sw.technique},
-                                         {"setting", chosen.label},
-                                         {"params", chosen.params},
-                                         {"level", 0},
-                                         {"first_image_seconds", m.firstImageSeconds},
-                                         {"image_seconds", m.imageSeconds()},
-                                         {"pool_build_seconds", m.poolSeconds},
-                                         {"update_seconds", m.updateSeconds},
-                                         {"frame_seconds", m.frameSeconds},
-                                         {"accounted_bytes", m.accountedBytes},
-                                         {"cache_bytes", m.cacheBytes},
-                                         {"error", {{"lit", toJson(dl)}, {"own", toJson(dOwn)}}},
-                                         {"auto", {{"target_error", target}, {"predicted_error", choice.predictedError},
-                                                   {"choose_seconds", chooseSeconds}, {"reason", choice.reason},
-                                                   {"front_time_ratio", std::isfinite(ratio) ? json(ratio) : json(nullptr)}}}});
+                scene["runs"].push_back(runJson(sw.technique, chosen, m, dl, dOwn));
+                scene["runs"].back()["auto"] = {{"target_error", target}, {"predicted_error", choice.predictedError},
+                                                {"choose_seconds", chooseSeconds}, {"reason", choice.reason},
+                                                {"front_time_ratio", std::isfinite(ratio) ? json(ratio) : json(nullptr)}};
                 std::fprintf(stderr,
                              "svi bench:   %-6s %-32s image %6.2f s, error %.2e own (target %g, predicted %.2e); "
                              "%.2f x the front's time; choosing took %.1f s\n",
