@@ -176,6 +176,7 @@ struct BenchArgs {
     bool quick = false, images = false;
     uint64_t size = 0;
     uint32_t referenceSpp = 0;
+    int dataLevel = -1;  // -1: 2 with --quick, else 0
 };
 
 struct Plan {
@@ -183,6 +184,7 @@ struct Plan {
     std::vector<Sweep> sweeps;
     uint32_t width = 0, height = 0, referenceSpp = 0;
     uint64_t size = 0;
+    uint32_t dataLevel = 0;  // the store level the data sets are rendered from (their level 0 for the run)
 };
 
 std::vector<std::string> splitList(const std::string& text) {
@@ -213,6 +215,8 @@ Plan planBench(const BenchArgs& a) {
     }
     p.referenceSpp = a.referenceSpp ? a.referenceSpp : a.quick ? 1024 : 4096;
     if (p.referenceSpp < 2 || p.referenceSpp % 2) throw InputError("", "--reference-spp", "must be an even number >= 2");
+    if (a.dataLevel < -1 || a.dataLevel > 8) throw InputError("", "--data-level", "must be 0 to 8");
+    p.dataLevel = a.dataLevel >= 0 ? uint32_t(a.dataLevel) : a.quick ? 2 : 0;
 
     const auto wanted = splitList(a.scenes);
     for (const auto& w : wanted) {
@@ -226,7 +230,6 @@ Plan planBench(const BenchArgs& a) {
     }
     for (const auto& s : sceneSpecs()) {
         if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), s.name) == wanted.end()) continue;
-        if (wanted.empty() && a.quick && s.generated.empty()) continue;  // --quick: the generated scenes
         if (!s.generated.empty()) {
             p.scenes.push_back(s);
             continue;
@@ -286,8 +289,9 @@ struct Measured {
 // built), except for path, whose frame is all its work.
 class Runner {
 public:
-    Runner(gpu::Context& ctx, const sparse::Store& store, const render::TransferFunction& tf)
-        : renderer_(ctx), store_(store), tf_(tf) {}
+    /// `baseLevel`: the store level that stands for level 0 in this run.
+    Runner(gpu::Context& ctx, const sparse::Store& store, const render::TransferFunction& tf, uint32_t baseLevel)
+        : renderer_(ctx), store_(store), tf_(tf), baseLevel_(baseLevel) {}
     Runner(const Runner&) = delete;
     Runner& operator=(const Runner&) = delete;
 
@@ -295,6 +299,7 @@ public:
     render::Renderer& prepare(const render::FrameSettings& fs) {
         auto ledger = std::make_unique<streaming::MemoryBudget>(0);
         render::PoolOptions po;
+        po.level = level(0);
         po.memory = ledger.get();
         po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
         po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
@@ -307,7 +312,7 @@ public:
         if (setting.apply) setting.apply(fs);
         auto ledger = std::make_unique<streaming::MemoryBudget>(0);
         render::PoolOptions po;
-        po.level = std::min<uint32_t>(setting.level, uint32_t(store_.info().levels.size() - 1));
+        po.level = level(setting.level);
         po.memory = ledger.get();
         po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
         po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
@@ -329,12 +334,16 @@ public:
     }
 
 private:
+    uint32_t level(uint32_t relative) const {
+        return std::min<uint32_t>(baseLevel_ + relative, uint32_t(store_.info().levels.size() - 1));
+    }
     // Declared first, destroyed last: the ledger outlives the pool and the
     // caches the renderer built in it.
     std::unique_ptr<streaming::MemoryBudget> ledger_;
     render::Renderer renderer_;
     const sparse::Store& store_;
     const render::TransferFunction& tf_;
+    uint32_t baseLevel_ = 0;
 };
 
 struct Distance {
@@ -493,7 +502,17 @@ int runBench(const BenchArgs& a) {
         const auto geo = render::geometryOf(info);
         base.camera = render::placeCamera(cp, geo.boxMin, geo.boxMax);
 
-        Runner runner(ctx, *store, tf);
+        const uint32_t baseLevel =
+            spec.generated.empty() ? std::min<uint32_t>(plan.dataLevel, uint32_t(info.levels.size() - 1)) : 0;
+        const auto& levelDims = info.levels[baseLevel].dims;
+        if (baseLevel)
+            std::fprintf(stderr, "svi bench:   rendered from store level %u (%llux%llux%llu) as its finest (--data-level)\n",
+                         baseLevel, (unsigned long long)levelDims[0], (unsigned long long)levelDims[1],
+                         (unsigned long long)levelDims[2]);
+        if (baseLevel)
+            storeText += " from level " + std::to_string(baseLevel) + " (" + std::to_string(levelDims[0]) + "x" +
+                         std::to_string(levelDims[1]) + "x" + std::to_string(levelDims[2]) + ")";
+        Runner runner(ctx, *store, tf, baseLevel);
         // The lit reference: two halves with different seeds; their
         // difference estimates the noise the reference itself still has.
         render::FrameSettings pathFs = base;
@@ -513,6 +532,8 @@ int runBench(const BenchArgs& a) {
         json scene = {{"name", spec.name},
                       {"store", storeText},
                       {"dims", {info.dims[0], info.dims[1], info.dims[2]}},
+                      {"base_level", baseLevel},
+                      {"base_level_dims", {levelDims[0], levelDims[1], levelDims[2]}},
                       {"transfer_function", spec.tf},
                       {"camera", base.camera.describe()},
                       {"lit_reference", {{"technique", "path"}, {"spp", plan.referenceSpp}, {"bounces", 1}, {"seconds", refSeconds},
@@ -601,13 +622,15 @@ void addBench(CLI::App& app, Commands& commands) {
                                  "Chart every technique's time against its error, against the path-traced reference "
                                  "and its own (docs/bench.md)");
     c->add_option("-o,--output", a->out, "Folder for bench.json, the charts and the reference images")->capture_default_str();
-    c->add_flag("--quick", a->quick, "The generated scenes at 48^3, 128x128 images, shorter sweeps (minutes on 2 cores)");
+    c->add_flag("--quick", a->quick, "Generated scenes at 48^3, data sets from store level 2, 128x128 images, shorter sweeps");
     c->add_flag("--images", a->images, "Also write every run's image (images/<scene>-<technique>-<k>.png)");
     c->add_option("--data", a->data, "Folder of the shared data sets (engine, vtkjs_lidc2, colin27, smoke); absent ones are skipped");
     c->add_option("--scenes", a->scenes, "Comma-separated scenes (phantom, cloud, thin, engine, vtkjs_lidc2, colin27, smoke)");
     c->add_option("--techniques", a->techniques, "Comma-separated techniques (default: all)");
     c->add_option("--scene-size", a->size, "Side of the generated scenes in voxels (default 96; --quick 48)");
     c->add_option("--size", a->image, "Image size WxH (default 256x256; --quick 128x128)");
+    c->add_option("--data-level", a->dataLevel,
+                  "Store level the data sets are rendered from, standing for their level 0 (default 0; --quick 2)");
     c->add_option("--reference-spp", a->referenceSpp, "Samples per pixel of the lit reference (default 4096; --quick 1024)");
     commands.push_back({c, [a] { return runBench(*a); }});
 }
