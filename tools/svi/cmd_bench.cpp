@@ -505,13 +505,13 @@ int runBench(const BenchArgs& a) {
         const uint32_t baseLevel =
             spec.generated.empty() ? std::min<uint32_t>(plan.dataLevel, uint32_t(info.levels.size() - 1)) : 0;
         const auto& levelDims = info.levels[baseLevel].dims;
-        if (baseLevel)
+        if (baseLevel) {
             std::fprintf(stderr, "svi bench:   rendered from store level %u (%llux%llux%llu) as its finest (--data-level)\n",
                          baseLevel, (unsigned long long)levelDims[0], (unsigned long long)levelDims[1],
                          (unsigned long long)levelDims[2]);
-        if (baseLevel)
             storeText += " from level " + std::to_string(baseLevel) + " (" + std::to_string(levelDims[0]) + "x" +
                          std::to_string(levelDims[1]) + "x" + std::to_string(levelDims[2]) + ")";
+        }
         Runner runner(ctx, *store, tf, baseLevel);
         // The lit reference: two halves with different seeds; their
         // difference estimates the noise the reference itself still has.
