@@ -2,9 +2,10 @@
 // main speed-for-accuracy parameter (ea and phong: the ray step; pwi: its
 // cache rays' step), probe renders of this scene and transfer function at a
 // few values measure how the error falls against the technique's own finest
-// setting; a power law fitted to them gives the coarsest value predicted to
-// reach the target. docs/bench.md shows the choices against the measured
-// Pareto fronts.
+// setting (measureQuality); a model fitted to them gives the coarsest value
+// predicted to reach a target (chooseQuality), so one measurement serves
+// any number of targets. docs/bench.md shows the choices against the
+// measured Pareto fronts.
 #pragma once
 
 #include <string>
@@ -18,27 +19,40 @@ struct QualityProbe {
     double value = 0, error = 0, seconds = 0;
 };
 
+/// What the probes measured, and the model fitted to them:
+/// error(v) = C (v^p − r^p), r the reference value.
+struct QualityFit {
+    std::string parameter;        // the option it sets: "--step" or "--pwi-step"
+    double referenceValue = 0;    // the finest setting the probes were measured against
+    double finest = 0, coarsest = 0;  // the range a choice may take
+    std::vector<QualityProbe> probes;
+    double probeSeconds = 0;      // the probes' and the reference's frames and updates
+    std::vector<float> reference; // the reference image (same frame settings)
+    bool flat = false;            // every probe equals the reference (an empty image)
+    double C = 0, p = 1, rmsLogResidual = 0;
+};
+
 struct QualityChoice {
-    std::string parameter;       // the option it sets: "--step" or "--pwi-step"
+    std::string parameter;
     double value = 0;            // the value chosen
     double predictedError = 0;   // the fit's error at that value
-    double referenceValue = 0;   // the finest setting the probes were measured against
-    std::vector<QualityProbe> probes;
-    double probeSeconds = 0;     // the probes' and the reference's frames and updates
-    std::vector<float> reference;  // the reference image (same frame settings)
     std::string reason;          // one line: the fit and why this value
 };
 
 /// Whether `technique` has an automatic choice (ea, phong, pwi).
 bool hasAutoQuality(const illumination::Technique& technique);
 
-/// Applies the parameter of `choice` (or `parameter` = value) to `fs`.
+/// Sets the parameter `parameter` ("--step", "--pwi-step") of `fs` to `value`.
 void applyQuality(FrameSettings& fs, const std::string& parameter, double value);
 
-/// The coarsest value of the technique's parameter predicted to reach
-/// relative RMSE `targetError` against its finest setting, on the volume
-/// `r` holds. Throws InputError naming --quality for techniques without one,
-/// --error for a target outside (0, 1).
-QualityChoice chooseQuality(Renderer& r, const FrameSettings& fs, double targetError);
+/// Renders the probes and the reference of `fs`'s technique on the volume
+/// `r` holds and fits the model. Throws InputError naming --quality for a
+/// technique without an automatic choice.
+QualityFit measureQuality(Renderer& r, const FrameSettings& fs);
+
+/// The coarsest value predicted to reach relative RMSE `targetError`
+/// against the fit's reference. Throws InputError naming --error for a
+/// target outside (0, 1).
+QualityChoice chooseQuality(const QualityFit& fit, double targetError);
 
 }  // namespace svi::render

@@ -489,15 +489,17 @@ int runRender(const RenderArgs& a) {
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
     render::FrameResult r;
     double updateSeconds = 0;  // the technique's cache updates, all frames
-    std::optional<render::QualityChoice> autoChoice;
+    std::optional<render::QualityFit> autoFit;
+    render::QualityChoice autoChoice;
     try {
         renderer.setVolume(*store, tf, po);
         if (plan.autoError > 0) {
-            autoChoice = render::chooseQuality(renderer, fs, plan.autoError);
-            render::applyQuality(fs, autoChoice->parameter, autoChoice->value);
+            autoFit = render::measureQuality(renderer, fs);
+            autoChoice = render::chooseQuality(*autoFit, plan.autoError);
+            render::applyQuality(fs, autoChoice.parameter, autoChoice.value);
             std::fprintf(stderr, "svi render: quality auto for error %g: %s %.4g (%s; probes took %.2f s)\n",
-                         plan.autoError, autoChoice->parameter.c_str(), autoChoice->value, autoChoice->reason.c_str(),
-                         autoChoice->probeSeconds);
+                         plan.autoError, autoChoice.parameter.c_str(), autoChoice.value, autoChoice.reason.c_str(),
+                         autoFit->probeSeconds);
         }
         // Streaming refines over frames until the rays find every brick they
         // enter at its selected level; resident, the first frame is final.
@@ -519,17 +521,17 @@ int runRender(const RenderArgs& a) {
                      r.converged ? "converged" : "not converged", r.frames, sparse::formatBytes(ledger.peak()).c_str(),
                      memoryLimit ? sparse::formatBytes(memoryLimit).c_str() : "unlimited");
     nlohmann::json quality = reportQuality(pool, a.level);
-    if (autoChoice) {
-        const double reached = render::relativeRmse(r.rgba, autoChoice->reference);
+    if (autoFit) {
+        const double reached = render::relativeRmse(r.rgba, autoFit->reference);
         std::fprintf(stderr, "svi render: quality auto: reached error %.3g against %s %g (target %g, predicted %.3g)\n",
-                     reached, autoChoice->parameter.c_str(), autoChoice->referenceValue, plan.autoError,
-                     autoChoice->predictedError);
+                     reached, autoChoice.parameter.c_str(), autoFit->referenceValue, plan.autoError,
+                     autoChoice.predictedError);
         nlohmann::json probes = nlohmann::json::array();
-        for (const auto& p : autoChoice->probes) probes.push_back({{"value", p.value}, {"error", p.error}, {"seconds", p.seconds}});
-        quality["auto"] = {{"target_error", plan.autoError}, {"parameter", autoChoice->parameter},
-                           {"value", autoChoice->value}, {"predicted_error", autoChoice->predictedError},
-                           {"reached_error", reached}, {"reference_value", autoChoice->referenceValue},
-                           {"probes", probes}, {"probe_seconds", autoChoice->probeSeconds}, {"reason", autoChoice->reason}};
+        for (const auto& p : autoFit->probes) probes.push_back({{"value", p.value}, {"error", p.error}, {"seconds", p.seconds}});
+        quality["auto"] = {{"target_error", plan.autoError}, {"parameter", autoChoice.parameter},
+                           {"value", autoChoice.value}, {"predicted_error", autoChoice.predictedError},
+                           {"reached_error", reached}, {"reference_value", autoFit->referenceValue},
+                           {"probes", probes}, {"probe_seconds", autoFit->probeSeconds}, {"reason", autoChoice.reason}};
     }
     if (!a.dumpCache.empty()) {
         std::ofstream os(a.dumpCache);
