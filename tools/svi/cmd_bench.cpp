@@ -87,15 +87,18 @@ struct Sweep {
     std::optional<Setting> own;  // the technique's own reference (path: the lit reference itself)
 };
 
+// " level L" for settings above the run's finest level.
+std::string levelSuffix(uint32_t level) { return level ? " level " + std::to_string(level) : ""; }
+
 Setting stepSetting(double step, uint32_t level = 0) {
     char label[64];
-    std::snprintf(label, sizeof label, "step %g%s", step, level ? (" level " + std::to_string(level)).c_str() : "");
+    std::snprintf(label, sizeof label, "step %g%s", step, levelSuffix(level).c_str());
     return {label, {{"step", step}}, level, [step](render::FrameSettings& fs) { fs.stepVoxels = step; }};
 }
 
 Setting laoSetting(uint32_t directions, double aoStep, uint32_t level = 0) {
     char label[64];
-    std::snprintf(label, sizeof label, "%u dirs, ao step %g%s", directions, aoStep, level ? " level 1" : "");
+    std::snprintf(label, sizeof label, "%u dirs, ao step %g%s", directions, aoStep, levelSuffix(level).c_str());
     return {label, {{"ao_directions", directions}, {"ao_step", aoStep}}, level, [=](render::FrameSettings& fs) {
                 fs.params.ao.directions = directions;
                 fs.params.ao.step = aoStep;
@@ -104,7 +107,7 @@ Setting laoSetting(uint32_t directions, double aoStep, uint32_t level = 0) {
 
 Setting pwiSetting(double step, double segment, uint32_t level = 0) {
     char label[64];
-    std::snprintf(label, sizeof label, "pwi step %g, L %g%s", step, segment, level ? " level 1" : "");
+    std::snprintf(label, sizeof label, "pwi step %g, L %g%s", step, segment, levelSuffix(level).c_str());
     return {label, {{"pwi_step", step}, {"pwi_segment", segment}}, level, [=](render::FrameSettings& fs) {
                 fs.params.pwi.step = step;
                 fs.params.pwi.segment = segment;
@@ -113,7 +116,7 @@ Setting pwiSetting(double step, double segment, uint32_t level = 0) {
 
 Setting shSetting(uint32_t bands, uint32_t spacing, uint32_t directions, uint32_t level = 0) {
     char label[64];
-    std::snprintf(label, sizeof label, "%u bands, spacing %u, %u dirs%s", bands, spacing, directions, level ? " level 1" : "");
+    std::snprintf(label, sizeof label, "%u bands, spacing %u, %u dirs%s", bands, spacing, directions, levelSuffix(level).c_str());
     return {label, {{"sh_bands", bands}, {"sh_spacing", spacing}, {"sh_directions", directions}}, level,
             [=](render::FrameSettings& fs) {
                 fs.params.sh.bands = bands;
@@ -297,29 +300,14 @@ public:
 
     /// A pool built anew for probing (the auto chooser renders on it).
     render::Renderer& prepare(const render::FrameSettings& fs) {
-        auto ledger = std::make_unique<streaming::MemoryBudget>(0);
-        render::PoolOptions po;
-        po.level = level(0);
-        po.memory = ledger.get();
-        po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
-        po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
-        renderer_.setVolume(store_, tf_, po);
-        ledger_ = std::move(ledger);
+        rebuild(fs, 0);
         return renderer_;
     }
 
     Measured run(render::FrameSettings fs, const Setting& setting) {
         if (setting.apply) setting.apply(fs);
-        auto ledger = std::make_unique<streaming::MemoryBudget>(0);
-        render::PoolOptions po;
-        po.level = level(setting.level);
-        po.memory = ledger.get();
-        po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
-        po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
         const auto t0 = Clock::now();
-        renderer_.setVolume(store_, tf_, po);  // releases the previous run's pool into its ledger
-        ledger_ = std::move(ledger);
-        const double pool = since(t0);
+        const double pool = rebuild(fs, setting.level);
         render::FrameResult r = renderer_.render(fs);
         Measured m;
         m.firstImageSeconds = since(t0);
@@ -334,8 +322,19 @@ public:
     }
 
 private:
-    uint32_t level(uint32_t relative) const {
-        return std::min<uint32_t>(baseLevel_ + relative, uint32_t(store_.info().levels.size() - 1));
+    // The pool for `fs` at `relative` levels above the base, in a ledger of
+    // its own (so the peak is this run's); returns the seconds it took.
+    double rebuild(const render::FrameSettings& fs, uint32_t relative) {
+        auto ledger = std::make_unique<streaming::MemoryBudget>(0);
+        render::PoolOptions po;
+        po.level = std::min<uint32_t>(baseLevel_ + relative, uint32_t(store_.info().levels.size() - 1));
+        po.memory = ledger.get();
+        po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
+        po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
+        const auto t0 = Clock::now();
+        renderer_.setVolume(store_, tf_, po);  // releases the previous run's pool into its ledger
+        ledger_ = std::move(ledger);
+        return since(t0);
     }
     // Declared first, destroyed last: the ledger outlives the pool and the
     // caches the renderer built in it.
@@ -406,7 +405,7 @@ void writeCharts(const std::string& dir, const json& scene, const Plan& plan) {
         c.title = scene["name"].get<std::string>() + ": error against " +
                   (which == "lit" ? "the lit reference" : "each technique's own reference");
         char sub[256];
-        std::snprintf(sub, sizeof sub, "%ux%u, %s; lit reference: path, single scattering, %u spp; time: pool build + cache update + frame",
+        std::snprintf(sub, sizeof sub, "%ux%u, %s; lit reference: path, single scattering, %u spp",
                       plan.width, plan.height, scene["store"].get<std::string>().c_str(), plan.referenceSpp);
         c.subtitle = sub;
         c.xLabel = "time to an image (s)";
@@ -581,10 +580,12 @@ int runBench(const BenchArgs& a) {
                 if (run["technique"] == sw.technique && !run["error"]["own"]["relative_rmse"].is_null())
                     own_points.push_back({run["image_seconds"].get<double>(), run["error"]["own"]["relative_rmse"].get<double>()});
             const auto front = paretoFront(own_points);
+            // One measurement serves both targets; its time is each choice's cost.
+            const auto t0 = Clock::now();
+            const render::QualityFit fit = render::measureQuality(runner.prepare(fs), fs);
+            const double chooseSeconds = since(t0);
             for (double target : {0.05, 0.01}) {
-                const auto t0 = Clock::now();
-                const render::QualityChoice choice = render::chooseQuality(runner.prepare(fs), fs, target);
-                const double chooseSeconds = since(t0);
+                const render::QualityChoice choice = render::chooseQuality(fit, target);
                 char label[64];
                 std::snprintf(label, sizeof label, "auto %g: %s %.3g", target, choice.parameter.c_str(), choice.value);
                 const Setting chosen{label, {{choice.parameter.substr(2), choice.value}}, 0,
