@@ -83,11 +83,10 @@ protected:
     }
 
     // The renderer against the reference's discretisation of the same frame.
-    double matchedError(render::Renderer& r, const sparse::Store& store, const render::TransferFunction& tf,
-                        const render::FrameSettings& fs, const render::FrameResult& img, uint32_t level = 0) {
+    static double matchedError(const sparse::Store& store, const render::TransferFunction& tf,
+                               const render::FrameSettings& fs, const render::FrameResult& img) {
         const reference::DenseLevels dense(store);
-        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, level, Integration::Segments));
-        (void)r;
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, Integration::Segments));
         return reference::compare(img.rgba, ref).worstRelativeRmse();
     }
 
@@ -245,7 +244,7 @@ TEST_F(Stability, PointLightInsideTheVolume) {
     auto fs = frame(*store, "phong");
     fs.lights = {illumination::parseLight("point:15.5,15.5,15.5")};
     const auto img = r.render(fs);
-    const double e = matchedError(r, *store, tf, fs, img);
+    const double e = matchedError(*store, tf, fs, img);
     std::printf("[ figures ] point light inside: phong against the reference, worst channel %.2e\n", e);
     EXPECT_LT(e, 1e-3);
     fs.technique = &illumination::shTechnique();
@@ -307,7 +306,7 @@ TEST_F(Stability, StronglyAnisotropicSpacing) {
     for (const char* t : {"ea", "phong", "lao"}) {
         const auto fs = frame(*store, t);
         const auto img = r.render(fs);
-        const double e = matchedError(r, *store, tf, fs, img);
+        const double e = matchedError(*store, tf, fs, img);
         std::printf("[ figures ] spacing 1 x 1 x 8: %s against the reference, worst channel %.2e\n", t, e);
         EXPECT_LT(e, 1e-3) << t;
     }
@@ -328,7 +327,7 @@ TEST_F(Stability, ExtremeStepsAndTheLoopLimit) {
         fs.stepVoxels = step;
         const auto img = r.render(fs);
         ASSERT_TRUE(finite(img.rgba));
-        const double e = matchedError(r, *store, tf, fs, img);
+        const double e = matchedError(*store, tf, fs, img);
         std::printf("[ figures ] step %g: ea against the reference, worst channel %.2e\n", step, e);
         EXPECT_LT(e, 1e-3) << "step " << step;
     }
@@ -408,7 +407,7 @@ TEST_F(Stability, SingleVoxelVolume) {
         ASSERT_TRUE(finite(img.rgba)) << t;
         EXPECT_GT(img.rgba[4 * (8 * 16 + 8) + 3], 0.3) << t << ": the voxel is seen";
         if (std::string(t) == "ea") {
-            const double e = matchedError(r, *store, tf, fs, img);
+            const double e = matchedError(*store, tf, fs, img);
             std::printf("[ figures ] one voxel: ea against the reference, worst channel %.2e\n", e);
             EXPECT_LT(e, 1e-3);
         }
@@ -432,7 +431,7 @@ TEST_F(Stability, CameraInsideTheVolume) {
         const auto img = r.render(fs);
         ASSERT_TRUE(finite(img.rgba)) << t;
         if (std::string(t) == "ea" || std::string(t) == "phong") {
-            const double e = matchedError(r, *store, tf, fs, img);
+            const double e = matchedError(*store, tf, fs, img);
             std::printf("[ figures ] camera inside: %s against the reference, worst channel %.2e\n", t, e);
             EXPECT_LT(e, 1e-3) << t;
         }
@@ -456,7 +455,7 @@ TEST_F(Stability, ExtremeDataValues) {
         const auto fs = frame(*store, "ea", 24, 24);
         const auto img = r.render(fs);
         ASSERT_TRUE(finite(img.rgba)) << name;
-        const double e = matchedError(r, *store, tf, fs, img);
+        const double e = matchedError(*store, tf, fs, img);
         std::printf("[ figures ] values %s (range %.3g to %.3g): ea against the reference, worst channel %.2e\n", name,
                     store->info().valueRange[0], store->info().valueRange[1], e);
         EXPECT_LT(e, 1e-3) << name;
