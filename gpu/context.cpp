@@ -221,8 +221,9 @@ Result<ValidationSettings> parseValidation(const char* value) {
 // information of the validation type (the layer's own findings, e.g. best
 // practices and debug printf). Not captured: verbose messages, information of
 // the general type alone (the loader's chatter: layers and drivers found and
-// inserted), and the layer's status report at vkCreateInstance (its settings
-// file and enables, present in every run).
+// inserted), the layer's status report at vkCreateInstance (its settings
+// file and enables, present in every run), and its notice that its shader
+// validation cache file does not exist yet (the first run on a machine).
 VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                   VkDebugUtilsMessageTypeFlagsEXT type,
                                                   const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
@@ -231,7 +232,9 @@ VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFla
         !(severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_INFO_BIT_EXT && (type & ~VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT)))
         return VK_FALSE;
     if (data && data->pMessageIdName &&
-        std::strcmp(data->pMessageIdName, "UNASSIGNED-khronos-validation-createinstance-status-message") == 0)
+        (std::strcmp(data->pMessageIdName, "UNASSIGNED-khronos-validation-createinstance-status-message") == 0 ||
+         (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT &&
+          std::strcmp(data->pMessageIdName, "UNASSIGNED-cache-file-error") == 0)))
         return VK_FALSE;
     std::string s = severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT     ? "error: "
                     : severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT ? "warning: "
