@@ -46,8 +46,8 @@ def main(path):
                          if fast else "none")
             print(f"| {t} | {own_text} | {best_text} | {fast_text} |")
         print()
-    print("| scene | technique | target | choice | error reached | time (s) | time / the front's at that error | choosing (s) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| scene | technique | target | choice | error predicted | reached | time (s) | time / the front's at that error | choosing (s) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for s in bench["scenes"]:
         for r in s["runs"]:
             a = r.get("auto")
@@ -55,7 +55,7 @@ def main(path):
                 continue
             ratio = a["front_time_ratio"]
             print(f"| {s['name']} | {r['technique']} | {a['target_error']:g} | {r['setting'].split(': ', 1)[1]} "
-                  f"| {fmt(r['error']['own']['relative_rmse'])} | {r['image_seconds']:.2f} "
+                  f"| {fmt(a['predicted_error'])} | {fmt(r['error']['own']['relative_rmse'])} | {r['image_seconds']:.2f} "
                   f"| {fmt(ratio, 2) if ratio is not None else 'below the front'} | {a['choose_seconds']:.1f} |")
 
 

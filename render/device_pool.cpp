@@ -138,8 +138,26 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
             }
         }
         const uint64_t standIns = keys.size();
-        if (!options.stream) keys.insert(keys.end(), visible.begin(), visible.end());
-        uint64_t wanted = standIns + visible.size();
+        const bool cut = !options.stream && options.lodTolerance > 0 && options.lodView;
+        if (cut) {
+            // The cut for this view below level_, stand-ins not loaded twice.
+            streaming::LodRequest rq;
+            rq.finestLevel = level_;
+            rq.slots = UINT64_MAX;
+            rq.tf = tfColour_;
+            rq.maxOpacity = tfMaxOpacity_;
+            rq.view = options.lodView;
+            rq.tolerance = options.lodTolerance;
+            selection_ = streaming::selectLod(store, rq);
+            std::unordered_set<uint64_t> seen;
+            for (const auto& k : keys) seen.insert(streaming::brickKeyHash(k));
+            for (const auto& k : selection_.bricks)
+                if (seen.insert(streaming::brickKeyHash(k)).second) keys.push_back(k);
+            targets = selection_.targets;
+        } else if (!options.stream) {
+            keys.insert(keys.end(), visible.begin(), visible.end());
+        }
+        uint64_t wanted = cut ? keys.size() : standIns + visible.size();
         if (options.stream) {
             // Full quality is the cut at the finest level everywhere it shows
             // something (coarse bricks where no finer one is visible included).
@@ -195,6 +213,9 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
         selection_ = streaming::selectLod(store, rq);
         pool_->setTargets(selection_.targets);
         level_ = options.level;
+    } else if (options.lodTolerance > 0 && options.lodView) {
+        selection_.limitedByBudget = selection_.limitedByBudget || level_ > options.level;
+        pool_->setTargets(std::move(targets));  // the cut's, selected above
     } else {
         selection_.targets = targets;
         selection_.bricksPerLevel.assign(info.levels.size(), 0);
@@ -326,7 +347,7 @@ bool DevicePool::isSelected(const sparse::BrickKey& key) const {
     return false;
 }
 
-void DevicePool::select(const streaming::LodView& view) {
+void DevicePool::select(const streaming::LodView& view, double lodTolerance) {
     if (!options_.stream) return;
     streaming::LodRequest rq;
     rq.finestLevel = options_.level;
@@ -337,6 +358,7 @@ void DevicePool::select(const streaming::LodView& view) {
     rq.tf = tfColour_;
     rq.maxOpacity = tfMaxOpacity_;
     rq.view = view;
+    rq.tolerance = lodTolerance;
     selection_ = streaming::selectLod(store_, rq);
     pool_->setTargets(selection_.targets);
     // level(): the finest level the selection renders from.

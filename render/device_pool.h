@@ -13,6 +13,9 @@
 //
 // Two modes:
 //  - resident (default): every selected brick is loaded before the first frame;
+//    with a level-of-detail tolerance and a view, the selected bricks are a
+//    cut (streaming::selectLod) that leaves coarse what the image does not
+//    need, else every visible brick of one level;
 //  - streaming: the atlas gets what the ledger leaves (at most every visible
 //    brick of the finest level); select() picks a level per brick for a view
 //    (streaming::selectLod: TF distortion x screen footprint, within the
@@ -60,6 +63,10 @@ struct PoolOptions {
     /// (Technique::cacheBytesPerVoxel): the atlas leaves them room.
     double cacheBytesPerVoxel = 0;
     unsigned loaderThreads = 1;  // host cache loader threads
+    /// Resident, with lodView: the bricks loaded are the cut for that view
+    /// at this streaming::LodRequest::tolerance (streaming: select()'s).
+    double lodTolerance = 0;
+    std::optional<streaming::LodView> lodView;
     std::function<void(const std::string&)> log;
 };
 
@@ -102,7 +109,7 @@ public:
     /// After a frame: reads the requests and loads what they ask for.
     FrameFeedback service();
     /// Streaming: selects the level of every brick for this view.
-    void select(const streaming::LodView& view);
+    void select(const streaming::LodView& view, double lodTolerance = 0);
     /// The current selection: per level, bricks and visible level-0 regions.
     const streaming::LodSelection& selection() const { return selection_; }
     const PoolTotals& totals() const { return totals_; }

@@ -1,14 +1,22 @@
-// `--quality auto`: no more model than the scene needs. For a technique's
-// main speed-for-accuracy parameter (ea and phong: the ray step; pwi: its
-// cache rays' step), probe renders of this scene and transfer function at a
-// few values measure how the error falls against the technique's own finest
-// setting (measureQuality); a model fitted to them gives the coarsest value
-// predicted to reach a target (chooseQuality), so one measurement serves
-// any number of targets. docs/bench.md shows the choices against the
-// measured Pareto fronts.
+// `--quality auto`: no more model than the scene needs. Each technique with
+// an automatic choice has one to three knobs, the parameters that trade its
+// speed for its accuracy most (ea and phong: the ray step; pwi: its cache
+// rays' step; lao: the directions and the AO step; sh: the texel spacing of
+// its cache, the band count and the directions). Probe renders of this scene and transfer
+// function, one knob moved at a time from the technique's finest setting,
+// measure how the error against that setting grows and how the time falls
+// (measureQuality). A model fitted to them predicts the error and the time
+// of every combination, so one measurement serves any number of targets:
+// the fastest setting predicted to reach an error (chooseQuality), or the
+// most accurate predicted to fit a time (chooseQualityForTime). Every
+// technique also has a level-of-detail knob: a cut through the store's
+// levels per region (streaming::selectLod: the per-brick histograms under
+// the transfer function and the screen footprints say where detail shows).
+// docs/bench.md shows the choices against the measured Pareto fronts.
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "render/renderer.h"
@@ -17,42 +25,84 @@ namespace svi::render {
 
 struct QualityProbe {
     double value = 0, error = 0, seconds = 0;
+    uint64_t bricks = 0;  // resident in the pool
 };
 
-/// What the probes measured, and the model fitted to them:
-/// error(v) = C (v^p − r^p), r the reference value.
-struct QualityFit {
-    std::string parameter;        // the option it sets: "--step" or "--pwi-step"
+/// One knob's probes and its error model, in its "coarseness" x (the value,
+/// or 1 / value where more is finer: directions, bands):
+/// error(x) = C (x^p − r^p), r the reference's coarseness, so that it
+/// vanishes at the reference. Its cost, in the time model, is (r / x)^q.
+struct KnobFit {
+    std::string parameter;        // the option it sets, e.g. "--step"
     double referenceValue = 0;    // the finest setting the probes were measured against
     double finest = 0, coarsest = 0;  // the range a choice may take
-    std::vector<QualityProbe> probes;
-    double probeSeconds = 0;      // the probes' and the reference's frames and updates
-    std::vector<float> reference; // the reference image (same frame settings)
-    bool flat = false;            // every probe equals the reference (an empty image)
+    std::vector<double> allowed;  // the values a choice may take; empty: any in the range
+    bool inverse = false;         // x = 1 / value
+    double costExponent = 1;      // q, fitted to the probes' times
+    std::vector<QualityProbe> probes;  // this knob moved, the others at their references
+    /// The level of detail (--lod-tolerance): the cut through the store's
+    /// levels that FrameSettings::lodTolerance selects. Its probes are
+    /// measured with the other knobs at a middle value, against the same
+    /// setting at tolerance 0, and a choice takes one of them (or 0) with
+    /// its measured error and its measured time factor: a cut mixes levels,
+    /// and the ray caster's blending across bricks of different levels
+    /// costs time (2.5x the frame on lavapipe), which the fewer bricks of a
+    /// cache may or may not repay. Of equally fast settings, the one with
+    /// fewer bricks wins.
+    bool level = false;
+    uint64_t referenceBricks = 0;  // level: the bricks resident at tolerance 0
+    double referenceSeconds = 0;   // level: the time at tolerance 0
+    bool flat = false;            // every probe equals the reference
     double C = 0, p = 1, rmsLogResidual = 0;
+
+    double coarseness(double value) const { return inverse ? 1 / value : value; }
+    double error(double value) const;  // the model's; level: the probe's
+    double timeFactor(double value) const;  // level: the probe's time over the reference's; else 1
+    uint64_t bricks(double value) const;    // level: the probe's resident bricks
+};
+
+/// What the probes measured, and the models fitted to them. The knobs'
+/// errors add in quadrature (independent sources); the time is
+/// seconds = A + B · Π cost, fitted to every probe and the reference.
+struct QualityFit {
+    std::string technique;
+    std::vector<KnobFit> knobs;
+    double timeA = 0, timeB = 0;
+    double referenceSeconds = 0;  // the reference's update and frame
+    double probeSeconds = 0;      // the probes' and the reference's updates and frames
+    std::vector<float> reference; // the reference image (same frame settings)
 };
 
 struct QualityChoice {
-    std::string parameter;
-    double value = 0;            // the value chosen
-    double predictedError = 0;   // the fit's error at that value
-    std::string reason;          // one line: the fit and why this value
+    std::vector<std::pair<std::string, double>> settings;  // option, value; one per knob
+    double predictedError = 0, predictedSeconds = 0;
+    std::string reason;  // the fits and why this setting
+    /// "--step 0.5" or "--ao-directions 8 --ao-step 0.5".
+    std::string label() const;
 };
 
-/// Whether `technique` has an automatic choice (ea, phong, pwi).
+/// Whether `technique` has an automatic choice (ea, phong, pwi, lao, sh).
 bool hasAutoQuality(const illumination::Technique& technique);
 
-/// Sets the parameter `parameter` ("--step", "--pwi-step") of `fs` to `value`.
+/// Sets the option `parameter` (one a fit's knobs name) of `fs` to `value`.
 void applyQuality(FrameSettings& fs, const std::string& parameter, double value);
+/// Sets every knob of `choice`.
+void applyQuality(FrameSettings& fs, const QualityChoice& choice);
 
-/// Renders the probes and the reference of `fs`'s technique on the volume
-/// `r` holds and fits the model. Throws InputError naming --quality for a
-/// technique without an automatic choice.
+/// Renders the reference and the probes of `fs`'s technique on the volume
+/// `r` holds and fits the models. The knobs' own options in `fs` are
+/// ignored (the probes set them); the others are kept. Throws InputError
+/// naming --quality for a technique without an automatic choice.
 QualityFit measureQuality(Renderer& r, const FrameSettings& fs);
 
-/// The coarsest value predicted to reach relative RMSE `targetError`
-/// against the fit's reference. Throws InputError naming --error for a
-/// target outside (0, 1).
+/// The fastest setting predicted to reach relative RMSE `targetError`
+/// against the fit's reference (the most accurate allowed if none is).
+/// Throws InputError naming --error for a target outside (0, 1).
 QualityChoice chooseQuality(const QualityFit& fit, double targetError);
+
+/// The most accurate setting predicted to take at most `seconds` for the
+/// update and the frame (the fastest allowed if none does). Throws
+/// InputError naming --time for a time that is not positive.
+QualityChoice chooseQualityForTime(const QualityFit& fit, double seconds);
 
 }  // namespace svi::render

@@ -60,17 +60,21 @@ Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
 Renderer::~Renderer() = default;
 
 void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options) {
+    // What the previous pool's ledger holds goes before the pool (and the
+    // ledger it may own).
     caches_.clear();
+    tfTable_ = gpu::Image();
+    tfTableBytes_ = {};
     pool_.reset();
     selectedView_.clear();
+    poolOptions_ = options;
+    poolCut_ = false;
     store_ = &store;
     tf_ = tf;
     pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);
 
     // The table spans the control points: outside them the function is
     // constant, and the clamp-to-edge sampler gives the end entries there.
-    tfTable_ = gpu::Image();
-    tfTableBytes_ = {};
     const auto& pts = tf.points();
     tfLo_ = pts.front().value;
     tfHi_ = pts.back().value;
@@ -113,26 +117,39 @@ FrameResult Renderer::render(const FrameSettings& s) {
 
     const sparse::StoreInfo& info = store_->info();
     const VolumeGeometry geo = geometryOf(info);
-    if (pool_->streaming()) {
-        // A new view selects new levels (screen footprints changed).
-        const std::string view = s.camera.describe() + " " + std::to_string(s.width) + "x" + std::to_string(s.height);
-        if (view != selectedView_) {
-            streaming::LodView lv;
-            lv.eye = {s.camera.eye.x, s.camera.eye.y, s.camera.eye.z};
-            lv.orthographic = s.camera.projection == Projection::Orthographic;
-            lv.pixelsPerRadian = double(s.height) / (s.camera.vfovDegrees * M_PI / 180.0);
-            lv.pixelsPerWorld = double(s.height) / s.camera.orthoHeight;
-            lv.imagePixels = double(s.width) * s.height;
-            const glm::dvec3 fwd = glm::normalize(s.camera.target - s.camera.eye);
-            lv.forward = {fwd.x, fwd.y, fwd.z};
-            if (!lv.orthographic) {
-                const double halfH = std::tan(s.camera.vfovDegrees * M_PI / 360.0);
-                const double aspect = double(s.width) / double(s.height);
-                lv.halfDiagonalRadians = std::atan(halfH * std::sqrt(1.0 + aspect * aspect));
-            }
-            pool_->select(lv);
-            selectedView_ = view;
+    if (!(s.lodTolerance >= 0 && s.lodTolerance <= 1)) throw InputError("", "--lod-tolerance", "must be in [0, 1]");
+    // A new view selects new levels (screen footprints changed).
+    const std::string view = s.camera.describe() + " " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                             " " + std::to_string(s.lodTolerance);
+    if (view != selectedView_ && (pool_->streaming() || s.lodTolerance > 0 || poolCut_)) {
+        streaming::LodView lv;
+        lv.eye = {s.camera.eye.x, s.camera.eye.y, s.camera.eye.z};
+        lv.orthographic = s.camera.projection == Projection::Orthographic;
+        lv.pixelsPerRadian = double(s.height) / (s.camera.vfovDegrees * M_PI / 180.0);
+        lv.pixelsPerWorld = double(s.height) / s.camera.orthoHeight;
+        lv.imagePixels = double(s.width) * s.height;
+        const glm::dvec3 fwd = glm::normalize(s.camera.target - s.camera.eye);
+        lv.forward = {fwd.x, fwd.y, fwd.z};
+        if (!lv.orthographic) {
+            const double halfH = std::tan(s.camera.vfovDegrees * M_PI / 360.0);
+            const double aspect = double(s.width) / double(s.height);
+            lv.halfDiagonalRadians = std::atan(halfH * std::sqrt(1.0 + aspect * aspect));
         }
+        if (pool_->streaming()) {
+            pool_->select(lv, s.lodTolerance);
+        } else {
+            // Resident: the pool is loaded anew, with the cut or without.
+            PoolOptions po = poolOptions_;
+            if (s.lodTolerance > 0) {
+                po.lodTolerance = s.lodTolerance;
+                po.lodView = lv;
+            }
+            const PoolOptions base = poolOptions_;
+            setVolume(*store_, TransferFunction(tf_), po);
+            poolOptions_ = base;
+            poolCut_ = s.lodTolerance > 0;
+        }
+        selectedView_ = view;
     }
     const CameraBasis cb = basis(s.camera, s.width, s.height);
     const auto lights = effectiveLights(s);

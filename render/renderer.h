@@ -43,6 +43,13 @@ struct FrameSettings {
     glm::dvec3 background{0, 0, 0};       // for the PNG composite; the EXR keeps alpha
     illumination::TechniqueParams params; // of the techniques that have any (lao, pwi)
     uint32_t maxTileRows = 0;             // rows per band at most (0: what the output binding holds)
+    /// Level of detail (--lod-tolerance; streaming::LodRequest::tolerance):
+    /// the fraction of the transfer function's distortion, as the store's
+    /// histograms and the screen footprints predict it, that the selected
+    /// cut may leave unrefined. 0: every visible brick at the pool's level
+    /// (resident) or as fine as the budget holds (streaming). Resident, a
+    /// new tolerance or view loads the pool anew.
+    double lodTolerance = 0;
 };
 
 struct FrameResult {
@@ -143,7 +150,9 @@ private:
                                    const std::vector<gpu::BindingSpec>& extra = {},
                                    const std::vector<uint32_t>& constants = {});
 
-    std::string selectedView_;  // the view the pool's level selection is for
+    std::string selectedView_;  // the view (and tolerance) the pool's level selection is for
+    PoolOptions poolOptions_;   // setVolume's: a resident pool rebuilt for a cut starts from them
+    bool poolCut_ = false;      // the resident pool holds a cut (FrameSettings::lodTolerance)
     std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
     // Per technique with a cache, for the current volume.
     std::map<const illumination::Technique*, std::unique_ptr<illumination::Cache>> caches_;

@@ -142,7 +142,7 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
     // coarsest first, so a budget that holds everything ends at the finest
     // level everywhere (the image of the fully resident pool).
     struct Candidate {
-        double priority;
+        double priority, gain;
         uint32_t level;
         sparse::BrickKey key;
         bool operator<(const Candidate& o) const {
@@ -150,6 +150,7 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
         }
     };
     std::priority_queue<Candidate> queue;
+    double queued = 0, stuck = 0;  // gains in the queue; of bricks left for lack of slots
     std::vector<sparse::BrickKey> leaves;  // the cut; split bricks are removed lazily
     std::vector<char> split;               // parallel to leaves
     auto consider = [&](const sparse::BrickKey& k, size_t index) {
@@ -162,7 +163,8 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
         const double gain = tfDistortion(stats, rq.tf) * footprint(k);
         const double cost = std::max<double>(1e-3, double(ch.size()) - 1.0);
         (void)index;
-        queue.push({gain > 0 ? gain / cost : 0.0, k.level, k});
+        queue.push({gain > 0 ? gain / cost : 0.0, gain, k.level, k});
+        queued += gain;
     };
 
     const auto& tl = info.levels[top];
@@ -179,13 +181,17 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
         where[brickKeyHash(leaves[i])] = i;
         consider(leaves[i], i);
     }
+    sel.topGain = queued;
     uint64_t used = leaves.size();
     while (!queue.empty()) {
+        if (rq.tolerance > 0 && queued + stuck <= rq.tolerance * sel.topGain) break;
         const Candidate c = queue.top();
         queue.pop();
+        queued -= c.gain;
         auto ch = children(c.key);
         if (used - 1 + ch.size() > rq.slots) {
             sel.limitedByBudget = true;
+            stuck += c.gain;
             continue;  // a brick with fewer children may still fit
         }
         split[where.at(brickKeyHash(c.key))] = 1;
@@ -197,6 +203,7 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
             consider(k, leaves.size() - 1);
         }
     }
+    sel.remainingGain = std::max(0.0, queued + stuck);
     sel.targets.assign(size_t(pd[0]) * pd[1] * pd[2], BrickPool::kInvisible);
     sel.bricksPerLevel.assign(info.levels.size(), 0);
     sel.regionsPerLevel.assign(info.levels.size(), 0);

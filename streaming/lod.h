@@ -17,7 +17,10 @@
 //    little). An eye inside the brick gives the whole image; a brick outside
 //    the view cone gives 0 (refined last, only with slots to spare).
 // Cost: visible children - 1 slots. Bricks whose neighbourhood the TF makes
-// transparent are never selected (never loaded).
+// transparent are never selected (never loaded). With a tolerance, the
+// splitting stops early, once what is left to gain is small: regions the
+// transfer function maps to little variation, or that cover few pixels,
+// stay coarse though the slots would hold them finer (--quality auto).
 #pragma once
 
 #include <array>
@@ -47,6 +50,11 @@ struct LodRequest {
     std::function<std::array<double, 4>(double)> tf;
     std::function<double(double, double)> maxOpacity;
     std::optional<LodView> view;  // none: footprint 1 for every brick
+    /// No more detail than the image needs: refining stops once the gains
+    /// D·F of the cut's bricks that could still be split sum to at most
+    /// this fraction of the top-level cut's (0: refine while slots last,
+    /// bricks without gain last, ending at finestLevel everywhere).
+    double tolerance = 0;
 };
 
 struct LodSelection {
@@ -57,6 +65,8 @@ struct LodSelection {
     std::vector<uint64_t> regionsPerLevel;    // visible level-0 bricks rendered from each level
     uint64_t visibleFinest = 0;               // visible bricks at finestLevel (full quality)
     bool limitedByBudget = false;             // some brick with a gain stayed coarse for lack of slots
+    double topGain = 0;        // summed gain of splitting the top-level cut's bricks
+    double remainingGain = 0;  // the same for the selected cut (0 at finestLevel everywhere)
 };
 
 LodSelection selectLod(const sparse::Store& store, const LodRequest& request);

@@ -81,7 +81,11 @@ TEST(RenderQualityAuto, BadOptionsExitTwoNamingThem) {
              {{"--quality", "best"}, "--quality"},
              {{"--error", "0.1"}, "--error"},
              {{"--quality", "auto", "--error", "1.5"}, "--error"},
-             {{"--quality", "auto", "--error", "0.1", "--technique", "lao"}, "--quality"},
+             {{"--quality", "auto", "--error", "0.1", "--technique", "path"}, "--quality"},
+             {{"--quality", "auto", "--time", "0"}, "--time"},
+             {{"--quality", "auto", "--time", "fast"}, "--time"},
+             {{"--quality", "auto", "--error", "0.1", "--time", "1"}, "--error"},
+             {{"--time", "1"}, "--time"},
              {{"--quality", "auto", "--error", "0.1", "--memory", "64M"}, "--quality"},
          }) {
         std::vector<std::string> a = {"render", "--scene-size", "16", "-o", dir.file("never.png")};
@@ -91,6 +95,25 @@ TEST(RenderQualityAuto, BadOptionsExitTwoNamingThem) {
         EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
         EXPECT_FALSE(std::filesystem::exists(dir.file("never.png")));
     }
+}
+
+// A time target end to end: the choice, the fits and the error reached are
+// printed and in --stats (the time itself is the benchmark's to measure).
+TEST(RenderQualityAuto, ATimeTargetIsChosenAndReported) {
+    test::ScratchDir dir;
+    auto r = test::runSvi({"render", "--scene-size", "24", "--size", "32x32", "--technique", "lao", "--quality", "auto",
+                           "--time", "0.2", "--stats", dir.file("s.json"), "-o", dir.file("a.png")});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find("quality auto for time 0.2 s: --ao-directions"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("reached error"), std::string::npos) << r.output;
+    std::ifstream is(dir.file("s.json"));
+    const auto a = nlohmann::json::parse(is)["quality"]["auto"];
+    EXPECT_EQ(a["target_seconds"], 0.2);
+    EXPECT_TRUE(a["target_error"].is_null());
+    for (const char* k : {"--ao-directions", "--ao-step", "--lod-tolerance"}) EXPECT_TRUE(a["chosen"].contains(k)) << k;
+    EXPECT_EQ(a["knobs"].size(), 3u);
+    EXPECT_GE(a["reached_error"].get<double>(), 0);
+    EXPECT_LT(a["reached_error"].get<double>(), 1);
 }
 
 }  // namespace

@@ -10,7 +10,9 @@
 
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
+#include "render/image_compare.h"
 #include "render/renderer.h"
+#include "sparse/errors.h"
 #include "shaders/shared/frame_params.h"
 #include "streaming/brick_assembler.h"
 #include "streaming/host_cache.h"
@@ -304,6 +306,44 @@ TEST_F(Lod, MixedLevelsAreCloserToTheReferenceThanTheCoarseLevel) {
     EXPECT_LT(em.worstRelativeRmse(), ec.worstRelativeRmse());
     if (!(em.worstRelativeRmse() < ec.worstRelativeRmse()))
         ADD_FAILURE() << writeFailureImages("Lod.Mixed", fs.width, fs.height, f.rgba, ref);
+}
+
+// --lod-tolerance: a resident pool holds the cut for the view that leaves
+// unrefined only what the histograms and footprints predict the image does
+// not need; its image stays close to the full level's with fewer bricks.
+TEST_F(Lod, ToleranceLeavesCoarseWhatTheImageDoesNotNeed) {
+    auto store = sceneStore("phantom", 128, 16);
+    const auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    size_t lastBricks = SIZE_MAX;
+    for (double tol : {0.0, 0.01, 0.2, 1.0}) {
+        auto rq = request(tf, UINT64_MAX);
+        rq.tolerance = tol;
+        const auto sel = streaming::selectLod(*store, rq);
+        EXPECT_LE(sel.bricks.size(), lastBricks) << "a larger tolerance never selects more bricks";
+        lastBricks = sel.bricks.size();
+        if (tol == 0) EXPECT_EQ(sel.bricksPerLevel[0], sel.bricks.size()) << "0: the finest level everywhere";
+        else EXPECT_LE(sel.remainingGain, tol * sel.topGain * (1 + 1e-9)) << tol;
+    }
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    render::FrameSettings fs;
+    fs.technique = &illumination::phongTechnique();
+    fs.width = fs.height = 96;
+    const auto g = render::geometryOf(store->info());
+    fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+    const auto full = r.render(fs);
+    fs.lodTolerance = 0.05;
+    const auto cut = r.render(fs);
+    const double e = render::relativeRmse(cut.rgba, full.rgba);
+    std::printf("[ figures ] lod tolerance 0.05: %llu of %llu bricks resident, relative RMSE %.4f to the full level\n",
+                (unsigned long long)cut.bricksResident, (unsigned long long)full.bricksResident, e);
+    EXPECT_LT(cut.bricksResident, 0.8 * double(full.bricksResident));
+    EXPECT_LT(e, 0.02);
+    EXPECT_GT(r.pool().selection().regionsPerLevel[1], 0u) << "some regions from level 1";
+    fs.lodTolerance = 0;
+    EXPECT_EQ(render::relativeRmse(r.render(fs).rgba, full.rgba), 0) << "tolerance 0 loads the full level again";
+    fs.lodTolerance = 1.5;
+    EXPECT_THROW(r.render(fs), InputError);
 }
 
 }  // namespace

@@ -586,16 +586,19 @@ int runBench(const BenchArgs& a) {
             const double chooseSeconds = since(t0);
             for (double target : {0.05, 0.01}) {
                 const render::QualityChoice choice = render::chooseQuality(fit, target);
-                char label[64];
-                std::snprintf(label, sizeof label, "auto %g: %s %.3g", target, choice.parameter.c_str(), choice.value);
-                const Setting chosen{label, {{choice.parameter.substr(2), choice.value}}, 0,
-                                     [&](render::FrameSettings& f) { render::applyQuality(f, choice.parameter, choice.value); }};
+                char label[32];
+                std::snprintf(label, sizeof label, "auto %g: ", target);
+                json params = json::object();
+                for (const auto& [p, v] : choice.settings) params[p.substr(2)] = v;
+                const Setting chosen{label + choice.label(), params, 0,
+                                     [&](render::FrameSettings& f) { render::applyQuality(f, choice); }};
                 const Measured m = runner.run(fs, chosen);
                 const Distance dl = distance(m.rgba, lit, plan.width, plan.height);
                 const Distance dOwn = distance(m.rgba, own, plan.width, plan.height);
                 const double ratio = frontTimeRatio(front, m.imageSeconds(), dOwn.rmse);
                 scene["runs"].push_back(runJson(sw.technique, chosen, m, dl, dOwn));
                 scene["runs"].back()["auto"] = {{"target_error", target}, {"predicted_error", choice.predictedError},
+                                                {"predicted_seconds", choice.predictedSeconds},
                                                 {"choose_seconds", chooseSeconds}, {"reason", choice.reason},
                                                 {"front_time_ratio", std::isfinite(ratio) ? json(ratio) : json(nullptr)}};
                 std::fprintf(stderr,

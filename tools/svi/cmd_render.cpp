@@ -44,7 +44,7 @@ struct RenderArgs {
     uint64_t sceneSize = 128;
     // Numbers read by sparse::parseNumber, so that every option refuses
     // trailing text, NaN and inf with the same message.
-    std::string fov = "30", orthoHeight, step = "0.5", zoom = "1";
+    std::string fov = "30", orthoHeight, step = "0.5", zoom = "1", lodTolerance = "0";
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
@@ -56,7 +56,7 @@ struct RenderArgs {
     std::string shBands = "3", shRadius = "8", shStep = "1", shDirections = "64", shSpacing = "4", shPrecision = "16";
     std::string shVisibility = "global", env = "sky";
     // --quality auto (render/quality.h)
-    std::string quality = "fixed", error;
+    std::string quality = "fixed", error, time;
 };
 
 // A whole number in [lo, hi], read by sparse::parseNumber.
@@ -144,7 +144,7 @@ void parseSize(const std::string& text, uint32_t& w, uint32_t& h) {
 // later, from the store's box (placeCamera).
 struct RenderPlan {
     render::FrameSettings fs;
-    double autoError = 0;                  // --quality auto: the target; 0: fixed
+    double autoError = 0, autoTime = 0;    // --quality auto: the target error or time; both 0: fixed
     std::string ext;                       // ".png" or ".exr"
     std::optional<uint32_t> deviceIndex;
     uint64_t deviceMemory = 0, memoryLimit = 0;  // 0: unlimited
@@ -166,6 +166,9 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.stepVoxels = sparse::parseNumber(a.step, "--step");
     if (!(fs.stepVoxels >= kMinStep && fs.stepVoxels <= kMaxStep))
         throw InputError("", "--step", a.step + " is outside [1/64 = 0.015625, 1e6] (units of the smallest voxel spacing)");
+    fs.lodTolerance = sparse::parseNumber(a.lodTolerance, "--lod-tolerance");
+    if (!(fs.lodTolerance >= 0 && fs.lodTolerance <= 1))
+        throw InputError("", "--lod-tolerance", a.lodTolerance + " is outside [0, 1]");
 
     illumination::AoParams& ao = fs.params.ao;
     ao.radius = sparse::parseNumber(a.aoRadius, "--ao-radius");
@@ -257,15 +260,23 @@ RenderPlan planRender(const RenderArgs& a) {
     if (a.quality != "fixed" && a.quality != "auto")
         throw InputError("", "--quality", "'" + a.quality + "' (valid: fixed, auto)");
     if (a.quality == "auto") {
-        if (a.error.empty()) throw InputError("", "--error", "--quality auto needs a target, e.g. --error 0.02");
-        p.autoError = sparse::parseNumber(a.error, "--error");
-        if (!(p.autoError > 0 && p.autoError < 1)) throw InputError("", "--error", a.error + " is outside (0, 1)");
+        if (a.error.empty() == a.time.empty())
+            throw InputError("", a.error.empty() ? "--error" : "--time",
+                             "--quality auto needs one target, an error or a time, e.g. --error 0.02 or --time 0.5");
+        if (!a.error.empty()) {
+            p.autoError = sparse::parseNumber(a.error, "--error");
+            if (!(p.autoError > 0 && p.autoError < 1)) throw InputError("", "--error", a.error + " is outside (0, 1)");
+        } else {
+            p.autoTime = sparse::parseNumber(a.time, "--time");
+            if (!(p.autoTime > 0 && std::isfinite(p.autoTime)))
+                throw InputError("", "--time", a.time + " is not a positive number of seconds");
+        }
         if (!render::hasAutoQuality(*fs.technique))
-            throw InputError("", "--quality", "auto is implemented for ea, phong and pwi, not " + a.technique);
+            throw InputError("", "--quality", "auto is implemented for ea, phong, pwi, lao and sh, not " + a.technique);
         // The probes compare whole frames: a streaming pool changes between them.
         if (p.stream) throw InputError("", "--quality", "auto renders resident stores only, not under --memory or --stream");
-    } else if (!a.error.empty()) {
-        throw InputError("", "--error", "is the target of --quality auto");
+    } else if (!a.error.empty() || !a.time.empty()) {
+        throw InputError("", a.error.empty() ? "--time" : "--error", "is a target of --quality auto");
     }
     return p;
 }
@@ -493,12 +504,14 @@ int runRender(const RenderArgs& a) {
     render::QualityChoice autoChoice;
     try {
         renderer.setVolume(*store, tf, po);
-        if (plan.autoError > 0) {
+        if (plan.autoError > 0 || plan.autoTime > 0) {
             autoFit = render::measureQuality(renderer, fs);
-            autoChoice = render::chooseQuality(*autoFit, plan.autoError);
-            render::applyQuality(fs, autoChoice.parameter, autoChoice.value);
-            std::fprintf(stderr, "svi render: quality auto for error %g: %s %.4g (%s; probes took %.2f s)\n",
-                         plan.autoError, autoChoice.parameter.c_str(), autoChoice.value, autoChoice.reason.c_str(),
+            autoChoice = plan.autoError > 0 ? render::chooseQuality(*autoFit, plan.autoError)
+                                            : render::chooseQualityForTime(*autoFit, plan.autoTime);
+            render::applyQuality(fs, autoChoice);
+            std::fprintf(stderr, "svi render: quality auto for %s %g%s: %s (%s; probes took %.2f s)\n",
+                         plan.autoError > 0 ? "error" : "time", plan.autoError > 0 ? plan.autoError : plan.autoTime,
+                         plan.autoError > 0 ? "" : " s", autoChoice.label().c_str(), autoChoice.reason.c_str(),
                          autoFit->probeSeconds);
         }
         // Streaming refines over frames until the rays find every brick they
@@ -523,15 +536,23 @@ int runRender(const RenderArgs& a) {
     nlohmann::json quality = reportQuality(pool, a.level);
     if (autoFit) {
         const double reached = render::relativeRmse(r.rgba, autoFit->reference);
-        std::fprintf(stderr, "svi render: quality auto: reached error %.3g against %s %g (target %g, predicted %.3g)\n",
-                     reached, autoChoice.parameter.c_str(), autoFit->referenceValue, plan.autoError,
-                     autoChoice.predictedError);
-        nlohmann::json probes = nlohmann::json::array();
-        for (const auto& p : autoFit->probes) probes.push_back({{"value", p.value}, {"error", p.error}, {"seconds", p.seconds}});
-        quality["auto"] = {{"target_error", plan.autoError}, {"parameter", autoChoice.parameter},
-                           {"value", autoChoice.value}, {"predicted_error", autoChoice.predictedError},
-                           {"reached_error", reached}, {"reference_value", autoFit->referenceValue},
-                           {"probes", probes}, {"probe_seconds", autoFit->probeSeconds}, {"reason", autoChoice.reason}};
+        const double took = r.frameSeconds + updateSeconds;
+        std::fprintf(stderr, "svi render: quality auto: reached error %.3g in %.3g s against %s (predicted %.3g in %.3g s)\n",
+                     reached, took, autoFit->technique.c_str(), autoChoice.predictedError, autoChoice.predictedSeconds);
+        nlohmann::json knobs = nlohmann::json::array();
+        for (const auto& k : autoFit->knobs) {
+            nlohmann::json probes = nlohmann::json::array();
+            for (const auto& p : k.probes) probes.push_back({{"value", p.value}, {"error", p.error}, {"seconds", p.seconds}});
+            knobs.push_back({{"parameter", k.parameter}, {"reference_value", k.referenceValue}, {"probes", probes}});
+        }
+        nlohmann::json chosen = nlohmann::json::object();
+        for (const auto& [p, v] : autoChoice.settings) chosen[p] = v;
+        quality["auto"] = {{"target_error", plan.autoError > 0 ? nlohmann::json(plan.autoError) : nlohmann::json(nullptr)},
+                           {"target_seconds", plan.autoTime > 0 ? nlohmann::json(plan.autoTime) : nlohmann::json(nullptr)},
+                           {"chosen", chosen}, {"predicted_error", autoChoice.predictedError},
+                           {"predicted_seconds", autoChoice.predictedSeconds}, {"reached_error", reached},
+                           {"reached_seconds", took}, {"knobs", knobs}, {"reference_seconds", autoFit->referenceSeconds},
+                           {"probe_seconds", autoFit->probeSeconds}, {"reason", autoChoice.reason}};
     }
     if (!a.dumpCache.empty()) {
         std::ofstream os(a.dumpCache);
@@ -600,12 +621,20 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--fov", args->fov, "vertical field of view in degrees (perspective), strictly between 0 and 180")->capture_default_str();
     c->add_option("--ortho-height", args->orthoHeight, "image height in world units (orthographic), > 0");
     c->add_option("--quality", args->quality,
-                  "fixed (the options as given) or auto: the coarsest step (ea, phong) or pwi step predicted to reach "
-                  "--error against the technique's finest setting, from probe renders (docs/bench.md)")
+                  "fixed (the options as given) or auto: ea, phong, pwi, lao and sh choose their speed-for-accuracy options "
+                  "(step, pwi step, AO directions and step, SH spacing, bands and directions) for --error or --time, from probe "
+                  "renders against the technique's finest setting (docs/bench.md)")
         ->capture_default_str();
-    c->add_option("--error", args->error, "--quality auto's target: relative RMSE in (0, 1), e.g. 0.02");
+    c->add_option("--error", args->error, "--quality auto's target: relative RMSE in (0, 1), e.g. 0.02 (the fastest setting predicted to reach it)");
+    c->add_option("--time", args->time, "--quality auto's target: seconds for the cache update and the frame, e.g. 0.5 "
+                                        "(the most accurate setting predicted to fit)");
     c->add_option("--step", args->step, "ray step in units of the smallest voxel spacing, 1/64 (0.015625) to 1e6")->capture_default_str();
     c->add_option("--level", args->level, "finest store level to render")->capture_default_str();
+    c->add_option("--lod-tolerance", args->lodTolerance,
+                  "level of detail per region: the fraction, in [0, 1], of the transfer function's distortion (from the "
+                  "store's per-brick histograms and the screen footprints) the selected bricks may leave unrefined; "
+                  "0: every visible brick at --level (docs/streaming.md)")
+        ->capture_default_str();
     c->add_option("--memory", args->memory,
                   "memory budget (e.g. 512M) for caches, brick pool and frame; on a CPU device (lavapipe) device "
                   "memory counts too. Streams: refines over frames; coarser levels when the bricks do not fit");
