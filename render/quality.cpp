@@ -28,7 +28,17 @@ struct Knob {
 struct TechniqueKnobs {
     const char* technique;
     std::vector<Knob> knobs;
+    /// path: unbiased, so its error against the converged image is its
+    /// noise, estimated from two seeds per probe; nothing renders the
+    /// reference (4096 spp), which stands in the model as r.
+    bool unbiased = false;
 };
+
+std::vector<double> powersOfTwo(double lo, double hi) {
+    std::vector<double> v;
+    for (double x = lo; x <= hi; x *= 2) v.push_back(x);
+    return v;
+}
 
 const std::vector<TechniqueKnobs>& table() {
     // Costs: a ray's samples go as 1 / step; lao's update as its
@@ -46,6 +56,7 @@ const std::vector<TechniqueKnobs>& table() {
          {{"--sh-spacing", {8, 4}, 2, 2, 8, {2, 4, 8}, false, 3},
           {"--sh-bands", {2, 3}, 4, 4, 2, {2, 3, 4}, true, 2},
           {"--sh-directions", {16, 32, 64}, 128, 128, 16, {16, 24, 32, 48, 64, 96, 128}, true, 1}}},
+        {"path", {{"--spp", {4, 16}, 4096, 4096, 1, powersOfTwo(1, 4096), true, 1}}, true},
     };
     return t;
 }
@@ -114,7 +125,8 @@ double solveTime(const std::vector<std::pair<double, double>>& pts, double& A, d
 
 void fitTime(QualityFit& fit) {
     auto points = [&] {
-        std::vector<std::pair<double, double>> pts{{1.0, fit.referenceSeconds}};  // cost, seconds
+        std::vector<std::pair<double, double>> pts;  // cost, seconds
+        if (!fit.reference.empty()) pts.push_back({1.0, fit.referenceSeconds});
         for (const auto& k : fit.knobs)
             if (!k.level)
                 for (const auto& q : k.probes) pts.push_back({cost(k, q.value), q.seconds});
@@ -122,7 +134,9 @@ void fitTime(QualityFit& fit) {
     };
     for (int round = 0; round < 3; ++round)
         for (auto& k : fit.knobs) {
-            if (k.level) continue;
+            // Three times at least (its probes and the reference) to tell
+            // an exponent from the line's offset and slope.
+            if (k.level || k.probes.size() + (fit.reference.empty() ? 0 : 1) < 3) continue;
             double best = 1e300, bestQ = k.costExponent;
             for (double q = 0; q <= 4.0001; q += 0.05) {
                 k.costExponent = q;
@@ -280,6 +294,7 @@ void applyQuality(FrameSettings& fs, const std::string& parameter, double value)
     else if (parameter == "--sh-bands") fs.params.sh.bands = count();
     else if (parameter == "--sh-directions") fs.params.sh.directions = count();
     else if (parameter == "--lod-tolerance") fs.lodTolerance = value;
+    else if (parameter == "--spp") fs.params.path.spp = count();
     else throw std::logic_error("applyQuality: unknown parameter " + parameter);
 }
 
@@ -297,6 +312,41 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
     }
     QualityFit fit;
     fit.technique = t->technique;
+    auto knobFit = [](const Knob& k) {
+        KnobFit kf;
+        kf.parameter = k.parameter;
+        kf.referenceValue = k.reference;
+        kf.finest = k.finest;
+        kf.coarsest = k.coarsest;
+        kf.allowed = k.allowed;
+        kf.inverse = k.inverse;
+        kf.costExponent = k.costExponent;
+        return kf;
+    };
+    if (t->unbiased) {
+        // Two renders with different seeds differ by sqrt(2) times each
+        // one's noise, which is its distance to the converged image.
+        for (const Knob& k : t->knobs) {
+            KnobFit kf = knobFit(k);
+            for (double v : k.probes) {
+                FrameSettings a = base;
+                applyQuality(a, k.parameter, v);
+                FrameSettings b = a;
+                b.params.path.seed = a.params.path.seed + 1;
+                FrameResult fa = r.render(a), fb = r.render(b);
+                QualityProbe q;
+                q.value = v;
+                q.error = relativeRmse(fa.rgba, fb.rgba) / std::sqrt(2.0);
+                q.seconds = 0.5 * (fa.frameSeconds + fb.frameSeconds);
+                fit.probeSeconds += fa.frameSeconds + fb.frameSeconds;
+                kf.probes.push_back(q);
+            }
+            fitError(kf);
+            fit.knobs.push_back(std::move(kf));
+        }
+        fitTime(fit);
+        return fit;
+    }
     FrameSettings reference = base;
     for (const Knob& k : t->knobs) applyQuality(reference, k.parameter, k.reference);
     auto frame = [&](const FrameSettings& fs, double& seconds) {
@@ -307,14 +357,7 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
     };
     fit.reference = frame(reference, fit.referenceSeconds).rgba;
     for (const Knob& k : t->knobs) {
-        KnobFit kf;
-        kf.parameter = k.parameter;
-        kf.referenceValue = k.reference;
-        kf.finest = k.finest;
-        kf.coarsest = k.coarsest;
-        kf.allowed = k.allowed;
-        kf.inverse = k.inverse;
-        kf.costExponent = k.costExponent;
+        KnobFit kf = knobFit(k);
         for (double v : k.probes) {
             FrameSettings fs = reference;
             applyQuality(fs, k.parameter, v);

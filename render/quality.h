@@ -2,16 +2,18 @@
 // an automatic choice has one to three knobs, the parameters that trade its
 // speed for its accuracy most (ea and phong: the ray step; pwi: its cache
 // rays' step; lao: the directions and the AO step; sh: the texel spacing of
-// its cache, the band count and the directions). Probe renders of this scene and transfer
-// function, one knob moved at a time from the technique's finest setting,
-// measure how the error against that setting grows and how the time falls
-// (measureQuality). A model fitted to them predicts the error and the time
-// of every combination, so one measurement serves any number of targets:
-// the fastest setting predicted to reach an error (chooseQuality), or the
-// most accurate predicted to fit a time (chooseQualityForTime). Every
-// technique also has a level-of-detail knob: a cut through the store's
-// levels per region (streaming::selectLod: the per-brick histograms under
-// the transfer function and the screen footprints say where detail shows).
+// its cache, the band count and the directions; path: the samples per
+// pixel). Probe renders of this scene and transfer function, one knob moved
+// at a time from the technique's finest setting, measure how the error
+// against that setting grows and how the time falls (measureQuality; path,
+// unbiased, measures its noise from two seeds instead). A model fitted to
+// them predicts the error and the time of every combination, so one
+// measurement serves any number of targets: the fastest setting predicted
+// to reach an error (chooseQuality), or the most accurate predicted to fit
+// a time (chooseQualityForTime). The techniques but path also have a
+// level-of-detail knob: a cut through the store's levels per region
+// (streaming::selectLod: the per-brick histograms under the transfer
+// function and the screen footprints say where detail shows).
 // docs/bench.md shows the choices against the measured Pareto fronts.
 #pragma once
 
@@ -70,7 +72,7 @@ struct QualityFit {
     double timeA = 0, timeB = 0;
     double referenceSeconds = 0;  // the reference's update and frame
     double probeSeconds = 0;      // the probes' and the reference's updates and frames
-    std::vector<float> reference; // the reference image (same frame settings)
+    std::vector<float> reference; // the reference image (same frame settings); path: none
 };
 
 struct QualityChoice {
@@ -81,7 +83,7 @@ struct QualityChoice {
     std::string label() const;
 };
 
-/// Whether `technique` has an automatic choice (ea, phong, pwi, lao, sh).
+/// Whether `technique` has an automatic choice (ea, phong, pwi, lao, sh, path).
 bool hasAutoQuality(const illumination::Technique& technique);
 
 /// Sets the option `parameter` (one a fit's knobs name) of `fs` to `value`.

@@ -56,6 +56,23 @@ std::vector<illumination::Light> effectiveLights(const FrameSettings& s) {
     return s.technique->defaultLights(glm::normalize(s.camera.target - s.camera.eye));
 }
 
+streaming::LodView lodViewOf(const FrameSettings& s) {
+    streaming::LodView lv;
+    lv.eye = {s.camera.eye.x, s.camera.eye.y, s.camera.eye.z};
+    lv.orthographic = s.camera.projection == Projection::Orthographic;
+    lv.pixelsPerRadian = double(s.height) / (s.camera.vfovDegrees * M_PI / 180.0);
+    lv.pixelsPerWorld = double(s.height) / s.camera.orthoHeight;
+    lv.imagePixels = double(s.width) * s.height;
+    const glm::dvec3 fwd = glm::normalize(s.camera.target - s.camera.eye);
+    lv.forward = {fwd.x, fwd.y, fwd.z};
+    if (!lv.orthographic) {
+        const double halfH = std::tan(s.camera.vfovDegrees * M_PI / 360.0);
+        const double aspect = double(s.width) / double(s.height);
+        lv.halfDiagonalRadians = std::atan(halfH * std::sqrt(1.0 + aspect * aspect));
+    }
+    return lv;
+}
+
 Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
 Renderer::~Renderer() = default;
 
@@ -67,8 +84,13 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
     tfTableBytes_ = {};
     pool_.reset();
     selectedView_.clear();
+    // The options without a cut; the cut (resident) apart.
     poolOptions_ = options;
-    poolCut_ = false;
+    poolOptions_.lodTolerance = 0;
+    poolOptions_.lodView.reset();
+    const bool cut = !options.stream && options.lodTolerance > 0 && options.lodView;
+    cutTolerance_ = cut ? options.lodTolerance : 0;
+    cutView_ = cut ? options.lodView : std::nullopt;
     store_ = &store;
     tf_ = tf;
     pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);
@@ -118,38 +140,21 @@ FrameResult Renderer::render(const FrameSettings& s) {
     const sparse::StoreInfo& info = store_->info();
     const VolumeGeometry geo = geometryOf(info);
     if (!(s.lodTolerance >= 0 && s.lodTolerance <= 1)) throw InputError("", "--lod-tolerance", "must be in [0, 1]");
-    // A new view selects new levels (screen footprints changed).
-    const std::string view = s.camera.describe() + " " + std::to_string(s.width) + "x" + std::to_string(s.height) +
-                             " " + std::to_string(s.lodTolerance);
-    if (view != selectedView_ && (pool_->streaming() || s.lodTolerance > 0 || poolCut_)) {
-        streaming::LodView lv;
-        lv.eye = {s.camera.eye.x, s.camera.eye.y, s.camera.eye.z};
-        lv.orthographic = s.camera.projection == Projection::Orthographic;
-        lv.pixelsPerRadian = double(s.height) / (s.camera.vfovDegrees * M_PI / 180.0);
-        lv.pixelsPerWorld = double(s.height) / s.camera.orthoHeight;
-        lv.imagePixels = double(s.width) * s.height;
-        const glm::dvec3 fwd = glm::normalize(s.camera.target - s.camera.eye);
-        lv.forward = {fwd.x, fwd.y, fwd.z};
-        if (!lv.orthographic) {
-            const double halfH = std::tan(s.camera.vfovDegrees * M_PI / 360.0);
-            const double aspect = double(s.width) / double(s.height);
-            lv.halfDiagonalRadians = std::atan(halfH * std::sqrt(1.0 + aspect * aspect));
-        }
-        if (pool_->streaming()) {
+    // A new view selects new levels (screen footprints changed); resident,
+    // a new cut (tolerance or view) loads the pool anew.
+    const streaming::LodView lv = lodViewOf(s);
+    if (pool_->streaming()) {
+        const std::string view = s.camera.describe() + " " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                                 " " + std::to_string(s.lodTolerance);
+        if (view != selectedView_) {
             pool_->select(lv, s.lodTolerance);
-        } else {
-            // Resident: the pool is loaded anew, with the cut or without.
-            PoolOptions po = poolOptions_;
-            if (s.lodTolerance > 0) {
-                po.lodTolerance = s.lodTolerance;
-                po.lodView = lv;
-            }
-            const PoolOptions base = poolOptions_;
-            setVolume(*store_, TransferFunction(tf_), po);
-            poolOptions_ = base;
-            poolCut_ = s.lodTolerance > 0;
+            selectedView_ = view;
         }
-        selectedView_ = view;
+    } else if (s.lodTolerance != cutTolerance_ || (s.lodTolerance > 0 && !(cutView_ && *cutView_ == lv))) {
+        PoolOptions po = poolOptions_;
+        po.lodTolerance = s.lodTolerance;
+        po.lodView = lv;
+        setVolume(*store_, TransferFunction(tf_), po);
     }
     const CameraBasis cb = basis(s.camera, s.width, s.height);
     const auto lights = effectiveLights(s);

@@ -94,6 +94,9 @@ struct VolumeGeometry {
 };
 VolumeGeometry geometryOf(const sparse::StoreInfo&);
 
+/// The view a frame's level-of-detail selection is for (its screen footprints).
+streaming::LodView lodViewOf(const FrameSettings&);
+
 /// The lights a frame uses: the given ones, or for lit techniques without any,
 /// one directional headlight along the view direction.
 std::vector<illumination::Light> effectiveLights(const FrameSettings&);
@@ -105,7 +108,9 @@ public:
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
 
-    /// Builds the device pool for `store` under `tf`.
+    /// Builds the device pool for `store` under `tf`. A resident pool with
+    /// options.lodTolerance and lodView holds that cut; a frame with another
+    /// FrameSettings::lodTolerance or view builds it anew.
     void setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options = {});
     /// Renders one frame, then (streaming) loads what its rays asked for.
     /// Throws InputError for bad settings, VulkanFailure on device errors,
@@ -150,9 +155,10 @@ private:
                                    const std::vector<gpu::BindingSpec>& extra = {},
                                    const std::vector<uint32_t>& constants = {});
 
-    std::string selectedView_;  // the view (and tolerance) the pool's level selection is for
-    PoolOptions poolOptions_;   // setVolume's: a resident pool rebuilt for a cut starts from them
-    bool poolCut_ = false;      // the resident pool holds a cut (FrameSettings::lodTolerance)
+    std::string selectedView_;  // streaming: the view (and tolerance) the pool's level selection is for
+    PoolOptions poolOptions_;   // setVolume's, without the cut: a resident pool rebuilt for a cut starts from them
+    double cutTolerance_ = 0;   // resident: the cut the pool holds (PoolOptions::lodTolerance, lodView)
+    std::optional<streaming::LodView> cutView_;
     std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
     // Per technique with a cache, for the current volume.
     std::map<const illumination::Technique*, std::unique_ptr<illumination::Cache>> caches_;

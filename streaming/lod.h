@@ -41,6 +41,7 @@ struct LodView {
     double pixelsPerRadian = 0;  // perspective: image height / vertical field of view
     double pixelsPerWorld = 0;   // orthographic: image height / ortho height
     double imagePixels = 0;      // width * height: the most a brick can cover
+    bool operator==(const LodView&) const = default;
 };
 
 struct LodRequest {

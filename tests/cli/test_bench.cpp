@@ -81,7 +81,6 @@ TEST(RenderQualityAuto, BadOptionsExitTwoNamingThem) {
              {{"--quality", "best"}, "--quality"},
              {{"--error", "0.1"}, "--error"},
              {{"--quality", "auto", "--error", "1.5"}, "--error"},
-             {{"--quality", "auto", "--error", "0.1", "--technique", "path"}, "--quality"},
              {{"--quality", "auto", "--time", "0"}, "--time"},
              {{"--quality", "auto", "--time", "fast"}, "--time"},
              {{"--quality", "auto", "--error", "0.1", "--time", "1"}, "--error"},

@@ -182,13 +182,26 @@ TEST_F(Quality, TheTimeModelFollowsTheProbes) {
     EXPECT_NEAR(fit.knobs[0].costExponent, 1, 0.3) << fit.knobs[0].parameter;
 }
 
-TEST_F(Quality, TechniquesWithoutAnAutoChoiceAreRefused) {
+// path is unbiased: its error is its noise, which falls as 1/sqrt(spp); the
+// choice for a target reaches it, as two more seeds measure.
+TEST_F(Quality, PathChoosesItsSamplesFromItsNoise) {
     auto store = sceneStore("phantom", 16, 16);
     render::Renderer r(ctx());
     r.setVolume(*store, render::TransferFunction::preset("ct-soft", store->info().valueRange));
-    render::FrameSettings fs;
-    fs.technique = &illumination::findTechnique("path");
-    EXPECT_THROW(render::measureQuality(r, fs), InputError);
+    const auto base = frameOf(*store, "path", 32);
+    const auto fit = render::measureQuality(r, base);
+    ASSERT_EQ(fit.knobs.size(), 1u);
+    EXPECT_TRUE(fit.reference.empty()) << "no reference render";
+    EXPECT_NEAR(fit.knobs[0].p, 0.5, 0.15) << "noise falls as 1/sqrt(spp)";
+    const auto c = render::chooseQuality(fit, 0.05);
+    auto a = base;
+    render::applyQuality(a, c);
+    auto b = a;
+    b.params.path.seed = 1000;
+    const double noise = render::relativeRmse(r.render(a).rgba, r.render(b).rgba) / std::sqrt(2.0);
+    std::printf("[ figures ] path auto for 0.05: %s, noise %.3g (%s)\n", c.label().c_str(), noise, c.reason.c_str());
+    EXPECT_LT(noise, 1.25 * 0.05);
+    EXPECT_GT(noise, 0.5 * 0.05) << "more samples than the target needs";
 }
 
 }  // namespace

@@ -340,6 +340,15 @@ TEST_F(Lod, ToleranceLeavesCoarseWhatTheImageDoesNotNeed) {
     EXPECT_LT(cut.bricksResident, 0.8 * double(full.bricksResident));
     EXPECT_LT(e, 0.02);
     EXPECT_GT(r.pool().selection().regionsPerLevel[1], 0u) << "some regions from level 1";
+    // Built with the cut from the start (svi render, svi bench): the same bricks, the same image.
+    render::PoolOptions po;
+    po.lodTolerance = 0.05;
+    po.lodView = render::lodViewOf(fs);
+    render::Renderer direct(ctx());
+    direct.setVolume(*store, tf, po);
+    const auto once = direct.render(fs);
+    EXPECT_EQ(once.bricksResident, cut.bricksResident);
+    EXPECT_EQ(render::relativeRmse(once.rgba, cut.rgba), 0);
     fs.lodTolerance = 0;
     EXPECT_EQ(render::relativeRmse(r.render(fs).rgba, full.rgba), 0) << "tolerance 0 loads the full level again";
     fs.lodTolerance = 1.5;

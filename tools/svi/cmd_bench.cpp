@@ -331,6 +331,8 @@ private:
         po.memory = ledger.get();
         po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
         po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
+        po.lodTolerance = fs.lodTolerance;  // an auto choice's cut, built once and timed with the pool
+        po.lodView = render::lodViewOf(fs);
         const auto t0 = Clock::now();
         renderer_.setVolume(store_, tf_, po);  // releases the previous run's pool into its ledger
         ledger_ = std::move(ledger);
@@ -573,7 +575,9 @@ int runBench(const BenchArgs& a) {
                              sw.technique.c_str(), s.label.c_str(), m.imageSeconds(), m.updateSeconds, m.frameSeconds,
                              double(m.accountedBytes) / 1048576.0, dl.rmse, dOwn.rmse, dl.ssim);
             }
-            if (!render::hasAutoQuality(*fs.technique)) continue;
+            // path's choices take thousands of samples per pixel for these
+            // targets (minutes per scene here): `svi render` makes them.
+            if (!render::hasAutoQuality(*fs.technique) || fs.technique->name() == "path") continue;
             // --quality auto at two targets, against the front just measured.
             std::vector<render::ChartPoint> own_points;
             for (const auto& run : scene["runs"])

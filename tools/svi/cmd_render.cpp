@@ -272,7 +272,7 @@ RenderPlan planRender(const RenderArgs& a) {
                 throw InputError("", "--time", a.time + " is not a positive number of seconds");
         }
         if (!render::hasAutoQuality(*fs.technique))
-            throw InputError("", "--quality", "auto is implemented for ea, phong, pwi, lao and sh, not " + a.technique);
+            throw InputError("", "--quality", "auto is not implemented for " + a.technique);
         // The probes compare whole frames: a streaming pool changes between them.
         if (p.stream) throw InputError("", "--quality", "auto renders resident stores only, not under --memory or --stream");
     } else if (!a.error.empty() || !a.time.empty()) {
@@ -497,6 +497,8 @@ int runRender(const RenderArgs& a) {
     // for the transfer function, lights and parameters).
     po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
     po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store->info().brickSize);
+    po.lodTolerance = fs.lodTolerance;  // resident: the pool holds the cut for this view
+    po.lodView = render::lodViewOf(fs);
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
     render::FrameResult r;
     double updateSeconds = 0;  // the technique's cache updates, all frames
@@ -535,10 +537,17 @@ int runRender(const RenderArgs& a) {
                      memoryLimit ? sparse::formatBytes(memoryLimit).c_str() : "unlimited");
     nlohmann::json quality = reportQuality(pool, a.level);
     if (autoFit) {
-        const double reached = render::relativeRmse(r.rgba, autoFit->reference);
+        // path renders no reference: its probes measured its noise.
+        const bool measured = !autoFit->reference.empty();
+        const double reached = measured ? render::relativeRmse(r.rgba, autoFit->reference) : 0;
         const double took = r.frameSeconds + updateSeconds;
-        std::fprintf(stderr, "svi render: quality auto: reached error %.3g in %.3g s against %s (predicted %.3g in %.3g s)\n",
-                     reached, took, autoFit->technique.c_str(), autoChoice.predictedError, autoChoice.predictedSeconds);
+        if (measured)
+            std::fprintf(stderr, "svi render: quality auto: reached error %.3g in %.3g s against %s (predicted %.3g in %.3g s)\n",
+                         reached, took, autoFit->technique.c_str(), autoChoice.predictedError, autoChoice.predictedSeconds);
+        else
+            std::fprintf(stderr, "svi render: quality auto: %.3g s (predicted %.3g s); the error, predicted %.3g, is not "
+                                 "measured: %s has no reference render (its probes measured its noise from two seeds)\n",
+                         took, autoChoice.predictedSeconds, autoChoice.predictedError, autoFit->technique.c_str());
         nlohmann::json knobs = nlohmann::json::array();
         for (const auto& k : autoFit->knobs) {
             nlohmann::json probes = nlohmann::json::array();
@@ -550,7 +559,7 @@ int runRender(const RenderArgs& a) {
         quality["auto"] = {{"target_error", plan.autoError > 0 ? nlohmann::json(plan.autoError) : nlohmann::json(nullptr)},
                            {"target_seconds", plan.autoTime > 0 ? nlohmann::json(plan.autoTime) : nlohmann::json(nullptr)},
                            {"chosen", chosen}, {"predicted_error", autoChoice.predictedError},
-                           {"predicted_seconds", autoChoice.predictedSeconds}, {"reached_error", reached},
+                           {"predicted_seconds", autoChoice.predictedSeconds}, {"reached_error", measured ? nlohmann::json(reached) : nlohmann::json(nullptr)},
                            {"reached_seconds", took}, {"knobs", knobs}, {"reference_seconds", autoFit->referenceSeconds},
                            {"probe_seconds", autoFit->probeSeconds}, {"reason", autoChoice.reason}};
     }
@@ -621,9 +630,9 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--fov", args->fov, "vertical field of view in degrees (perspective), strictly between 0 and 180")->capture_default_str();
     c->add_option("--ortho-height", args->orthoHeight, "image height in world units (orthographic), > 0");
     c->add_option("--quality", args->quality,
-                  "fixed (the options as given) or auto: ea, phong, pwi, lao and sh choose their speed-for-accuracy options "
-                  "(step, pwi step, AO directions and step, SH spacing, bands and directions) for --error or --time, from probe "
-                  "renders against the technique's finest setting (docs/bench.md)")
+                  "fixed (the options as given) or auto: the technique chooses its speed-for-accuracy options (step, pwi "
+                  "step, AO directions and step, SH spacing, bands and directions, spp, level of detail) for --error or "
+                  "--time, from probe renders against its finest setting (docs/bench.md)")
         ->capture_default_str();
     c->add_option("--error", args->error, "--quality auto's target: relative RMSE in (0, 1), e.g. 0.02 (the fastest setting predicted to reach it)");
     c->add_option("--time", args->time, "--quality auto's target: seconds for the cache update and the frame, e.g. 0.5 "
