@@ -4,7 +4,7 @@
 add_library(svi_render
   device_pool.cpp renderer.cpp
   camera.cpp transfer_function.cpp image_io.cpp
-  image_compare.cpp chart.cpp bitmap_font.cpp quality.cpp)
+  image_compare.cpp chart.cpp bitmap_font.cpp quality.cpp progressive.cpp)
 add_library(svi::render ALIAS svi_render)
 target_include_directories(svi_render PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(svi_render

@@ -39,11 +39,12 @@ uint8_t toSrgb8(double v) {
 }
 
 void writeExr(const std::string& path, uint32_t w, uint32_t h, const std::vector<float>& rgba,
-              const std::map<std::string, std::string>& attributes) {
+              const std::map<std::string, std::string>& attributes, const std::vector<float>* variance) {
     try {
         Imf::Header header(static_cast<int>(w), static_cast<int>(h));
         const char* names[4] = {"R", "G", "B", "A"};
         for (const char* n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
+        if (variance) header.channels().insert("variance", Imf::Channel(Imf::FLOAT));
         for (const auto& [k, v] : attributes) header.insert(k, Imf::StringAttribute(v));
         Imf::StdOSStream encoded;
         {
@@ -51,6 +52,7 @@ void writeExr(const std::string& path, uint32_t w, uint32_t h, const std::vector
             Imf::FrameBuffer fb;
             for (int c = 0; c < 4; ++c)
                 fb.insert(names[c], Imf::Slice(Imf::FLOAT, (char*)(rgba.data() + c), 16, size_t(16) * w));
+            if (variance) fb.insert("variance", Imf::Slice(Imf::FLOAT, (char*)variance->data(), 4, size_t(4) * w));
             file.setFrameBuffer(fb);
             file.writePixels(int(h));
         }
@@ -60,6 +62,25 @@ void writeExr(const std::string& path, uint32_t w, uint32_t h, const std::vector
         throw;
     } catch (const std::exception& e) {
         throw IoError(path + ": cannot write EXR: " + e.what());
+    }
+}
+
+std::vector<float> readExrChannel(const std::string& path, const std::string& channel) {
+    try {
+        Imf::InputFile file(path.c_str());
+        if (!file.header().channels().findChannel(channel)) throw IoError(path + ": no EXR channel '" + channel + "'");
+        auto dw = file.header().dataWindow();
+        const size_t w = size_t(dw.max.x - dw.min.x + 1), h = size_t(dw.max.y - dw.min.y + 1);
+        std::vector<float> v(w * h);
+        Imf::FrameBuffer fb;
+        fb.insert(channel, Imf::Slice(Imf::FLOAT, (char*)v.data() - (dw.min.x + size_t(dw.min.y) * w) * 4, 4, 4 * w));
+        file.setFrameBuffer(fb);
+        file.readPixels(dw.min.y, dw.max.y);
+        return v;
+    } catch (const IoError&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw IoError(path + ": cannot read EXR: " + e.what());
     }
 }
 

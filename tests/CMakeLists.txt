@@ -91,7 +91,7 @@ gtest_discover_tests(svi_heavy_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS heav
 file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(svi_cli_tests ${CLI_TEST_SOURCES} test_util.cpp)
 target_include_directories(svi_cli_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(svi_cli_tests PRIVATE svi::sparse svi::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(svi_cli_tests PRIVATE svi::sparse svi::render svi::warnings GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(svi_cli_tests PRIVATE
   SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
 add_dependencies(svi_cli_tests svi svi_shaders)

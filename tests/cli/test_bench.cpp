@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "render/image_io.h"
 #include "test_util.h"
 
 namespace svi {
@@ -113,6 +114,40 @@ TEST(RenderQualityAuto, ATimeTargetIsChosenAndReported) {
     EXPECT_EQ(a["knobs"].size(), 3u);
     EXPECT_GE(a["reached_error"].get<double>(), 0);
     EXPECT_LT(a["reached_error"].get<double>(), 1);
+}
+
+// path --target-error end to end: the progress, the EXR's variance channel
+// and header, --stats; bad combinations exit 2 naming the option.
+TEST(RenderTargetError, WritesTheMeanAndItsVariance) {
+    test::ScratchDir dir;
+    auto r = test::runSvi({"render", "--scene-size", "16", "--size", "16x16", "--technique", "path", "--spp", "4",
+                           "--target-error", "0.2", "--stats", dir.file("s.json"), "-o", dir.file("a.exr")});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find("estimated error"), std::string::npos) << r.output;
+    std::ifstream is(dir.file("s.json"));
+    const auto p = nlohmann::json::parse(is)["quality"]["progressive"];
+    EXPECT_TRUE(p["reached"].get<bool>());
+    EXPECT_LE(p["estimated_error"].get<double>(), 0.2);
+    const auto variance = render::readExrChannel(dir.file("a.exr"), "variance");
+    EXPECT_EQ(variance.size(), 16u * 16u);
+    uint32_t w = 0, h = 0;
+    std::map<std::string, std::string> attrs;
+    render::readExr(dir.file("a.exr"), w, h, &attrs);
+    EXPECT_EQ(attrs["svi:spp"], std::to_string(p["spp"].get<uint32_t>()));
+
+    for (const auto& [args, field] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+             {{"--target-error", "0.1"}, "--target-error"},  // ea
+             {{"--technique", "path", "--target-error", "0"}, "--target-error"},
+             {{"--technique", "path", "--target-error", "0.1", "--spp", "64", "--max-spp", "100"}, "--max-spp"},
+             {{"--technique", "path", "--target-error", "0.1", "--quality", "auto", "--error", "0.1"}, "--target-error"},
+         }) {
+        std::vector<std::string> a = {"render", "--scene-size", "16", "-o", dir.file("never.png")};
+        a.insert(a.end(), args.begin(), args.end());
+        auto bad = test::runSvi(a);
+        EXPECT_EQ(bad.exitCode, 2) << field << "\n" << bad.output;
+        EXPECT_NE(bad.output.find(field), std::string::npos) << bad.output;
+        EXPECT_FALSE(std::filesystem::exists(dir.file("never.png")));
+    }
 }
 
 }  // namespace

@@ -14,6 +14,8 @@
 
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
+#include "render/image_compare.h"
+#include "render/progressive.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
 
@@ -248,6 +250,45 @@ TEST_F(Path, RefusesPointLightsAndBadParameters) {
     fs.lights = {};
     fs.params.path.g = 1.0;
     EXPECT_THROW(r.render(fs), InputError);
+}
+
+// --target-error: batches until the error estimated from their spread
+// reaches the target. The estimate is checked against what it estimates: a
+// second run with other seeds differs from the first by sqrt(2) times the
+// error of each (both unbiased, independent).
+TEST_F(Path, TargetErrorIsReachedAndItsEstimateHonest) {
+    auto [store, tf] = phantom();
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 32, 32);
+    fs.params.path.spp = 8;
+    const auto a = render::renderProgressive(r, fs, 0.05, 1u << 16);
+    fs.params.path.seed = 1000;
+    const auto b = render::renderProgressive(r, fs, 0.05, 1u << 16);
+    const double measured = render::relativeRmse(a.frame.rgba, b.frame.rgba) / std::sqrt(2.0);
+    std::printf("[ figures ] path --target-error 0.05: %u spp (%u batches), estimated %.4f / %.4f, measured %.4f\n",
+                a.spp, a.batches, a.estimatedError, b.estimatedError, measured);
+    EXPECT_TRUE(a.reached);
+    EXPECT_LE(a.estimatedError, 0.05);
+    EXPECT_GE(a.batches, render::kMinBatches);
+    EXPECT_EQ(a.spp, a.batches * 8);
+    // Each run's own error, as the pair measures it: near its estimate.
+    const double estimate = std::hypot(a.estimatedError, b.estimatedError) / std::sqrt(2.0);
+    EXPECT_GT(measured, 0.7 * estimate);
+    EXPECT_LT(measured, 1.4 * estimate);
+    ASSERT_EQ(a.variance.size(), 32u * 32u);
+    double var = 0;
+    for (float v : a.variance) var += v;
+    EXPECT_GT(var, 0) << "the variance channel holds the estimate's terms";
+
+    // Bit for bit: the same seed, the same batches, the same mean.
+    fs.params.path.seed = 0;
+    const auto again = render::renderProgressive(r, fs, 0.05, 1u << 16);
+    EXPECT_EQ(again.frame.rgba, a.frame.rgba);
+    // A cap below what the target needs: stopped there, and said so.
+    const auto capped = render::renderProgressive(r, fs, 1e-4, 4 * 8);
+    EXPECT_FALSE(capped.reached);
+    EXPECT_EQ(capped.spp, 32u);
 }
 
 }  // namespace

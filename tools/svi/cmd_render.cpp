@@ -21,6 +21,7 @@
 #include "gpu/context.h"
 #include "render/image_compare.h"
 #include "render/image_io.h"
+#include "render/progressive.h"
 #include "render/quality.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
@@ -51,7 +52,7 @@ struct RenderArgs {
     // pwi (illumination::PwiParams)
     std::string pwiSegment = "8", pwiStep = "0.5";
     // path (illumination::PathParams)
-    std::string spp = "64", bounces = "8", seed = "0", phaseG = "0";
+    std::string spp = "64", bounces = "8", seed = "0", phaseG = "0", targetError, maxSpp = "65536";
     // sh (illumination::ShParams)
     std::string shBands = "3", shRadius = "8", shStep = "1", shDirections = "64", shSpacing = "4", shPrecision = "16";
     std::string shVisibility = "global", env = "sky";
@@ -145,6 +146,8 @@ void parseSize(const std::string& text, uint32_t& w, uint32_t& h) {
 struct RenderPlan {
     render::FrameSettings fs;
     double autoError = 0, autoTime = 0;    // --quality auto: the target error or time; both 0: fixed
+    double targetError = 0;                // path --target-error: batches of --spp until the estimate reaches it; 0: one frame
+    uint32_t maxSpp = 0;                   // path --target-error: the samples per pixel at most
     std::string ext;                       // ".png" or ".exr"
     std::optional<uint32_t> deviceIndex;
     uint64_t deviceMemory = 0, memoryLimit = 0;  // 0: unlimited
@@ -278,6 +281,17 @@ RenderPlan planRender(const RenderArgs& a) {
     } else if (!a.error.empty() || !a.time.empty()) {
         throw InputError("", a.error.empty() ? "--time" : "--error", "is a target of --quality auto");
     }
+    if (!a.targetError.empty()) {
+        if (a.technique != "path") throw InputError("", "--target-error", "is for --technique path (its noise); others: --quality auto --error");
+        if (a.quality == "auto") throw InputError("", "--target-error", "or --quality auto, not both");
+        p.targetError = sparse::parseNumber(a.targetError, "--target-error");
+        if (!(p.targetError > 0 && p.targetError < 1)) throw InputError("", "--target-error", a.targetError + " is outside (0, 1)");
+        const uint32_t batch = fs.params.path.spp;
+        p.maxSpp = whole(a.maxSpp, "--max-spp", 1, 1u << 24);
+        if (p.maxSpp < render::kMinBatches * batch)
+            throw InputError("", "--max-spp", a.maxSpp + " is below " + std::to_string(render::kMinBatches) +
+                                                  " batches of --spp " + std::to_string(batch) + " (the error estimate needs them)");
+    }
     return p;
 }
 
@@ -341,7 +355,7 @@ nlohmann::json reportQuality(const render::DevicePool& pool, uint32_t level) {
 
 // The image: EXR with the render's attributes, or PNG over the background.
 void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const render::FrameResult& r,
-                const std::string& tfArg, const std::string& worldFrame) {
+                const std::string& tfArg, const std::string& worldFrame, const render::ProgressiveResult* progressive) {
     std::string lightsText;
     for (const auto& l : render::effectiveLights(fs)) lightsText += (lightsText.empty() ? "" : " ") + illumination::describe(l);
     if (std::filesystem::path(a.output).extension() == ".exr") {
@@ -360,7 +374,11 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
             {"svi:background", a.background},
             {"svi:worldFrame", worldFrame},
         };
-        render::writeExr(a.output, r.width, r.height, r.rgba, attrs);
+        if (progressive) {  // the mean in RGBA; its variance as a channel of its own
+            attrs["svi:spp"] = std::to_string(progressive->spp);
+            attrs["svi:estimatedError"] = fmt(progressive->estimatedError);
+        }
+        render::writeExr(a.output, r.width, r.height, r.rgba, attrs, progressive ? &progressive->variance : nullptr);
     } else {
         render::writePng(a.output, r.width, r.height, r.rgba, fs.background);
     }
@@ -504,6 +522,7 @@ int runRender(const RenderArgs& a) {
     double updateSeconds = 0;  // the technique's cache updates, all frames
     std::optional<render::QualityFit> autoFit;
     render::QualityChoice autoChoice;
+    std::optional<render::ProgressiveResult> progressive;
     try {
         renderer.setVolume(*store, tf, po);
         if (plan.autoError > 0 || plan.autoTime > 0) {
@@ -517,8 +536,9 @@ int runRender(const RenderArgs& a) {
                          autoFit->probeSeconds);
         }
         // Streaming refines over frames until the rays find every brick they
-        // enter at its selected level; resident, the first frame is final.
-        r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
+        // enter at its selected level; resident, the first frame is final
+        // (with --target-error, the batches below are the frames).
+        if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
             updateSeconds += f.updateSeconds;
             if (stream)
                 std::fprintf(stderr, "svi render: frame %u: %.3f s, %llu bricks entered, %llu at their level, %llu loaded, %llu evicted\n",
@@ -526,6 +546,25 @@ int runRender(const RenderArgs& a) {
                              (unsigned long long)f.feedback.satisfied, (unsigned long long)f.feedback.loaded,
                              (unsigned long long)f.feedback.evicted);
         });
+        if (plan.targetError > 0) {
+            // A progress line: rewritten in place on a terminal, else at
+            // every power-of-two batch count (and the last).
+            const bool tty = ::isatty(STDERR_FILENO);
+            auto line = [&](const render::ProgressiveResult& p, bool last) {
+                if (!tty && !last && (p.batches & (p.batches - 1)) != 0) return;
+                std::fprintf(stderr, "%ssvi render: path: %u spp, estimated error %.3g (target %g), %.1f s%s", tty ? "\r" : "",
+                             p.spp, p.estimatedError, plan.targetError, p.frame.frameSeconds, tty && !last ? "" : "\n");
+            };
+            progressive = render::renderProgressive(renderer, fs, plan.targetError, plan.maxSpp,
+                                                    [&](const render::ProgressiveResult& p) { line(p, false); });
+            line(*progressive, true);
+            if (!progressive->reached)
+                std::fprintf(stderr, "svi render: stopped at --max-spp %u with the estimated error %.3g above the target %g\n",
+                             plan.maxSpp, progressive->estimatedError, plan.targetError);
+            const uint32_t frames = r.frames;
+            r = progressive->frame;
+            r.frames = stream ? frames : 1;
+        }
     } catch (const streaming::BudgetError& e) {
         throw InputError("", a.memory.empty() ? "--device-memory" : "--memory", e.what());
     }
@@ -536,6 +575,10 @@ int runRender(const RenderArgs& a) {
                      r.converged ? "converged" : "not converged", r.frames, sparse::formatBytes(ledger.peak()).c_str(),
                      memoryLimit ? sparse::formatBytes(memoryLimit).c_str() : "unlimited");
     nlohmann::json quality = reportQuality(pool, a.level);
+    if (progressive)
+        quality["progressive"] = {{"target_error", plan.targetError}, {"estimated_error", progressive->estimatedError},
+                                  {"reached", progressive->reached}, {"spp", progressive->spp},
+                                  {"batches", progressive->batches}, {"max_spp", plan.maxSpp}};
     if (autoFit) {
         // path renders no reference: its probes measured its noise.
         const bool measured = !autoFit->reference.empty();
@@ -588,7 +631,7 @@ int runRender(const RenderArgs& a) {
         std::fprintf(stderr, "svi render: %s cache: %llu bricks, %s, updated in %.3f s\n", r.technique.c_str(),
                      (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), updateSeconds);
 
-    writeImage(a, fs, r, tfArg, store->info().worldFrame);
+    writeImage(a, fs, r, tfArg, store->info().worldFrame, progressive ? &*progressive : nullptr);
 
     if (!a.stats.empty())
         writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger);
@@ -663,7 +706,11 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--pwi-segment", args->pwiSegment, "pwi: segment length L in units of the smallest voxel spacing, at most the brick size")->capture_default_str();
     c->add_option("--pwi-step", args->pwiStep, "pwi: step along each segment, same units")->capture_default_str();
     c->add_option("--ao-form", args->aoForm, "lao: volumetric (light all along each ray) or dirac (at radius R only)")->capture_default_str();
-    c->add_option("--spp", args->spp, "path: samples per pixel")->capture_default_str();
+    c->add_option("--spp", args->spp, "path: samples per pixel (with --target-error: per batch)")->capture_default_str();
+    c->add_option("--target-error", args->targetError,
+                  "path: batches of --spp samples, each its own seed, until the relative error estimated from their "
+                  "spread is at most this, in (0, 1); the EXR gets a variance channel");
+    c->add_option("--max-spp", args->maxSpp, "path --target-error: samples per pixel at most")->capture_default_str();
     c->add_option("--bounces", args->bounces, "path: scattering events per path at most, 0 to 1024")->capture_default_str();
     c->add_option("--seed", args->seed, "path: seed of the random numbers (the same seed, the same image)")->capture_default_str();
     c->add_option("--sh-bands", args->shBands, "sh: SH bands, 2 to 4 (4, 9 or 16 coefficients)")->capture_default_str();
