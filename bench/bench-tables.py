@@ -46,8 +46,8 @@ def main(path):
                          if fast else "none")
             print(f"| {t} | {own_text} | {best_text} | {fast_text} |")
         print()
-    print("| scene | technique | target | choice | error predicted | reached | time (s) | time / the front's at that error | choosing (s) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| scene | technique | target | choice | error predicted | reached | time (s) | time / the front's at that error | MiB | choosing (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for s in bench["scenes"]:
         for r in s["runs"]:
             a = r.get("auto")
@@ -56,7 +56,8 @@ def main(path):
             ratio = a["front_time_ratio"]
             print(f"| {s['name']} | {r['technique']} | {a['target_error']:g} | {r['setting'].split(': ', 1)[1]} "
                   f"| {fmt(a['predicted_error'])} | {fmt(r['error']['own']['relative_rmse'])} | {r['image_seconds']:.2f} "
-                  f"| {fmt(ratio, 2) if ratio is not None else 'below the front'} | {a['choose_seconds']:.1f} |")
+                  f"| {fmt(ratio, 2) if ratio is not None else 'below the front'} | {r['accounted_bytes'] / 2**20:.1f} "
+                  f"| {a['choose_seconds']:.1f} |")
 
 
 if __name__ == "__main__":
