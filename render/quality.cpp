@@ -204,9 +204,6 @@ std::vector<Candidate> allCandidates(const QualityFit& fit) {
     return out;
 }
 
-// Of equally fast (or equally accurate) settings, the one with fewer bricks.
-bool fewerBricks(const Candidate& a, const Candidate& b) { return a.bricks < b.bricks; }
-
 QualityChoice describe(const QualityFit& fit, const Candidate& c, const std::string& why) {
     QualityChoice q;
     q.predictedError = c.error;
@@ -402,34 +399,46 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
     return fit;
 }
 
-QualityChoice chooseQuality(const QualityFit& fit, double targetError) {
-    if (!(targetError > 0 && targetError < 1)) throw InputError("", "--error", "the target must be in (0, 1)");
+namespace {
+
+// Of the candidates that `meet` the target, the one `better` prefers; when
+// none does, the one `fallback` prefers, saying so with `missed`.
+template <class Meets, class Better, class Fallback>
+QualityChoice pick(const QualityFit& fit, Meets meets, Better better, Fallback fallback, const char* missed) {
     const auto all = allCandidates(fit);
     const Candidate* best = nullptr;
     for (const auto& c : all)
-        if (c.error <= targetError &&
-            (!best || c.seconds < best->seconds ||
-             (c.seconds == best->seconds && (fewerBricks(c, *best) || (c.bricks == best->bricks && c.error < best->error)))))
-            best = &c;
+        if (meets(c) && (!best || better(c, *best))) best = &c;
     if (best) return describe(fit, *best, "");
     for (const auto& c : all)
-        if (!best || c.error < best->error) best = &c;
-    return describe(fit, *best, "; no setting is predicted to reach the target: the most accurate allowed");
+        if (!best || fallback(c, *best)) best = &c;
+    return describe(fit, *best, missed);
+}
+
+}  // namespace
+
+QualityChoice chooseQuality(const QualityFit& fit, double targetError) {
+    if (!(targetError > 0 && targetError < 1)) throw InputError("", "--error", "the target must be in (0, 1)");
+    // The fastest; of equally fast, fewer bricks, then the more accurate.
+    return pick(
+        fit, [&](const Candidate& c) { return c.error <= targetError; },
+        [](const Candidate& c, const Candidate& b) {
+            return c.seconds != b.seconds ? c.seconds < b.seconds : c.bricks != b.bricks ? c.bricks < b.bricks : c.error < b.error;
+        },
+        [](const Candidate& c, const Candidate& b) { return c.error < b.error; },
+        "; no setting is predicted to reach the target: the most accurate allowed");
 }
 
 QualityChoice chooseQualityForTime(const QualityFit& fit, double seconds) {
     if (!(seconds > 0 && std::isfinite(seconds))) throw InputError("", "--time", "must be a positive number of seconds");
-    const auto all = allCandidates(fit);
-    const Candidate* best = nullptr;
-    for (const auto& c : all)
-        if (c.seconds <= seconds &&
-            (!best || c.error < best->error ||
-             (c.error == best->error && (fewerBricks(c, *best) || (c.bricks == best->bricks && c.seconds < best->seconds)))))
-            best = &c;
-    if (best) return describe(fit, *best, "");
-    for (const auto& c : all)
-        if (!best || c.seconds < best->seconds) best = &c;
-    return describe(fit, *best, "; no setting is predicted to fit the time: the fastest allowed");
+    // The most accurate; of equally accurate, fewer bricks, then the faster.
+    return pick(
+        fit, [&](const Candidate& c) { return c.seconds <= seconds; },
+        [](const Candidate& c, const Candidate& b) {
+            return c.error != b.error ? c.error < b.error : c.bricks != b.bricks ? c.bricks < b.bricks : c.seconds < b.seconds;
+        },
+        [](const Candidate& c, const Candidate& b) { return c.seconds < b.seconds; },
+        "; no setting is predicted to fit the time: the fastest allowed");
 }
 
 }  // namespace svi::render
