@@ -307,25 +307,24 @@ Vec3d cross(const Vec3d& a, const Vec3d& b) {
 
 }  // namespace
 
-std::unique_ptr<SlabSource> openDicom(const std::string& path, const ImportOptions& opts) {
+namespace {
+
+// The series in `files`. `path`: the folder or the first file, for the
+// messages and the source's name; `folder`: files that are not DICOM images
+// are left alone (a DICOMDIR, notes), else each must be one.
+std::unique_ptr<SlabSource> openSeries(const std::string& path, const std::vector<std::string>& files, bool folder,
+                                       const ImportOptions& opts) {
     // GDCM prints its guesses (a default PhotometricInterpretation, ...) on
     // stderr; what matters to a user comes back as an InputError instead.
     gdcm::Trace::WarningOff();
-    std::vector<std::string> files;
-    if (fs::is_directory(path)) {
-        for (const auto& e : fs::directory_iterator(path))
-            if (e.is_regular_file()) files.push_back(e.path().string());
-        std::sort(files.begin(), files.end());
-    } else {
-        files.push_back(path);
-    }
+    const std::string holder = folder ? "the folder holds" : "the files hold";
     std::vector<Slice> slices;
     std::optional<SeriesFormat> first;
     std::map<std::string, int> series;
     for (const auto& file : files) {
         auto h = readHeader(file);
         if (!h) {
-            if (!fs::is_directory(path)) throw InputError(path, "file", "not a readable DICOM image");
+            if (!folder) throw InputError(file, "file", "not a readable DICOM image");
             continue;  // other files beside a series (DICOMDIR, notes) are left alone
         }
         auto& [slice, fmt] = *h;
@@ -347,8 +346,8 @@ std::unique_ptr<SlabSource> openDicom(const std::string& path, const ImportOptio
     if (series.size() > 1) {
         std::string list;
         for (const auto& [uid, count] : series) list += (list.empty() ? "" : ", ") + uid + " (" + std::to_string(count) + " files)";
-        throw InputError(path, "SeriesInstanceUID", "the folder holds " + std::to_string(series.size()) +
-                                                        " series: " + list + "; put each series in a folder of its own");
+        throw InputError(path, "SeriesInstanceUID", holder + " " + std::to_string(series.size()) + " series: " + list +
+                                                        "; put each series in a folder of its own");
     }
     const ValueType stored = storedType(first->pixel, slices.front().path);
 
@@ -400,6 +399,24 @@ std::unique_ptr<SlabSource> openDicom(const std::string& path, const ImportOptio
     checkedVolumeBytes(info.dims, info.type, path, "Rows");
     finishInfo(info, opts, path, "--spacing");
     return std::make_unique<DicomSource>(std::move(info), std::move(slices), stored, rescale);
+}
+
+}  // namespace
+
+std::unique_ptr<SlabSource> openDicom(const std::string& path, const ImportOptions& opts) {
+    if (!fs::is_directory(path)) return openSeries(path, {path}, false, opts);
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(path))
+        if (e.is_regular_file()) files.push_back(e.path().string());
+    std::sort(files.begin(), files.end());
+    return openSeries(path, files, true, opts);
+}
+
+std::unique_ptr<SlabSource> openDicomFiles(const std::vector<std::string>& files, const ImportOptions& opts) {
+    if (files.empty()) throw std::logic_error("openDicomFiles: no files");
+    for (const auto& f : files)
+        if (fs::is_directory(f)) throw InputError(f, "file", "a folder in a list of DICOM files; give the folder alone");
+    return openSeries(files.front(), files, false, opts);
 }
 
 }  // namespace svi::sparse

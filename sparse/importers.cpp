@@ -108,7 +108,7 @@ Opener byContent(const std::string& path) {
 std::string knownFormats() {
     return "raw (.raw, .bin, .dat with --dims and --type), nrrd (.nrrd, .nhdr), "
            "metaimage (.mhd, .mha), nifti (.nii, .nii.gz), vdb (.vdb), tiff (.tif, .tiff: multi-page, or a folder "
-           "of slices), dicom (a folder holding one series, or one .dcm slice)";
+           "of slices), dicom (a folder holding one series, one .dcm slice, or the files of one series)";
 }
 
 std::unique_ptr<SlabSource> openVolume(const std::string& path, const ImportOptions& opts) {

@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "sparse/slab_source.h"
 
@@ -38,5 +39,8 @@ std::unique_ptr<SlabSource> openVdb(const std::string& path, const ImportOptions
 std::unique_ptr<SlabSource> openTiff(const std::string& path, const ImportOptions&);
 /// A DICOM series: a folder of single-frame slices (or one slice's file).
 std::unique_ptr<SlabSource> openDicom(const std::string& path, const ImportOptions&);
+/// A DICOM series given as its files (any order; each must be a DICOM
+/// image of the one series).
+std::unique_ptr<SlabSource> openDicomFiles(const std::vector<std::string>& files, const ImportOptions&);
 
 }  // namespace svi::sparse

@@ -7,6 +7,7 @@
 #include <gdcmImageWriter.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -191,6 +192,57 @@ TEST(Dicom, IrregularSeriesAreRefusedNamingTheTag) {
     EXPECT_EQ(r.exitCode, 2) << r.output;
     EXPECT_NE(r.output.find("ImagePositionPatient"), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(dir.file("u.vdb")));
+}
+
+// A series given as its files (svi convert series/*.dcm out.vdb): in any
+// order, the same volume as its folder; a file that is not a DICOM image,
+// or of another series, refused naming it.
+TEST(Dicom, AListOfFilesIsTheSeriesItsFolderIs) {
+    test::ScratchDir dir;
+    writeSeries(dir.file("ct"), {{2.0}, {0.0}, {3.0}, {1.0}});
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(dir.file("ct"))) files.push_back(e.path().string());
+    std::sort(files.rbegin(), files.rend());
+    auto fromFolder = openVolume(dir.file("ct"));
+    auto fromFiles = openDicomFiles(files, {});
+    EXPECT_EQ(fromFiles->info().dims, fromFolder->info().dims);
+    EXPECT_EQ(fromFiles->info().origin, fromFolder->info().origin);
+    EXPECT_EQ(fromFiles->info().axes, fromFolder->info().axes);
+    EXPECT_EQ(readAll(*fromFiles), readAll(*fromFolder));
+
+    test::writeFile(dir.file("notes.txt"), "not an image");
+    try {
+        auto bad = openDicomFiles({files[0], dir.file("notes.txt")}, {});
+        ADD_FAILURE() << "a text file accepted";
+    } catch (const InputError& e) {
+        EXPECT_EQ(e.field(), "file");
+        EXPECT_NE(std::string(e.what()).find("notes.txt"), std::string::npos) << e.what();
+    }
+    writeSeries(dir.file("other"), {{5.0, "1.2.9"}});
+    try {
+        auto bad = openDicomFiles({files[0], files[1], dir.file("other/IM3_0.dcm")}, {});
+        ADD_FAILURE() << "two series accepted";
+    } catch (const InputError& e) {
+        EXPECT_EQ(e.field(), "SeriesInstanceUID") << e.what();
+    }
+
+    // On the command line: the files, then the store.
+    std::vector<std::string> args = {"convert"};
+    args.insert(args.end(), files.begin(), files.end());
+    args.push_back(dir.file("list.vdb"));
+    auto r = test::runSvi(args);
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    r = test::runSvi({"convert", dir.file("ct"), dir.file("folder.vdb")});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    r = test::runSvi({"compare", dir.file("list.vdb"), dir.file("folder.vdb")});
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    r = test::runSvi({"convert", files[0], dir.file("notes.txt"), dir.file("bad.vdb")});
+    EXPECT_EQ(r.exitCode, 2) << r.output;
+    EXPECT_NE(r.output.find("notes.txt"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir.file("bad.vdb")));
+    r = test::runSvi({"convert", files[0]});
+    EXPECT_EQ(r.exitCode, 2) << r.output;
+    EXPECT_NE(r.output.find("STORE"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// svi convert INPUT STORE: any supported volume into a brick store, streaming.
+// svi convert INPUT... STORE: any supported volume into a brick store, streaming.
 #include <cmath>
 #include <cstdio>
 
@@ -13,7 +13,8 @@ namespace svi::cli {
 namespace {
 
 struct ConvertArgs {
-    std::string input, output, dims, type, endian = "little", spacing, grid, format, memory;
+    std::vector<std::string> inputs;  // one volume, or the files of one DICOM series
+    std::string output, dims, type, endian = "little", spacing, grid, format, memory;
     uint64_t headerBytes = 0;
     uint32_t brick = 32;
     double background = 0;
@@ -21,7 +22,10 @@ struct ConvertArgs {
     bool inMemory = false;
 };
 
-int runConvert(const ConvertArgs& a) {
+int runConvert(ConvertArgs a) {
+    if (a.inputs.size() < 2) throw InputError("", "STORE", "is required: svi convert INPUT... STORE");
+    a.output = a.inputs.back();
+    a.inputs.pop_back();
     sparse::ImportOptions io;
     if (!a.dims.empty()) {
         const auto d = sparse::parseNumbers<3>(a.dims, "--dims", "X,Y,Z");
@@ -48,7 +52,15 @@ int runConvert(const ConvertArgs& a) {
     wo.emptyThreshold = a.threshold;
     if (!a.memory.empty()) wo.memoryBytes = sparse::parseByteSize(a.memory, "--memory");
 
-    auto source = sparse::openVolume(a.input, io);
+    // Several inputs: the slices of one DICOM series (e.g. series/*.dcm).
+    std::unique_ptr<sparse::SlabSource> source;
+    if (a.inputs.size() == 1) {
+        source = sparse::openVolume(a.inputs.front(), io);
+    } else {
+        if (!a.format.empty() && a.format != "dicom")
+            throw InputError("", "INPUT", "several inputs are read as one DICOM series, not --format " + a.format);
+        source = sparse::openDicomFiles(a.inputs, io);
+    }
     const auto& vi = source->info();
     // --in-memory: read the whole volume first, then convert from memory.
     // The reference path for checking that streaming changes nothing.
@@ -81,8 +93,12 @@ int runConvert(const ConvertArgs& a) {
 void addConvert(CLI::App& app, Commands& commands) {
     auto a = std::make_shared<ConvertArgs>();
     auto* c = app.add_subcommand("convert", "Convert a volume (" + sparse::knownFormats() + ") into a brick store");
-    c->add_option("INPUT", a->input, "Source volume: a file, or a folder of TIFF or DICOM slices")->required();
-    c->add_option("STORE", a->output, "Store to write (.vdb)")->required();
+    // One positional list: CLI11 gives a list positional every argument, so
+    // the store is split off its end in runConvert.
+    c->add_option("INPUT... STORE", a->inputs,
+                  "the source volume (a file, a folder of TIFF or DICOM slices, or the DICOM files of one series), "
+                  "then the store to write (.vdb)")
+        ->required();
     c->add_option("--dims", a->dims, "raw: voxels along x,y,z, e.g. 256,256,128");
     c->add_option("--type", a->type, "raw: u8|i8|u16|i16|u32|i32|f32|f64");
     c->add_option("--endian", a->endian, "raw: little|big")->capture_default_str();
