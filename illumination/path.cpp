@@ -60,6 +60,7 @@ public:
         const auto& page = v.pool->pageTable();
         if (page == lastPage_ && majorants_.size()) return 0;
         fit(v, page.size());
+        double sigmaSum = 0, majorantSum = 0;
         std::vector<float> m(page.size(), 0.0f);
         const auto& dims = v.pool->pageDims();
         const double deltaRef = v.volume->march.w;
@@ -83,10 +84,12 @@ public:
                     const double alpha = std::min(v.maxOpacity(range[0], range[1]), kAlphaMax);
                     // A little above the bound: float rounding in the shader must not exceed it.
                     m[i] = float(-std::log1p(-alpha) / deltaRef * 1.001);
+                    if (m[i] > 0) sigmaSum += meanSigma(v, i, deltaRef), majorantSum += m[i];
                 }
         majorants_.upload(std::as_bytes(std::span(m)));
         lastPage_ = page;
         bricks_ = uint64_t(std::count_if(m.begin(), m.end(), [](float x) { return x > 0; }));
+        tightness_ = majorantSum > 0 ? sigmaSum / majorantSum : 0;
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
 
@@ -96,9 +99,34 @@ public:
     }
     uint64_t bytes() const override { return majorants_.size() + params_.size(); }
     uint64_t bricks() const override { return bricks_; }  // level-0 bricks with a majorant
+    // How tight the majorants are: the fraction of delta tracking's
+    // tentative collisions that are real, for rays that cross every brick
+    // alike (each brick's mean sigma_t, from its histogram, over its
+    // majorant). 1: no null collisions; the cost of tracking goes as its
+    // inverse.
+    std::vector<std::pair<std::string, double>> figures() const override {
+        return {{"majorant_tightness", tightness_}, {"bricks_with_a_majorant", double(bricks_)}};
+    }
 
 private:
     static bool usable(uint32_t e) { return (e & gpu::kPageVisibleBit) && (e & gpu::kPageSlotMask); }
+
+    // The mean sigma_t over the voxels of page entry i's resident brick,
+    // from its histogram's bin centres.
+    static double meanSigma(const VolumeOnDevice& v, size_t i, double deltaRef) {
+        const auto key = v.pool->residentKey(i);
+        const auto stats = key ? v.store->stats(*key) : std::nullopt;
+        if (!stats) return 0;
+        double n = 0, sum = 0;
+        for (int b = 0; b < sparse::kHistogramBins; ++b) {
+            const double c = stats->histogram[size_t(b)];
+            if (c == 0) continue;
+            const double value = stats->min + (stats->max - stats->min) * (b + 0.5) / sparse::kHistogramBins;
+            sum += c * -std::log1p(-std::min(v.opacity(value), kAlphaMax)) / deltaRef;
+            n += c;
+        }
+        return n > 0 ? sum / n : 0;
+    }
 
     // Values a sample in page entry i can read: the resident brick's and its
     // apron's (the 26 neighbours of its level).
@@ -124,6 +152,7 @@ private:
     std::optional<streaming::Reservation> reservation_;
     std::vector<uint32_t> lastPage_;
     uint64_t bricks_ = 0;
+    double tightness_ = 0;
 };
 
 class PathTracing final : public Technique {

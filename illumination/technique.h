@@ -116,6 +116,7 @@ struct VolumeOnDevice {
     /// Largest opacity the ray caster's transfer-function table gives any
     /// value in [lo, hi] (a bound: table cells and decoding included).
     std::function<double(double, double)> maxOpacity;
+    std::function<double(double)> opacity;  // the transfer function's opacity at a data value
 };
 
 /// A technique's illumination cache for one volume.
@@ -132,6 +133,9 @@ public:
     /// The values of a slot's (B+2)^3 voxels (x fastest, apron included) as
     /// computed, when TechniqueParams::keepCacheValues was set; else empty.
     virtual std::vector<float> values(uint32_t /*slot*/) const { return {}; }
+    /// Figures about the cache worth reporting (name, value), e.g. path's
+    /// majorant tightness.
+    virtual std::vector<std::pair<std::string, double>> figures() const { return {}; }
 };
 
 class Technique {

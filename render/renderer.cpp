@@ -242,6 +242,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
             const double pad = (tfHi_ - tfLo_) / double(gpu::kTfTableSize - 1) + std::abs(scale) / 255.0;
             return tf_.maxOpacity(lo - pad, hi + pad);
         };
+        vod.opacity = [this](double v) { return tf_.evaluate(v).a; };
         updateSeconds = cache->update(vod, s.params);
         cache->bind(*pipe);
     }
@@ -297,6 +298,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     if (cache) {
         r.cacheBytes = cache->bytes();
         r.cacheBricks = cache->bricks();
+        r.cacheFigures = cache->figures();
         r.deviceBytes += cache->bytes();
     }
     r.converged = r.feedback.wanted == 0;

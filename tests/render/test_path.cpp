@@ -291,5 +291,30 @@ TEST_F(Path, TargetErrorIsReachedAndItsEstimateHonest) {
     EXPECT_EQ(capped.spp, 32u);
 }
 
+// How tight the majorants are: the mean sigma_t of each brick over its
+// majorant. A transfer function of one opacity everywhere makes every
+// brick's medium uniform: tight but for the 0.1 % margin. The phantom's
+// bricks hold skull and air together: loose.
+TEST_F(Path, MajorantTightnessIsReported) {
+    auto [store, tf] = phantom();
+    const auto range = store->info().valueRange;
+    auto tightness = [&](const render::TransferFunction& t) {
+        render::Renderer r(ctx());
+        r.setVolume(*store, t);
+        auto fs = frame(*store, 8, 8);
+        fs.params.path.spp = 1;
+        for (const auto& [name, value] : r.render(fs).cacheFigures)
+            if (name == "majorant_tightness") return value;
+        ADD_FAILURE() << "no majorant_tightness";
+        return 0.0;
+    };
+    const double uniform = tightness(render::TransferFunction({{range[0], {1, 1, 1, 0.3}}, {range[1], {1, 1, 1, 0.3}}}));
+    const double phantom = tightness(tf);
+    std::printf("[ figures ] majorant tightness: uniform opacity %.4f, phantom ct-soft %.4f\n", uniform, phantom);
+    EXPECT_NEAR(uniform, 1 / 1.001, 1e-3);
+    EXPECT_GT(phantom, 0);
+    EXPECT_LT(phantom, 0.5);
+}
+
 }  // namespace
 }  // namespace svi::test

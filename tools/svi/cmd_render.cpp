@@ -390,6 +390,8 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
                 const std::vector<double>& frameTimes, double updateSeconds, const std::string& tfArg, const nlohmann::json& quality,
                 const sparse::Store& store, const render::DevicePool& pool, const streaming::MemoryBudget& ledger) {
     const double fastest = *std::min_element(frameTimes.begin(), frameTimes.end());
+    nlohmann::json figures = nlohmann::json::object();
+    for (const auto& [name, value] : r.cacheFigures) figures[name] = value;
     nlohmann::json j = {
         {"device", r.device},
         {"image", {{"width", r.width}, {"height", r.height}}},
@@ -402,7 +404,7 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
         {"frame_seconds_min", fastest},
         {"samples_per_second_max", r.samplesTotal / std::max(fastest, 1e-9)},
         {"bricks_resident", r.bricksResident},
-        {"cache", {{"update_seconds", updateSeconds}, {"bytes", r.cacheBytes}, {"bricks", r.cacheBricks}}},
+        {"cache", {{"update_seconds", updateSeconds}, {"bytes", r.cacheBytes}, {"bricks", r.cacheBricks}, {"figures", figures}}},
         {"bytes_on_device", r.deviceBytes},
         {"level", r.level},
         {"camera", plan.fs.camera.describe()},
@@ -630,6 +632,8 @@ int runRender(const RenderArgs& a) {
     if (r.cacheBytes)
         std::fprintf(stderr, "svi render: %s cache: %llu bricks, %s, updated in %.3f s\n", r.technique.c_str(),
                      (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), updateSeconds);
+    for (const auto& [name, value] : r.cacheFigures)
+        std::fprintf(stderr, "svi render: %s cache: %s %.4g\n", r.technique.c_str(), name.c_str(), value);
 
     writeImage(a, fs, r, tfArg, store->info().worldFrame, progressive ? &*progressive : nullptr);
 
