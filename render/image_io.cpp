@@ -6,9 +6,13 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStdIO.h>
+#include <ImfDoubleAttribute.h>
 #include <ImfStringAttribute.h>
+#include <ImfVecAttribute.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 #include <png.h>
 
 #include "illumination/spherical_harmonics.h"
@@ -18,6 +22,13 @@
 namespace svi::render {
 
 namespace {
+
+// A double as text that reads back to the same value.
+std::string number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+}
 /// Images are encoded in memory and written through an AtomicFile: a render
 /// killed while writing leaves the previous image or none, never a torn one.
 void writeWhole(const std::string& path, const char* bytes, size_t size) {
@@ -39,9 +50,15 @@ uint8_t toSrgb8(double v) {
 }
 
 void writeExr(const std::string& path, uint32_t w, uint32_t h, const std::vector<float>& rgba,
-              const std::map<std::string, std::string>& attributes, const std::vector<float>* variance) {
+              const std::map<std::string, std::string>& attributes, const std::vector<float>* variance,
+              const std::map<std::string, std::vector<double>>& numbers) {
     try {
         Imf::Header header(static_cast<int>(w), static_cast<int>(h));
+        for (const auto& [k, v] : numbers) {
+            if (v.size() == 1) header.insert(k, Imf::DoubleAttribute(v[0]));
+            else if (v.size() == 3) header.insert(k, Imf::V3dAttribute(Imath::V3d(v[0], v[1], v[2])));
+            else throw std::logic_error("writeExr: " + k + ": a number or a 3-vector");
+        }
         const char* names[4] = {"R", "G", "B", "A"};
         for (const char* n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
         if (variance) header.channels().insert("variance", Imf::Channel(Imf::FLOAT));
@@ -100,6 +117,10 @@ std::vector<float> readExr(const std::string& path, uint32_t& w, uint32_t& h, st
         if (attrs)
             for (auto it = file.header().begin(); it != file.header().end(); ++it)
                 if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) (*attrs)[it.name()] = s->value();
+                else if (auto* d = dynamic_cast<const Imf::DoubleAttribute*>(&it.attribute()))
+                    (*attrs)[it.name()] = number(d->value());
+                else if (auto* v = dynamic_cast<const Imf::V3dAttribute*>(&it.attribute()))
+                    (*attrs)[it.name()] = number(v->value().x) + " " + number(v->value().y) + " " + number(v->value().z);
         return rgba;
     } catch (const std::exception& e) {
         throw IoError(path + ": cannot read EXR: " + e.what());

@@ -16,15 +16,18 @@ struct Environment;
 namespace svi::render {
 
 /// Throws IoError naming the file. `variance` (one float per pixel), when
-/// given, is written as a channel of that name.
+/// given, is written as a channel of that name; `numbers` as typed header
+/// attributes (one value: double; three: V3d), for other renderers.
 void writeExr(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& rgba,
-              const std::map<std::string, std::string>& attributes, const std::vector<float>* variance = nullptr);
+              const std::map<std::string, std::string>& attributes, const std::vector<float>* variance = nullptr,
+              const std::map<std::string, std::vector<double>>& numbers = {});
 void writePng(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& rgba,
               const glm::dvec3& background);
 /// One float channel of an EXR (for tests). Throws IoError naming the file
 /// and the channel when it is not there.
 std::vector<float> readExrChannel(const std::string& path, const std::string& channel);
-/// Reads an RGBA float EXR (for tests). Throws IoError.
+/// Reads an RGBA float EXR (for tests); `attributes` gets the string ones
+/// and the double and V3d ones as text ("x y z"). Throws IoError.
 std::vector<float> readExr(const std::string& path, uint32_t& width, uint32_t& height,
                            std::map<std::string, std::string>* attributes = nullptr);
 

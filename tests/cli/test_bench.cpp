@@ -150,5 +150,27 @@ TEST(RenderTargetError, WritesTheMeanAndItsVariance) {
     }
 }
 
+// The EXR header's scene in numbers (docs/rendering.md, "The EXR header"):
+// what was asked for, read back.
+TEST(RenderExrHeader, DescribesTheSceneInNumbers) {
+    test::ScratchDir dir;
+    auto r = test::runSvi({"render", "--scene-size", "16", "--size", "8x8", "--technique", "path", "--spp", "1",
+                           "--eye", "100,50,20", "--target", "8,8,8", "--fov", "40", "--light", "dir:0,-2,0:3",
+                           "--phase-g", "0.5", "-o", dir.file("h.exr")});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    uint32_t w = 0, h = 0;
+    std::map<std::string, std::string> attrs;
+    render::readExr(dir.file("h.exr"), w, h, &attrs);
+    EXPECT_EQ(attrs["svi:camera:eye"], "100 50 20");
+    EXPECT_EQ(attrs["svi:camera:target"], "8 8 8");
+    EXPECT_EQ(attrs["svi:camera:vfovDegrees"], "40");
+    EXPECT_EQ(attrs["svi:camera:orthographic"], "0");
+    EXPECT_EQ(attrs["svi:lightCount"], "1");
+    EXPECT_EQ(attrs["svi:light0:direction"], "0 -1 0") << "unit";
+    EXPECT_EQ(attrs["svi:light0:intensity"], "3 3 3");
+    EXPECT_EQ(attrs["svi:medium:deltaRef"], "1") << "the built-in scene's spacing";
+    EXPECT_EQ(attrs["svi:path:phaseG"], "0.5");
+}
+
 }  // namespace
 }  // namespace svi

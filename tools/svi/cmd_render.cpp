@@ -354,8 +354,41 @@ nlohmann::json reportQuality(const render::DevicePool& pool, uint32_t level) {
 }
 
 // The image: EXR with the render's attributes, or PNG over the background.
+// The scene as numbers in the EXR header, for another renderer to set up
+// the same one (docs/rendering.md, "The EXR header"): world coordinates of
+// the store, directions the light travels, the medium's length unit.
+std::map<std::string, std::vector<double>> sceneNumbers(const render::FrameSettings& fs, double deltaRef) {
+    auto v3 = [](const glm::dvec3& v) { return std::vector<double>{v.x, v.y, v.z}; };
+    const auto& c = fs.camera;
+    std::map<std::string, std::vector<double>> n = {
+        {"svi:camera:eye", v3(c.eye)},
+        {"svi:camera:target", v3(c.target)},
+        {"svi:camera:up", v3(c.up)},
+        {"svi:camera:orthographic", {c.projection == render::Projection::Orthographic ? 1.0 : 0.0}},
+        {"svi:camera:vfovDegrees", {c.vfovDegrees}},
+        {"svi:camera:orthoHeight", {c.orthoHeight}},
+        {"svi:medium:deltaRef", {deltaRef}},
+        {"svi:medium:ambient", v3(fs.ambient)},
+        {"svi:medium:ka", {fs.material.ka}},
+    };
+    const auto lights = render::effectiveLights(fs);
+    n["svi:lightCount"] = {double(lights.size())};
+    for (size_t i = 0; i < lights.size(); ++i) {
+        const std::string k = "svi:light" + std::to_string(i) + ":";
+        const bool dir = lights[i].kind == illumination::Light::Kind::Directional;
+        n[k + (dir ? "direction" : "position")] = v3(lights[i].vector);
+        n[k + "intensity"] = v3(lights[i].color);
+    }
+    if (fs.technique->name() == "path") {
+        n["svi:path:phaseG"] = {fs.params.path.g};
+        n["svi:path:bounces"] = {double(fs.params.path.bounces)};
+    }
+    return n;
+}
+
 void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const render::FrameResult& r,
-                const std::string& tfArg, const std::string& worldFrame, const render::ProgressiveResult* progressive) {
+                const std::string& tfArg, const std::string& worldFrame, double deltaRef,
+                const render::ProgressiveResult* progressive) {
     std::string lightsText;
     for (const auto& l : render::effectiveLights(fs)) lightsText += (lightsText.empty() ? "" : " ") + illumination::describe(l);
     if (std::filesystem::path(a.output).extension() == ".exr") {
@@ -378,7 +411,8 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
             attrs["svi:spp"] = std::to_string(progressive->spp);
             attrs["svi:estimatedError"] = fmt(progressive->estimatedError);
         }
-        render::writeExr(a.output, r.width, r.height, r.rgba, attrs, progressive ? &progressive->variance : nullptr);
+        render::writeExr(a.output, r.width, r.height, r.rgba, attrs, progressive ? &progressive->variance : nullptr,
+                         sceneNumbers(fs, deltaRef));
     } else {
         render::writePng(a.output, r.width, r.height, r.rgba, fs.background);
     }
@@ -635,7 +669,8 @@ int runRender(const RenderArgs& a) {
     for (const auto& [name, value] : r.cacheFigures)
         std::fprintf(stderr, "svi render: %s cache: %s %.4g\n", r.technique.c_str(), name.c_str(), value);
 
-    writeImage(a, fs, r, tfArg, store->info().worldFrame, progressive ? &*progressive : nullptr);
+    writeImage(a, fs, r, tfArg, store->info().worldFrame, render::geometryOf(store->info()).deltaRef,
+               progressive ? &*progressive : nullptr);
 
     if (!a.stats.empty())
         writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger);
