@@ -138,7 +138,7 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
             }
         }
         const uint64_t standIns = keys.size();
-        const bool cut = !options.stream && options.lodTolerance > 0 && options.lodView;
+        const bool cut = options.residentCut();
         if (cut) {
             // The cut for this view below level_, stand-ins not loaded twice.
             streaming::LodRequest rq;
@@ -213,7 +213,7 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
         selection_ = streaming::selectLod(store, rq);
         pool_->setTargets(selection_.targets);
         level_ = options.level;
-    } else if (options.lodTolerance > 0 && options.lodView) {
+    } else if (options.residentCut()) {
         selection_.limitedByBudget = selection_.limitedByBudget || level_ > options.level;
         pool_->setTargets(std::move(targets));  // the cut's, selected above
     } else {

@@ -68,6 +68,9 @@ struct PoolOptions {
     double lodTolerance = 0;
     std::optional<streaming::LodView> lodView;
     std::function<void(const std::string&)> log;
+
+    /// Whether a resident pool holds the cut (lodTolerance, lodView).
+    bool residentCut() const { return !stream && lodTolerance > 0 && lodView; }
 };
 
 /// What service() did after one frame.

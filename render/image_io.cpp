@@ -52,12 +52,13 @@ uint8_t toSrgb8(double v) {
 void writeExr(const std::string& path, uint32_t w, uint32_t h, const std::vector<float>& rgba,
               const std::map<std::string, std::string>& attributes, const std::vector<float>* variance,
               const std::map<std::string, std::vector<double>>& numbers) {
+    for (const auto& [k, v] : numbers)
+        if (v.size() != 1 && v.size() != 3) throw std::logic_error("writeExr: " + k + ": a number or a 3-vector");
     try {
         Imf::Header header(static_cast<int>(w), static_cast<int>(h));
         for (const auto& [k, v] : numbers) {
             if (v.size() == 1) header.insert(k, Imf::DoubleAttribute(v[0]));
-            else if (v.size() == 3) header.insert(k, Imf::V3dAttribute(Imath::V3d(v[0], v[1], v[2])));
-            else throw std::logic_error("writeExr: " + k + ": a number or a 3-vector");
+            else header.insert(k, Imf::V3dAttribute(Imath::V3d(v[0], v[1], v[2])));
         }
         const char* names[4] = {"R", "G", "B", "A"};
         for (const char* n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));

@@ -13,9 +13,10 @@ namespace {
 
 // Per technique, its knobs: the option, the probed values (coarse to fine),
 // the reference value, the range and the values a choice may take, whether
-// more is finer, and the exponent of its cost as expected (fitTime refines it). The references are the
-// finest settings svi bench measures the techniques' own errors against
-// (--quick), so the chart and the choices speak of the same error.
+// more is finer, and the exponent of its cost as expected (fitTime refines
+// it). The references are the finest settings svi bench measures the
+// techniques' own errors against (--quick), so the chart and the choices
+// speak of the same error.
 struct Knob {
     const char* parameter;
     std::vector<double> probes;
@@ -102,11 +103,8 @@ double cost(const KnobFit& k, double value) {
     return std::pow(k.coarseness(k.referenceValue) / k.coarseness(value), k.costExponent);
 }
 
-// seconds = A + B c, A, B >= 0, by least squares over the reference and
-// every probe, c the product of the knobs' costs (r / x)^q. Each knob's q
-// starts at what its algorithm leads one to expect and is refined over
-// [0, 4] by coordinate descent: the probes measure it (sh's band count
-// costs far less than its coefficients suggest: the rays dominate).
+// seconds = A + B c with A, B >= 0, by least squares over the points
+// (c, seconds); returns the squared residuals.
 double solveTime(const std::vector<std::pair<double, double>>& pts, double& A, double& B) {
     double n = 0, sc = 0, st = 0, scc = 0, sct = 0;
     for (const auto& [c, t] : pts) n += 1, sc += c, st += t, scc += c * c, sct += c * t;
@@ -123,6 +121,11 @@ double solveTime(const std::vector<std::pair<double, double>>& pts, double& A, d
     return sse;
 }
 
+// The time model, fitted to the reference and every probe, c the product
+// of the knobs' costs (r / x)^q. Each knob's q starts at what its
+// algorithm leads one to expect and is refined over [0, 4] by coordinate
+// descent: the probes measure it (sh's band count costs far less than its
+// coefficients suggest: the rays dominate).
 void fitTime(QualityFit& fit) {
     auto points = [&] {
         std::vector<std::pair<double, double>> pts;  // cost, seconds

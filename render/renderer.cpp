@@ -88,9 +88,8 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
     poolOptions_ = options;
     poolOptions_.lodTolerance = 0;
     poolOptions_.lodView.reset();
-    const bool cut = !options.stream && options.lodTolerance > 0 && options.lodView;
-    cutTolerance_ = cut ? options.lodTolerance : 0;
-    cutView_ = cut ? options.lodView : std::nullopt;
+    cutTolerance_ = options.residentCut() ? options.lodTolerance : 0;
+    cutView_ = options.residentCut() ? options.lodView : std::nullopt;
     store_ = &store;
     tf_ = tf;
     pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);

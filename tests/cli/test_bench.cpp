@@ -56,28 +56,35 @@ TEST(BenchCommand, WritesEveryRunAndTheCharts) {
         EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
 }
 
+// Each case: `command` with its arguments exits 2 naming the field, and
+// writes nothing to `never`.
+using Cases = std::vector<std::pair<std::vector<std::string>, std::string>>;
+void expectRefused(const std::vector<std::string>& command, const std::string& never, const Cases& cases) {
+    for (const auto& [args, field] : cases) {
+        std::vector<std::string> a = command;
+        a.insert(a.end(), args.begin(), args.end());
+        auto r = test::runSvi(a);
+        EXPECT_EQ(r.exitCode, 2) << field << "\n" << r.output;
+        EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
+        EXPECT_FALSE(std::filesystem::exists(never)) << "nothing written for bad input";
+    }
+}
+
 TEST(BenchCommand, BadOptionsExitTwoNamingThem) {
     test::ScratchDir dir;
-    for (const auto& [args, field] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+    expectRefused({"bench", "-o", dir.file("never")}, dir.file("never"), {
              {{"--scenes", "nowhere"}, "--scenes"},
              {{"--techniques", "raytrace"}, "--techniques"},
              {{"--size", "10x"}, "--size"},
              {{"--reference-spp", "3"}, "--reference-spp"},
              {{"--scene-size", "4"}, "--scene-size"},
              {{"--scenes", "engine"}, "--scenes"},  // a data set without --data
-         }) {
-        std::vector<std::string> a = {"bench", "-o", dir.file("never")};
-        a.insert(a.end(), args.begin(), args.end());
-        auto r = test::runSvi(a);
-        EXPECT_EQ(r.exitCode, 2) << field << "\n" << r.output;
-        EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
-        EXPECT_FALSE(std::filesystem::exists(dir.file("never"))) << "nothing written for bad input";
-    }
+         });
 }
 
 TEST(RenderQualityAuto, BadOptionsExitTwoNamingThem) {
     test::ScratchDir dir;
-    for (const auto& [args, field] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+    expectRefused({"render", "--scene-size", "16", "-o", dir.file("never.png")}, dir.file("never.png"), {
              {{"--quality", "auto"}, "--error"},
              {{"--quality", "best"}, "--quality"},
              {{"--error", "0.1"}, "--error"},
@@ -87,14 +94,7 @@ TEST(RenderQualityAuto, BadOptionsExitTwoNamingThem) {
              {{"--quality", "auto", "--error", "0.1", "--time", "1"}, "--error"},
              {{"--time", "1"}, "--time"},
              {{"--quality", "auto", "--error", "0.1", "--memory", "64M"}, "--quality"},
-         }) {
-        std::vector<std::string> a = {"render", "--scene-size", "16", "-o", dir.file("never.png")};
-        a.insert(a.end(), args.begin(), args.end());
-        auto r = test::runSvi(a);
-        EXPECT_EQ(r.exitCode, 2) << field << "\n" << r.output;
-        EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
-        EXPECT_FALSE(std::filesystem::exists(dir.file("never.png")));
-    }
+         });
 }
 
 // A time target end to end: the choice, the fits and the error reached are
@@ -135,19 +135,13 @@ TEST(RenderTargetError, WritesTheMeanAndItsVariance) {
     render::readExr(dir.file("a.exr"), w, h, &attrs);
     EXPECT_EQ(attrs["svi:spp"], std::to_string(p["spp"].get<uint32_t>()));
 
-    for (const auto& [args, field] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+    expectRefused({"render", "--scene-size", "16", "-o", dir.file("never.png")}, dir.file("never.png"), {
              {{"--target-error", "0.1"}, "--target-error"},  // ea
              {{"--technique", "path", "--target-error", "0"}, "--target-error"},
              {{"--technique", "path", "--target-error", "0.1", "--spp", "64", "--max-spp", "100"}, "--max-spp"},
              {{"--technique", "path", "--target-error", "0.1", "--quality", "auto", "--error", "0.1"}, "--target-error"},
-         }) {
-        std::vector<std::string> a = {"render", "--scene-size", "16", "-o", dir.file("never.png")};
-        a.insert(a.end(), args.begin(), args.end());
-        auto bad = test::runSvi(a);
-        EXPECT_EQ(bad.exitCode, 2) << field << "\n" << bad.output;
-        EXPECT_NE(bad.output.find(field), std::string::npos) << bad.output;
-        EXPECT_FALSE(std::filesystem::exists(dir.file("never.png")));
-    }
+             {{"--technique", "path", "--target-error", "0.1", "--repeat", "2"}, "--repeat"},
+         });
 }
 
 // The EXR header's scene in numbers (docs/rendering.md, "The EXR header"):

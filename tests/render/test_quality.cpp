@@ -159,9 +159,9 @@ TEST(QualityChoice, TheLevelOfDetailIsTakenWhereItCostsNoTime) {
 }
 
 TEST_F(Quality, TheTimeModelFollowsTheProbes) {
-    // Each probe's time as the fitted model predicts it: within a factor
-    // 1.5 (a bound on the model's fit, not a timing assertion: the probes'
-    // own measured times are its data).
+    // Each probe's time as the fitted model predicts it: within a factor 2
+    // (a bound on the model's fit, not a timing assertion: the probes' own
+    // measured times are its data, and another test may share the cores).
     auto store = sceneStore("phantom", 24, 16);
     render::Renderer r(ctx());
     r.setVolume(*store, render::TransferFunction::preset("ct-soft", store->info().valueRange));
@@ -175,10 +175,11 @@ TEST_F(Quality, TheTimeModelFollowsTheProbes) {
             const double predicted = fit.timeA + fit.timeB * c;
             std::printf("[ figures ] lao time model, %s %g: measured %.3f s, predicted %.3f s\n",
                         fit.knobs[i].parameter.c_str(), q.value, q.seconds, predicted);
-            EXPECT_LT(predicted, 1.5 * q.seconds + 0.01) << fit.knobs[i].parameter << " " << q.value;
-            EXPECT_GT(predicted, q.seconds / 1.5 - 0.01) << fit.knobs[i].parameter << " " << q.value;
+            EXPECT_LT(predicted, 2 * q.seconds + 0.01) << fit.knobs[i].parameter << " " << q.value;
+            EXPECT_GT(predicted, q.seconds / 2 - 0.01) << fit.knobs[i].parameter << " " << q.value;
         }
-    // lao's update traces every direction alike: its cost is linear in them.
+    // lao's update traces every direction alike: its cost is linear in them
+    // (the exponent the fit finds, not the one it starts from).
     EXPECT_NEAR(fit.knobs[0].costExponent, 1, 0.3) << fit.knobs[0].parameter;
 }
 

@@ -288,6 +288,8 @@ RenderPlan planRender(const RenderArgs& a) {
         if (!(p.targetError > 0 && p.targetError < 1)) throw InputError("", "--target-error", a.targetError + " is outside (0, 1)");
         const uint32_t batch = fs.params.path.spp;
         p.maxSpp = whole(a.maxSpp, "--max-spp", 1, 1u << 24);
+        // --repeat renders the frame again: one batch, not the accumulated mean.
+        if (a.repeat > 1) throw InputError("", "--repeat", "is for single frames, not --target-error's batches");
         if (p.maxSpp < render::kMinBatches * batch)
             throw InputError("", "--max-spp", a.maxSpp + " is below " + std::to_string(render::kMinBatches) +
                                                   " batches of --spp " + std::to_string(batch) + " (the error estimate needs them)");
@@ -353,7 +355,6 @@ nlohmann::json reportQuality(const render::DevicePool& pool, uint32_t level) {
     return quality;
 }
 
-// The image: EXR with the render's attributes, or PNG over the background.
 // The scene as numbers in the EXR header, for another renderer to set up
 // the same one (docs/rendering.md, "The EXR header"): world coordinates of
 // the store, directions the light travels, the medium's length unit.
@@ -386,6 +387,7 @@ std::map<std::string, std::vector<double>> sceneNumbers(const render::FrameSetti
     return n;
 }
 
+// The image: EXR with the render's attributes, or PNG over the background.
 void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const render::FrameResult& r,
                 const std::string& tfArg, const std::string& worldFrame, double deltaRef,
                 const render::ProgressiveResult* progressive) {
@@ -598,6 +600,7 @@ int runRender(const RenderArgs& a) {
                 std::fprintf(stderr, "svi render: stopped at --max-spp %u with the estimated error %.3g above the target %g\n",
                              plan.maxSpp, progressive->estimatedError, plan.targetError);
             const uint32_t frames = r.frames;
+            updateSeconds += progressive->frame.updateSeconds;
             r = progressive->frame;
             r.frames = stream ? frames : 1;
         }
