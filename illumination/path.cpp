@@ -2,21 +2,26 @@
 // techniques (survey section 4.6). The shader (shaders/path_trace.comp) is a
 // whole frame shader rather than a shade() in the ray-cast template: it
 // tracks free paths by delta tracking, shadow rays by ratio tracking, with
-// next-event estimation of directional lights and a uniform environment.
+// next-event estimation of directional and point lights and of a lat-long
+// environment map, importance-sampled (or a uniform environment, which the
+// paths that escape bring back).
 //
 // Its "cache" is what the tracking needs beside the pool: a majorant of
 // sigma_t per level-0 brick, from the store's brick statistics and the
 // transfer function (no voxel is read). It is rebuilt whenever the page
 // table changes (a streaming pool's arrivals, a new level), so an ancestor
-// standing in for a brick is bounded by its own statistics.
+// standing in for a brick is bounded by its own statistics. With a map, the
+// cache also holds the map's sampling tables, built once per map.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <numbers>
 
 #include "gpu/buffer.h"
 #include "gpu/context.h"
 #include "gpu/pipeline.h"
+#include "illumination/spherical_harmonics.h"
 #include "illumination/technique.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
@@ -37,9 +42,56 @@ namespace {
 
 // Matches the PathBlock uniform of shaders/path_trace.comp.
 struct PathBlock {
-    gpu::uvec4 count;  // spp, bounces, seed, unused
-    gpu::vec4 phase;   // g
+    gpu::uvec4 count;        // spp, bounces, seed, unused
+    gpu::vec4 phase;         // g
+    gpu::uvec4 environment;  // the map's width, height; 1 where it has light to sample
 };
+
+// The environment map as shaders/path_trace.comp samples it, in one float
+// array: per texel (row-major, row 0 at the top) its radiance and the
+// solid-angle density of the directions that sampling draws in it; then per
+// row the cumulative distribution over its texels; then the cumulative
+// distribution over rows. A texel's weight is its mean radiance times its
+// exact solid angle (2π/W)(cos θ0 − cos θ1), and within a texel directions
+// are uniform in φ and cos θ, so the density is constant there: the mean
+// radiance over the sum of all weights. A uniform map is then sampled
+// uniformly over the sphere.
+std::vector<float> environmentTables(const sh::Environment& e, bool& hasLight) {
+    const uint32_t W = e.width, H = e.height;
+    std::vector<double> weight(size_t(W) * H), rowSum(H, 0.0);
+    for (uint32_t j = 0; j < H; ++j) {
+        const double omega = 2 * std::numbers::pi / W *
+                             (std::cos(std::numbers::pi * j / H) - std::cos(std::numbers::pi * (j + 1) / H));
+        for (uint32_t i = 0; i < W; ++i) {
+            const glm::vec3 c = e.texels[size_t(j) * W + i];
+            weight[size_t(j) * W + i] = (double(c.r) + c.g + c.b) / 3 * omega;
+            rowSum[j] += weight[size_t(j) * W + i];
+        }
+    }
+    double total = 0;
+    for (double r : rowSum) total += r;
+    hasLight = total > 0;
+    std::vector<float> t(size_t(W) * H * 5 + H);
+    float* texel = t.data();
+    float* rowCdf = texel + size_t(W) * H * 4;
+    float* cdf = rowCdf + size_t(W) * H;
+    double rows = 0;
+    for (uint32_t j = 0; j < H; ++j) {
+        double acc = 0;
+        for (uint32_t i = 0; i < W; ++i) {
+            const size_t k = size_t(j) * W + i;
+            const glm::vec3 c = e.texels[k];
+            texel[4 * k] = c.r, texel[4 * k + 1] = c.g, texel[4 * k + 2] = c.b;
+            texel[4 * k + 3] = hasLight ? float((double(c.r) + c.g + c.b) / 3 / total) : 0.0f;
+            acc += weight[k];
+            // A dark row is never drawn; uniform keeps its table well formed.
+            rowCdf[k] = i + 1 == W ? 1.0f : float(rowSum[j] > 0 ? acc / rowSum[j] : double(i + 1) / W);
+        }
+        rows += rowSum[j];
+        cdf[j] = j + 1 == H ? 1.0f : float(hasLight ? rows / total : double(j + 1) / H);
+    }
+    return t;
+}
 
 // alpha = 1 would make sigma_t infinite; the shader clamps the same way.
 constexpr double kAlphaMax = 0.999999;
@@ -48,11 +100,12 @@ class PathCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
         validate(tp.path);
-        for (const Light& l : *v.lights)
-            if (l.kind != Light::Kind::Directional)
-                throw InputError("", "--light", "path takes directional lights (dir:X,Y,Z), for now");
         const auto t0 = std::chrono::steady_clock::now();
-        const PathBlock block{{tp.path.spp, tp.path.bounces, tp.path.seed, 0}, {float(tp.path.g), 0, 0, 0}};
+        if (tp.environment != environment_ || !envTables_.size()) uploadEnvironment(v, tp.environment);
+        const PathBlock block{{tp.path.spp, tp.path.bounces, tp.path.seed, 0},
+                              {float(tp.path.g), 0, 0, 0},
+                              {environment_ ? environment_->width : 0, environment_ ? environment_->height : 0,
+                               envHasLight_ ? 1u : 0u, 0}};
         if (!params_.size()) {
             params_ = gpu::Buffer(*v.ctx, sizeof(PathBlock), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
         }
@@ -96,8 +149,9 @@ public:
     void bind(gpu::ComputePipeline& pipe) const override {
         pipe.bind(9, majorants_);
         pipe.bind(10, params_);
+        pipe.bind(11, envTables_);
     }
-    uint64_t bytes() const override { return majorants_.size() + params_.size(); }
+    uint64_t bytes() const override { return majorants_.size() + params_.size() + envTables_.size(); }
     uint64_t bricks() const override { return bricks_; }  // level-0 bricks with a majorant
     // How tight the majorants are: the fraction of delta tracking's
     // tentative collisions that are real, for rays that cross every brick
@@ -148,8 +202,28 @@ private:
         majorants_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
     }
 
-    gpu::Buffer majorants_, params_;
-    std::optional<streaming::Reservation> reservation_;
+    // The map's sampling tables (environmentTables), in the ledger; without
+    // a map one texel's worth, since binding 11 must hold a buffer.
+    void uploadEnvironment(const VolumeOnDevice& v, const std::shared_ptr<const sh::Environment>& e) {
+        std::vector<float> t(6, 0.0f);
+        envHasLight_ = false;
+        if (e) t = environmentTables(*e, envHasLight_);
+        const uint64_t bytes = t.size() * sizeof(float);
+        envTables_ = gpu::Buffer();
+        envReservation_.reset();
+        envReservation_ = v.memory->reserve(bytes, "path environment tables");
+        if (!envReservation_)
+            throw streaming::BudgetError("the path environment tables need " + sparse::formatBytes(bytes) +
+                                         ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
+        envTables_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
+        envTables_.upload(std::as_bytes(std::span(t)));
+        environment_ = e;
+    }
+
+    gpu::Buffer majorants_, params_, envTables_;
+    std::optional<streaming::Reservation> reservation_, envReservation_;
+    std::shared_ptr<const sh::Environment> environment_;  // the map envTables_ holds
+    bool envHasLight_ = false;
     std::vector<uint32_t> lastPage_;
     uint64_t bricks_ = 0;
     double tightness_ = 0;
@@ -164,7 +238,15 @@ public:
     std::string shaderName() const override { return "path_trace"; }
     bool usesLights() const override { return true; }
     std::vector<gpu::BindingSpec> extraBindings() const override {
-        return {{9, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
+        return {{9, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                {11, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+    }
+    // Constant 1: whether the environment is a map (next-event estimation
+    // of it, with multiple importance sampling against the phase) or the
+    // uniform ka La (escaping paths bring it back, exactly in a furnace).
+    std::vector<uint32_t> specialization(const TechniqueParams& tp) const override {
+        return {tp.environment ? 1u : 0u};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PathCache>(); }
     // A sample on the phantom loops about 500 times (free flights, shadow

@@ -83,7 +83,7 @@ public:
         params_ = p;
         grid_.grid = {p.spacing, local_.texelEdge(*v.pool), fmt.layers, p.bands * p.bands};
         grid_.scale = {float(kScale), 0, 0, 0};
-        projectLights(v, p);
+        projectLights(v, p, tp.environment);
 
         const auto localTodo = local_.stale(*v.pool);
         if (!localTodo.empty()) global_.invalidate();  // a new brick changes the chains through it
@@ -144,10 +144,10 @@ private:
     // L_k / 4π per channel: the environment (ka E) and every directional light
     // (a delta of irradiance 4π Ll towards w_l, as path's lights). Point lights
     // are evaluated per sample in the shader.
-    void projectLights(const VolumeOnDevice& v, const ShParams& p) {
-        if (p.environment && p.environment != projected_) {  // once per map
-            projected_ = p.environment;
-            envCoefficients_ = sh::project(*p.environment);
+    void projectLights(const VolumeOnDevice& v, const ShParams& p, const std::shared_ptr<const sh::Environment>& environment) {
+        if (environment && environment != projected_) {  // once per map
+            projected_ = environment;
+            envCoefficients_ = sh::project(*environment);
         }
         const double ka = v.volume->material.x;
         const glm::dvec3 La(v.volume->ambient.x, v.volume->ambient.y, v.volume->ambient.z);
@@ -155,9 +155,9 @@ private:
         lp.cache = grid_;
         std::array<glm::dvec3, sh::kMaxCoefficients> L{};
         for (uint32_t k = 0; k < sh::kMaxCoefficients; ++k)
-            L[k] = p.environment ? glm::dvec3(envCoefficients_[0][k], envCoefficients_[1][k], envCoefficients_[2][k])
+            L[k] = environment ? glm::dvec3(envCoefficients_[0][k], envCoefficients_[1][k], envCoefficients_[2][k])
                                  : glm::dvec3(0.0);
-        if (!p.environment) L[0] = ka * La * kScale;  // uniform ka La (the others' ambient light): ∫ ka La Y_0 dω = ka La sqrt(4π)
+        if (!environment) L[0] = ka * La * kScale;  // uniform ka La (the others' ambient light): ∫ ka La Y_0 dω = ka La sqrt(4π)
         for (const Light& l : *v.lights) {
             if (l.kind != Light::Kind::Directional) continue;
             const sh::Coefficients y = sh::basis(-glm::normalize(l.vector));

@@ -75,14 +75,12 @@ void validate(const PathParams&);
 /// rays in units of delta_ref (R at most the brick size), the number of
 /// directions, the cache's texel spacing in slot voxels (1, 2, 4, 8), its
 /// bits per coefficient (8 or 16, snorm), which visibility shades (global:
-/// to the volume's boundary; local: to R), and the environment (null: the
-/// uniform ambient La).
+/// to the volume's boundary; local: to R).
 struct ShParams {
     uint32_t bands = 3;
     double radius = 8, step = 1;
     uint32_t directions = 64, spacing = 4, bits = 16;
     bool global = true;
-    std::shared_ptr<const sh::Environment> environment;
     bool operator==(const ShParams&) const = default;
 };
 void validate(const ShParams&);
@@ -93,6 +91,9 @@ struct TechniqueParams {
     PwiParams pwi;
     PathParams path;
     ShParams sh;
+    /// The environment light of sh and path, a lat-long map (null: the
+    /// uniform radiance ka La, the others' ambient light).
+    std::shared_ptr<const sh::Environment> environment;
     /// Keep a host copy of every cache brick computed (tests read it back
     /// through Cache::values).
     bool keepCacheValues = false;

@@ -299,7 +299,7 @@ py::array_t<float> renderStore(const std::string& storePath, uint32_t width, uin
     fs.stepVoxels = step;
     for (const auto& l : lights) fs.lights.push_back(illumination::parseLight(l, "lights"));
     // sh's environment as the CLI's default (--env sky).
-    if (fs.technique->name() == "sh") fs.params.sh.environment = illumination::sh::proceduralSky();
+    if (fs.technique->name() == "sh") fs.params.environment = illumination::sh::proceduralSky();
     if (maxFrames < 1) throw InputError("", "max_frames", "must be at least 1");
 
     render::CameraPlacement cp;

@@ -3,19 +3,27 @@
 // truth of the lit techniques. The medium is the ray caster's: extinction
 // sigma_t(x) = -ln(1 - alpha(f(x))) / delta_ref from the transfer function,
 // single-scattering albedo its colour c(f(x)), on the same sampled field
-// (page table, atlas, blending across levels). Light: the uniform
-// environment of radiance La (frame.ambient) and directional lights; the
+// (page table, atlas, blending across levels). Light: directional and point
+// lights, and an environment: the uniform radiance La ka (frame.ambient) or
+// a lat-long map (illumination/path.cpp builds its sampling tables). The
 // phase function is Henyey-Greenstein with parameter g (0: isotropic).
 //
 // Per sample of a pixel: the camera ray through the pixel centre; free
 // paths by delta (null-collision) tracking against a majorant per level-0
 // brick (illumination/path.cpp); at each real collision the throughput
-// takes the albedo, next-event estimation adds each directional light
-// through a ratio-tracked shadow ray, and a direction drawn from the phase
-// continues the path; a path that leaves the volume after a collision adds
-// the environment. A directional light of colour Ll has irradiance
-// 4 pi Ll, so that single scattering under the isotropic phase is
-// c Ll T_l, pwi's source term (docs/rendering.md, "path").
+// takes the albedo, next-event estimation adds each light through a
+// ratio-tracked shadow ray, and a direction drawn from the phase continues
+// the path. A directional light of colour Ll has irradiance 4 pi Ll, so that
+// single scattering under the isotropic phase is c Ll T_l, pwi's source
+// term; a point light the same at every distance (not attenuated, as phong
+// and sh treat it; docs/rendering.md, "path"). A path that leaves the
+// volume after a collision adds the environment. A uniform environment
+// comes only that way (in a white furnace every path then brings back
+// exactly La ka). A map is also sampled at each collision, a direction drawn
+// in proportion to its texels' radiance times solid angle, and the two
+// ways to reach it are weighted by the power heuristic (Veach's multiple
+// importance sampling), so that a small bright sun and a broad sky both
+// converge.
 //
 // Output per pixel: the mean over the samples of the radiance (zero on
 // paths whose camera ray does not collide) and of whether the camera ray
@@ -31,9 +39,16 @@ layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_
 // the brick is invisible or has no slot.
 layout(std430, binding = 9) readonly buffer MajorantBlock { float majorant[]; };
 layout(std140, binding = 10) uniform PathBlock {
-    uvec4 count;  // x: samples per pixel, y: bounces (scattering events per path), z: seed, w: unused
-    vec4 phase;   // x: Henyey-Greenstein g
+    uvec4 count;        // x: samples per pixel, y: bounces (scattering events per path), z: seed, w: unused
+    vec4 phase;         // x: Henyey-Greenstein g
+    uvec4 environment;  // x, y: the map's width and height; z: 1 where it has light to sample
 } path;
+// The map's tables (path.cpp, environmentTables): per texel radiance and
+// the solid-angle density of sampling it, then each row's cumulative
+// distribution, then the rows'.
+layout(std430, binding = 11) readonly buffer EnvironmentBlock { float env[]; };
+// Constant 1: the environment is a map (else the uniform La ka).
+layout(constant_id = 1) const bool kEnvironmentMap = false;
 
 const float kPi = 3.14159265358979;
 
@@ -178,6 +193,46 @@ vec3 samplePhase(vec3 d, float g, inout uint rng) {
     return normalize(sinTheta * cos(phi) * t1 + sinTheta * sin(phi) * t2 + cosTheta * d);
 }
 
+// The map's texel holding world direction w (the lat-long convention of
+// docs/rendering.md, "sh": polar angle from +y, azimuth from +x towards +z).
+uint envTexel(vec3 w) {
+    uint W = path.environment.x, H = path.environment.y;
+    float theta = acos(clamp(w.y, -1.0, 1.0)), phi = atan(w.z, w.x);
+    if (phi < 0.0) phi += 2.0 * kPi;
+    uint j = min(uint(theta / kPi * float(H)), H - 1u), i = min(uint(phi / (2.0 * kPi) * float(W)), W - 1u);
+    return j * W + i;
+}
+
+// The first k in [0, n) with env[base + k] > u (a cumulative table ending in 1).
+uint envSearch(uint base, uint n, float u) {
+    uint lo = 0u, hi = n - 1u;
+    while (lo < hi) {
+        uint mid = (lo + hi) / 2u;
+        if (env[base + mid] > u) hi = mid;
+        else lo = mid + 1u;
+    }
+    return lo;
+}
+
+// A direction drawn from the map's distribution: a row, a texel in it, then
+// uniformly in azimuth and cos(polar angle) inside the texel. Out: its texel.
+vec3 sampleEnvironment(inout uint rng, out uint texel) {
+    uint W = path.environment.x, H = path.environment.y;
+    uint j = envSearch(5u * W * H, H, rand(rng));
+    uint i = envSearch(4u * W * H + j * W, W, rand(rng));
+    texel = j * W + i;
+    float phi = 2.0 * kPi * (float(i) + rand(rng)) / float(W);
+    float c0 = cos(kPi * float(j) / float(H)), c1 = cos(kPi * float(j + 1u) / float(H));
+    float cosTheta = mix(c0, c1, rand(rng)), sinTheta = sqrt(max(1.0 - cosTheta * cosTheta, 0.0));
+    return vec3(sinTheta * cos(phi), cosTheta, sinTheta * sin(phi));
+}
+
+vec3 envRadiance(uint texel) { return vec3(env[4u * texel], env[4u * texel + 1u], env[4u * texel + 2u]); }
+float envDensity(uint texel) { return env[4u * texel + 3u]; }
+
+// The power heuristic's weight of a strategy of density a against one of b.
+float powerWeight(float a, float b) { return a * a / (a * a + b * b); }
+
 void main() {
     uvec2 pix = gl_GlobalInvocationID.xy + uvec2(0u, frame.tile.x);
     uint W = frame.image.x, H = frame.image.y;
@@ -201,30 +256,55 @@ void main() {
     uint pass = frame.tile.z, perPass = (spp + frame.tile.w - 1u) / frame.tile.w;
     for (uint s = pass * perPass; s < min(spp, (pass + 1u) * perPass); ++s) {
         uint rng = pcgHash(pcgHash(pcgHash(pix.x + 7919u * path.count.z) ^ pix.y) ^ s);
-        vec3 d = d0, oI = oI0, dI = dI0;
+        vec3 d = d0, oW = o0, oI = oI0, dI = dI0;
         float t0 = tNear, t1 = tFar;
         vec3 beta = vec3(1.0), L = vec3(0.0);
+        float phasePdf = 0.0;  // the density of the phase sample that chose d
         for (uint vertex = 0u;; ++vertex) {
             float t;
             vec4 medium;
             if (!freeFlight(oI, dI, t0, t1, rng, t, medium)) {
-                // Escaped after scattering: the environment, of radiance La ka
-                // (the ambient light pwi adds unoccluded).
-                if (vertex > 0u) L += beta * frame.ambient.rgb * frame.material.x;
+                // Escaped after scattering: the environment.
+                if (vertex > 0u) {
+                    if (kEnvironmentMap) {
+                        uint k = envTexel(d);
+                        float w = path.environment.z != 0u ? powerWeight(phasePdf, envDensity(k)) : 1.0;
+                        L += beta * envRadiance(k) * w;
+                    } else {
+                        L += beta * frame.ambient.rgb * frame.material.x;
+                    }
+                }
                 break;
             }
             if (vertex == 0u) hits += 1.0;
             if (vertex == bounces) break;  // no further scattering event allowed
             beta *= medium.rgb;
-            vec3 p = oI + t * dI;
-            // Next-event estimation: every directional light (irradiance 4 pi Ll).
+            vec3 p = oI + t * dI, xW = oW + t * d;
+            // Next-event estimation of every light (irradiance 4 pi Ll).
             for (uint i = 0u; i < frame.image.w; ++i) {
-                if (lights[i].position.w != 0.0) continue;  // path.cpp refuses point lights
-                vec3 wl = -lights[i].position.xyz;  // towards the light, unit (host)
+                vec3 wl = -lights[i].position.xyz;  // directional: towards the light, unit (host)
+                float reach = 3.0e38;
+                if (lights[i].position.w != 0.0) {
+                    vec3 toLight = lights[i].position.xyz - xW;
+                    reach = length(toLight);
+                    if (reach < 1e-6) continue;  // a point light at the collision
+                    wl = toLight / reach;
+                }
                 vec3 dl = indexVector(wl);
                 float tn, tf;
-                float Tl = intersectBox(p, dl, tn, tf) ? transmittance(p, dl, tf, rng) : 1.0;
+                float Tl = intersectBox(p, dl, tn, tf) ? transmittance(p, dl, min(tf, reach), rng) : 1.0;
                 L += beta * lights[i].color.rgb * (4.0 * kPi * phaseHG(dot(wl, d), g)) * Tl;
+            }
+            // ... and of the map: a direction drawn from it, weighted against
+            // the phase sample that could have found the same direction.
+            if (kEnvironmentMap && path.environment.z != 0u) {
+                uint k;
+                vec3 we = sampleEnvironment(rng, k);
+                float pe = envDensity(k), f = phaseHG(dot(we, d), g);
+                vec3 de = indexVector(we);
+                float tn, tf;
+                float Te = intersectBox(p, de, tn, tf) ? transmittance(p, de, tf, rng) : 1.0;
+                L += beta * envRadiance(k) * (f / pe * powerWeight(pe, f) * Te);
             }
             // Russian roulette once the path has scattered a few times.
             if (vertex >= 3u) {
@@ -232,9 +312,12 @@ void main() {
                 if (rand(rng) >= q) break;
                 beta /= q;
             }
-            d = samplePhase(d, g, rng);
+            vec3 dNext = samplePhase(d, g, rng);
+            phasePdf = phaseHG(dot(dNext, d), g);
+            d = dNext;
             dI = indexVector(d);
             oI = p;
+            oW = xW;
             float tn;
             if (!intersectBox(oI, dI, tn, t1)) t1 = 0.0;  // on the box's surface, leaving it
             t0 = 0.0;

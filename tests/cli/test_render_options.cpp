@@ -238,7 +238,6 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--seed", "x"}, "--seed"},
         {{"--phase-g", "0.99"}, "--phase-g"},
         {{"--phase-g", "nan"}, "--phase-g"},
-        {{"--technique", "path", "--scene-size", "8", "--light", "point:1,2,3"}, "--light"},
         // sh: --sh-bands 2..4, --sh-radius (0, 1e4] and at most the brick, --sh-step [1/64, 1e4],
         // --sh-directions 1..4096, --sh-spacing 1|2|4|8 (and below the brick), --sh-precision 8|16,
         // --sh-visibility global|local, --env sky|uniform|a readable EXR

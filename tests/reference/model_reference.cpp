@@ -136,17 +136,18 @@ std::vector<ControlPoint> controlPoints(const render::TransferFunction& tf) {
     return points;
 }
 
-ShModel shModelOf(const illumination::ShParams& p) {
+ShModel shModelOf(const illumination::TechniqueParams& tp) {
+    const illumination::ShParams& p = tp.sh;
     ShModel m;
     m.bands = p.bands;
     m.radius = p.radius;
     m.step = p.step;
     m.directions = p.directions;
     m.spacing = p.spacing;
-    if (p.environment) {
-        m.envWidth = p.environment->width;
-        m.envHeight = p.environment->height;
-        for (const auto& t : p.environment->texels) m.environment.push_back(glm::dvec3(t));
+    if (tp.environment) {
+        m.envWidth = tp.environment->width;
+        m.envHeight = tp.environment->height;
+        for (const auto& t : tp.environment->texels) m.environment.push_back(glm::dvec3(t));
     }
     return m;
 }
@@ -175,7 +176,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     const auto& ao = fs.params.ao;
     s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac};
     if (technique == "sh" && fs.params.sh.global) std::fprintf(stderr, "reference: the sh image model is local visibility\n");
-    s.sh = shModelOf(fs.params.sh);
+    s.sh = shModelOf(fs.params);
     for (const auto& l : fs.lights)
         s.lights.push_back({l.kind == illumination::Light::Kind::Directional, l.vector, l.color});
     s.ka = fs.material.ka;
@@ -350,18 +351,32 @@ glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& t
     auto V = [&](const glm::dvec3& w) { return transmittanceToLight(volume, tf, level, p, w, stepDeltaRef, reach); };
     glm::dvec3 sum(0.0);
     if (sh.environment.empty()) {
-        const auto dirs = sphericalFibonacci(1024);
-        for (const auto& w : dirs) sum += ka * La * V(w) / double(dirs.size());
+        if (ka * La != glm::dvec3(0.0)) {
+            const auto dirs = sphericalFibonacci(1024);
+            for (const auto& w : dirs) sum += ka * La * V(w) / double(dirs.size());
+        }
     } else {
-        for (uint32_t j = 0; j < sh.envHeight; ++j)
-            for (uint32_t i = 0; i < sh.envWidth; ++i) {
-                double dOmega;
-                const glm::dvec3 w = envDirection(sh, i, j, dOmega);
-                sum += sh.environment[j * sh.envWidth + i] * V(w) * dOmega / (4 * std::numbers::pi);
+        const uint32_t n = sh.envSubdivision;
+        const double dTheta = std::numbers::pi / sh.envHeight / n, dPhi = 2 * std::numbers::pi / sh.envWidth / n;
+        for (uint32_t j = 0; j < sh.envHeight * n; ++j)
+            for (uint32_t i = 0; i < sh.envWidth * n; ++i) {
+                const double theta = (j + 0.5) * dTheta, phi = (i + 0.5) * dPhi;
+                const glm::dvec3 w(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
+                const glm::dvec3& E = sh.environment[(j / n) * sh.envWidth + i / n];
+                if (E != glm::dvec3(0.0)) sum += E * V(w) * std::sin(theta) * dTheta * dPhi / (4 * std::numbers::pi);
             }
     }
-    for (const auto& l : lights)
-        if (l.directional) sum += l.color * V(-glm::normalize(l.vector));
+    const glm::dvec3 x = IndexToWorld::of(volume.info()).world(p);
+    for (const auto& l : lights) {
+        if (l.directional) {
+            sum += l.color * V(-glm::normalize(l.vector));
+            continue;
+        }
+        const glm::dvec3 d = l.vector - x;
+        const double dist = glm::length(d);
+        if (dist < 1e-6) continue;  // a light at the point itself
+        sum += l.color * transmittanceToLight(volume, tf, level, p, d / dist, stepDeltaRef, std::min(reach, dist));
+    }
     return sum;
 }
 
@@ -565,11 +580,8 @@ private:
             return colour * glm::max(radiance, glm::dvec3(0.0));
         }
         if (s_.shading == Shading::SingleScattering) {
-            // The light's transmittance at q itself, a shadow ray per sample.
-            glm::dvec3 radiance = s_.ambient * s_.ka;
-            for (const auto& l : lights_)
-                radiance += l.color * transmittanceToLight(vol_, s_.tf, s_.level, q, -l.vector, s_.shadowStep);
-            return colour * radiance;
+            // Shadow rays from q itself, to every light and over the environment.
+            return colour * shTruth(vol_, s_.tf, s_.level, q, s_.sh, true, lights_, s_.ka, s_.ambient, s_.shadowStep);
         }
         if (s_.shading == Shading::Shadowed)
             return colour * (s_.ambient * s_.ka + lights_.at(0).color * interpolate(ambient_, vol_.info().levels[s_.level].dims,

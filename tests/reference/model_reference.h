@@ -32,7 +32,7 @@
 #include "sparse/store.h"
 
 namespace svi::illumination {
-struct ShParams;
+struct TechniqueParams;
 }
 namespace svi::render {
 class TransferFunction;
@@ -82,9 +82,12 @@ struct Light {
 
 /// Shadowed: pwi's model, s = c (La ka + Ll T_l) with T_l marched from the
 /// level's voxel centres and interpolated like pwi's cache.
-/// SingleScattering: the same source with T_l marched from the sample point
-/// itself for every directional light (the limit the path tracer reaches
-/// with one scattering event and the isotropic phase).
+/// SingleScattering: the limit the path tracer reaches with one scattering
+/// event and the isotropic phase, s = c (1/4π) ∫ T(w) L_in(w) dw with T
+/// marched from the sample point itself to the volume box's exit (shTruth,
+/// global, on steps of shadowStep Δref): every directional and point light
+/// (each Ll T towards it), and the environment: the model's map (sh's
+/// fields), or else the uniform ka La.
 /// ShVisibility: sh's model, s = c (1/4π) Σ_k V_k L_k with V_k the local
 /// visibility's coefficients on the texel lattice of the model's spacing
 /// (shTexelCoefficients), interpolated trilinearly like the cache, and L_k
@@ -129,6 +132,10 @@ struct ShModel {
     /// the uniform ambient ka La.
     uint32_t envWidth = 0, envHeight = 0;
     std::vector<glm::dvec3> environment;
+    /// shTruth's quadrature of the map: each texel cut into n x n cells of
+    /// equal steps in polar angle and azimuth, each weighted by its own
+    /// sin θ Δθ Δφ (n = 1: the texel centres).
+    uint32_t envSubdivision = 1;
 };
 
 /// Y_k(w) for k < bands² (k = l(l + 1) + m), built from std::assoc_legendre
@@ -159,9 +166,10 @@ std::vector<glm::dvec3> shLight(const ShModel& sh, const std::vector<Light>& lig
 /// The exact in-scattered light at p, (1/4π) ∫ V(w) L_in(w) dw, with V the
 /// true transmittance over R (local) or to the volume box's exit (global),
 /// marched by the midpoint rule on steps of `stepDeltaRef` Δref along each of the
-/// quadrature directions: the map's texel centres (weights their solid
-/// angles) or, for the uniform ambient, 1024 spherical Fibonacci directions;
-/// directional lights add Ll V(−direction).
+/// quadrature directions: the map's texels (envSubdivision² points each,
+/// weights their solid angles) or, for the uniform ambient, 1024 spherical
+/// Fibonacci directions (none where ka La is 0); directional lights add
+/// Ll V(−direction), point lights Ll V towards them over their distance.
 glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level, const glm::dvec3& p,
                    const ShModel& sh, bool global, const std::vector<Light>& lights, double ka, const glm::dvec3& La,
                    double stepDeltaRef = 0.125);
@@ -171,7 +179,8 @@ enum class Integration { Converged, Segments };
 /// A transfer function's control points, as given (data, not the table).
 std::vector<ControlPoint> controlPoints(const render::TransferFunction& tf);
 /// sh's parameters as the model's (the environment's texels copied).
-ShModel shModelOf(const illumination::ShParams& p);
+/// sh's parameters as the model's, with the environment's texels copied.
+ShModel shModelOf(const illumination::TechniqueParams& p);
 
 /// One frame, as plain values.
 struct Scene {

@@ -1,7 +1,10 @@
 // The path tracer against answers it must reach in expectation: the
 // transmittance of a homogeneous box (closed form), the single-scattering
 // limit (the independent reference's shadow-ray integral, the model pwi
-// approximates), and a white furnace (energy kept exactly). The statistical
+// approximates) under a directional light, and under a point light inside
+// the volume and an environment map with a small sun, and white furnaces
+// (energy kept: exactly under the uniform environment, in expectation
+// under a map, which is importance-sampled). The statistical
 // checks compare means with bounds from the variance the renders themselves
 // show (independent seeds), not with a loose fixed tolerance.
 #include <gtest/gtest.h>
@@ -13,6 +16,7 @@
 #include <utility>
 
 #include "gpu_fixture.h"
+#include "illumination/spherical_harmonics.h"
 #include "reference/model_reference.h"
 #include "render/image_compare.h"
 #include "render/progressive.h"
@@ -239,17 +243,140 @@ TEST_F(Path, ManySamplesPerPixelAverageLikeFewBatches) {
     EXPECT_LT(std::abs(a - b), 5 * sigma);
 }
 
-TEST_F(Path, RefusesPointLightsAndBadParameters) {
+TEST_F(Path, RefusesBadParameters) {
     auto [store, tf] = phantom();
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
     auto fs = frame(*store, 8, 8);
     fs.params.path.spp = 1;
-    fs.lights = {illumination::parseLight("point:0,0,0")};
-    EXPECT_THROW(r.render(fs), InputError);
-    fs.lights = {};
     fs.params.path.g = 1.0;
     EXPECT_THROW(r.render(fs), InputError);
+}
+
+// A lat-long map (docs/rendering.md, "sh"): a sky brightening to the
+// zenith over a darker ground, in colour, and one texel (sunI, sunJ) of
+// radiance `sun`: a small bright light that only importance sampling finds
+// (about 1/1000 of the sphere at 64 x 32).
+std::shared_ptr<const illumination::sh::Environment> sunMap(uint32_t w, uint32_t h, uint32_t sunI, uint32_t sunJ,
+                                                            float sun) {
+    auto e = std::make_shared<illumination::sh::Environment>();
+    e->width = w;
+    e->height = h;
+    e->name = "test sun";
+    for (uint32_t j = 0; j < h; ++j)
+        for (uint32_t i = 0; i < w; ++i) {
+            const float up = 1.0f - float(j + 0.5f) / h;  // 1 at the zenith, 0 at the nadir
+            e->texels.push_back(glm::vec3(0.3f + 0.5f * up, 0.25f + 0.3f * up, 0.2f) * (1.0f + 0.5f * float(i) / w));
+        }
+    e->texels[size_t(sunJ) * w + sunI] = glm::vec3(sun, 0.9f * sun, 0.7f * sun);
+    return e;
+}
+
+// One scattering event under a point light inside the volume and an
+// environment map with a small sun, no directional light: the estimate
+// converges to ∫ T σt c (1/4π) ∫ T(ω) L_in(ω) dω dx, the independent
+// reference's shadow rays from every sample point to each light and over
+// the map (its texels cut 4 x 4). The medium is a homogeneous box, so that
+// the reference's shadow rays are exact at any step and the comparison
+// tests the map's sampling, its density and the point light's reach, each
+// channel apart. The sun carries most of the map's light: drawn only by
+// the phase, it would leave the image noisy far beyond the bound below.
+TEST_F(Path, MapAndPointLightConvergeToTheShadowRayIntegral) {
+    auto store = homogeneousStore(24, 1.0);
+    const glm::dvec4 medium(0.9, 0.6, 0.3, 0.06);
+    render::TransferFunction tf({{0, medium}, {2, medium}});
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 24, 20);
+    fs.params.path.spp = 64;
+    fs.params.path.bounces = 1;
+    fs.params.environment = sunMap(16, 8, 5, 2, 150.0f);
+    const auto g = render::geometryOf(store->info());
+    illumination::Light lamp;
+    lamp.kind = illumination::Light::Kind::Point;
+    lamp.vector = g.boxMin + (g.boxMax - g.boxMin) * glm::dvec3(0.3, 0.65, 0.55);
+    lamp.color = {0.4, 0.5, 0.6};
+    fs.lights = {lamp};
+    const auto est = estimate(r, fs, 8);
+    auto sfs = fs;
+    sfs.technique = &illumination::eaTechnique();
+    auto scene = reference::sceneOf(tf, sfs, 0, reference::Integration::Converged);
+    scene.shading = reference::Shading::SingleScattering;
+    scene.substepsPerDeltaRef = 4;
+    scene.shadowStep = 4;  // a constant medium: the midpoint rule is exact
+    scene.sh.envSubdivision = 4;
+    const reference::DenseLevels dense(*store);
+    const auto want = reference::render(dense, scene);
+    double noise = 0;
+    size_t covered = 0;
+    for (size_t i = 0; i < want.size(); i += 4)
+        if (want[i] > 0) noise += est.stderr_[i] / want[i], ++covered;
+    noise /= double(covered);
+    std::printf("[ figures ] path, map with a sun and a point light inside, single scattering: mean relative "
+                "standard error of red at 8 x 64 spp %.4f\n",
+                noise);
+    for (int c : {0, 1, 2, 3}) {
+        const auto a = agree(est, want, c);
+        std::printf("[ figures ] path, map and point light, channel %d over %zu pixels: pooled z %.2f, |t| > 4 in "
+                    "%.2f%%, relative RMSE %.3g\n",
+                    c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
+        ASSERT_GT(a.tested, 200u);
+        EXPECT_LT(std::abs(a.pooledZ), 4.0) << "channel " << c;
+        EXPECT_LT(a.fractionOver4, 0.03) << "channel " << c;
+    }
+    // Measured 0.071; with the map reached only by escaping paths (no
+    // direction drawn from it), 0.47, and |t| > 4 in 19 % of the pixels.
+    EXPECT_LT(noise, 0.12) << "the sun is drawn by importance";
+}
+
+// White furnace under a map: albedo 1 and a map of radiance 1 in every
+// texel. Each path brings back 1 in expectation, now through two weighted
+// strategies (a direction drawn from the map, the phase's escape), so the
+// colour equals alpha up to noise: a wrong density or weight moves it by
+// far more than the bound.
+TEST_F(Path, WhiteFurnaceUnderAMap) {
+    auto store = sceneStore("phantom", 32, 16);
+    const auto vr = store->info().valueRange;
+    render::TransferFunction tf({{vr[0], {1, 1, 1, 0}}, {vr[1], {1, 1, 1, 0.3}}});
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto one = std::make_shared<illumination::sh::Environment>();
+    one->width = 16;
+    one->height = 8;
+    one->texels.assign(16 * 8, glm::vec3(1));
+    for (double g : {0.0, 0.6}) {
+        auto fs = frame(*store, 32, 28);
+        fs.params.path.spp = 16;
+        fs.params.path.bounces = 1024;
+        fs.params.path.g = g;
+        fs.params.environment = one;
+        fs.lights = {illumination::parseLight("dir:0,-1,0:0")};
+        // Per pixel, C − alpha over independent batches: its mean and spread.
+        const uint32_t batches = 8;
+        std::vector<double> sum, sum2;
+        for (uint32_t b = 0; b < batches; ++b) {
+            fs.params.path.seed = b + 1;
+            const auto img = r.render(fs);
+            sum.resize(img.rgba.size() / 4), sum2.resize(img.rgba.size() / 4);
+            for (size_t i = 0; i < sum.size(); ++i) {
+                const double d = (double(img.rgba[4 * i]) + img.rgba[4 * i + 1] + img.rgba[4 * i + 2]) / 3 - img.rgba[4 * i + 3];
+                sum[i] += d, sum2[i] += d * d;
+            }
+        }
+        double diff = 0, var = 0;
+        size_t tested = 0;
+        for (size_t i = 0; i < sum.size(); ++i) {
+            const double m = sum[i] / batches, v = std::max(0.0, (sum2[i] - batches * m * m) / (batches - 1)) / batches;
+            if (v == 0) continue;
+            diff += m, var += v, ++tested;
+        }
+        const double z = diff / std::sqrt(var);
+        std::printf("[ figures ] path, white furnace under a map, g %.1f: mean C − alpha %.2e over %zu pixels, "
+                    "pooled z %.2f\n",
+                    g, diff / double(tested), tested, z);
+        ASSERT_GT(tested, 100u);
+        EXPECT_LT(std::abs(z), 4.0) << "g " << g;
+    }
 }
 
 // --target-error: batches until the error estimated from their spread

@@ -227,7 +227,7 @@ TEST_F(Sh, CacheAndImageMatchTheReference) {
         auto fs = shFrame(*store, 48, 40);
         fs.params.sh.bits = bits;
         fs.params.sh.spacing = spacing;
-        fs.params.sh.environment = testEnvironment(false);
+        fs.params.environment = testEnvironment(false);
         illumination::Light sun, lamp;
         sun.vector = glm::normalize(glm::dvec3(-0.3, -1, -0.5));
         sun.color = {0.8, 0.7, 0.6};
@@ -238,7 +238,7 @@ TEST_F(Sh, CacheAndImageMatchTheReference) {
         const auto frame = r.render(fs);
         EXPECT_GT(frame.updateSeconds, 0);
         EXPECT_EQ(frame.cacheBricks, frame.bricksResident);
-        const auto model = reference::shModelOf(fs.params.sh);
+        const auto model = reference::shModelOf(fs.params);
         double worst = 0, sum = 0;
         const uint64_t texels = forEachCacheTexel(
             r, illumination::shTechnique(), dense.info(), spacing, 16, spacing == 1 ? 5 : 1,
@@ -293,9 +293,9 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
                     fs.params.sh.bands = bands;
                     fs.params.sh.spacing = spacing;
                     fs.params.sh.global = global;
-                    fs.params.sh.environment = testEnvironment(sun);
+                    fs.params.environment = testEnvironment(sun);
                     r.render(fs);
-                    const auto model = reference::shModelOf(fs.params.sh);
+                    const auto model = reference::shModelOf(fs.params);
                     const auto L = reference::shLight(model, {}, 1, {1, 1, 1});
                     auto& truth = truths[{spacing, global, sun}];
                     const bool first = truth.empty();
@@ -324,8 +324,8 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
     {
         const auto& truth = truths[{4, true, true}];
         auto fs = shFrame(*store, 8, 8);
-        fs.params.sh.environment = testEnvironment(true);
-        const auto model = reference::shModelOf(fs.params.sh);
+        fs.params.environment = testEnvironment(true);
+        const auto model = reference::shModelOf(fs.params);
         double worst = 0;
         size_t n = 0;
         const auto t0 = std::chrono::steady_clock::now();
@@ -392,7 +392,7 @@ TEST_F(Sh, ThinOccluderLeaksBoundedLight) {
         fs.params.sh.spacing = spacing;
         fs.params.sh.global = true;
         fs.params.sh.directions = 32;
-        fs.params.sh.environment = testEnvironment(true, up);
+        fs.params.environment = testEnvironment(true, up);
         const auto frame = r.render(fs);
         for (float c : frame.rgba) ASSERT_GE(c, 0.0f);
         const auto y = illumination::sh::basis(up);
@@ -453,7 +453,7 @@ TEST_F(Sh, LightChangesReprojectOnlyAndCachesAreAccounted) {
     const auto turned = r.render(fs);
     EXPECT_EQ(turned.updateSeconds, 0) << "a light rotation re-projects the light only";
     EXPECT_NE(turned.rgba, first.rgba);
-    fs.params.sh.environment = testEnvironment(false);
+    fs.params.environment = testEnvironment(false);
     const auto lit = r.render(fs);
     EXPECT_EQ(lit.updateSeconds, 0) << "so does a new environment";
     EXPECT_NE(lit.rgba, turned.rgba);

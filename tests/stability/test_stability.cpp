@@ -235,7 +235,8 @@ TEST_F(Stability, NoiseSpecklesGradientsMoreThanIntegrals) {
 // A point light at the centre of the volume: phong shades from it (matched
 // to the reference, which attenuates nothing and skips a light at the
 // sample); sh evaluates the visibility towards it per sample and stays
-// finite and non-negative; pwi and path refuse point lights, naming --light.
+// finite and non-negative; path, finite and non-negative too; pwi refuses
+// point lights, naming --light.
 TEST_F(Stability, PointLightInsideTheVolume) {
     auto store = sceneStore("phantom", 32, 16);
     const auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
@@ -248,18 +249,23 @@ TEST_F(Stability, PointLightInsideTheVolume) {
     std::printf("[ figures ] point light inside: phong against the reference, worst channel %.2e\n", e);
     EXPECT_LT(e, 1e-3);
     fs.technique = &illumination::shTechnique();
-    fs.params.sh.environment = nullptr;
+    fs.params.environment = nullptr;
     const auto sh = r.render(fs);
     ASSERT_TRUE(finite(sh.rgba));
     for (float c : sh.rgba) EXPECT_GE(c, 0.0f);
-    for (const char* t : {"pwi", "path"}) {
-        fs.technique = &illumination::findTechnique(t);
-        try {
-            r.render(fs);
-            ADD_FAILURE() << t << " rendered a point light";
-        } catch (const InputError& err) {
-            EXPECT_NE(std::string(err.what()).find("--light"), std::string::npos) << err.what();
-        }
+    // path takes it as it takes any light (its agreement with the
+    // reference under a light inside: Path.MapAndPointLightConverge...).
+    fs.technique = &illumination::pathTechnique();
+    fs.params.path.spp = 16;
+    const auto path = r.render(fs);
+    ASSERT_TRUE(finite(path.rgba));
+    for (float c : path.rgba) EXPECT_GE(c, 0.0f);
+    fs.technique = &illumination::pwiTechnique();
+    try {
+        r.render(fs);
+        ADD_FAILURE() << "pwi rendered a point light";
+    } catch (const InputError& err) {
+        EXPECT_NE(std::string(err.what()).find("--light"), std::string::npos) << err.what();
     }
     sheetRow("light-inside", *store, tf, fs);
 }

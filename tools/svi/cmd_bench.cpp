@@ -496,7 +496,7 @@ int runBench(const BenchArgs& a) {
         base.height = plan.height;
         base.lights = {illumination::parseLight(kLight, "light")};
         base.params.path.bounces = 1;
-        base.params.sh.environment = nullptr;  // uniform: ka*La, the ambient of the others
+        base.params.environment = nullptr;  // uniform: ka*La, the ambient of the others
         render::CameraPlacement cp;
         cp.view = spec.view;
         cp.up = spec.up;

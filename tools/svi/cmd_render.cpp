@@ -55,7 +55,7 @@ struct RenderArgs {
     std::string spp = "64", bounces = "8", seed = "0", phaseG = "0", targetError, maxSpp = "65536";
     // sh (illumination::ShParams)
     std::string shBands = "3", shRadius = "8", shStep = "1", shDirections = "64", shSpacing = "4", shPrecision = "16";
-    std::string shVisibility = "global", env = "sky";
+    std::string shVisibility = "global", env;
     // --quality auto (render/quality.h)
     std::string quality = "fixed", error, time;
 };
@@ -201,9 +201,14 @@ RenderPlan planRender(const RenderArgs& a) {
         throw InputError("", "--sh-visibility", "'" + a.shVisibility + "' (valid: global, local)");
     sh.global = a.shVisibility == "global";
     illumination::validate(sh);
-    // The environment is made or read only for the technique that uses it.
-    if (fs.technique->name() == "sh" && a.env != "uniform")
-        sh.environment = a.env == "sky" ? illumination::sh::proceduralSky() : render::readEnvironment(a.env);
+    // The environment is made or read only for a technique that uses it. Its
+    // default is each one's natural light: the sky for sh (the paper's
+    // setting), for path the uniform ka La that pwi, lao and phong call
+    // ambient, so that path is their ground truth as it stands.
+    const bool takesEnvironment = fs.technique->name() == "sh" || fs.technique->name() == "path";
+    const std::string env = a.env.empty() ? (fs.technique->name() == "sh" ? "sky" : "uniform") : a.env;
+    if (takesEnvironment && env != "uniform")
+        fs.params.environment = env == "sky" ? illumination::sh::proceduralSky() : render::readEnvironment(env);
 
     const auto bg = sparse::parseNumbers<3>(a.background, "--background", "R,G,B");
     for (double c : bg)
@@ -762,7 +767,9 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--sh-spacing", args->shSpacing, "sh: cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8")->capture_default_str();
     c->add_option("--sh-precision", args->shPrecision, "sh: bits per stored coefficient, 8 or 16")->capture_default_str();
     c->add_option("--sh-visibility", args->shVisibility, "sh: global (to the volume's boundary) or local (to the radius)")->capture_default_str();
-    c->add_option("--env", args->env, "sh: environment light: sky (procedural), uniform (the ambient light) or a lat-long EXR, +y up")->capture_default_str();
+    c->add_option("--env", args->env,
+                  "sh, path: environment light: sky (procedural), uniform (ka La, the others' ambient light) or a "
+                  "lat-long EXR, +y up; default sky for sh, uniform for path");
     c->add_option("--phase-g", args->phaseG, "path: Henyey-Greenstein phase parameter g in (-0.99, 0.99); 0 isotropic")->capture_default_str();
     c->add_option("--device", args->device, "device index, or 'list' to list the devices");
     c->add_option("--stats", args->stats, "write what the render did as JSON");
