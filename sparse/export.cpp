@@ -28,15 +28,18 @@ public:
     }
 };
 
-struct Normalizer {
-    double lo = 0, scale = 1;
-    float operator()(double v) const { return float((v - lo) * scale); }
-};
-
-Normalizer normalizerOf(const StoreInfo& info, bool normalize) {
-    if (!normalize) return {};
-    const double span = info.valueRange[1] - info.valueRange[0];
-    return {info.valueRange[0], span > 0 ? 1.0 / span : 1.0};
+// What is written for a value: the options' map, the value range mapped
+// to [0, 1], or the value itself (as float). Null where the values are
+// written as stored (raw and NRRD without a map).
+std::function<float(double)> valueMapOf(const StoreInfo& info, const ExportOptions& opt, bool toFloat) {
+    if (opt.valueMap) return opt.valueMap;
+    if (opt.normalize) {
+        const double lo = info.valueRange[0], span = info.valueRange[1] - info.valueRange[0];
+        const double scale = span > 0 ? 1.0 / span : 1.0;
+        return [lo, scale](double v) { return float((v - lo) * scale); };
+    }
+    if (toFloat) return [](double v) { return float(v); };
+    return {};
 }
 
 bool overlaps(const BrickKey& k, uint64_t B, const Region& r) {
@@ -66,8 +69,8 @@ ExportSummary writeVdb(const Store& store, std::ostream& os, const ExportOptions
     s.heldBytes = uint64_t(bricks.size()) * B * B * B * 4 * 9 / 8 + info.brickBytes();
     checkBound("exporting " + std::to_string(bricks.size()) + " stored bricks as a float grid", s.heldBytes, bound);
 
-    const Normalizer norm = normalizerOf(info, opt.normalize);
-    const float background = norm(info.background);
+    const auto map = valueMapOf(info, opt, true);
+    const float background = map(info.background);
     auto grid = openvdb::FloatGrid::create(background);
     grid->setName(opt.gridName);
     grid->setGridClass(openvdb::GRID_FOG_VOLUME);
@@ -75,6 +78,7 @@ ExportSummary writeVdb(const Store& store, std::ostream& os, const ExportOptions
     grid->setTransform(format::gridTransform(info.spacing, info.origin, info.axes, double(1u << r.level)));
     grid->insertMeta("svi:level", openvdb::Int32Metadata(int32_t(r.level)));
     grid->insertMeta("svi:normalized", openvdb::BoolMetadata(opt.normalize));
+    if (!opt.valueMeaning.empty()) grid->insertMeta("svi:values", openvdb::StringMetadata(opt.valueMeaning));
 
     auto acc = grid->getAccessor();
     std::vector<std::byte> brick(info.brickBytes());
@@ -92,7 +96,9 @@ ExportSummary writeVdb(const Store& store, std::ostream& os, const ExportOptions
                     const uint64_t i = ((z - b0[2]) * B + (y - b0[1])) * B + (x - b0[0]);
                     const double v = valueAt(info.type, brick.data(), i);
                     if (v == info.background) continue;  // background stays inactive: the grid is as sparse as the store
-                    acc.setValueOn(openvdb::Coord(int(x), int(y), int(z)), norm(v));
+                    const float out = map(v);
+                    if (opt.valueMap && out == background) continue;  // e.g. invisible under the transfer function
+                    acc.setValueOn(openvdb::Coord(int(x), int(y), int(z)), out);
                 }
     }
     s.activeVoxels = grid->activeVoxelCount();
@@ -143,15 +149,15 @@ ExportSummary writeVoxels(const Store& store, std::ostream& os, ExportFormat for
     const StoreInfo& info = store.info();
     const Region& r = opt.region;
     const uint64_t B = info.brickSize;
-    const size_t inBytes = bytesOf(info.type), outBytes = opt.normalize ? 4 : inBytes;
+    const auto map = valueMapOf(info, opt, false);
+    const size_t inBytes = bytesOf(info.type), outBytes = map ? 4 : inBytes;
     ExportSummary s;
-    s.type = opt.normalize ? "f32" : std::string(nameOf(info.type));
+    s.type = map ? "f32" : std::string(nameOf(info.type));
     const uint64_t slice = r.size[0] * r.size[1];
-    s.heldBytes = slice * B * (inBytes + (opt.normalize ? 4 : 0)) + info.brickBytes();
+    s.heldBytes = slice * B * (inBytes + (map ? 4 : 0)) + info.brickBytes();
     checkBound("exporting " + std::to_string(r.size[0]) + "x" + std::to_string(r.size[1]) + " slices a brick layer at a time",
                s.heldBytes, bound);
-    if (format == ExportFormat::Nrrd) os << nrrdHeader(store, r, opt.normalize ? "float" : nrrdType(info.type));
-    const Normalizer norm = normalizerOf(info, opt.normalize);
+    if (format == ExportFormat::Nrrd) os << nrrdHeader(store, r, map ? "float" : nrrdType(info.type));
     std::vector<std::byte> layer, converted;
     for (uint64_t z = r.origin[2]; z < r.origin[2] + r.size[2];) {
         // Slabs end on brick boundaries so each brick is decoded once.
@@ -160,10 +166,10 @@ ExportSummary writeVoxels(const Store& store, std::ostream& os, ExportFormat for
         layer.resize(voxelCount(slab.size) * inBytes);
         readRegion(store, slab, layer);
         const std::byte* out = layer.data();
-        if (opt.normalize) {
+        if (map) {
             converted.resize(voxelCount(slab.size) * 4);
             for (size_t i = 0; i < voxelCount(slab.size); ++i) {
-                const float f = norm(valueAt(info.type, layer.data(), i));
+                const float f = map(valueAt(info.type, layer.data(), i));
                 std::memcpy(converted.data() + i * 4, &f, 4);
             }
             out = converted.data();

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "sparse/store.h"
@@ -22,6 +23,12 @@ struct ExportOptions {
     /// Map the store's value range to [0, 1] (written as float): what
     /// renderers expect of a density. Off: the values as stored.
     bool normalize = false;
+    /// Or any map of the values (written as float), such as a transfer
+    /// function's extinction; `valueMeaning` says what it writes (the vdb
+    /// grid's "svi:values" metadata). A value the map takes to the mapped
+    /// background stays inactive in a vdb grid.
+    std::function<float(double)> valueMap;
+    std::string valueMeaning;
     uint64_t memoryBytes = 0;  // bound on what the export holds; 0: a quarter of physical memory
     std::string gridName = "density";
 };

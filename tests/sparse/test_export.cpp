@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <algorithm>
 #include <random>
 
 #include "sparse/errors.h"
@@ -171,6 +172,8 @@ TEST(ExportCli, BadInputIsRefusedWithoutOutput) {
         {{"export", s, f.dir.file("o.vdb"), "--region", "1,2,3"}, "--region"},
         {{"export", s, f.dir.file("o.vdb"), "--memory", "4K"}, "--memory"},
         {{"export", f.dir.file("missing.vdb"), f.dir.file("o.vdb")}, "missing.vdb"},
+        {{"export", s, f.dir.file("o.vdb"), "--tf", "no-such-tf.json"}, "no-such-tf.json"},
+        {{"export", s, f.dir.file("o.vdb"), "--tf", "grayscale", "--normalize"}, "--tf"},
     };
     for (const auto& c : cases) {
         const auto r = test::runSvi(c.args);
@@ -184,6 +187,39 @@ TEST(ExportCli, BadInputIsRefusedWithoutOutput) {
     const auto ok = test::runSvi({"export", s, f.dir.file("o.raw"), "--level", "1"});
     EXPECT_EQ(ok.exitCode, 0) << ok.output;
     EXPECT_NE(ok.output.find("--dims 19,15,13 --type u16"), std::string::npos) << ok.output;
+}
+
+// --tf writes the medium svi renders: sigma_t = -ln(1 - alpha(v)) / delta_ref
+// per world unit (delta_ref 0.5, the smallest spacing), written out here
+// from a two-point ramp (alpha 0 at 300, 0.6 at 900): values at or below 300
+// are invisible and stay inactive, like the background.
+TEST(ExportCli, ExtinctionUnderATransferFunction) {
+    Fixture f;
+    const std::string tf = f.dir.file("ramp.json");
+    test::writeFile(tf, R"({"svi_transfer_function": 1, "points": [
+        {"value": 300, "rgba": [1, 1, 1, 0]}, {"value": 900, "rgba": [1, 1, 1, 0.6]}]})");
+    const auto r = test::runSvi({"export", f.dir.file("s.vdb"), f.dir.file("e.vdb"), "--tf", tf});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    openvdb::initialize();
+    openvdb::io::File file(f.dir.file("e.vdb"));
+    file.open();
+    auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("density"));
+    ASSERT_TRUE(grid);
+    EXPECT_NE(grid->metaValue<std::string>("svi:values").find("extinction"), std::string::npos);
+    auto acc = grid->getConstAccessor();
+    uint64_t visible = 0;
+    for (uint64_t z = 0; z < kDims[2]; ++z)
+        for (uint64_t y = 0; y < kDims[1]; ++y)
+            for (uint64_t x = 0; x < kDims[0]; ++x) {
+                const double v = f.at(x, y, z), alpha = std::clamp((v - 300) / 600, 0.0, 1.0) * 0.6;
+                const double sigma = -std::log(1 - alpha) / 0.5;
+                const openvdb::Coord c{int(x), int(y), int(z)};
+                ASSERT_NEAR(acc.getValue(c), sigma, 1e-5 * (1 + sigma)) << x << "," << y << "," << z << ": " << v;
+                EXPECT_EQ(acc.isValueOn(c), alpha > 0) << x << "," << y << "," << z;
+                visible += alpha > 0;
+            }
+    EXPECT_GT(visible, 100u);
+    EXPECT_EQ(grid->activeVoxelCount(), visible);
 }
 
 }  // namespace

@@ -1,8 +1,11 @@
 // svi export STORE OUT: a level (or a region of it) for other tools: one
 // OpenVDB float grid "density", a raw file, or a NRRD (sparse/export.h).
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "cli_common.h"
+#include "render/transfer_function.h"
 #include "sparse/errors.h"
 #include "sparse/export.h"
 #include "sparse/store.h"
@@ -12,7 +15,7 @@ namespace svi::cli {
 namespace {
 
 struct ExportArgs {
-    std::string store, output, format, region, memory, grid = "density";
+    std::string store, output, format, region, memory, tf, grid = "density";
     uint32_t level = 0;
     bool normalize = false;
 };
@@ -28,6 +31,17 @@ int runExport(const ExportArgs& a) {
     sparse::ExportOptions o;
     o.region = a.region.empty() ? sparse::wholeLevel(info, a.level) : sparse::parseRegion(info, a.level, a.region, "--region");
     o.normalize = a.normalize;
+    if (!a.tf.empty()) {
+        if (a.normalize) throw InputError("", "--tf", "writes extinction; --normalize writes the values: choose one");
+        // The renderer's medium (docs/rendering.md): sigma_t per world unit,
+        // the same at every level, with delta_ref the smallest level-0 spacing.
+        const auto tf = render::TransferFunction::fromArgument(a.tf, info.valueRange);
+        const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
+        o.valueMap = [tf, deltaRef](double v) {
+            return float(-std::log1p(-std::min(tf.evaluate(v).a, 0.999999)) / deltaRef);
+        };
+        o.valueMeaning = "extinction sigma_t per world unit under the transfer function " + a.tf;
+    }
     o.gridName = a.grid;
     if (!a.memory.empty()) o.memoryBytes = sparse::parseByteSize(a.memory, "--memory");
     removeOnInterrupt(sparse::partialPathFor(a.output));
@@ -55,6 +69,9 @@ void addExport(CLI::App& app, Commands& commands) {
     c->add_option("--level", a->level, "pyramid level to write (0: full resolution)")->capture_default_str();
     c->add_option("--region", a->region, "X,Y,Z,SX,SY,SZ: origin and size in voxels of the level (default: all)");
     c->add_flag("--normalize", a->normalize, "map the store's value range to [0,1] (float), as renderers expect a density");
+    c->add_option("--tf", a->tf,
+                  "write extinction instead of values: sigma_t = -ln(1 - alpha(v)) / delta_ref per world unit under "
+                  "this transfer function (a preset or a .json file), the medium svi renders");
     c->add_option("--grid", a->grid, "vdb: name of the grid")->capture_default_str();
     c->add_option("--memory", a->memory, "bound on working memory, e.g. 512M (default: a quarter of RAM)");
     commands.push_back({c, [a] { return runExport(*a); }});
