@@ -10,3 +10,7 @@ target_link_libraries(svi_store_to_fog PRIVATE svi::sparse svi::render svi::warn
 # Tiles PNGs into a labelled contact sheet (gallery.sh), with libpng and the font of svi::render.
 add_executable(svi_contact_sheet contact_sheet.cpp)
 target_link_libraries(svi_contact_sheet PRIVATE svi::render PNG::PNG svi::warnings)
+
+# The distance between two renderers' EXRs of one scene (cycles-compare.sh).
+add_executable(svi_exr_diff exr_diff.cpp)
+target_link_libraries(svi_exr_diff PRIVATE svi::render svi::warnings)

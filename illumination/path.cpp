@@ -7,16 +7,23 @@
 // paths that escape bring back).
 //
 // Its "cache" is what the tracking needs beside the pool: a majorant of
-// sigma_t per level-0 brick, from the store's brick statistics and the
-// transfer function (no voxel is read). It is rebuilt whenever the page
-// table changes (a streaming pool's arrivals, a new level), so an ancestor
-// standing in for a brick is bounded by its own statistics. With a map, the
-// cache also holds the map's sampling tables, built once per map.
+// sigma_t per cell of a grid K times finer than the bricks (K = 4 where the
+// budget allows), from the value range of the voxels a sample in the cell
+// can read (the resident bricks' voxels, read once per brick while it is
+// resident) and the transfer function. Per brick, from the store's brick
+// statistics, the bound was 20 to 70 times the mean sigma_t: a brick holds
+// a cloud's core and its empty fringe, a skull and air. It is rebuilt
+// whenever the page table changes (a streaming pool's arrivals, a new
+// level), so an ancestor standing in for a brick is bounded by its own
+// voxels. Entries that blend across levels keep one bound per brick from
+// the statistics of every brick they mix. With a map, the cache also holds
+// the map's sampling tables, built once per map.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numbers>
+#include <unordered_map>
 
 #include "gpu/buffer.h"
 #include "gpu/context.h"
@@ -42,7 +49,7 @@ namespace {
 
 // Matches the PathBlock uniform of shaders/path_trace.comp.
 struct PathBlock {
-    gpu::uvec4 count;        // spp, bounces, seed, unused
+    gpu::uvec4 count;        // spp, bounces, seed, majorant cells per brick edge
     gpu::vec4 phase;         // g
     gpu::uvec4 environment;  // the map's width, height; 1 where it has light to sample
 };
@@ -102,7 +109,8 @@ public:
         validate(tp.path);
         const auto t0 = std::chrono::steady_clock::now();
         if (tp.environment != environment_ || !envTables_.size()) uploadEnvironment(v, tp.environment);
-        const PathBlock block{{tp.path.spp, tp.path.bounces, tp.path.seed, 0},
+        if (!cellsPerBrick_) cellsPerBrick_ = chooseCells(v);
+        const PathBlock block{{tp.path.spp, tp.path.bounces, tp.path.seed, cellsPerBrick_},
                               {float(tp.path.g), 0, 0, 0},
                               {environment_ ? environment_->width : 0, environment_ ? environment_->height : 0,
                                envHasLight_ ? 1u : 0u, 0}};
@@ -112,36 +120,64 @@ public:
         params_.upload(std::as_bytes(std::span(&block, 1)));
         const auto& page = v.pool->pageTable();
         if (page == lastPage_ && majorants_.size()) return 0;
-        fit(v, page.size());
+        const auto& pd = v.pool->pageDims();
+        const auto& info = v.store->info();
+        const uint32_t B = info.brickSize, K = cellsPerBrick_, C = B / K;
+        const auto cd = cellGrid(info, C);  // cells of C level-0 voxels over the volume
+        fit(v, size_t(cd[0]) * cd[1] * cd[2], blockBytes(v, K));
+        blocksOfResident(v, page, K);
         double sigmaSum = 0, majorantSum = 0;
-        std::vector<float> m(page.size(), 0.0f);
-        const auto& dims = v.pool->pageDims();
+        std::vector<float> m(size_t(cd[0]) * cd[1] * cd[2], 0.0f);
         const double deltaRef = v.volume->march.w;
-        for (uint32_t z = 0; z < dims[2]; ++z)
-            for (uint32_t y = 0; y < dims[1]; ++y)
-                for (uint32_t x = 0; x < dims[0]; ++x) {
+        auto majorantOf = [&](std::array<double, 2> range) {
+            const double alpha = std::min(v.maxOpacity(range[0], range[1]), kAlphaMax);
+            // A little above the bound: float rounding in the shader must not exceed it.
+            return float(-std::log1p(-alpha) / deltaRef * 1.001);
+        };
+        bricks_ = 0;
+        for (uint32_t z = 0; z < pd[2]; ++z)
+            for (uint32_t y = 0; y < pd[1]; ++y)
+                for (uint32_t x = 0; x < pd[0]; ++x) {
                     const size_t i = v.pool->pageIndex(x, y, z);
                     if (!usable(page[i])) continue;
-                    auto range = rangeOf(v, i);
+                    const auto key = v.pool->residentKey(i);
+                    if (!key) continue;
                     // Where the entry blends towards +side neighbours of
-                    // another level, a sample mixes their values too.
-                    if (page[i] & gpu::kPageBlendBit)
+                    // another level, a sample mixes their values too: one
+                    // bound for the brick from the statistics of all of them.
+                    const bool blends = page[i] & gpu::kPageBlendBit;
+                    float brickMajorant = 0;
+                    if (blends) {
+                        auto range = streaming::neighbourhoodRange(*v.store, *key);
                         for (uint32_t c = 1; c < 8; ++c) {
                             const uint32_t nx = x + (c & 1), ny = y + ((c >> 1) & 1), nz = z + (c >> 2);
-                            if (nx >= dims[0] || ny >= dims[1] || nz >= dims[2]) continue;
+                            if (nx >= pd[0] || ny >= pd[1] || nz >= pd[2]) continue;
                             const size_t j = v.pool->pageIndex(nx, ny, nz);
-                            if (!usable(page[j])) continue;
-                            const auto r = rangeOf(v, j);
+                            const auto other = usable(page[j]) ? v.pool->residentKey(j) : std::nullopt;
+                            if (!other) continue;
+                            const auto r = streaming::neighbourhoodRange(*v.store, *other);
                             range = {std::min(range[0], r[0]), std::max(range[1], r[1])};
                         }
-                    const double alpha = std::min(v.maxOpacity(range[0], range[1]), kAlphaMax);
-                    // A little above the bound: float rounding in the shader must not exceed it.
-                    m[i] = float(-std::log1p(-alpha) / deltaRef * 1.001);
-                    if (m[i] > 0) sigmaSum += meanSigma(v, i, deltaRef), majorantSum += m[i];
+                        brickMajorant = majorantOf(range);
+                    }
+                    const double mean = meanSigma(v, *key, deltaRef);
+                    bool any = false;
+                    for (uint32_t w = 0; w < K; ++w)
+                        for (uint32_t u = 0; u < K; ++u)
+                            for (uint32_t t = 0; t < K; ++t) {
+                                const uint32_t cx = x * K + t, cy = y * K + u, cz = z * K + w;
+                                if (cx >= cd[0] || cy >= cd[1] || cz >= cd[2]) continue;
+                                const float mc = blends ? brickMajorant : majorantOf(cellRange(v, *key, {cx, cy, cz}, C));
+                                m[cx + size_t(cd[0]) * (cy + size_t(cd[1]) * cz)] = mc;
+                                // The brick's mean over each of its cells: the
+                                // cells' means average to it (an empty cell's is 0).
+                                sigmaSum += mean, majorantSum += mc, any |= mc > 0;
+                            }
+                    bricks_ += any;
                 }
         majorants_.upload(std::as_bytes(std::span(m)));
         lastPage_ = page;
-        bricks_ = uint64_t(std::count_if(m.begin(), m.end(), [](float x) { return x > 0; }));
+        cells_ = uint64_t(std::count_if(m.begin(), m.end(), [](float x) { return x > 0; }));
         tightness_ = majorantSum > 0 ? sigmaSum / majorantSum : 0;
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
@@ -154,22 +190,22 @@ public:
     uint64_t bytes() const override { return majorants_.size() + params_.size() + envTables_.size(); }
     uint64_t bricks() const override { return bricks_; }  // level-0 bricks with a majorant
     // How tight the majorants are: the fraction of delta tracking's
-    // tentative collisions that are real, for rays that cross every brick
-    // alike (each brick's mean sigma_t, from its histogram, over its
-    // majorant). 1: no null collisions; the cost of tracking goes as its
-    // inverse.
+    // tentative collisions that are real, for rays that cross every cell
+    // alike (each cell's brick's mean sigma_t, from the brick's histogram,
+    // over the cell's majorant). 1: no null collisions; the cost of
+    // tracking goes as its inverse.
     std::vector<std::pair<std::string, double>> figures() const override {
-        return {{"majorant_tightness", tightness_}, {"bricks_with_a_majorant", double(bricks_)}};
+        return {{"majorant_tightness", tightness_},
+                {"bricks_with_a_majorant", double(bricks_)},
+                {"cells_with_a_majorant", double(cells_)}};
     }
 
 private:
     static bool usable(uint32_t e) { return (e & gpu::kPageVisibleBit) && (e & gpu::kPageSlotMask); }
 
-    // The mean sigma_t over the voxels of page entry i's resident brick,
-    // from its histogram's bin centres.
-    static double meanSigma(const VolumeOnDevice& v, size_t i, double deltaRef) {
-        const auto key = v.pool->residentKey(i);
-        const auto stats = key ? v.store->stats(*key) : std::nullopt;
+    // The mean sigma_t over the voxels of a brick, from its histogram's bin centres.
+    static double meanSigma(const VolumeOnDevice& v, const sparse::BrickKey& key, double deltaRef) {
+        const auto stats = v.store->stats(key);
         if (!stats) return 0;
         double n = 0, sum = 0;
         for (int b = 0; b < sparse::kHistogramBins; ++b) {
@@ -182,22 +218,130 @@ private:
         return n > 0 ? sum / n : 0;
     }
 
-    // Values a sample in page entry i can read: the resident brick's and its
-    // apron's (the 26 neighbours of its level).
-    static std::array<double, 2> rangeOf(const VolumeOnDevice& v, size_t i) {
-        const auto key = v.pool->residentKey(i);
-        if (!key) return {0, 0};
-        return streaming::neighbourhoodRange(*v.store, *key);
+    // The cell grid over the volume for cells of C level-0 voxels.
+    static std::array<uint32_t, 3> cellGrid(const sparse::StoreInfo& info, uint32_t C) {
+        std::array<uint32_t, 3> cd;
+        for (int a = 0; a < 3; ++a) cd[a] = uint32_t((info.dims[a] + C - 1) / C);
+        return cd;
+    }
+    // The block ranges' bytes at most: K^3 blocks for each slot of the pool.
+    static uint64_t blockBytes(const VolumeOnDevice& v, uint32_t K) {
+        return uint64_t(v.pool->layout().capacity) * K * K * K * sizeof(std::array<float, 2>);
+    }
+    // Majorant cells per brick edge: 4 (cells of B/4 voxels, at least 2),
+    // the walk's cost per cell against the null collisions a finer bound
+    // saves; 2 or 1 where the cells and block ranges would take more than
+    // an eighth of the budget left (a small budget keeps its bricks).
+    static uint32_t chooseCells(const VolumeOnDevice& v) {
+        const auto& info = v.store->info();
+        for (uint32_t K = std::min(4u, info.brickSize / 2); K > 1; K /= 2) {
+            const auto cd = cellGrid(info, info.brickSize / K);
+            const uint64_t need = uint64_t(cd[0]) * cd[1] * cd[2] * sizeof(float) + blockBytes(v, K);
+            if (need <= v.memory->available() / 8) return K;
+        }
+        return 1;
     }
 
-    void fit(const VolumeOnDevice& v, size_t entries) {
-        const uint64_t bytes = entries * sizeof(float);
+    static uint64_t packed(const sparse::BrickKey& k) {
+        return uint64_t(k.level) << 60 | uint64_t(k.x) << 40 | uint64_t(k.y) << 20 | uint64_t(k.z);
+    }
+
+    // Per resident brick, the [min, max] of its voxels inside the volume over
+    // each block of C x C x C of its own level's voxels (x fastest), read
+    // from the store once while the brick stays resident.
+    void blocksOfResident(const VolumeOnDevice& v, const std::vector<uint32_t>& page, uint32_t K) {
+        const auto& info = v.store->info();
+        const uint32_t B = info.brickSize, C = B / K;
+        std::unordered_map<uint64_t, std::vector<std::array<float, 2>>> kept;
+        std::vector<std::byte> bytes;
+        std::vector<float> voxels;
+        for (size_t i = 0; i < page.size(); ++i) {
+            if (!usable(page[i])) continue;
+            const auto key = v.pool->residentKey(i);
+            if (!key || kept.count(packed(*key))) continue;
+            if (auto it = blocks_.find(packed(*key)); it != blocks_.end()) {
+                kept.emplace(it->first, std::move(it->second));
+                continue;
+            }
+            bytes.resize(info.brickBytes());
+            voxels.resize(size_t(B) * B * B);
+            v.store->read(*key, bytes);
+            streaming::decodeVoxels(info.type, bytes, voxels);
+            const auto& ld = info.levels[key->level].dims;
+            std::vector<std::array<float, 2>> r(size_t(K) * K * K, {3e38f, -3e38f});
+            for (uint32_t z = 0; z < B && uint64_t(key->z) * B + z < ld[2]; ++z)
+                for (uint32_t y = 0; y < B && uint64_t(key->y) * B + y < ld[1]; ++y)
+                    for (uint32_t x = 0; x < B && uint64_t(key->x) * B + x < ld[0]; ++x) {
+                        const float f = voxels[(size_t(z) * B + y) * B + x];
+                        auto& b = r[(size_t(z / C) * K + y / C) * K + x / C];
+                        b = {std::min(b[0], f), std::max(b[1], f)};
+                    }
+            kept.emplace(packed(*key), std::move(r));
+        }
+        blocks_ = std::move(kept);  // bricks no longer resident are dropped
+    }
+
+    // The values a sample in level-0 cell `cell` (cells of C voxels) can
+    // read from the resident brick `key` of level m: the level-m voxels
+    // trilinear interpolation reaches there (one beyond the cell's last),
+    // bounded by the blocks holding them, across brick faces too (the
+    // neighbour brick's blocks where it is resident, else its statistics,
+    // else the background).
+    std::array<double, 2> cellRange(const VolumeOnDevice& v, const sparse::BrickKey& key, std::array<uint32_t, 3> cell,
+                                    uint32_t C) const {
+        const auto& info = v.store->info();
+        const int64_t B = info.brickSize, K = B / C;
+        const double scale = std::ldexp(1.0, -int(key.level));
+        const auto& lb = info.levels[key.level].bricks;
+        int64_t lo[3], hi[3];  // the level's blocks, in blocks from the level's origin
+        for (int a = 0; a < 3; ++a) {
+            const double p0 = std::max(0.0, double(cell[a]) * C), p1 = double(cell[a] + 1) * C;
+            const double q0 = (p0 + 0.5) * scale - 0.5, q1 = (p1 + 0.5) * scale - 0.5;
+            // Samples read floor(q) and floor(q) + 1 for q in [q0, q1).
+            lo[a] = int64_t(std::floor(std::max(q0, 0.0) / C));
+            hi[a] = int64_t(std::floor((std::floor(std::max(q1, 0.0)) + 1) / C));
+        }
+        double rlo = 1e300, rhi = -1e300;
+        for (int64_t bz = lo[2]; bz <= hi[2]; ++bz)
+            for (int64_t by = lo[1]; by <= hi[1]; ++by)
+                for (int64_t bx = lo[0]; bx <= hi[0]; ++bx) {
+                    const int64_t b[3] = {bx, by, bz};
+                    int64_t brick[3], local[3];
+                    bool inside = true;
+                    for (int a = 0; a < 3; ++a) {
+                        if (b[a] < 0) { inside = false; break; }  // beyond the border: clamped to the edge
+                        brick[a] = b[a] / K;
+                        local[a] = b[a] % K;
+                        if (brick[a] >= int64_t(lb[a])) inside = false;
+                    }
+                    if (!inside) continue;
+                    const sparse::BrickKey k{key.level, uint32_t(brick[0]), uint32_t(brick[1]), uint32_t(brick[2])};
+                    std::array<double, 2> r;
+                    if (auto it = blocks_.find(packed(k)); it != blocks_.end()) {
+                        const auto& f = it->second[size_t((local[2] * K + local[1]) * K + local[0])];
+                        if (f[0] > f[1]) continue;  // a block wholly outside the volume
+                        r = {f[0], f[1]};
+                    } else if (const auto st = v.store->stats(k)) {
+                        r = {st->min, st->max};
+                    } else {
+                        r = {info.background, info.background};
+                    }
+                    rlo = std::min(rlo, r[0]);
+                    rhi = std::max(rhi, r[1]);
+                }
+        return rlo <= rhi ? std::array<double, 2>{rlo, rhi} : std::array<double, 2>{info.background, info.background};
+    }
+
+    // The majorant buffer (`cells` floats) and, on the host, the block
+    // ranges (`hostBytes` at most), in the ledger.
+    void fit(const VolumeOnDevice& v, size_t cells, uint64_t hostBytes) {
+        const uint64_t bytes = cells * sizeof(float);
         if (majorants_.size() == bytes) return;
         majorants_ = gpu::Buffer();
         reservation_.reset();
-        reservation_ = v.memory->reserve(bytes + sizeof(PathBlock), "path majorants");
+        reservation_ = v.memory->reserve(bytes + hostBytes + sizeof(PathBlock), "path majorants");
         if (!reservation_)
-            throw streaming::BudgetError("the path majorants need " + sparse::formatBytes(bytes) + ", the budget has " +
+            throw streaming::BudgetError("the path majorants need " + sparse::formatBytes(bytes + hostBytes) + ", the budget has " +
                                          sparse::formatBytes(v.memory->available()) + " left");
         majorants_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
     }
@@ -225,7 +369,9 @@ private:
     std::shared_ptr<const sh::Environment> environment_;  // the map envTables_ holds
     bool envHasLight_ = false;
     std::vector<uint32_t> lastPage_;
-    uint64_t bricks_ = 0;
+    std::unordered_map<uint64_t, std::vector<std::array<float, 2>>> blocks_;  // blocksOfResident, by packed key
+    uint32_t cellsPerBrick_ = 0;  // chooseCells, once per volume
+    uint64_t bricks_ = 0, cells_ = 0;
     double tightness_ = 0;
 };
 

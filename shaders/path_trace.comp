@@ -9,8 +9,8 @@
 // phase function is Henyey-Greenstein with parameter g (0: isotropic).
 //
 // Per sample of a pixel: the camera ray through the pixel centre; free
-// paths by delta (null-collision) tracking against a majorant per level-0
-// brick (illumination/path.cpp); at each real collision the throughput
+// paths by delta (null-collision) tracking against a majorant per cell of
+// a grid finer than the bricks (illumination/path.cpp); at each real collision the throughput
 // takes the albedo, next-event estimation adds each light through a
 // ratio-tracked shadow ray, and a direction drawn from the phase continues
 // the path. A directional light of colour Ll has irradiance 4 pi Ll, so that
@@ -34,12 +34,13 @@
 
 layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_z = 1) in;
 
-// Per level-0 brick (x fastest, like the page table): an upper bound of
-// sigma_t (world units^-1) over everything a sample there can read; 0 where
-// the brick is invisible or has no slot.
+// Per majorant cell (cells of C = B / K level-0 voxels, K = path.count.w
+// per brick edge, x fastest over the volume): an upper bound of sigma_t
+// (world units^-1) over everything a sample there can read; 0 where the
+// cell's brick is invisible or has no slot.
 layout(std430, binding = 9) readonly buffer MajorantBlock { float majorant[]; };
 layout(std140, binding = 10) uniform PathBlock {
-    uvec4 count;        // x: samples per pixel, y: bounces (scattering events per path), z: seed, w: unused
+    uvec4 count;        // x: samples per pixel, y: bounces (scattering events per path), z: seed, w: K
     vec4 phase;         // x: Henyey-Greenstein g
     uvec4 environment;  // x, y: the map's width and height; z: 1 where it has light to sample
 } path;
@@ -70,24 +71,30 @@ vec4 mediumAt(vec3 p, uint e, uvec3 b) {
     return vec4(rgba.rgb, sigmaT(rgba.a, frame.march.w));
 }
 
-// A walk over the level-0 bricks a ray oI + t dI crosses (a 3D DDA on the
-// brick grid, faces at multiples of B; the border bricks reach to the box).
-struct BrickWalk {
-    ivec3 b, stepDir;
+// A walk over the majorant cells a ray oI + t dI crosses (a 3D DDA on the
+// cell grid, faces at multiples of C; the border cells reach to the box).
+struct CellWalk {
+    ivec3 c, stepDir;
     vec3 tNext, tDelta;
 };
 
-// A border brick reaches to the box's face, where the ray's range ends anyway.
-void walkBorder(inout BrickWalk w) {
+uint cellSize() { return frame.volumeDims.w / path.count.w; }
+uvec3 cellGrid() { return (frame.volumeDims.xyz + cellSize() - 1u) / cellSize(); }
+uint cellIndex(uvec3 c) { uvec3 g = cellGrid(); return c.x + g.x * (c.y + g.y * c.z); }
+uint cellPage(ivec3 c) { return pageIndex(uvec3(c) / path.count.w); }
+
+// A border cell reaches to the box's face, where the ray's range ends anyway.
+void walkBorder(inout CellWalk w) {
+    ivec3 g = ivec3(cellGrid());
     for (int a = 0; a < 3; ++a)
-        if ((w.stepDir[a] < 0 && w.b[a] == 0) || (w.stepDir[a] > 0 && w.b[a] == int(frame.pageDims[a]) - 1)) w.tNext[a] = 3.0e38;
+        if ((w.stepDir[a] < 0 && w.c[a] == 0) || (w.stepDir[a] > 0 && w.c[a] == g[a] - 1)) w.tNext[a] = 3.0e38;
 }
 
-BrickWalk walkStart(vec3 oI, vec3 dI, float t) {
-    BrickWalk w;
-    float B = float(frame.volumeDims.w);
+CellWalk walkStart(vec3 oI, vec3 dI, float t) {
+    CellWalk w;
+    float C = float(cellSize());
     vec3 p = clamp(oI + t * dI, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0);
-    w.b = ivec3(min(uvec3(p) >> findLSB(frame.volumeDims.w), frame.pageDims.xyz - 1u));
+    w.c = ivec3(min(uvec3(p) / cellSize(), cellGrid() - 1u));
     for (int a = 0; a < 3; ++a) {
         if (abs(dI[a]) < 1e-20) {
             w.stepDir[a] = 0;
@@ -95,44 +102,45 @@ BrickWalk walkStart(vec3 oI, vec3 dI, float t) {
             w.tDelta[a] = 3.0e38;
         } else if (dI[a] > 0.0) {
             w.stepDir[a] = 1;
-            w.tNext[a] = (float(w.b[a] + 1) * B - oI[a]) / dI[a];
-            w.tDelta[a] = B / dI[a];
+            w.tNext[a] = (float(w.c[a] + 1) * C - oI[a]) / dI[a];
+            w.tDelta[a] = C / dI[a];
         } else {
             w.stepDir[a] = -1;
-            w.tNext[a] = (float(w.b[a]) * B - oI[a]) / dI[a];
-            w.tDelta[a] = -B / dI[a];
+            w.tNext[a] = (float(w.c[a]) * C - oI[a]) / dI[a];
+            w.tDelta[a] = -C / dI[a];
         }
     }
     walkBorder(w);
     return w;
 }
 
-float walkExit(BrickWalk w) { return min(w.tNext.x, min(w.tNext.y, w.tNext.z)); }
+float walkExit(CellWalk w) { return min(w.tNext.x, min(w.tNext.y, w.tNext.z)); }
 
-// To the next brick; false once the walk leaves the brick grid.
-bool walkAdvance(inout BrickWalk w) {
+// To the next cell; false once the walk leaves the cell grid.
+bool walkAdvance(inout CellWalk w) {
     int a = w.tNext.x <= w.tNext.y ? (w.tNext.x <= w.tNext.z ? 0 : 2) : (w.tNext.y <= w.tNext.z ? 1 : 2);
-    w.b[a] += w.stepDir[a];
+    w.c[a] += w.stepDir[a];
     w.tNext[a] += w.tDelta[a];
     walkBorder(w);
-    return all(greaterThanEqual(w.b, ivec3(0))) && all(lessThan(w.b, ivec3(frame.pageDims.xyz)));
+    return all(greaterThanEqual(w.c, ivec3(0))) && all(lessThan(w.c, ivec3(cellGrid())));
 }
 
 // Delta tracking over [t, tMax]: true with the collision's t and medium at
 // the first real collision, false when the ray leaves the range.
 bool freeFlight(vec3 oI, vec3 dI, float t, float tMax, inout uint rng, out float tHit, out vec4 medium) {
-    BrickWalk w = walkStart(oI, dI, t);
+    CellWalk w = walkStart(oI, dI, t);
     for (;;) {
         float tEnd = min(walkExit(w), tMax);
-        uint pi = pageIndex(uvec3(w.b));
-        float m = majorant[pi];
+        float m = majorant[cellIndex(uvec3(w.c))];
         if (m > 0.0) {
+            uint pi = cellPage(w.c);
             uint e = page[pi];
             requests[pi] = 1u;
+            uvec3 b = uvec3(w.c) / path.count.w;
             for (;;) {
                 t -= log(1.0 - rand(rng)) / m;
                 if (t >= tEnd) break;
-                medium = mediumAt(oI + t * dI, e, uvec3(w.b));
+                medium = mediumAt(oI + t * dI, e, b);
                 if (rand(rng) * m < medium.a) {
                     tHit = t;
                     return true;
@@ -148,18 +156,19 @@ bool freeFlight(vec3 oI, vec3 dI, float t, float tMax, inout uint rng, out float
 // ended by Russian roulette once small.
 float transmittance(vec3 oI, vec3 dI, float tMax, inout uint rng) {
     float T = 1.0, t = 0.0;
-    BrickWalk w = walkStart(oI, dI, 0.0);
+    CellWalk w = walkStart(oI, dI, 0.0);
     for (;;) {
         float tEnd = min(walkExit(w), tMax);
-        uint pi = pageIndex(uvec3(w.b));
-        float m = majorant[pi];
+        float m = majorant[cellIndex(uvec3(w.c))];
         if (m > 0.0) {
+            uint pi = cellPage(w.c);
             uint e = page[pi];
             requests[pi] = 1u;
+            uvec3 b = uvec3(w.c) / path.count.w;
             for (;;) {
                 t -= log(1.0 - rand(rng)) / m;
                 if (t >= tEnd) break;
-                T *= max(1.0 - mediumAt(oI + t * dI, e, uvec3(w.b)).a / m, 0.0);
+                T *= max(1.0 - mediumAt(oI + t * dI, e, b).a / m, 0.0);
                 if (T < 0.05) {
                     if (rand(rng) < 0.5) return 0.0;
                     T *= 2.0;

@@ -129,37 +129,43 @@ TEST_F(Path, HomogeneousBoxTransmittance) {
 }
 
 // One scattering event, no environment, one directional light: the estimate
-// converges to ∫ T σt c Ll T_l dx, the independent reference's Shadowed
-// shading with ka = 0 (shadow rays marched to the exit at Δref/8), on the
-// phantom, whose bricks differ in majorant. A wrong phase normalisation,
+// converges to ∫ T σt c Ll T_l dx, the independent reference's SingleScattering
+// shading with ka = 0 (shadow rays marched to the exit at Δref/4), on the
+// phantom, whose bricks and cells differ in majorant, at levels 0 and 1. A wrong phase normalisation,
 // irradiance, albedo weight or shadow-ray estimate moves the pooled z far
 // beyond its bound.
 TEST_F(Path, SingleScatteringConvergesToTheShadowRayIntegral) {
     auto [store, tf] = phantom();
-    render::Renderer r(ctx());
-    r.setVolume(*store, tf);
-    auto fs = frame(*store, 40, 36);
-    fs.params.path.spp = 64;
-    fs.params.path.bounces = 1;
-    fs.material.ka = 0;  // no environment
-    fs.lights = {illumination::parseLight("dir:-0.3,-1,-0.5")};
-    const auto est = estimate(r, fs, 8);
-    auto sfs = fs;
-    sfs.technique = &illumination::eaTechnique();
-    auto scene = reference::sceneOf(tf, sfs, 0, reference::Integration::Converged);
-    scene.shading = reference::Shading::SingleScattering;
-    scene.substepsPerDeltaRef = 8;
-    scene.shadowStep = 0.25;
-    const reference::DenseLevels dense(*store);
-    const auto want = reference::render(dense, scene);
-    for (int c : {0, 3}) {
-        const auto a = agree(est, want, c);
-        std::printf("[ figures ] path, single scattering, channel %d over %zu pixels: pooled z %.2f, |t| > 4 in "
-                    "%.2f%%, relative RMSE %.3g\n",
-                    c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
-        ASSERT_GT(a.tested, 200u);
-        EXPECT_LT(std::abs(a.pooledZ), 4.0) << "channel " << c;
-        EXPECT_LT(a.fractionOver4, 0.03) << "channel " << c;
+    // Level 0, and level 1 (the pool's bricks a level up, each standing for
+    // 8 level-0 bricks: the majorant cells bound a coarser level's voxels).
+    for (uint32_t level : {0u, 1u}) {
+        render::Renderer r(ctx());
+        render::PoolOptions po;
+        po.level = level;
+        r.setVolume(*store, tf, po);
+        auto fs = frame(*store, 40, 36);
+        fs.params.path.spp = 64;
+        fs.params.path.bounces = 1;
+        fs.material.ka = 0;  // no environment
+        fs.lights = {illumination::parseLight("dir:-0.3,-1,-0.5")};
+        const auto est = estimate(r, fs, 8);
+        auto sfs = fs;
+        sfs.technique = &illumination::eaTechnique();
+        auto scene = reference::sceneOf(tf, sfs, level, reference::Integration::Converged);
+        scene.shading = reference::Shading::SingleScattering;
+        scene.substepsPerDeltaRef = 8;
+        scene.shadowStep = 0.25;
+        const reference::DenseLevels dense(*store);
+        const auto want = reference::render(dense, scene);
+        for (int c : {0, 3}) {
+            const auto a = agree(est, want, c);
+            std::printf("[ figures ] path, single scattering, level %u, channel %d over %zu pixels: pooled z %.2f, "
+                        "|t| > 4 in %.2f%%, relative RMSE %.3g\n",
+                        level, c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
+            ASSERT_GT(a.tested, 200u);
+            EXPECT_LT(std::abs(a.pooledZ), 4.0) << "level " << level << ", channel " << c;
+            EXPECT_LT(a.fractionOver4, 0.03) << "level " << level << ", channel " << c;
+        }
     }
 }
 
