@@ -164,8 +164,14 @@ MUTATIONS = [
     ("env-importance", "path: the environment map is importance-sampled", "illumination/path.cpp",
      "envHasLight_ ? 1u : 0u, 0}};", "0u, 0}};",
      "svi_render_tests", "Path.MapAndPointLightConvergeToTheShadowRayIntegral"),
-    ("env-density", "path: the map's sampling density is its radiance over the solid angle", "path_trace.comp",
-     "float cosTheta = mix(c0, c1, rand(rng))", "float cosTheta = cos(kPi * (float(j) + rand(rng)) / float(H))",
+    # Drawing cos(theta) or theta uniformly inside a texel is a near-equivalent
+    # mutant (the two densities average alike over the texel); drawing the
+    # rows uniformly, not by their share of the light, is not.
+    ("env-density", "path: the map's directions are drawn with the density the estimate divides by", "path_trace.comp",
+     "uint j = envSearch(5u * W * H, H, rand(rng));", "uint j = min(uint(rand(rng) * float(H)), H - 1u);",
+     "svi_render_tests", "Path.MapAndPointLightConvergeToTheShadowRayIntegral"),
+    ("env-mis", "path: the map's two strategies are weighted to sum to one", "path_trace.comp",
+     "float w = path.environment.z != 0u ? powerWeight(phasePdf, envDensity(k)) : 1.0;", "float w = 1.0;",
      "svi_render_tests", "Path.WhiteFurnaceUnderAMap"),
     ("point-light-reach", "path: a point light's shadow ray ends at the light", "path_trace.comp",
      "transmittance(p, dl, min(tf, reach), rng)", "transmittance(p, dl, tf, rng)",

@@ -338,8 +338,10 @@ TEST_F(Path, MapAndPointLightConvergeToTheShadowRayIntegral) {
 // White furnace under a map: albedo 1 and a map of radiance 1 in every
 // texel. Each path brings back 1 in expectation, now through two weighted
 // strategies (a direction drawn from the map, the phase's escape), so the
-// colour equals alpha up to noise: a wrong density or weight moves it by
-// far more than the bound.
+// colour equals alpha up to noise: weights that do not sum to one, or a
+// density off by a constant, move it by far more than the bound. (A
+// density wrong in its shape over a constant map is not seen here: the
+// test above, with its sun, sees that.)
 TEST_F(Path, WhiteFurnaceUnderAMap) {
     auto store = sceneStore("phantom", 32, 16);
     const auto vr = store->info().valueRange;

@@ -186,6 +186,45 @@ TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
     EXPECT_TRUE(bool(j["converged"])) << r.output;
 }
 
+// path streams too: the same 512^3 store under --memory 8M, 16 times the
+// budget, path-traced to a target noise. The frames stream the bricks the
+// paths enter until the pool converges; the batches that reach the target
+// are then all rendered on the converged pool, and how far the first frame
+// (on the resident ancestors) was from their mean is reported. The fixed
+// overhead is path's own, on the tiny store.
+TEST_F(Budget, PathTracesAStoreSixteenTimesTheBudgetToItsTargetNoise) {
+    generate("phantom", 512, "huge.vdb");
+    const std::vector<std::string> common = {"--size", "64x64", "--tf", "ct-soft", "--technique", "path", "--memory",
+                                             "8M", "--stream", "--spp", "8", "--target-error", "0.1",
+                                             "--stats", dir_->file("path.json")};
+    auto run = [&](const std::string& store) {
+        std::vector<std::string> args = {"render", dir_->file(store), "-o", dir_->file("path.png")};
+        args.insert(args.end(), common.begin(), common.end());
+        auto r = runSvi(args);
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        return r;
+    };
+    const uint64_t overhead = run("tiny.vdb").peakRssBytes;
+    const auto r = run("huge.vdb");
+    if (r.exitCode != 0) return;
+    auto j = nlohmann::json::parse(readFile(dir_->file("path.json")));
+    const auto& p = j["quality"]["progressive"];
+    const uint64_t peak = j["memory"]["peak_accounted_bytes"];
+    std::printf("[ figures ] path, 512^3 store under --memory 8M: ledger peak %.1f MiB (majorants %.2f MiB), peak RSS "
+                "%.1f MiB (path overhead %.1f), %d frames, converged %d, %d spp to %.3f; first frame against the "
+                "mean: relative RMSE %.3f, sum ratio %.4f\n",
+                peak / 1048576.0, double(j["memory"]["peak_accounted_by_owner"]["path majorants"]) / 1048576.0,
+                r.peakRssBytes / 1048576.0, overhead / 1048576.0, int(j["frames"]), int(bool(j["converged"])),
+                int(p["spp"]), double(p["estimated_error"]), double(p["first_frame_relative_rmse"]),
+                double(p["first_frame_sum_ratio"]));
+    EXPECT_LE(peak, 8ull << 20);
+    EXPECT_LE(r.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack);
+    EXPECT_TRUE(bool(j["converged"])) << r.output;
+    EXPECT_TRUE(bool(p["reached"])) << r.output;
+    EXPECT_LE(double(p["estimated_error"]), 0.1);
+    EXPECT_GT(int(j["frames"]), 1) << "the store streamed in over frames";
+}
+
 TEST_F(Budget, TooSmallForTheFrameIsBadInputNamingMemory) {
     auto r = runSvi({"render", dir_->file("big.vdb"), "-o", dir_->file("o.png"), "--size", "2048x2048",
                      "--memory", "4M"});

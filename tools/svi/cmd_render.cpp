@@ -566,6 +566,7 @@ int runRender(const RenderArgs& a) {
     std::optional<render::QualityFit> autoFit;
     render::QualityChoice autoChoice;
     std::optional<render::ProgressiveResult> progressive;
+    double firstFrameRmse = -1, firstFrameRatio = 1;  // streamed --target-error: the first frame against the mean
     try {
         renderer.setVolume(*store, tf, po);
         if (plan.autoError > 0 || plan.autoTime > 0) {
@@ -581,8 +582,10 @@ int runRender(const RenderArgs& a) {
         // Streaming refines over frames until the rays find every brick they
         // enter at its selected level; resident, the first frame is final
         // (with --target-error, the batches below are the frames).
+        std::vector<float> firstFrame;  // streamed --target-error: the image on the first pool, for its bias
         if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
             updateSeconds += f.updateSeconds;
+            if (stream && plan.targetError > 0 && firstFrame.empty()) firstFrame = f.rgba;
             if (stream)
                 std::fprintf(stderr, "svi render: frame %u: %.3f s, %llu bricks entered, %llu at their level, %llu loaded, %llu evicted\n",
                              f.frames, f.frameSeconds, (unsigned long long)f.feedback.touched,
@@ -604,6 +607,22 @@ int runRender(const RenderArgs& a) {
             if (!progressive->reached)
                 std::fprintf(stderr, "svi render: stopped at --max-spp %u with the estimated error %.3g above the target %g\n",
                              plan.maxSpp, progressive->estimatedError, plan.targetError);
+            if (!firstFrame.empty() && firstFrame.size() == progressive->frame.rgba.size()) {
+                // The batches ran on the converged pool; the first frame, on
+                // the ancestors resident before the rays asked for more,
+                // shows the bias streaming would have left (its noise included).
+                double d2 = 0, m2 = 0, sumFirst = 0, sumMean = 0;
+                for (size_t i = 0; i < firstFrame.size(); ++i) {
+                    if (i % 4 == 3) continue;
+                    const double m = progressive->frame.rgba[i], d = firstFrame[i] - m;
+                    d2 += d * d, m2 += m * m, sumFirst += firstFrame[i], sumMean += m;
+                }
+                firstFrameRmse = m2 > 0 ? std::sqrt(d2 / m2) : 0;
+                firstFrameRatio = sumMean > 0 ? sumFirst / sumMean : 1;
+                std::fprintf(stderr, "svi render: path: the first frame, on the pool before streaming, against the mean: "
+                             "relative RMSE %.3g (one batch's noise included), sum ratio %.4f\n",
+                             firstFrameRmse, firstFrameRatio);
+            }
             const uint32_t frames = r.frames;
             updateSeconds += progressive->frame.updateSeconds;
             r = progressive->frame;
@@ -619,10 +638,15 @@ int runRender(const RenderArgs& a) {
                      r.converged ? "converged" : "not converged", r.frames, sparse::formatBytes(ledger.peak()).c_str(),
                      memoryLimit ? sparse::formatBytes(memoryLimit).c_str() : "unlimited");
     nlohmann::json quality = reportQuality(pool, a.level);
-    if (progressive)
+    if (progressive) {
         quality["progressive"] = {{"target_error", plan.targetError}, {"estimated_error", progressive->estimatedError},
                                   {"reached", progressive->reached}, {"spp", progressive->spp},
                                   {"batches", progressive->batches}, {"max_spp", plan.maxSpp}};
+        if (firstFrameRmse >= 0) {
+            quality["progressive"]["first_frame_relative_rmse"] = firstFrameRmse;
+            quality["progressive"]["first_frame_sum_ratio"] = firstFrameRatio;
+        }
+    }
     if (autoFit) {
         // path renders no reference: its probes measured its noise.
         const bool measured = !autoFit->reference.empty();
