@@ -27,8 +27,8 @@ mkdir -p "$out"
 light="dir:-0.5,-1,-0.3:1"
 
 "$svi" generate cloud "$work/cloud.vdb" >/dev/null
-"$svi" convert "$data/openvdb_samples/smoke.vdb" "$work/smoke.vdb" >/dev/null
-"$svi" convert "$data/opensci/engine.nii.gz" "$work/engine.vdb" >/dev/null
+"$svi" convert "$data/openvdb_samples/smoke.vdb" "$work/smoke.vdb" >/dev/null 2>&1
+"$svi" convert "$data/opensci/engine.nii.gz" "$work/engine.vdb" >/dev/null 2>&1
 # name | render options (preset, camera)
 cases=(
   "cloud|--tf cloud"

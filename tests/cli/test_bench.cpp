@@ -164,6 +164,14 @@ TEST(RenderExrHeader, DescribesTheSceneInNumbers) {
     EXPECT_EQ(attrs["svi:light0:intensity"], "3 3 3");
     EXPECT_EQ(attrs["svi:medium:deltaRef"], "1") << "the built-in scene's spacing";
     EXPECT_EQ(attrs["svi:path:phaseG"], "0.5");
+    EXPECT_EQ(attrs["svi:environment"], "uniform") << "path's default";
+    // path under the sky: the environment's name is written.
+    r = test::runSvi({"render", "--scene-size", "16", "--size", "8x8", "--technique", "path", "--spp", "1", "--env",
+                      "sky", "-o", dir.file("s.exr")});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    attrs.clear();
+    render::readExr(dir.file("s.exr"), w, h, &attrs);
+    EXPECT_EQ(attrs["svi:environment"], "sky");
 }
 
 }  // namespace

@@ -414,6 +414,10 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
             {"svi:background", a.background},
             {"svi:worldFrame", worldFrame},
         };
+        // The environment of the techniques that take one: "uniform" (ka La),
+        // "sky" or the map's file.
+        if (fs.technique->name() == "sh" || fs.technique->name() == "path")
+            attrs["svi:environment"] = fs.params.environment ? fs.params.environment->name : "uniform";
         if (progressive) {  // the mean in RGBA; its variance as a channel of its own
             attrs["svi:spp"] = std::to_string(progressive->spp);
             attrs["svi:estimatedError"] = fmt(progressive->estimatedError);
