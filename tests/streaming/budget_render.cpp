@@ -78,6 +78,31 @@ protected:
         return j;
     }
 
+    /// A technique's command on huge.vdb (512^3, 128 MiB at level 0: 16
+    /// times --memory 8M, which `options` give) and on tiny.vdb, whose peak
+    /// resident set is that technique's fixed overhead; the stats of the big one.
+    struct SixteenTimes {
+        uint64_t overhead = 0;
+        CommandResult run;
+        nlohmann::json stats;
+    };
+    SixteenTimes sixteenTimesTheBudget(const std::vector<std::string>& options, const std::string& name) {
+        generate("phantom", 512, "huge.vdb");
+        auto run = [&](const std::string& store) {
+            std::vector<std::string> args = {"render", dir_->file(store), "-o", dir_->file(name + ".png"), "--stats",
+                                             dir_->file(name + ".json")};
+            args.insert(args.end(), options.begin(), options.end());
+            auto r = runSvi(args);
+            EXPECT_EQ(r.exitCode, 0) << r.output;
+            return r;
+        };
+        SixteenTimes out;
+        out.overhead = run("tiny.vdb").peakRssBytes;
+        out.run = run("huge.vdb");
+        if (out.run.exitCode == 0) out.stats = nlohmann::json::parse(readFile(dir_->file(name + ".json")));
+        return out;
+    }
+
     static ScratchDir* dir_;
     static uint64_t overhead_;
 };
@@ -159,20 +184,9 @@ TEST_F(Budget, StreamedEqualsResidentWhenTheBudgetHoldsIt) {
 // update staging in the ledger. The fixed overhead is sh's own (its two
 // pipelines' JIT code) on the tiny store.
 TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
-    generate("phantom", 512, "huge.vdb");
-    const std::vector<std::string> common = {"--size", "96x96", "--tf", "ct-soft", "--technique", "sh", "--memory", "8M",
-                                             "--stream", "--stats", dir_->file("sh.json")};
-    auto run = [&](const std::string& store) {
-        std::vector<std::string> args = {"render", dir_->file(store), "-o", dir_->file("sh.png")};
-        args.insert(args.end(), common.begin(), common.end());
-        auto r = runSvi(args);
-        EXPECT_EQ(r.exitCode, 0) << r.output;
-        return r;
-    };
-    const uint64_t overhead = run("tiny.vdb").peakRssBytes;
-    const auto r = run("huge.vdb");
+    const auto [overhead, r, j] = sixteenTimesTheBudget(
+        {"--size", "96x96", "--tf", "ct-soft", "--technique", "sh", "--memory", "8M", "--stream"}, "sh");
     if (r.exitCode != 0) return;
-    auto j = nlohmann::json::parse(readFile(dir_->file("sh.json")));
     const auto& owners = j["memory"]["peak_accounted_by_owner"];
     const uint64_t peak = j["memory"]["peak_accounted_bytes"];
     std::printf("[ figures ] sh, 512^3 store under --memory 8M: ledger peak %.1f MiB (caches %.1f + %.1f MiB), peak RSS "
@@ -193,21 +207,11 @@ TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
 // (on the resident ancestors) was from their mean is reported. The fixed
 // overhead is path's own, on the tiny store.
 TEST_F(Budget, PathTracesAStoreSixteenTimesTheBudgetToItsTargetNoise) {
-    generate("phantom", 512, "huge.vdb");
-    const std::vector<std::string> common = {"--size", "64x64", "--tf", "ct-soft", "--technique", "path", "--memory",
-                                             "8M", "--stream", "--spp", "8", "--target-error", "0.1",
-                                             "--stats", dir_->file("path.json")};
-    auto run = [&](const std::string& store) {
-        std::vector<std::string> args = {"render", dir_->file(store), "-o", dir_->file("path.png")};
-        args.insert(args.end(), common.begin(), common.end());
-        auto r = runSvi(args);
-        EXPECT_EQ(r.exitCode, 0) << r.output;
-        return r;
-    };
-    const uint64_t overhead = run("tiny.vdb").peakRssBytes;
-    const auto r = run("huge.vdb");
+    const auto [overhead, r, j] = sixteenTimesTheBudget({"--size", "64x64", "--tf", "ct-soft", "--technique", "path",
+                                                         "--memory", "8M", "--stream", "--spp", "8", "--target-error",
+                                                         "0.1"},
+                                                        "path");
     if (r.exitCode != 0) return;
-    auto j = nlohmann::json::parse(readFile(dir_->file("path.json")));
     const auto& p = j["quality"]["progressive"];
     const uint64_t peak = j["memory"]["peak_accounted_bytes"];
     std::printf("[ figures ] path, 512^3 store under --memory 8M: ledger peak %.1f MiB (majorants %.2f MiB), peak RSS "
