@@ -341,8 +341,8 @@ private:
         reservation_.reset();
         reservation_ = v.memory->reserve(bytes + hostBytes + sizeof(PathBlock), "path majorants");
         if (!reservation_)
-            throw streaming::BudgetError("the path majorants need " + sparse::formatBytes(bytes + hostBytes) + ", the budget has " +
-                                         sparse::formatBytes(v.memory->available()) + " left");
+            throw streaming::BudgetError("the path majorants need " + sparse::formatBytes(bytes + hostBytes) +
+                                         ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
         majorants_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
     }
 

@@ -129,11 +129,11 @@ TEST_F(Path, HomogeneousBoxTransmittance) {
 }
 
 // One scattering event, no environment, one directional light: the estimate
-// converges to ∫ T σt c Ll T_l dx, the independent reference's SingleScattering
-// shading with ka = 0 (shadow rays marched to the exit at Δref/4), on the
-// phantom, whose bricks and cells differ in majorant, at levels 0 and 1. A wrong phase normalisation,
-// irradiance, albedo weight or shadow-ray estimate moves the pooled z far
-// beyond its bound.
+// converges to ∫ T σt c Ll T_l dx, the independent reference's
+// SingleScattering shading with ka = 0 (shadow rays marched to the exit at
+// Δref/4), on the phantom, whose bricks and cells differ in majorant, at
+// levels 0 and 1. A wrong phase normalisation, irradiance, albedo weight or
+// shadow-ray estimate moves the pooled z far beyond its bound.
 TEST_F(Path, SingleScatteringConvergesToTheShadowRayIntegral) {
     auto [store, tf] = phantom();
     // Level 0, and level 1 (the pool's bricks a level up, each standing for
