@@ -68,8 +68,11 @@ std::string tagText(const gdcm::File& f, uint16_t group, uint16_t element) {
 /// checks that each fits in the file and that the attributes GDCM reads as
 /// numbers have their dictionary's value representation. GDCM, as Debian builds it, keeps its
 /// assertions, and a file cut inside an element aborts the process there
-/// rather than failing the read; this walk refuses such files first. Other
-/// layouts (no preamble, big endian, deflated) are left to GDCM.
+/// rather than failing the read; this walk refuses such files first. A file
+/// without the 128-byte preamble and "DICM" is not read at all: GDCM's
+/// guesses at such data asserted on damaged input and allocated the 4 GiB
+/// a garbled length asked for (libFuzzer, fuzz_dicom). Big endian and
+/// deflated data sets are left to GDCM.
 class Part10Walk {
 public:
     /// Reads element headers only (and the transfer syntax), seeking over
@@ -80,8 +83,10 @@ public:
         if (ec || !in_) size_ = 0;  // unreadable: GDCM says so
     }
 
-    void check() {
-        if (size_ < 132 || bytesAt(128, 4) != "DICM") return;
+    /// False for a file that is not Part 10 (no preamble and "DICM"); throws
+    /// InputError for one that is and is cut or malformed.
+    bool check() {
+        if (size_ < 132 || bytesAt(128, 4) != "DICM") return false;
         size_t pos = 132;
         std::string syntax;
         // The meta group starts with its own length, (0002,0000) UL: a file cut
@@ -94,10 +99,11 @@ public:
             if (isSyntax) syntax = bytesAt(value, std::min<size_t>(pos - value, 64));
         }
         while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
-        if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return;  // big endian, deflated
+        if (syntax == "1.2.840.10008.1.2.2" || syntax == "1.2.840.10008.1.2.1.99") return true;  // big endian, deflated
         const bool explicitVr = syntax != "1.2.840.10008.1.2";
         // To the end: GDCM's full read parses what follows the pixel data too.
         while (pos < size_) element(pos, explicitVr, 0);
+        return true;
     }
 
 private:
@@ -213,9 +219,10 @@ private:
     size_t size_ = 0;
 };
 
-/// Header of one file, up to the pixel data; nothing when it is not DICOM.
+/// Header of one file, up to the pixel data; nothing when it is not DICOM
+/// Part 10.
 std::optional<std::pair<Slice, SeriesFormat>> readHeader(const std::string& path) {
-    Part10Walk(path).check();
+    if (!Part10Walk(path).check()) return std::nullopt;
     gdcm::Reader reader;
     reader.SetFileName(path.c_str());
     if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return std::nullopt;
@@ -324,7 +331,9 @@ std::unique_ptr<SlabSource> openSeries(const std::string& path, const std::vecto
     for (const auto& file : files) {
         auto h = readHeader(file);
         if (!h) {
-            if (!folder) throw InputError(file, "file", "not a readable DICOM image");
+            if (!folder)
+                throw InputError(file, "file", "not a readable DICOM image (svi reads DICOM Part 10 files: a 128-byte "
+                                               "preamble, then \"DICM\")");
             continue;  // other files beside a series (DICOMDIR, notes) are left alone
         }
         auto& [slice, fmt] = *h;

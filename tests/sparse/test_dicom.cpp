@@ -245,5 +245,33 @@ TEST(Dicom, AListOfFilesIsTheSeriesItsFolderIs) {
     EXPECT_NE(r.output.find("STORE"), std::string::npos) << r.output;
 }
 
+
+// A data set without the 128-byte preamble and "DICM" (a slice of the
+// series with them cut off, which GDCM would still guess its way through)
+// is not read: on damaged input of that kind GDCM aborted or allocated
+// 4 GiB (fuzz_dicom). Given by name it is refused naming the file and
+// saying why; beside a series in its folder it is skipped.
+TEST(Dicom, FilesWithoutThePreambleAreNotRead) {
+    test::ScratchDir dir;
+    writeSeries(dir.file("ct"), {{0.0}, {1.0}});
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(dir.file("ct"))) files.push_back(e.path().string());
+    std::sort(files.begin(), files.end());
+    const std::string bytes = test::readFile(files[0]);
+    ASSERT_EQ(bytes.substr(128, 4), "DICM");
+    test::writeFile(dir.file("bare.dcm"), bytes.substr(132));
+    try {
+        auto bad = openDicomFiles({dir.file("bare.dcm")}, {});
+        ADD_FAILURE() << "a data set without the preamble accepted";
+    } catch (const InputError& e) {
+        EXPECT_EQ(e.field(), "file");
+        EXPECT_NE(std::string(e.what()).find("bare.dcm"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("DICM"), std::string::npos) << e.what();
+    }
+    test::writeFile(dir.file("ct/bare.dcm"), bytes.substr(132));
+    auto folder = openVolume(dir.file("ct"));
+    EXPECT_EQ(folder->info().dims[2], 2u) << "the bare file beside the series is skipped";
+}
+
 }  // namespace
 }  // namespace svi
