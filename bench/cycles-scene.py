@@ -16,7 +16,7 @@ and "The EXR header" for the conventions):
 - "sun": the direction light travels and svi's intensity Ll (irradiance
   4 pi Ll, Cycles' sun strength); "environment": the uniform radiance
   ka La that escaping paths bring back (the world colour);
-- "bounces": scattering events per path; "stepRate": Cycles' volume step
+- "bounces": scattering events per path (svi's count); "stepRate": Cycles' volume step
   rate (Blender 3.4 ray-marches heterogeneous volumes; on smoke.vdb 1, its
   default, 0.25 and 0.1 gave images equally far from svi's).
 
@@ -149,7 +149,11 @@ c.use_adaptive_sampling = False
 c.use_denoising = False
 c.pixel_filter_type = "BOX"
 c.filter_width = 0.01
-c.max_bounces = c.volume_bounces = s["bounces"]
+# svi's bounces count scattering events; Cycles' count the bounces after
+# the first (its bounce 0 lights the first scattering directly): at svi's 1
+# and Cycles' 0 the two images' sums agree to 0.14 %, at 1 and 1 Cycles'
+# is 32 % brighter.
+c.max_bounces = c.volume_bounces = max(0, s["bounces"] - 1)
 c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = 0
 c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
 c.volume_step_rate = s["stepRate"]
