@@ -26,7 +26,7 @@ void writePng(const std::string& path, uint32_t width, uint32_t height, const st
 /// One float channel of an EXR (for tests). Throws IoError naming the file
 /// and the channel when it is not there.
 std::vector<float> readExrChannel(const std::string& path, const std::string& channel);
-/// Reads an RGBA float EXR (for tests); `attributes` gets the string ones
+/// Reads an RGBA float EXR (for tests and bench/exr_diff.cpp); `attributes` gets the string ones
 /// and the double and V3d ones as text ("x y z"). Throws IoError.
 std::vector<float> readExr(const std::string& path, uint32_t& width, uint32_t& height,
                            std::map<std::string, std::string>* attributes = nullptr);
