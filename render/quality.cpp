@@ -104,8 +104,12 @@ double cost(const KnobFit& k, double value) {
 }
 
 // seconds = A + B c with A, B >= 0, by least squares over the points
-// (c, seconds); returns the squared residuals.
-double solveTime(const std::vector<std::pair<double, double>>& pts, double& A, double& B) {
+// (c, seconds); returns the squared residuals. `mustRise`: the cost is
+// known to grow with c (path's samples are never free), so a slope that
+// timing noise makes zero or negative (two cheap probes, the second
+// measured faster) gives way to time proportional to c, not to a flat
+// model under which every setting costs alike.
+double solveTime(const std::vector<std::pair<double, double>>& pts, double& A, double& B, bool mustRise) {
     double n = 0, sc = 0, st = 0, scc = 0, sct = 0;
     for (const auto& [c, t] : pts) n += 1, sc += c, st += t, scc += c * c, sct += c * t;
     const double det = n * scc - sc * sc;
@@ -114,19 +118,26 @@ double solveTime(const std::vector<std::pair<double, double>>& pts, double& A, d
         B = (n * sct - sc * st) / det;
         A = (st - B * sc) / n;
     }
-    if (B < 0) B = 0, A = st / n;
-    if (A < 0) A = 0, B = scc > 0 ? sct / scc : 0;
+    if (mustRise && B <= 0) {
+        A = 0, B = scc > 0 ? sct / scc : 0;
+    } else {
+        if (B < 0) B = 0, A = st / n;
+        if (A < 0) A = 0, B = scc > 0 ? sct / scc : 0;
+    }
     double sse = 0;
     for (const auto& [c, t] : pts) sse += (A + B * c - t) * (A + B * c - t);
     return sse;
 }
+
+}  // namespace
 
 // The time model, fitted to the reference and every probe, c the product
 // of the knobs' costs (r / x)^q. Each knob's q starts at what its
 // algorithm leads one to expect and is refined over [0, 4] by coordinate
 // descent: the probes measure it (sh's band count costs far less than its
 // coefficients suggest: the rays dominate).
-void fitTime(QualityFit& fit) {
+
+void fitTime(QualityFit& fit, bool mustRise) {
     auto points = [&] {
         std::vector<std::pair<double, double>> pts;  // cost, seconds
         if (!fit.reference.empty()) pts.push_back({1.0, fit.referenceSeconds});
@@ -144,13 +155,15 @@ void fitTime(QualityFit& fit) {
             for (double q = 0; q <= 4.0001; q += 0.05) {
                 k.costExponent = q;
                 double A, B;
-                const double sse = solveTime(points(), A, B);
+                const double sse = solveTime(points(), A, B, mustRise);
                 if (sse < best - 1e-15) best = sse, bestQ = q;
             }
             k.costExponent = bestQ;
         }
-    solveTime(points(), fit.timeA, fit.timeB);
+    solveTime(points(), fit.timeA, fit.timeB, mustRise);
 }
+
+namespace {
 
 // The values a choice of `k` may take: its allowed list, or 129 values
 // spaced evenly in log between its finest and coarsest.
@@ -344,7 +357,7 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
             fitError(kf);
             fit.knobs.push_back(std::move(kf));
         }
-        fitTime(fit);
+        fitTime(fit, true);
         return fit;
     }
     FrameSettings reference = base;
@@ -369,7 +382,7 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
         fitError(kf);
         fit.knobs.push_back(std::move(kf));
     }
-    fitTime(fit);
+    fitTime(fit, false);
 
     // The level of detail, probed with every other knob at its middle probe
     // (cheap, and the level's error adds to theirs) against that setting at

@@ -96,6 +96,10 @@ void applyQuality(FrameSettings& fs, const QualityChoice& choice);
 /// ignored (the probes set them); the others are kept. Throws InputError
 /// naming --quality for a technique without an automatic choice.
 QualityFit measureQuality(Renderer& r, const FrameSettings& fs);
+/// The time model of a fit's probes (seconds = A + B c; each knob's cost
+/// exponent refined over [0, 4]), as measureQuality fits it. `mustRise`
+/// (path): the cost grows with the knob, so noise cannot flatten it.
+void fitTime(QualityFit& fit, bool mustRise);
 
 /// The fastest setting predicted to reach relative RMSE `targetError`
 /// against the fit's reference (the most accurate allowed if none is).

@@ -113,6 +113,32 @@ TEST(QualityChoice, AnErrorTargetGetsTheFastestSettingPredictedToReachIt) {
     EXPECT_THROW(render::chooseQuality(fit, 1), InputError);
 }
 
+// path's time model with its two probes' times flipped by noise (the
+// 16-spp probe measured faster than the 4-spp one, as under a loaded
+// machine): samples are never free, so the model stays proportional to the
+// samples and an error target gets the fewest samples predicted to reach it
+// (noise C/sqrt(spp) - C/64 <= 0.05 with C = 1: 256 of the powers of two),
+// not the most accurate setting of a flat model (4096).
+TEST(QualityChoice, PathsTimeGrowsWithItsSamplesWhateverTheNoise) {
+    render::QualityFit fit;
+    fit.technique = "path";
+    render::KnobFit k;
+    k.parameter = "--spp";
+    k.referenceValue = k.finest = 4096;
+    k.coarsest = 1;
+    for (double v = 1; v <= 4096; v *= 2) k.allowed.push_back(v);
+    k.inverse = true;
+    k.C = 1;
+    k.p = 0.5;
+    k.probes = {{4, 0.5, 0.20}, {16, 0.25, 0.15}};
+    fit.knobs = {k};
+    render::fitTime(fit, true);
+    EXPECT_GT(fit.timeB, 0);
+    const auto c = render::chooseQuality(fit, 0.05);
+    ASSERT_EQ(c.settings.size(), 1u);
+    EXPECT_EQ(c.settings[0].second, 256) << c.label() << " (" << c.reason << ")";
+}
+
 TEST(QualityChoice, ATimeTargetGetsTheMostAccurateSettingPredictedToFit) {
     const auto fit = twoKnobFit();
     double lastError = 1e9;
