@@ -71,7 +71,7 @@ add_executable(svi_budget_tests ${BUDGET_TEST_SOURCES} test_util.cpp)
 target_include_directories(svi_budget_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(svi_budget_tests PRIVATE svi::render svi::warnings GTest::gtest_main)
 target_compile_definitions(svi_budget_tests PRIVATE
-  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>" SVI_FIXTURE_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(svi_budget_tests svi)
 gtest_discover_tests(svi_budget_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS budget)
 
@@ -81,7 +81,7 @@ add_executable(svi_heavy_tests ${HEAVY_TEST_SOURCES} test_util.cpp)
 target_include_directories(svi_heavy_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(svi_heavy_tests PRIVATE svi::sparse svi::warnings GTest::gtest_main)
 target_compile_definitions(svi_heavy_tests PRIVATE
-  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>" SVI_FIXTURE_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(svi_heavy_tests svi)
 gtest_discover_tests(svi_heavy_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS heavy TIMEOUT 3600)
 

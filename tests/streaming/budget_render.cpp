@@ -39,12 +39,12 @@ protected:
     }
     static void TearDownTestSuite() { delete dir_; }
     /// Generated once per build (each ctest process runs one test): kept in
-    /// the working folder and remade when older than the svi binary. The
+    /// the build's test folder, wherever the binary is run from, and remade when older than the svi binary. The
     /// writer renames a finished file into place, so parallel tests that
     /// both generate it race harmlessly.
     static void generate(const std::string& scene, int size, const std::string& name) {
         namespace fs = std::filesystem;
-        const fs::path p = fs::current_path() / ("budget-fixture-" + name);
+        const fs::path p = fs::path(SVI_FIXTURE_DIR) / ("budget-fixture-" + name);
         std::error_code ec;
         if (!fs::exists(p) || fs::last_write_time(p, ec) < fs::last_write_time(SVI_BINARY, ec)) {
             auto r = runSvi({"generate", scene, p.string(), "--size", std::to_string(size)});

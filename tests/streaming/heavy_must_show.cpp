@@ -19,8 +19,8 @@ constexpr uint64_t kFixedOverhead = 150ull << 20;
 
 TEST(HeavyMustShow, Phantom2048At512MiB) {
     namespace fs = std::filesystem;
-    // Kept in the working folder between runs (remade when older than svi).
-    const fs::path store = fs::current_path() / "heavy-fixture-phantom-2048.vdb";
+    // Kept in the build's test folder between runs (remade when older than svi).
+    const fs::path store = fs::path(SVI_FIXTURE_DIR) / "heavy-fixture-phantom-2048.vdb";
     std::error_code ec;
     if (!fs::exists(store) || fs::last_write_time(store, ec) < fs::last_write_time(SVI_BINARY, ec)) {
         auto g = runSvi({"generate", "phantom", store.string(), "--size", "2048", "--memory", "1G"});
