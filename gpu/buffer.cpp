@@ -5,7 +5,8 @@
 
 namespace svi::gpu {
 
-Buffer::Buffer(Context& ctx, uint64_t bytes, VkBufferUsageFlags usage, MemoryUse use) : ctx_(&ctx), size_(bytes) {
+Buffer::Buffer(Context& ctx, uint64_t bytes, VkBufferUsageFlags usage, MemoryUse use, std::string owner)
+    : ctx_(&ctx), size_(bytes), owner_(std::move(owner)) {
     VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
     bi.size = bytes;
     bi.usage = usage | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
@@ -29,13 +30,14 @@ Buffer::Buffer(Context& ctx, uint64_t bytes, VkBufferUsageFlags usage, MemoryUse
     VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     ai.allocationSize = req.size;
     ai.memoryTypeIndex = *type;
-    VkResult r = vkAllocateMemory(ctx.device(), &ai, nullptr, &memory_);
+    VkResult r = ctx.allocateMemory(ai, owner_, &memory_);
     if (r != VK_SUCCESS) {
         destroy();
         throw VulkanFailure("vkAllocateMemory of " + std::to_string(req.size) + " bytes (device limit per allocation " +
                                 std::to_string(ctx.maxMemoryAllocationSize()) + ")",
                             r);
     }
+    allocated_ = req.size;
     check(vkBindBufferMemory(ctx.device(), buffer_, memory_, 0), "vkBindBufferMemory");
     VkMemoryPropertyFlags flags = ctx.memoryProperties().memoryTypes[*type].propertyFlags;
     if (flags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) {
@@ -50,7 +52,7 @@ void Buffer::destroy() {
     if (!ctx_) return;
     if (mapped_) vkUnmapMemory(ctx_->device(), memory_);
     if (buffer_) vkDestroyBuffer(ctx_->device(), buffer_, nullptr);
-    if (memory_) vkFreeMemory(ctx_->device(), memory_, nullptr);
+    if (memory_) ctx_->freeMemory(memory_, allocated_, owner_);
     mapped_ = nullptr;
     buffer_ = VK_NULL_HANDLE;
     memory_ = VK_NULL_HANDLE;
@@ -65,6 +67,8 @@ Buffer& Buffer::operator=(Buffer&& o) noexcept {
         buffer_ = std::exchange(o.buffer_, VK_NULL_HANDLE);
         memory_ = std::exchange(o.memory_, VK_NULL_HANDLE);
         size_ = std::exchange(o.size_, 0);
+        allocated_ = std::exchange(o.allocated_, 0);
+        owner_ = std::move(o.owner_);
         mapped_ = std::exchange(o.mapped_, nullptr);
         coherent_ = o.coherent_;
     }
@@ -82,7 +86,7 @@ void Buffer::upload(std::span<const std::byte> data, uint64_t offset) {
         }
         return;
     }
-    Buffer staging(*ctx_, data.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::Readback);
+    Buffer staging(*ctx_, data.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::Readback, owner_);
     staging.upload(data);
     ctx_->submitAndWait([&](VkCommandBuffer cb) {
         VkBufferCopy copy{0, offset, data.size()};
@@ -101,7 +105,7 @@ void Buffer::download(std::span<std::byte> out, uint64_t offset) {
         std::memcpy(out.data(), static_cast<const std::byte*>(mapped_) + offset, out.size());
         return;
     }
-    Buffer staging(*ctx_, out.size(), VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::Readback);
+    Buffer staging(*ctx_, out.size(), VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::Readback, owner_);
     ctx_->submitAndWait([&](VkCommandBuffer cb) {
         VkBufferCopy copy{offset, 0, out.size()};
         vkCmdCopyBuffer(cb, buffer_, staging.handle(), 1, &copy);

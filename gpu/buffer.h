@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vulkan/vulkan.h>
 
 #include "gpu/context.h"
@@ -17,12 +18,21 @@ enum class MemoryUse {
     Readback,  // written by shaders, read by the host
 };
 
+/// Owner (Context::allocatedByOwner) of a pass's small parameter buffers:
+/// uniforms, light and direction lists. No reservation accounts for them one
+/// by one; whoever sizes a pool leaves kPassParameterBytes of the ledger free
+/// for them (render::frameReserveBytes), and the budget tests measure that
+/// they fit.
+inline const std::string kPassParameters = "pass parameters";
+inline constexpr uint64_t kPassParameterBytes = 1u << 20;
+
 class Buffer {
 public:
     Buffer() = default;
     /// Throws VulkanFailure when creation or allocation fails (the message
-    /// names the size and the device's allocation limit).
-    Buffer(Context& ctx, uint64_t bytes, VkBufferUsageFlags usage, MemoryUse use);
+    /// names the size and the device's allocation limit). `owner`: the ledger
+    /// owner that accounts for its bytes (Context::allocatedByOwner).
+    Buffer(Context& ctx, uint64_t bytes, VkBufferUsageFlags usage, MemoryUse use, std::string owner);
     ~Buffer();
     Buffer(Buffer&&) noexcept;
     Buffer& operator=(Buffer&&) noexcept;
@@ -41,7 +51,8 @@ private:
     Context* ctx_ = nullptr;
     VkBuffer buffer_ = VK_NULL_HANDLE;
     VkDeviceMemory memory_ = VK_NULL_HANDLE;
-    uint64_t size_ = 0;
+    uint64_t size_ = 0, allocated_ = 0;
+    std::string owner_;
     void* mapped_ = nullptr;
     bool coherent_ = true;
 };

@@ -361,6 +361,35 @@ Context::~Context() {
 
 std::string Context::deviceDescription() const { return chosen_.describe(); }
 
+VkResult Context::allocateMemory(const VkMemoryAllocateInfo& info, const std::string& owner, VkDeviceMemory* memory) {
+    const VkResult r = vkAllocateMemory(device_, &info, nullptr, memory);
+    if (r != VK_SUCCESS) return r;
+    std::lock_guard lock(allocatedMutex_);
+    for (Allocated* a : {&allocated_, &allocatedByOwner_[owner]}) {
+        a->bytes += info.allocationSize;
+        a->peakBytes = std::max(a->peakBytes, a->bytes);
+        ++a->allocations;
+    }
+    return r;
+}
+
+void Context::freeMemory(VkDeviceMemory memory, uint64_t bytes, const std::string& owner) {
+    vkFreeMemory(device_, memory, nullptr);
+    std::lock_guard lock(allocatedMutex_);
+    allocated_.bytes -= bytes;
+    allocatedByOwner_[owner].bytes -= bytes;
+}
+
+Context::Allocated Context::allocated() const {
+    std::lock_guard lock(allocatedMutex_);
+    return allocated_;
+}
+
+std::map<std::string, Context::Allocated> Context::allocatedByOwner() const {
+    std::lock_guard lock(allocatedMutex_);
+    return allocatedByOwner_;
+}
+
 std::optional<uint32_t> Context::findMemoryType(uint32_t typeBits, VkMemoryPropertyFlags required,
                                                 VkMemoryPropertyFlags preferred) const {
     std::optional<uint32_t> best;

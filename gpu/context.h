@@ -14,6 +14,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -75,6 +76,20 @@ public:
     std::optional<uint32_t> findMemoryType(uint32_t typeBits, VkMemoryPropertyFlags required,
                                            VkMemoryPropertyFlags preferred = 0) const;
 
+    /// Device memory as vkAllocateMemory gave it (the driver's sizes), counted
+    /// so that what a run really holds can be checked against the ledger that
+    /// was meant to bound it. Owners are the ledger's names; "" is memory no
+    /// ledger owner accounts for.
+    struct Allocated {
+        uint64_t bytes = 0, peakBytes = 0, allocations = 0;
+    };
+    /// vkAllocateMemory, counted under `owner`.
+    VkResult allocateMemory(const VkMemoryAllocateInfo& info, const std::string& owner, VkDeviceMemory* memory);
+    /// vkFreeMemory of what allocateMemory gave `owner` (`bytes`: its allocationSize).
+    void freeMemory(VkDeviceMemory memory, uint64_t bytes, const std::string& owner);
+    Allocated allocated() const;
+    std::map<std::string, Allocated> allocatedByOwner() const;
+
     /// Records commands with `record`, submits them and waits for completion.
     void submitAndWait(const std::function<void(VkCommandBuffer)>& record);
 
@@ -106,6 +121,9 @@ private:
     std::vector<DeviceReport> reports_;
     ValidationSettings validation_;
     size_t creationMessages_ = 0;
+    mutable std::mutex allocatedMutex_;
+    Allocated allocated_;
+    std::map<std::string, Allocated> allocatedByOwner_;
     mutable std::mutex messagesMutex_;
     std::vector<std::string> messages_;
 };

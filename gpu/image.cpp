@@ -32,8 +32,8 @@ uint64_t Image::requiredBytes(Context& ctx, VkImageType type, VkFormat format, s
     return req.size;
 }
 
-Image::Image(Context& ctx, VkImageType type, VkFormat format, std::array<uint32_t, 3> extent)
-    : ctx_(&ctx), extent_(extent) {
+Image::Image(Context& ctx, VkImageType type, VkFormat format, std::array<uint32_t, 3> extent, std::string owner)
+    : ctx_(&ctx), extent_(extent), owner_(std::move(owner)) {
     const std::string what = "a " + std::to_string(extent[0]) + "x" + std::to_string(extent[1]) + "x" +
                              std::to_string(extent[2]) + " image of format " + std::to_string(int(format));
     VkFormatProperties fp;
@@ -62,7 +62,7 @@ Image::Image(Context& ctx, VkImageType type, VkFormat format, std::array<uint32_
     VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     ai.allocationSize = req.size;
     ai.memoryTypeIndex = typeIndex.value_or(0);
-    VkResult r = typeIndex ? vkAllocateMemory(ctx.device(), &ai, nullptr, &memory_) : VK_ERROR_FEATURE_NOT_PRESENT;
+    VkResult r = typeIndex ? ctx.allocateMemory(ai, owner_, &memory_) : VK_ERROR_FEATURE_NOT_PRESENT;
     if (r != VK_SUCCESS) {
         destroy();
         throw VulkanFailure("vkAllocateMemory of " + std::to_string(req.size) + " bytes for " + what +
@@ -111,7 +111,7 @@ void Image::destroy() {
     if (sampler_) vkDestroySampler(dev, sampler_, nullptr);
     if (view_) vkDestroyImageView(dev, view_, nullptr);
     if (image_) vkDestroyImage(dev, image_, nullptr);
-    if (memory_) vkFreeMemory(dev, memory_, nullptr);
+    if (memory_) ctx_->freeMemory(memory_, bytes_, owner_);
     sampler_ = VK_NULL_HANDLE;
     view_ = VK_NULL_HANDLE;
     image_ = VK_NULL_HANDLE;
@@ -130,6 +130,7 @@ Image& Image::operator=(Image&& o) noexcept {
         sampler_ = std::exchange(o.sampler_, VK_NULL_HANDLE);
         extent_ = o.extent_;
         bytes_ = std::exchange(o.bytes_, 0);
+        owner_ = std::move(o.owner_);
     }
     return *this;
 }
@@ -160,7 +161,9 @@ void Image::copy(VkCommandBuffer cb, const Buffer& src, std::span<const VkBuffer
 }
 
 void Image::uploadAll(std::span<const std::byte> texels) {
-    Buffer staging(*ctx_, texels.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::Readback);
+    // Only small images are uploaded whole (the transfer-function table): the
+    // transient copy counts with the pass parameters.
+    Buffer staging(*ctx_, texels.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::Readback, kPassParameters);
     staging.upload(texels);
     VkBufferImageCopy region{};
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vulkan/vulkan.h>
 
 #include "gpu/buffer.h"
@@ -24,8 +25,9 @@ public:
     Image() = default;
     /// extent[1], extent[2] = 1 for a 1D image. Throws VulkanFailure when the
     /// device cannot sample `format` with linear filtering or refuses the image
-    /// (the message names the format, the extent and the limits).
-    Image(Context& ctx, VkImageType type, VkFormat format, std::array<uint32_t, 3> extent);
+    /// (the message names the format, the extent and the limits). `owner`: the
+    /// ledger owner that accounts for its bytes (Context::allocatedByOwner).
+    Image(Context& ctx, VkImageType type, VkFormat format, std::array<uint32_t, 3> extent, std::string owner);
     ~Image();
     Image(Image&&) noexcept;
     Image& operator=(Image&&) noexcept;
@@ -57,6 +59,7 @@ private:
     VkSampler sampler_ = VK_NULL_HANDLE;
     std::array<uint32_t, 3> extent_{0, 0, 0};
     uint64_t bytes_ = 0;
+    std::string owner_;
 };
 
 }  // namespace svi::gpu

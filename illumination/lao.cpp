@@ -70,10 +70,10 @@ public:
         // Each direction as the level-0 index displacement per world unit: A^-1 w.
         std::vector<gpu::vec4> dirs;
         for (const auto& w : fibonacciDirections(params_.directions)) dirs.push_back(toIndex(*v.volume, w));
-        gpu::Buffer paramBuf(*v.ctx, sizeof(ap), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+        gpu::Buffer paramBuf(*v.ctx, sizeof(ap), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
         paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                           gpu::MemoryUse::Device);
+                           gpu::MemoryUse::Device, gpu::kPassParameters);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
         gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_);
         pipe.bind(10, paramBuf);

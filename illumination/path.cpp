@@ -115,7 +115,8 @@ public:
                               {environment_ ? environment_->width : 0, environment_ ? environment_->height : 0,
                                envHasLight_ ? 1u : 0u, 0}};
         if (!params_.size()) {
-            params_ = gpu::Buffer(*v.ctx, sizeof(PathBlock), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+            params_ = gpu::Buffer(*v.ctx, sizeof(PathBlock), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device,
+                                  "path majorants");
         }
         params_.upload(std::as_bytes(std::span(&block, 1)));
         const auto& page = v.pool->pageTable();
@@ -343,7 +344,7 @@ private:
         if (!reservation_)
             throw streaming::BudgetError("the path majorants need " + sparse::formatBytes(bytes + hostBytes) +
                                          ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
-        majorants_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
+        majorants_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, "path majorants");
     }
 
     // The map's sampling tables (environmentTables), in the ledger; without
@@ -359,7 +360,8 @@ private:
         if (!envReservation_)
             throw streaming::BudgetError("the path environment tables need " + sparse::formatBytes(bytes) +
                                          ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
-        envTables_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
+        envTables_ = gpu::Buffer(*v.ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device,
+                                 "path environment tables");
         envTables_.upload(std::as_bytes(std::span(t)));
         environment_ = e;
     }

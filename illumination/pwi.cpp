@@ -70,9 +70,9 @@ public:
             gpu::AoParams ap{};
             ap.ray = {0, float(L), float(dt), float(deltaRef)};
             ap.count = {1, uint32_t(std::ceil(L / dt - 1e-9)), gpu::kAoDirac, 0};
-            gpu::Buffer paramBuf(*v.ctx, sizeof(ap), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+            gpu::Buffer paramBuf(*v.ctx, sizeof(ap), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
-            gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device);
+            gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             dirBuf.upload(std::as_bytes(std::span(&dq, 1)));
             gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_);
             pipe.bind(10, paramBuf);
@@ -80,7 +80,7 @@ public:
             segments_.compute(v, pipe, segTodo, tp.keepCacheValues);
         }
         const gpu::vec4 chain{dq.x, dq.y, dq.z, float(L)};
-        gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+        gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
         chainBuf.upload(std::as_bytes(std::span(&chain, 1)));
         const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
         if (!chainPass_ || chainPass_->specialization() != std::vector<uint32_t>{blend})

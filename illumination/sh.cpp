@@ -100,7 +100,7 @@ public:
             dirs.push_back(d);
         }
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::ShDirection), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                           gpu::MemoryUse::Device);
+                           gpu::MemoryUse::Device, gpu::kPassParameters);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
         const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
         const std::vector<uint32_t> spec = {blend, fmt.layers};
@@ -116,7 +116,7 @@ public:
             sp.cache = grid_;
             sp.ray = {float(R), float(dt), float(deltaRef), float(4 * std::numbers::pi / p.directions)};
             sp.count = {p.directions, uint32_t(std::ceil(R / dt - 1e-9)), mode, p.bits};
-            gpu::Buffer paramBuf(*v.ctx, sizeof(sp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+            gpu::Buffer paramBuf(*v.ctx, sizeof(sp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             paramBuf.upload(std::as_bytes(std::span(&sp, 1)));
             pass_->bind(10, paramBuf);
             cache.compute(v, *pass_, todo, tp.keepCacheValues);
@@ -169,7 +169,7 @@ private:
             (&lp.green[k / 4].x)[k % 4] = float(c.y);
             (&lp.blue[k / 4].x)[k % 4] = float(c.z);
         }
-        if (!lightBuf_) lightBuf_ = std::make_unique<gpu::Buffer>(*v.ctx, sizeof(lp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+        if (!lightBuf_) lightBuf_ = std::make_unique<gpu::Buffer>(*v.ctx, sizeof(lp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
         lightBuf_->upload(std::as_bytes(std::span(&lp, 1)));
     }
 

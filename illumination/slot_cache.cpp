@@ -87,7 +87,7 @@ void SlotCache::fit(const VolumeOnDevice& v) {
     if (!reservation_)
         throw streaming::BudgetError("the " + owner_ + " needs " + sparse::formatBytes(bytes) + ", the budget has " +
                                      sparse::formatBytes(v.memory->available()) + " left");
-    for (uint32_t l = 0; l < format_.layers; ++l) images_.emplace_back(*v.ctx, VK_IMAGE_TYPE_3D, format_.format, extent);
+    for (uint32_t l = 0; l < format_.layers; ++l) images_.emplace_back(*v.ctx, VK_IMAGE_TYPE_3D, format_.format, extent, owner_);
     computed_.assign(v.pool->layout().capacity, std::nullopt);
     kept_.clear();
 }
@@ -130,11 +130,13 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     if (!staging)
         throw streaming::BudgetError("the " + owner_ + " update needs " + sparse::formatBytes(outBytes) +
                                      ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
-    gpu::Buffer frame(*v.ctx, sizeof(gpu::FrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+    const std::string stagingOwner = owner_ + " update staging";
+    gpu::Buffer frame(*v.ctx, sizeof(gpu::FrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device,
+                      stagingOwner);
     frame.upload(std::as_bytes(std::span(v.volume, 1)));
-    gpu::Buffer batchBuf(*v.ctx, batchSlots * sizeof(gpu::uvec4), ssbo, gpu::MemoryUse::Device);
+    gpu::Buffer batchBuf(*v.ctx, batchSlots * sizeof(gpu::uvec4), ssbo, gpu::MemoryUse::Device, stagingOwner);
     gpu::Buffer out(*v.ctx, outBytes, ssbo | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                    keepValues ? gpu::MemoryUse::Readback : gpu::MemoryUse::Device);
+                    keepValues ? gpu::MemoryUse::Readback : gpu::MemoryUse::Device, stagingOwner);
     if (!keepValues) kept_.clear();
     pipe.bind(0, frame);
     pipe.bind(1, *v.pageTable);

@@ -351,7 +351,7 @@ py::array_t<float> renderStore(const std::string& storePath, uint32_t width, uin
         po.level = uint32_t(level);
         po.memory = &ledger;
         po.stream = memoryLimit.has_value();
-        po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
+        po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
         po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, info.brickSize);
         try {
             renderer.setVolume(*store, tf, po);

@@ -94,7 +94,8 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
     stagingSlots_ = uint32_t(std::clamp<uint64_t>(kMaxStagingBytes / slotBytes, 1, kMaxStagingSlots));
     need(*memory_, slotBytes * (stagingSlots_ + 1), "upload staging");
     assembled_.resize(slotBytes / 4);
-    staging_ = gpu::Buffer(ctx, slotBytes * stagingSlots_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Readback);
+    staging_ = gpu::Buffer(ctx, slotBytes * stagingSlots_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Readback,
+                           "upload staging");
 
     tfColour_ = [tf](double v) {
         auto c = tf.evaluate(v);
@@ -229,11 +230,12 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
     // A pool with no slot (nothing visible) still binds a one-slot image.
     auto extent = layout.extent();
     extent[2] = std::max(extent[2], layout.slotEdge);
-    atlas_ = gpu::Image(ctx, VK_IMAGE_TYPE_3D, atlasFormat, extent);
+    atlas_ = gpu::Image(ctx, VK_IMAGE_TYPE_3D, atlasFormat, extent, "device atlas");
     // The driver may pad the image (tiling): the ledger holds what it really takes.
     if (atlas_.bytes() > layout.totalBytes()) need(*deviceMemory_, atlas_.bytes() - layout.totalBytes(), "device atlas");
-    pageTable_ = gpu::Buffer(ctx, pages * 4, storage, gpu::MemoryUse::Device);
-    requests_ = gpu::Buffer(ctx, pages * 4, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, gpu::MemoryUse::Readback);
+    pageTable_ = gpu::Buffer(ctx, pages * 4, storage, gpu::MemoryUse::Device, "device page table");
+    requests_ = gpu::Buffer(ctx, pages * 4, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, gpu::MemoryUse::Readback,
+                            "device page table");
     load(std::move(keys));
     pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
     checkInvariants();

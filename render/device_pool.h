@@ -118,6 +118,7 @@ public:
     const PoolTotals& totals() const { return totals_; }
     streaming::MemoryBudget& memory() { return *memory_; }
     streaming::MemoryBudget& deviceMemory() { return *deviceMemory_; }
+    const streaming::MemoryBudget& deviceMemory() const { return *deviceMemory_; }
     bool deviceIsHostMemory() const { return deviceMemory_ == memory_; }
     const streaming::HostCache& hostCache() const { return *cache_; }
     std::vector<std::string> corruptReports() const { return cache_->corruptReports(); }

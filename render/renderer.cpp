@@ -73,6 +73,10 @@ streaming::LodView lodViewOf(const FrameSettings& s) {
     return lv;
 }
 
+uint64_t frameReserveBytes(uint32_t width, uint32_t height) {
+    return uint64_t(width) * height * 40 + gpu::kPassParameterBytes;
+}
+
 Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
 Renderer::~Renderer() = default;
 
@@ -119,7 +123,8 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
         throw streaming::BudgetError("the transfer-function table needs " + sparse::formatBytes(texels.size() * 4) +
                                      ", the memory budget has " + sparse::formatBytes(pool_->memory().available()) + " left");
     tfTableBytes_ = std::move(*r);
-    tfTable_ = gpu::Image(ctx_, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {gpu::kTfTableSize, 1, 1});
+    tfTable_ = gpu::Image(ctx_, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {gpu::kTfTableSize, 1, 1},
+                          "transfer-function table");
     tfTable_.uploadAll(std::as_bytes(std::span(texels)));
 }
 
@@ -188,9 +193,9 @@ FrameResult Renderer::render(const FrameSettings& s) {
     if (lp.empty()) lp.push_back({});  // a binding must not be empty
 
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    gpu::Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+    gpu::Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, "frame buffers");
     params.upload(std::as_bytes(std::span(&fp, 1)));
-    gpu::Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, gpu::MemoryUse::Device);
+    gpu::Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, gpu::MemoryUse::Device, "frame buffers");
     lightBuf.upload(std::as_bytes(std::span(lp)));
     // The frame's buffers, accounted while they live (on a CPU device they
     // are host memory like everything else). FrameResult copies rgba and
@@ -201,8 +206,8 @@ FrameResult Renderer::render(const FrameSettings& s) {
         throw streaming::BudgetError("a " + std::to_string(s.width) + "x" + std::to_string(s.height) + " frame needs " +
                                      sparse::formatBytes(frameBytes) + ", the memory budget has " +
                                      sparse::formatBytes(pool_->memory().available()) + " left");
-    gpu::Buffer out(ctx_, tilePixels * 16, ssbo, gpu::MemoryUse::Readback);
-    gpu::Buffer samples(ctx_, tilePixels * 4, ssbo, gpu::MemoryUse::Readback);
+    gpu::Buffer out(ctx_, tilePixels * 16, ssbo, gpu::MemoryUse::Readback, "frame buffers");
+    gpu::Buffer samples(ctx_, tilePixels * 4, ssbo, gpu::MemoryUse::Readback, "frame buffers");
 
     // A resident pool with one level everywhere has no blend bits: the blend
     // code is compiled out. A streaming pool keeps one variant (its levels
@@ -353,11 +358,11 @@ std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {
     std::vector<gpu::vec4> pts;
     for (const auto& p : positions) pts.push_back({p.x, p.y, p.z, 0});
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    gpu::Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device);
+    gpu::Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
     params.upload(std::as_bytes(std::span(&fp, 1)));
-    gpu::Buffer in(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, gpu::MemoryUse::Device);
+    gpu::Buffer in(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, gpu::MemoryUse::Device, gpu::kPassParameters);
     in.upload(std::as_bytes(std::span(pts)));
-    gpu::Buffer out(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, gpu::MemoryUse::Readback);
+    gpu::Buffer out(ctx_, pts.size() * sizeof(gpu::vec4), ssbo, gpu::MemoryUse::Readback, gpu::kPassParameters);
     gpu::ComputePipeline& pipe = pipeline("probe", {1, 4, 6, 7}, true);
     pipe.bind(0, params);
     pipe.bind(1, pool_->pageTable());

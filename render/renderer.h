@@ -102,6 +102,13 @@ streaming::LodView lodViewOf(const FrameSettings&);
 /// one directional headlight along the view direction.
 std::vector<illumination::Light> effectiveLights(const FrameSettings&);
 
+/// Ledger bytes a pool must leave free for a width x height frame
+/// (PoolOptions::reserveBytes): the frame's buffers, which render() reserves
+/// while they live (20 B per pixel on the device, 20 on the host), and
+/// gpu::kPassParameterBytes for the transfer-function table (reserved) and
+/// the pass parameters (which no reservation holds).
+uint64_t frameReserveBytes(uint32_t width, uint32_t height);
+
 class Renderer {
 public:
     explicit Renderer(gpu::Context& ctx);

@@ -5,6 +5,8 @@
 #include <cstring>
 #include <glm/glm.hpp>
 
+#include "gpu/buffer.h"
+#include "gpu/image.h"
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
 #include "render/renderer.h"
@@ -28,6 +30,28 @@ FrameSettings framed(const sparse::Store& store, const illumination::Technique& 
 }
 
 class RenderGpu : public GpuTest {};
+
+// The count the budget tests check the ledger with: every byte of device
+// memory is counted under its owner while it lives, and given back.
+TEST_F(RenderGpu, DeviceMemoryIsCountedByOwnerWhileItLives) {
+    const auto before = ctx().allocated();
+    {
+        gpu::Buffer a(ctx(), 100000, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, "test buffer");
+        gpu::Image b(ctx(), VK_IMAGE_TYPE_3D, VK_FORMAT_R16_UNORM, {20, 30, 40}, "test image");
+        gpu::Buffer moved = std::move(a);
+        const auto owners = ctx().allocatedByOwner();
+        EXPECT_GE(owners.at("test buffer").bytes, 100000u);
+        EXPECT_EQ(owners.at("test image").bytes, b.bytes());
+        EXPECT_GE(b.bytes(), 20u * 30 * 40 * 2);
+        EXPECT_EQ(ctx().allocated().bytes, before.bytes + owners.at("test buffer").bytes + b.bytes());
+        EXPECT_EQ(ctx().allocated().allocations, before.allocations + 2);
+    }
+    const auto owners = ctx().allocatedByOwner();
+    EXPECT_EQ(owners.at("test buffer").bytes, 0u);
+    EXPECT_EQ(owners.at("test image").bytes, 0u);
+    EXPECT_GE(owners.at("test buffer").peakBytes, 100000u);
+    EXPECT_EQ(ctx().allocated().bytes, before.bytes);
+}
 
 // A smooth field cut into 16^3 bricks (aprons from neighbours) against the
 // same field in one brick (a dense copy on the device): no seams.

@@ -4,6 +4,8 @@
 // the child's measured peak resident set (getrusage of that child): above
 // the fixed overhead of the same command on a tiny store (Vulkan, lavapipe
 // and its JIT, the binary), the resident set grows by no more than the budget.
+// The ledger cannot exceed its limit by construction, so each also checks it
+// against what was really allocated (checkAllocations).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -21,6 +23,35 @@ namespace {
 /// the CLI's own strings and JSON, OpenVDB's metadata of the open file. A
 /// leak of a cache's worth (a few MiB per chunk or brick batch) exceeds it.
 constexpr uint64_t kUnaccountedSlack = 16ull << 20;
+
+/// The ledger against what the run really allocated (--stats "allocated"):
+/// every vkAllocateMemory is counted under the ledger owner it was meant to
+/// be accounted by, and no owner ever held more device memory than the
+/// ledger accounted for it; the pass parameters, which no reservation holds,
+/// fit the bytes held back for them; everything allocated fits --memory.
+void checkAllocations(const nlohmann::json& stats) {
+    const auto& m = stats["memory"];
+    const auto& alloc = m["allocated"];
+    const auto& owners = m["peak_accounted_by_owner"];
+    const uint64_t limit = m["limit_bytes"];
+    ASSERT_GT(uint64_t(alloc["device_allocations"]), 0u);
+    for (const auto& [owner, peak] : alloc["device_peak_by_owner"].items()) {
+        if (owner == "pass parameters") {
+            EXPECT_LE(uint64_t(peak), 1u << 20) << owner << ": the bytes held back for them (gpu::kPassParameterBytes)";
+            continue;
+        }
+        ASSERT_TRUE(owners.contains(owner)) << "device memory allocated for \"" << owner
+                                            << "\", which the ledger never accounted";
+        EXPECT_LE(uint64_t(peak), uint64_t(owners[owner]))
+            << owner << ": device memory allocated beyond what the ledger accounted";
+    }
+    EXPECT_LE(uint64_t(alloc["device_peak_bytes"]), limit);
+    EXPECT_LE(uint64_t(alloc["store_reader_cache_peak_bytes"]), uint64_t(owners["store reader cache"]))
+        << "the store reader held more than the ledger gave it";
+    std::printf("[ figures ] vulkan allocations: %llu, peak %.2f MiB; ledger peak %.2f MiB of %.0f MiB\n",
+                (unsigned long long)alloc["device_allocations"], double(alloc["device_peak_bytes"]) / 1048576.0,
+                double(m["peak_accounted_bytes"]) / 1048576.0, double(limit) / 1048576.0);
+}
 
 class Budget : public ::testing::Test {
 protected:
@@ -71,6 +102,7 @@ protected:
                     int(bool(j["converged"])));
         EXPECT_LE(peak, budgetMiB << 20) << "the ledger never exceeds --memory";
         EXPECT_GT(peak, 0u);
+        checkAllocations(j);
         EXPECT_LE(r.peakRssBytes, overhead_ + (budgetMiB << 20) + kUnaccountedSlack)
             << "resident memory above the fixed overhead stays within the budget";
         EXPECT_TRUE(bool(j["converged"])) << r.output;
@@ -99,7 +131,10 @@ protected:
         SixteenTimes out;
         out.overhead = run("tiny.vdb").peakRssBytes;
         out.run = run("huge.vdb");
-        if (out.run.exitCode == 0) out.stats = nlohmann::json::parse(readFile(dir_->file(name + ".json")));
+        if (out.run.exitCode == 0) {
+            out.stats = nlohmann::json::parse(readFile(dir_->file(name + ".json")));
+            checkAllocations(out.stats);
+        }
         return out;
     }
 

@@ -329,7 +329,7 @@ private:
         render::PoolOptions po;
         po.level = std::min<uint32_t>(baseLevel_ + relative, uint32_t(store_.info().levels.size() - 1));
         po.memory = ledger.get();
-        po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
+        po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
         po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
         po.lodTolerance = fs.lodTolerance;  // an auto choice's cut, built once and timed with the pool
         po.lodView = render::lodViewOf(fs);

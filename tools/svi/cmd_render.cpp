@@ -433,7 +433,8 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
 // --stats: what the render did, as JSON.
 void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& plan, const render::FrameResult& r,
                 const std::vector<double>& frameTimes, double updateSeconds, const std::string& tfArg, const nlohmann::json& quality,
-                const sparse::Store& store, const render::DevicePool& pool, const streaming::MemoryBudget& ledger) {
+                const sparse::Store& store, const render::DevicePool& pool, const streaming::MemoryBudget& ledger,
+                const gpu::Context& ctx) {
     const double fastest = *std::min_element(frameTimes.begin(), frameTimes.end());
     nlohmann::json figures = nlohmann::json::object();
     for (const auto& [name, value] : r.cacheFigures) figures[name] = value;
@@ -473,6 +474,20 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
                    {"peak_accounted_bytes", ledger.peak()},
                    {"peak_accounted_by_owner", owners},
                    {"peak_rss_bytes", peakResidentBytes()}};
+    if (!pool.deviceIsHostMemory()) {
+        nlohmann::json device = nlohmann::json::object();
+        for (const auto& [name, bytes] : pool.deviceMemory().peakByOwner()) device[name] = bytes;
+        j["memory"]["device_peak_accounted_by_owner"] = device;
+    }
+    // What was really allocated, to check against the ledger's owners: every
+    // vkAllocateMemory, and the store reader's own count of what it held.
+    const auto alloc = ctx.allocated();
+    nlohmann::json allocOwners = nlohmann::json::object();
+    for (const auto& [name, a] : ctx.allocatedByOwner()) allocOwners[name.empty() ? "(none)" : name] = a.peakBytes;
+    j["memory"]["allocated"] = {{"device_peak_bytes", alloc.peakBytes},
+                                {"device_allocations", alloc.allocations},
+                                {"device_peak_by_owner", allocOwners},
+                                {"store_reader_cache_peak_bytes", rc.peakBytes}};
     j["bytes_read"] = {{"file_bytes", rc.bytesRead}, {"decoded_brick_bytes", hc.bytesLoaded},
                        {"chunks_opened", rc.chunksOpened}, {"chunks_dropped", rc.chunksDropped}};
     j["requests"] = {{"bricks_entered", tot.touched}, {"at_selected_level", tot.satisfied},
@@ -558,9 +573,9 @@ int runRender(const RenderArgs& a) {
     po.memory = &ledger;
     po.stream = stream;
     po.maxLoadsPerFrame = a.maxLoadsPerFrame;
-    // The frame buffers come after the pool: hold their bytes back (+ 1 MiB
-    // for the transfer function, lights and parameters).
-    po.reserveBytes = uint64_t(fs.width) * fs.height * 40 + (1u << 20);
+    // The frame buffers, the transfer-function table and the pass
+    // parameters come after the pool: hold their bytes back.
+    po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
     po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store->info().brickSize);
     po.lodTolerance = fs.lodTolerance;  // resident: the pool holds the cut for this view
     po.lodView = render::lodViewOf(fs);
@@ -709,7 +724,7 @@ int runRender(const RenderArgs& a) {
                progressive ? &*progressive : nullptr);
 
     if (!a.stats.empty())
-        writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger);
+        writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger, ctx);
     auto messages = ctx.validationMessages();
     for (const auto& m : messages) std::fprintf(stderr, "svi render: validation %s\n", m.c_str());
     if (!messages.empty() && ctx.validation().failOnMessage) {
