@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <random>
+#include <tuple>
 
 #include "reference/model_reference.h"
 #include "shaders/shared/frame_params.h"
@@ -85,6 +88,97 @@ TEST(BrickPool, SlotsAreReplaceableAndInvariantsHold) {
     EXPECT_EQ(*d, *c) << "the freed slot is reused";
     EXPECT_NE(pool.dumpJson().find("\"resident\":4"), std::string::npos);
     EXPECT_THROW(pool.acquire({0, 3, 3, 3}), std::logic_error);
+}
+
+// The streamed page table against the rule in docs/streaming.md, recomputed
+// here from the targets and the resident set the test itself keeps (it reads
+// nothing of the pool but its table): an invisible entry has no slot and no
+// visible bit; a visible one points to its finest resident ancestor at or
+// above its target (none: no slot, the target's level) with the refine bit
+// while that is coarser than the target; the blend bit marks the entries
+// with a visible, resident +side neighbour (of the 7) at another level.
+// Random targets, acquisitions and releases, each followed by the refresh
+// the device pool does; the table is compared after every one.
+TEST(BrickPool, StreamedPageTableFollowsTheDocumentedRule) {
+    const std::array<uint32_t, 3> dims{5, 4, 3};  // partial coarse bricks on every axis
+    const uint32_t top = 3;                       // 2^(top) >= 5: one brick covers the volume
+    auto l = computeLayout(16, AtlasFormat::U8, 24, {});
+    BrickPool pool(l, dims);
+    using Key = std::tuple<uint32_t, uint32_t, uint32_t, uint32_t>;  // level, x, y, z
+    std::map<Key, uint32_t> resident;
+    std::vector<uint8_t> targets(size_t(dims[0]) * dims[1] * dims[2]);
+    std::mt19937 rng(7);
+    auto randomTargets = [&] {
+        for (auto& t : targets) {
+            const uint32_t r = rng() % 6;
+            t = r == 5 ? BrickPool::kInvisible : uint8_t(std::min(r, top));
+        }
+    };
+    auto expectedEntry = [&](uint32_t x, uint32_t y, uint32_t z) -> uint32_t {
+        const uint8_t t = targets[x + dims[0] * (y + dims[1] * z)];
+        if (t == BrickPool::kInvisible) return 0;
+        for (uint32_t lv = t; lv <= top; ++lv) {
+            auto it = resident.find({lv, x >> lv, y >> lv, z >> lv});
+            if (it == resident.end()) continue;
+            return (it->second + 1) | (lv << 24) | 0x80000000u | (lv != t ? 0x40000000u : 0u);
+        }
+        return (uint32_t(t) << 24) | 0x80000000u | 0x40000000u;
+    };
+    auto check = [&](const std::string& after) {
+        std::vector<uint32_t> want(targets.size());
+        for (uint32_t z = 0; z < dims[2]; ++z)
+            for (uint32_t y = 0; y < dims[1]; ++y)
+                for (uint32_t x = 0; x < dims[0]; ++x) want[x + dims[0] * (y + dims[1] * z)] = expectedEntry(x, y, z);
+        int wrong = 0;
+        for (uint32_t z = 0; z < dims[2]; ++z)
+            for (uint32_t y = 0; y < dims[1]; ++y)
+                for (uint32_t x = 0; x < dims[0]; ++x) {
+                    const size_t i = x + dims[0] * (y + dims[1] * z);
+                    uint32_t w = want[i];
+                    for (uint32_t c = 1; c < 8; ++c) {
+                        const uint32_t nx = x + (c & 1), ny = y + (c >> 1 & 1), nz = z + (c >> 2);
+                        if (nx >= dims[0] || ny >= dims[1] || nz >= dims[2]) continue;
+                        const uint32_t n = want[nx + dims[0] * (ny + dims[1] * nz)];
+                        const bool usable = (n & 0x80000000u) && (n & 0x00FFFFFFu);
+                        if (usable && (n >> 24 & 0x1Fu) != (want[i] >> 24 & 0x1Fu)) w |= 0x20000000u;
+                    }
+                    if (pool.pageTable()[i] != w && wrong++ < 3)
+                        ADD_FAILURE() << "after " << after << ": entry (" << x << "," << y << "," << z << ") is 0x"
+                                      << std::hex << pool.pageTable()[i] << ", the rule gives 0x" << w;
+                }
+        return wrong == 0;
+    };
+    randomTargets();
+    pool.setTargets(targets);
+    ASSERT_TRUE(check("the first targets"));
+    for (int step = 0; step < 400; ++step) {
+        const uint32_t r = rng() % 10;
+        std::string what;
+        if (r == 0) {
+            randomTargets();
+            pool.setTargets(targets);
+            what = "new targets";
+        } else if (r < 6 || resident.empty()) {
+            const uint32_t lv = rng() % (top + 1), n = 1u << lv;
+            const Key k{lv, rng() % ((dims[0] + n - 1) / n), rng() % ((dims[1] + n - 1) / n), rng() % ((dims[2] + n - 1) / n)};
+            if (resident.count(k)) continue;
+            const sparse::BrickKey bk{std::get<0>(k), std::get<1>(k), std::get<2>(k), std::get<3>(k)};
+            auto s = pool.acquire(bk);
+            if (!s) continue;
+            resident[k] = *s;
+            pool.refresh(bk);
+            what = "acquiring a level-" + std::to_string(lv) + " brick";
+        } else {
+            auto it = resident.begin();
+            std::advance(it, rng() % resident.size());
+            const Key k = it->first;
+            resident.erase(it);
+            pool.release({std::get<0>(k), std::get<1>(k), std::get<2>(k), std::get<3>(k)});
+            what = "releasing a level-" + std::to_string(std::get<0>(k)) + " brick";
+        }
+        ASSERT_TRUE(check(what + " (step " + std::to_string(step) + ")"));
+    }
+    EXPECT_GT(pool.blendEntries(), 0u) << "the sequence ends with mixed levels";
 }
 
 TEST(AtlasEncoding, ExactForSmallIntegersNormalisedOtherwise) {
