@@ -11,6 +11,7 @@
 
 #include "../test_util.h"
 #include "import_fixtures.h"
+#include "shared_oracle.h"
 #include "sparse/errors.h"
 #include "sparse/importers.h"
 
@@ -700,52 +701,56 @@ std::unique_ptr<SlabSource> openShared(const std::string& relative, const Import
     auto var = openShared(relative __VA_OPT__(, ) __VA_ARGS__);                                            \
     if (!var) GTEST_SKIP() << "shared data set " << relative << " is absent (../shared/data)";
 
+/// The importer's voxels equal an independent decode of the file's bytes
+/// (shared_oracle.h), value for value.
+void expectEqualsIndependentDecode(SlabSource& s, const std::string& relative) {
+    auto want = svi::test::decodeShared(relative);
+    ASSERT_TRUE(want);
+    ASSERT_EQ(s.info().dims, want->dims);
+    ASSERT_EQ(s.info().type, want->type);
+    std::vector<double> w;
+    const size_t vb = bytesOf(want->type);
+    for (size_t k = 0; k < want->bytes.size(); k += vb) w.push_back(decode(want->type, &want->bytes[k]));
+    EXPECT_TRUE(sameValues(readAll(s), w));
+}
+
 TEST(ImportShared, HeadSqNrrdMultiFileInt16) {
     OPEN_SHARED_OR_SKIP(s, "vtk_headsq/quarter.nhdr");
     expectGeometry(s->info(), {64, 64, 93}, ValueType::I16, {3.2, 3.2, 1.5});
-    Range r = rangeOf(readAll(*s));
-    EXPECT_LT(r.min, r.max);
-    EXPECT_GT(r.max, 1000);  // CT of a head: bone is bright
+    expectEqualsIndependentDecode(*s, "vtk_headsq/quarter.nhdr");
 }
 
 TEST(ImportShared, Lidc2NrrdDetachedGzipUint8) {
     OPEN_SHARED_OR_SKIP(s, "vtkjs_lidc2/LIDC2.nhdr");
     expectGeometry(s->info(), {256, 256, 133}, ValueType::U8, {1.40625, 1.40625, 2.5});
-    Range r = rangeOf(readAll(*s));
-    EXPECT_LT(r.min, r.max);
+    expectEqualsIndependentDecode(*s, "vtkjs_lidc2/LIDC2.nhdr");
 }
 
 TEST(ImportShared, HeadMrMetaImage) {
     OPEN_SHARED_OR_SKIP(s, "vtk_headmr/HeadMRVolume.mhd");
     expectGeometry(s->info(), {48, 62, 42}, ValueType::U8, {4, 4, 4});
-    Range r = rangeOf(readAll(*s));
-    EXPECT_LT(r.min, r.max);
-}
-
-void checkNiftiShared(SlabSource& s, Dims dims) {
-    EXPECT_EQ(s.info().dims, dims);
-    EXPECT_EQ(s.info().type, ValueType::U8);
-    for (double sp : s.info().spacing) EXPECT_GT(sp, 0);
-    Range r = rangeOf(readAll(s));
-    EXPECT_LT(r.min, r.max);
+    expectEqualsIndependentDecode(*s, "vtk_headmr/HeadMRVolume.mhd");
 }
 
 TEST(ImportShared, EngineNiftiGzip) {
     OPEN_SHARED_OR_SKIP(s, "opensci/engine.nii.gz");
-    checkNiftiShared(*s, {256, 256, 128});
+    // From the header's bytes: pixdim 1, 1, 1; the sform's translation
+    // (srow_x/y/z[3]) -127, -127, -64, with an identity rotation.
+    expectGeometry(s->info(), {256, 256, 128}, ValueType::U8, {1, 1, 1}, {-127, -127, -64});
+    expectEqualsIndependentDecode(*s, "opensci/engine.nii.gz");
 }
 
 TEST(ImportShared, FuelNiftiGzip) {
     OPEN_SHARED_OR_SKIP(s, "opensci/fuel.nii.gz");
-    checkNiftiShared(*s, {64, 33, 32});
+    expectGeometry(s->info(), {64, 33, 32}, ValueType::U8, {1, 1, 1}, {-31, -16, -16});  // as engine's
+    expectEqualsIndependentDecode(*s, "opensci/fuel.nii.gz");
 }
 
 TEST(ImportShared, Colin27NiftiGzip) {
     OPEN_SHARED_OR_SKIP(s, "colin27/ch2.nii.gz");
-    checkNiftiShared(*s, {181, 217, 181});
-    EXPECT_NEAR(s->info().spacing[0], 1, 1e-6);
-    EXPECT_NEAR(s->info().spacing[1], 1, 1e-6);
-    EXPECT_NEAR(s->info().spacing[2], 1, 1e-6);
+    // 1 mm (README); the sform (code 4, MNI) translation -90, -125, -71.
+    expectGeometry(s->info(), {181, 217, 181}, ValueType::U8, {1, 1, 1}, {-90, -125, -71});
+    expectEqualsIndependentDecode(*s, "colin27/ch2.nii.gz");
 }
 
 TEST(ImportShared, BuckyRawMatchesADirectRead) {
@@ -754,19 +759,16 @@ TEST(ImportShared, BuckyRawMatchesADirectRead) {
     o.type = ValueType::U8;
     OPEN_SHARED_OR_SKIP(s, "cuda_bucky/Bucky_32x32x32_uint8.raw", o);
     expectGeometry(s->info(), {32, 32, 32}, ValueType::U8, {1, 1, 1});
-    std::string direct = svi::test::readFile(svi::test::sharedData("cuda_bucky/Bucky_32x32x32_uint8.raw"));
-    ASSERT_EQ(direct.size(), 32u * 32 * 32);
-    std::vector<double> want;
-    for (char c : direct) want.push_back(double(uint8_t(c)));
-    EXPECT_TRUE(sameValues(readAll(*s), want));
+    expectEqualsIndependentDecode(*s, "cuda_bucky/Bucky_32x32x32_uint8.raw");
 }
 
 TEST(ImportShared, SmokeVdbDensity) {
     ImportOptions o;
     o.grid = "density";
     OPEN_SHARED_OR_SKIP(s, "openvdb_samples/smoke.vdb", o);
-    // vdb_print (3 significant digits): active bbox [1, 2, 1] -> [111, 223, 112],
-    // voxel 0.476, translation (-34, -13.1, -26.4).
+    // ../shared/data/openvdb_samples/smoke.vdb.vdb_print.txt (3 significant
+    // digits): active bbox [1, 2, 1] -> [111, 223, 112], voxel 0.476,
+    // translation (-34, -13.1, -26.4), max value 5.71484, 1,049,275 active voxels.
     const VolumeInfo& info = s->info();
     EXPECT_EQ(info.dims, (Dims{111, 222, 112}));
     EXPECT_EQ(info.type, ValueType::F32);
@@ -779,9 +781,13 @@ TEST(ImportShared, SmokeVdbDensity) {
     Range r = rangeOf(values);
     EXPECT_EQ(r.min, 0.0);  // background
     EXPECT_NEAR(r.max, 5.71484, 1e-3);
+    // Active voxels may hold 0 too, so at most that many are non-zero.
     uint64_t nonzero = uint64_t(std::count_if(values.begin(), values.end(), [](double v) { return v != 0; }));
     EXPECT_GT(nonzero, 1000000u);
     EXPECT_LE(nonzero, 1049275u);
+    s.reset();
+    OPEN_SHARED_OR_SKIP(again, "openvdb_samples/smoke.vdb", o);
+    expectEqualsIndependentDecode(*again, "openvdb_samples/smoke.vdb");
 }
 
 }  // namespace

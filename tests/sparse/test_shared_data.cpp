@@ -1,13 +1,14 @@
 // Every real data set in ../shared/data converts through the svi command,
 // OpenVDB's vdb_print reads the store, and level 0 equals the source voxel
-// for voxel (read back through the importer, compared byte by byte).
+// for voxel, byte for byte: the source as decoded independently of svi's
+// importers (shared_oracle.h).
 #include <gtest/gtest.h>
 
 #include <cstring>
 
-#include "sparse/importers.h"
 #include "sparse/store.h"
 #include "../test_util.h"
+#include "shared_oracle.h"
 
 using namespace svi;
 using namespace svi::sparse;
@@ -22,27 +23,27 @@ struct DataSet {
 
 class SharedData : public ::testing::TestWithParam<DataSet> {};
 
-void expectLevel0EqualsSource(const Store& store, SlabSource& src) {
+void expectLevel0EqualsSource(const Store& store, const test::RawVolume& src) {
     const StoreInfo& si = store.info();
-    const VolumeInfo& vi = src.info();
-    ASSERT_EQ(si.dims, vi.dims);
-    ASSERT_EQ(si.type, vi.type);
-    const size_t vb = bytesOf(vi.type);
+    ASSERT_EQ(si.dims, src.dims);
+    ASSERT_EQ(si.type, src.type);
+    const Dims& d = src.dims;
+    const size_t vb = bytesOf(src.type);
     const uint32_t B = si.brickSize;
-    const uint64_t sliceBytes = vi.dims[0] * vi.dims[1] * vb;
-    std::vector<std::byte> layer(sliceBytes * B), brick(si.brickBytes());
+    const uint64_t sliceBytes = d[0] * d[1] * vb;
+    std::vector<std::byte> brick(si.brickBytes());
     const LevelInfo& l0 = si.levels[0];
     uint64_t compared = 0;
     for (uint32_t bz = 0; bz < l0.bricks[2]; ++bz) {
-        const uint64_t nz = std::min<uint64_t>(B, vi.dims[2] - uint64_t(bz) * B);
-        src.readSlices(nz, std::span(layer.data(), nz * sliceBytes));
+        const uint64_t nz = std::min<uint64_t>(B, d[2] - uint64_t(bz) * B);
+        const std::byte* layer = src.bytes.data() + uint64_t(bz) * B * sliceBytes;
         for (uint32_t by = 0; by < l0.bricks[1]; ++by)
             for (uint32_t bx = 0; bx < l0.bricks[0]; ++bx) {
                 store.read({0, bx, by, bz}, brick);
                 for (uint64_t k = 0; k < nz; ++k)
-                    for (uint64_t j = 0; j < B && by * B + j < vi.dims[1]; ++j) {
-                        const uint64_t x0 = uint64_t(bx) * B, n = std::min<uint64_t>(B, vi.dims[0] - x0);
-                        const std::byte* want = layer.data() + ((k * vi.dims[1] + by * B + j) * vi.dims[0] + x0) * vb;
+                    for (uint64_t j = 0; j < B && by * B + j < d[1]; ++j) {
+                        const uint64_t x0 = uint64_t(bx) * B, n = std::min<uint64_t>(B, d[0] - x0);
+                        const std::byte* want = layer + ((k * d[1] + by * B + j) * d[0] + x0) * vb;
                         const std::byte* got = brick.data() + ((k * B + j) * B) * vb;
                         ASSERT_EQ(std::memcmp(want, got, n * vb), 0)
                             << "level-0 row differs at brick " << bx << "," << by << "," << bz << " z+" << k << " y+" << j;
@@ -50,7 +51,7 @@ void expectLevel0EqualsSource(const Store& store, SlabSource& src) {
                     }
             }
     }
-    EXPECT_EQ(compared, voxelCount(vi.dims));
+    EXPECT_EQ(compared, voxelCount(d));
 }
 
 }  // namespace
@@ -72,12 +73,8 @@ TEST_P(SharedData, ConvertsAndLevel0EqualsTheSource) {
     }
 
     auto s = Store::open(store);
-    ImportOptions io;
-    if (ds.args.size() >= 4) {  // the raw data set: same geometry as given on the command line
-        io.dims = Dims{32, 32, 32};
-        io.type = ValueType::U8;
-    }
-    auto src = openVolume(input, io);
+    auto src = test::decodeShared(ds.file);
+    ASSERT_TRUE(src);
     expectLevel0EqualsSource(*s, *src);
 }
 

@@ -237,9 +237,22 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
     std::printf("[ figures ] %zu points across level borders: largest jump of the sampled field %.3g, of the sides' own "
                 "levels %.3g (data range %.3g)\n", ownJump.size(), worstJump, worstOwn, range);
     EXPECT_GT(worstOwn, 0.05 * range) << "the levels differ at these faces: a plain lookup would show seams";
-    // Across 2 eps the blended field moves by at most its slope (the levels'
-    // difference per level-0 voxel plus the gradient) times 2 eps.
-    EXPECT_LT(worstJump, 0.01 * range);
+    // Across 2 eps the blended field moves by at most its slope times 2 eps:
+    // the transition is one level-0 voxel wide, so that slope is at most the
+    // levels' difference there per voxel plus the field's own (the largest
+    // step between neighbouring voxels of level 0). A seam jumps by a good
+    // part of worstOwn instead.
+    double slope = 0;
+    for (int64_t z = 0; z < info.dims[2]; ++z)
+        for (int64_t y = 0; y < info.dims[1]; ++y)
+            for (int64_t x = 0; x < info.dims[0]; ++x) {
+                const double v = dense.at(0, x, y, z);
+                slope = std::max({slope, std::abs(dense.at(0, x + 1, y, z) - v), std::abs(dense.at(0, x, y + 1, z) - v),
+                                  std::abs(dense.at(0, x, y, z + 1) - v)});
+            }
+    std::printf("[ figures ] bound on the jump: 2 eps (%.3g + %.3g per voxel) = %.3g\n", worstOwn, slope,
+                2 * eps * (worstOwn + slope));
+    EXPECT_LT(worstJump, 2 * eps * (worstOwn + slope));
 
     // The sampled field equals the mirror at random points (zones included)
     // to within the atlas quantisation.
@@ -268,8 +281,9 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
 }
 
 // On the device: a budget too small for level 0 everywhere mixes levels; the
-// image is closer to the level-0 reference than the all-level-1 image is,
-// and its error stays near the level-1 approximation error (no seam adds to it).
+// image is closer to the level-0 reference than the all-level-1 image is.
+// (That no seam adds to the error is shown on the sampled field itself, by
+// SampledFieldIsContinuousAcrossLevels: an image's RMSE barely sees a seam.)
 TEST_F(Lod, MixedLevelsAreCloserToTheReferenceThanTheCoarseLevel) {
     auto store = sceneStore("marschner-lobb", 64, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);

@@ -298,7 +298,9 @@ TEST(StoreReaderCache, BoundedInBytesAndReleasesResidentMemory) {
                 unbounded.bytes / 1048576.0, keys.size(), (double(worst) - double(before)) / 1048576.0);
     EXPECT_LE(unbounded.bytes, 1ull << 20) << "leaf positions only, no leaves";
     EXPECT_EQ(unbounded.chunksDropped, 0u);
-    EXPECT_LE(worst, before + (8ull << 20)) << "no decoded leaves and no file pages stay resident";
+    // Measured +2.5 to +3.1 MiB (allocator and OpenVDB bookkeeping); holding
+    // the decoded leaves or the file's pages would add tens of MiB.
+    EXPECT_LE(worst, before + (5ull << 20)) << "no decoded leaves and no file pages stay resident";
 
     // A bound of about two of the eight chunks: reading everything again
     // drops and re-indexes chunks, never holding more than the bound, and
