@@ -125,10 +125,11 @@ public:
         const auto& info = v.store->info();
         const uint32_t B = info.brickSize, K = cellsPerBrick_, C = B / K;
         const auto cd = cellGrid(info, C);  // cells of C level-0 voxels over the volume
-        fit(v, size_t(cd[0]) * cd[1] * cd[2], blockBytes(v, K));
+        const size_t cells = size_t(cd[0]) * cd[1] * cd[2];
+        fit(v, cells, blockBytes(v, K));
         blocksOfResident(v, page, K);
         double sigmaSum = 0, majorantSum = 0;
-        std::vector<float> m(size_t(cd[0]) * cd[1] * cd[2], 0.0f);
+        std::vector<float> m(cells, 0.0f);
         const double deltaRef = v.volume->march.w;
         auto majorantOf = [&](std::array<double, 2> range) {
             const double alpha = std::min(v.maxOpacity(range[0], range[1]), kAlphaMax);

@@ -42,17 +42,7 @@ namespace {
 
 // The numpy dtype of a store's native voxel type.
 py::dtype dtypeOf(sparse::ValueType t) {
-    switch (t) {
-    case sparse::ValueType::U8: return py::dtype::of<uint8_t>();
-    case sparse::ValueType::I8: return py::dtype::of<int8_t>();
-    case sparse::ValueType::U16: return py::dtype::of<uint16_t>();
-    case sparse::ValueType::I16: return py::dtype::of<int16_t>();
-    case sparse::ValueType::U32: return py::dtype::of<uint32_t>();
-    case sparse::ValueType::I32: return py::dtype::of<int32_t>();
-    case sparse::ValueType::F32: return py::dtype::of<float>();
-    case sparse::ValueType::F64: return py::dtype::of<double>();
-    }
-    throw std::logic_error("unknown value type");
+    return sparse::withValueType(t, [](auto tag) { return py::dtype::of<decltype(tag)>(); });
 }
 
 // A voxel type given as svi's name ("u16") or as anything numpy.dtype accepts.

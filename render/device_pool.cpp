@@ -290,14 +290,10 @@ FrameFeedback DevicePool::load(std::vector<sparse::BrickKey> keys) {
                              std::to_string(std::min(k.level + 1, topLevel_)));
             if (k.level < topLevel_) {
                 auto t = pool_->targets();
-                const uint32_t n = 1u << k.level;
-                const auto& pd = pool_->pageDims();
-                for (uint32_t z = k.z * n; z < std::min(pd[2], (k.z + 1) * n); ++z)
-                    for (uint32_t y = k.y * n; y < std::min(pd[1], (k.y + 1) * n); ++y)
-                        for (uint32_t x = k.x * n; x < std::min(pd[0], (k.x + 1) * n); ++x) {
-                            uint8_t& e = t[pool_->pageIndex(x, y, z)];
-                            if (e == k.level) e = uint8_t(k.level + 1);
-                        }
+                sparse::coveredBricks(k, 0, pool_->pageDims()).forEach([&](uint32_t x, uint32_t y, uint32_t z) {
+                    uint8_t& e = t[pool_->pageIndex(x, y, z)];
+                    if (e == k.level) e = uint8_t(k.level + 1);
+                });
                 pool_->setTargets(std::move(t));
                 if (!options_.stream) keys.push_back({k.level + 1, k.x / 2, k.y / 2, k.z / 2});
             }
@@ -340,13 +336,9 @@ void DevicePool::flushUploads() {
 
 bool DevicePool::isSelected(const sparse::BrickKey& key) const {
     const auto& t = pool_->targets();
-    const auto& pd = pool_->pageDims();
-    const uint32_t n = 1u << key.level;
-    for (uint32_t z = key.z * n; z < std::min(pd[2], (key.z + 1) * n); ++z)
-        for (uint32_t y = key.y * n; y < std::min(pd[1], (key.y + 1) * n); ++y)
-            for (uint32_t x = key.x * n; x < std::min(pd[0], (key.x + 1) * n); ++x)
-                if (t[pool_->pageIndex(x, y, z)] == key.level) return true;
-    return false;
+    return sparse::coveredBricks(key, 0, pool_->pageDims()).any([&](uint32_t x, uint32_t y, uint32_t z) {
+        return t[pool_->pageIndex(x, y, z)] == key.level;
+    });
 }
 
 void DevicePool::select(const streaming::LodView& view, double lodTolerance) {

@@ -283,26 +283,6 @@ private:
     std::unique_ptr<ByteStream> current_;
 };
 
-template <typename T>
-double loadAs(const std::byte* p) {
-    T v;
-    std::memcpy(&v, p, sizeof v);
-    return double(v);
-}
-
-double loadValue(ValueType t, const std::byte* p) {
-    switch (t) {
-    case ValueType::U8: return loadAs<uint8_t>(p);
-    case ValueType::I8: return loadAs<int8_t>(p);
-    case ValueType::U16: return loadAs<uint16_t>(p);
-    case ValueType::I16: return loadAs<int16_t>(p);
-    case ValueType::U32: return loadAs<uint32_t>(p);
-    case ValueType::I32: return loadAs<int32_t>(p);
-    case ValueType::F32: return loadAs<float>(p);
-    case ValueType::F64: return loadAs<double>(p);
-    }
-    return 0;
-}
 
 class StreamSource final : public SlabSource {
 public:
@@ -343,7 +323,7 @@ private:
             stream_->read(chunk);
             if (conv_.swapBytes) swapBytesInPlace(chunk, storedSize);
             for (size_t i = 0; i < n; ++i) {
-                float v = float(loadValue(conv_.stored, chunk.data() + i * storedSize) * conv_.slope +
+                float v = float(valueAt(conv_.stored, chunk.data(), i) * conv_.slope +
                                 conv_.intercept);
                 std::memcpy(dst + done + i, &v, sizeof v);
             }

@@ -58,22 +58,6 @@ V requireMeta(const openvdb::MetaMap& meta, const std::string& file, const char*
     return typed->value();
 }
 
-/// Calls f with a value of the store's native voxel type.
-template <class F>
-decltype(auto) withValueType(ValueType type, F&& f) {
-    switch (type) {
-    case ValueType::U8: return f(uint8_t{});
-    case ValueType::I8: return f(int8_t{});
-    case ValueType::U16: return f(uint16_t{});
-    case ValueType::I16: return f(int16_t{});
-    case ValueType::U32: return f(uint32_t{});
-    case ValueType::I32: return f(int32_t{});
-    case ValueType::F32: return f(float{});
-    case ValueType::F64: return f(double{});
-    }
-    return f(uint8_t{});  // unreachable: parseValueType admits only the cases above
-}
-
 /// Calls f with std::type_identity of the chunk grids' OpenVDB grid type
 /// (docs/store-format.md, "How each voxel type is kept").
 template <class F>

@@ -4,6 +4,7 @@
 // with its statistics. docs/store-format.md describes the bytes.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -41,6 +42,39 @@ struct BrickKey {
     uint32_t x = 0, y = 0, z = 0;
     friend bool operator==(const BrickKey&, const BrickKey&) = default;
 };
+
+/// The bricks of a finer level that one brick covers: 2^(level - finer) per
+/// axis, clipped to that level's grid `dims` ([lo, hi) per axis). With
+/// finer 0 and the page table's dims: the page entries the brick maps to.
+struct CoveredBricks {
+    std::array<uint32_t, 3> lo{}, hi{};
+    /// f(x, y, z) for each, x fastest.
+    template <class F>
+    void forEach(F&& f) const {
+        for (uint32_t z = lo[2]; z < hi[2]; ++z)
+            for (uint32_t y = lo[1]; y < hi[1]; ++y)
+                for (uint32_t x = lo[0]; x < hi[0]; ++x) f(x, y, z);
+    }
+    /// Whether pred(x, y, z) holds for one of them (stops at the first).
+    template <class P>
+    bool any(P&& pred) const {
+        for (uint32_t z = lo[2]; z < hi[2]; ++z)
+            for (uint32_t y = lo[1]; y < hi[1]; ++y)
+                for (uint32_t x = lo[0]; x < hi[0]; ++x)
+                    if (pred(x, y, z)) return true;
+        return false;
+    }
+};
+inline CoveredBricks coveredBricks(const BrickKey& key, uint32_t finer, const std::array<uint32_t, 3>& dims) {
+    const uint32_t n = 1u << (key.level - finer);
+    const uint32_t k[3] = {key.x, key.y, key.z};
+    CoveredBricks c;
+    for (int a = 0; a < 3; ++a) {
+        c.lo[a] = std::min(k[a] * n, dims[a]);
+        c.hi[a] = std::min((k[a] + 1) * n, dims[a]);
+    }
+    return c;
+}
 
 struct BrickStats {
     double min = 0, max = 0;  // over the brick's voxels inside the volume

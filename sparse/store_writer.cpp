@@ -894,16 +894,9 @@ WriteSummary writeStore(SlabSource& source, const std::string& path, const Write
     try {
         AtomicFile file(path);
         StoreArchive archive(file.stream());
-        switch (info.type) {
-        case ValueType::U8: writeAll<uint8_t>(source, archive, opt, out, working.tiles); break;
-        case ValueType::I8: writeAll<int8_t>(source, archive, opt, out, working.tiles); break;
-        case ValueType::U16: writeAll<uint16_t>(source, archive, opt, out, working.tiles); break;
-        case ValueType::I16: writeAll<int16_t>(source, archive, opt, out, working.tiles); break;
-        case ValueType::U32: writeAll<uint32_t>(source, archive, opt, out, working.tiles); break;
-        case ValueType::I32: writeAll<int32_t>(source, archive, opt, out, working.tiles); break;
-        case ValueType::F32: writeAll<float>(source, archive, opt, out, working.tiles); break;
-        case ValueType::F64: writeAll<double>(source, archive, opt, out, working.tiles); break;
-        }
+        withValueType(info.type, [&](auto tag) {
+            writeAll<decltype(tag)>(source, archive, opt, out, working.tiles);
+        });
         file.commit();
     } catch (const std::ios_base::failure& e) {
         throw IoError("writing " + path + " failed: " + std::strerror(errno));

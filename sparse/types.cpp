@@ -33,22 +33,11 @@ std::string valueTypeNames() {
 }
 
 double valueAt(ValueType type, const std::byte* voxels, size_t index) {
-    auto get = [&](auto tag) {
+    return withValueType(type, [&](auto tag) {
         decltype(tag) v;
         std::memcpy(&v, voxels + index * sizeof(v), sizeof(v));
         return double(v);
-    };
-    switch (type) {
-    case ValueType::U8: return get(uint8_t{});
-    case ValueType::I8: return get(int8_t{});
-    case ValueType::U16: return get(uint16_t{});
-    case ValueType::I16: return get(int16_t{});
-    case ValueType::U32: return get(uint32_t{});
-    case ValueType::I32: return get(int32_t{});
-    case ValueType::F32: return get(float{});
-    case ValueType::F64: return get(double{});
-    }
-    return 0;
+    });
 }
 
 void validate(const VolumeInfo& info, const std::string& file) {

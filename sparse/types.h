@@ -34,6 +34,23 @@ using Vec3d = std::array<double, 3>;
 
 inline uint64_t voxelCount(const Dims& d) { return d[0] * d[1] * d[2]; }
 
+/// Calls f with a value of `type`'s C++ type (the one switch over the voxel
+/// types: code generic in the type takes `decltype(tag)`).
+template <class F>
+decltype(auto) withValueType(ValueType type, F&& f) {
+    switch (type) {
+    case ValueType::U8: return f(uint8_t{});
+    case ValueType::I8: return f(int8_t{});
+    case ValueType::U16: return f(uint16_t{});
+    case ValueType::I16: return f(int16_t{});
+    case ValueType::U32: return f(uint32_t{});
+    case ValueType::I32: return f(int32_t{});
+    case ValueType::F32: return f(float{});
+    case ValueType::F64: return f(double{});
+    }
+    return f(uint8_t{});  // unreachable: parseValueType admits only the cases above
+}
+
 /// Voxel `index` of a buffer of native-type voxels, as a double (exact for
 /// every type but the largest 64-bit magnitudes, which no type here has).
 double valueAt(ValueType type, const std::byte* voxels, size_t index);

@@ -22,17 +22,7 @@ void convert(std::span<const std::byte> in, std::span<float> out) {
 }  // namespace
 
 void decodeVoxels(sparse::ValueType type, std::span<const std::byte> in, std::span<float> out) {
-    using sparse::ValueType;
-    switch (type) {
-    case ValueType::U8: convert<uint8_t>(in, out); break;
-    case ValueType::I8: convert<int8_t>(in, out); break;
-    case ValueType::U16: convert<uint16_t>(in, out); break;
-    case ValueType::I16: convert<int16_t>(in, out); break;
-    case ValueType::U32: convert<uint32_t>(in, out); break;
-    case ValueType::I32: convert<int32_t>(in, out); break;
-    case ValueType::F32: convert<float>(in, out); break;
-    case ValueType::F64: convert<double>(in, out); break;
-    }
+    sparse::withValueType(type, [&](auto tag) { convert<decltype(tag)>(in, out); });
 }
 
 BrickAssembler::BrickAssembler(HostCache& cache, AtlasEncoding encoding) : cache_(cache), encoding_(encoding) {}
@@ -195,17 +185,7 @@ bool BrickAssembler::assemble(const sparse::BrickKey& key, std::span<uint32_t> o
     }
     std::array<const std::byte*, 27> bricks{};
     for (size_t i = 0; i < 27; ++i) bricks[i] = pins[i].ok() ? pins[i].data().data() : nullptr;
-    using sparse::ValueType;
-    switch (info.type) {
-    case ValueType::U8: fill<uint8_t>(key, bricks, nb, local, out); break;
-    case ValueType::I8: fill<int8_t>(key, bricks, nb, local, out); break;
-    case ValueType::U16: fill<uint16_t>(key, bricks, nb, local, out); break;
-    case ValueType::I16: fill<int16_t>(key, bricks, nb, local, out); break;
-    case ValueType::U32: fill<uint32_t>(key, bricks, nb, local, out); break;
-    case ValueType::I32: fill<int32_t>(key, bricks, nb, local, out); break;
-    case ValueType::F32: fill<float>(key, bricks, nb, local, out); break;
-    case ValueType::F64: fill<double>(key, bricks, nb, local, out); break;
-    }
+    sparse::withValueType(info.type, [&](auto tag) { fill<decltype(tag)>(key, bricks, nb, local, out); });
     return true;
 }
 

@@ -123,8 +123,8 @@ void BrickPool::updateBlend(std::array<uint32_t, 3> lo, std::array<uint32_t, 3> 
 }
 
 void BrickPool::updateBlend(const sparse::BrickKey& key) {
-    const uint32_t n = 1u << key.level;
-    updateBlend({key.x * n, key.y * n, key.z * n}, {(key.x + 1) * n, (key.y + 1) * n, (key.z + 1) * n});
+    const auto c = sparse::coveredBricks(key, 0, pageDims_);
+    updateBlend(c.lo, c.hi);
 }
 
 std::optional<uint32_t> BrickPool::slotOf(const sparse::BrickKey& key) const {
@@ -153,12 +153,9 @@ uint32_t BrickPool::entry(std::optional<uint32_t> slot, uint32_t level, bool vis
 }
 
 void BrickPool::map(const sparse::BrickKey& key, bool visible) {
-    uint32_t e = entry(slotOf(key), key.level, visible);
-    uint32_t n = 1u << key.level;
-    for (uint32_t z = key.z * n; z < std::min(pageDims_[2], (key.z + 1) * n); ++z)
-        for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
-            for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
-                keepBlendBit(page_[x + size_t(pageDims_[0]) * (y + size_t(pageDims_[1]) * z)], e);
+    const uint32_t e = entry(slotOf(key), key.level, visible);
+    sparse::coveredBricks(key, 0, pageDims_).forEach(
+        [&](uint32_t x, uint32_t y, uint32_t z) { keepBlendBit(page_[pageIndex(x, y, z)], e); });
     updateBlend(key);
 }
 
@@ -196,11 +193,8 @@ uint32_t BrickPool::entryFor(uint32_t x, uint32_t y, uint32_t z) const {
 
 void BrickPool::refresh(const sparse::BrickKey& key) {
     if (targets_.empty()) return;
-    const uint32_t n = 1u << key.level;
-    for (uint32_t z = key.z * n; z < std::min(pageDims_[2], (key.z + 1) * n); ++z)
-        for (uint32_t y = key.y * n; y < std::min(pageDims_[1], (key.y + 1) * n); ++y)
-            for (uint32_t x = key.x * n; x < std::min(pageDims_[0], (key.x + 1) * n); ++x)
-                keepBlendBit(page_[pageIndex(x, y, z)], entryFor(x, y, z));
+    sparse::coveredBricks(key, 0, pageDims_).forEach(
+        [&](uint32_t x, uint32_t y, uint32_t z) { keepBlendBit(page_[pageIndex(x, y, z)], entryFor(x, y, z)); });
     updateBlend(key);
 }
 

@@ -19,18 +19,7 @@ void fillAs(double v, std::span<std::byte> out) {
 }  // namespace
 
 void fillBackground(const sparse::StoreInfo& info, std::span<std::byte> out) {
-    using sparse::ValueType;
-    const double v = info.background;
-    switch (info.type) {
-    case ValueType::U8: fillAs<uint8_t>(v, out); break;
-    case ValueType::I8: fillAs<int8_t>(v, out); break;
-    case ValueType::U16: fillAs<uint16_t>(v, out); break;
-    case ValueType::I16: fillAs<int16_t>(v, out); break;
-    case ValueType::U32: fillAs<uint32_t>(v, out); break;
-    case ValueType::I32: fillAs<int32_t>(v, out); break;
-    case ValueType::F32: fillAs<float>(v, out); break;
-    case ValueType::F64: fillAs<double>(v, out); break;
-    }
+    sparse::withValueType(info.type, [&](auto tag) { fillAs<decltype(tag)>(info.background, out); });
 }
 
 HostCache::Pin& HostCache::Pin::operator=(Pin&& o) noexcept {

@@ -63,13 +63,9 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
     // A brick worth a slot: visible itself and over some visible finest brick.
     auto useful = [&](const sparse::BrickKey& k) {
         if (!visible(k)) return false;
-        const uint32_t d = k.level - finest;
-        const uint32_t n = 1u << d;
-        for (uint32_t z = k.z * n; z < std::min(lf.bricks[2], (k.z + 1) * n); ++z)
-            for (uint32_t y = k.y * n; y < std::min(lf.bricks[1], (k.y + 1) * n); ++y)
-                for (uint32_t x = k.x * n; x < std::min(lf.bricks[0], (k.x + 1) * n); ++x)
-                    if (finestVisible[x + size_t(lf.bricks[0]) * (y + size_t(lf.bricks[1]) * z)]) return true;
-        return false;
+        return sparse::coveredBricks(k, finest, lf.bricks).any([&](uint32_t x, uint32_t y, uint32_t z) {
+            return bool(finestVisible[x + size_t(lf.bricks[0]) * (y + size_t(lf.bricks[1]) * z)]);
+        });
     };
     auto children = [&](const sparse::BrickKey& k) {
         std::vector<sparse::BrickKey> c;
@@ -210,16 +206,13 @@ LodSelection selectLod(const sparse::Store& store, const LodRequest& rq) {
     for (size_t i = 0; i < leaves.size(); ++i) {
         if (split[i]) continue;
         const auto& k = leaves[i];
-        const uint32_t n = 1u << k.level;
         uint64_t regions = 0;
-        for (uint32_t z = k.z * n; z < std::min(pd[2], (k.z + 1) * n); ++z)
-            for (uint32_t y = k.y * n; y < std::min(pd[1], (k.y + 1) * n); ++y)
-                for (uint32_t x = k.x * n; x < std::min(pd[0], (k.x + 1) * n); ++x) {
-                    const size_t f = (x >> finest) + size_t(lf.bricks[0]) * ((y >> finest) + size_t(lf.bricks[1]) * (z >> finest));
-                    if (!finestVisible[f]) continue;
-                    sel.targets[x + size_t(pd[0]) * (y + size_t(pd[1]) * z)] = uint8_t(k.level);
-                    ++regions;
-                }
+        sparse::coveredBricks(k, 0, pd).forEach([&](uint32_t x, uint32_t y, uint32_t z) {
+            const size_t f = (x >> finest) + size_t(lf.bricks[0]) * ((y >> finest) + size_t(lf.bricks[1]) * (z >> finest));
+            if (!finestVisible[f]) return;
+            sel.targets[x + size_t(pd[0]) * (y + size_t(pd[1]) * z)] = uint8_t(k.level);
+            ++regions;
+        });
         if (!regions) continue;
         sel.bricks.push_back(k);
         sel.bricksPerLevel[k.level]++;

@@ -106,7 +106,7 @@ TEST(BrickPool, StreamedPageTableFollowsTheDocumentedRule) {
     BrickPool pool(l, dims);
     using Key = std::tuple<uint32_t, uint32_t, uint32_t, uint32_t>;  // level, x, y, z
     std::map<Key, uint32_t> resident;
-    std::vector<uint8_t> targets(size_t(dims[0]) * dims[1] * dims[2]);
+    std::vector<uint8_t> targets(dims[0] * dims[1] * size_t(dims[2]));
     std::mt19937 rng(7);
     auto randomTargets = [&] {
         for (auto& t : targets) {

@@ -243,9 +243,9 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
     // step between neighbouring voxels of level 0). A seam jumps by a good
     // part of worstOwn instead.
     double slope = 0;
-    for (int64_t z = 0; z < info.dims[2]; ++z)
-        for (int64_t y = 0; y < info.dims[1]; ++y)
-            for (int64_t x = 0; x < info.dims[0]; ++x) {
+    for (int64_t z = 0; z < int64_t(info.dims[2]); ++z)
+        for (int64_t y = 0; y < int64_t(info.dims[1]); ++y)
+            for (int64_t x = 0; x < int64_t(info.dims[0]); ++x) {
                 const double v = dense.at(0, x, y, z);
                 slope = std::max({slope, std::abs(dense.at(0, x + 1, y, z) - v), std::abs(dense.at(0, x, y + 1, z) - v),
                                   std::abs(dense.at(0, x, y, z + 1) - v)});
