@@ -141,6 +141,7 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
     po.stream = true;
     po.memory = &ledger;
     po.budgetBytes = 110 * 2 * 5832;  // 110 slots of 18^3 u16: a fifth of the 512 level-0 bricks
+    po.maxLoadsPerFrame = 12;
     render::Renderer r(ctx());
     r.setVolume(*store, tf, po);
     render::FrameSettings fs;
@@ -148,7 +149,6 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
     auto g = render::geometryOf(info);
     fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
     fs.camera.eye = g.boxMin - 20.0;  // near one corner: levels fall off with distance
-    ASSERT_TRUE(r.renderConverged(fs, 32).converged);
 
     // Resident level per visible level-0 brick (-1: not sampled).
     const auto& page = r.pool().pool().pageTable();
@@ -192,6 +192,35 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
         }
         return v + sum / wsum;
     };
+
+    // While the stream refines, after every frame's loads and evictions (page
+    // entries changed: finer bricks arrived where coarser ones stood in), the
+    // sampled field follows the table as it is then. First the far corner's view, then the near one's, a few bricks
+    // a frame.
+    const double tol = r.pool().encoding().scale + 1e-5 * range;
+    std::mt19937 frameRng(11);
+    std::uniform_real_distribution<double> frameU(0.0, 127.0);
+    int frames = 0, frameBad = 0;
+    uint64_t loaded = 0, evicted = 0;
+    auto checkEachFrame = [&](const render::FrameResult& f) {
+        ++frames;
+        loaded += f.feedback.loaded;
+        evicted += f.feedback.evicted;
+        std::vector<glm::vec3> q(500);
+        for (auto& p : q) p = glm::vec3(frameU(frameRng), frameU(frameRng), frameU(frameRng));
+        const auto got = r.probe(q);
+        for (size_t i = 0; i < q.size(); ++i)
+            if (!std::isnan(got[i]) && std::abs(got[i] - mirror(glm::dvec3(q[i]))) > tol) ++frameBad;
+    };
+    render::FrameSettings far = fs;
+    far.camera.eye = g.boxMax + 20.0;
+    ASSERT_TRUE(r.renderConverged(far, 64, checkEachFrame).converged);
+    ASSERT_TRUE(r.renderConverged(fs, 64, checkEachFrame).converged);
+    std::printf("[ figures ] %d frames, %llu bricks loaded, %llu evicted, the field checked at 500 points after each\n",
+                frames, (unsigned long long)loaded, (unsigned long long)evicted);
+    EXPECT_GT(frames, 4) << "loads spread over frames";
+    EXPECT_GT(loaded, 20u) << "entries changed over the frames";
+    EXPECT_EQ(frameBad, 0) << "the sampled field left the page table's rule while entries changed";
 
     // Faces between visible bricks of different resident levels, by pair.
     std::map<std::pair<int, int>, int> pairs;
@@ -264,7 +293,6 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
         rnd.push_back(glm::vec3(q));
     }
     const auto got = r.probe(rnd);
-    const double tol = r.pool().encoding().scale + 1e-5 * range;
     int bad = 0, sampled = 0;
     double worst = 0;
     for (size_t i = 0; i < rnd.size(); ++i) {
