@@ -503,59 +503,188 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
     os << j.dump(2) << "\n";
 }
 
+// The store to render: the given one, or the default scene converted into a
+// temporary store, removed (and its lock released) when this goes.
+class StoreToRender {
+public:
+    explicit StoreToRender(const RenderArgs& a) : path_(a.store) {
+        if (!path_.empty()) return;
+        // Named like a partial file (sparse/atomic_file.h) and held locked
+        // while the render runs: one killed before it removes the store
+        // leaves a file that the next svi writing in that folder removes.
+        temp_ = std::filesystem::temp_directory_path() / (".svi-default-scene.vdb.partial-" + std::to_string(::getpid()));
+        auto src = sparse::makeScene(a.scene, a.sceneSize);
+        removeOnInterrupt(temp_.string());
+        sparse::writeStore(*src, temp_.string());
+        lock_ = ::open(temp_.c_str(), O_RDONLY | O_CLOEXEC);
+        if (lock_ >= 0) ::flock(lock_, LOCK_EX);
+        path_ = temp_.string();
+        std::fprintf(stderr, "svi render: no store given, rendering the built-in scene '%s' (%llu^3)\n", a.scene.c_str(),
+                     (unsigned long long)a.sceneSize);
+    }
+    ~StoreToRender() {
+        if (!temp_.empty()) std::filesystem::remove(temp_);
+        if (lock_ >= 0) ::close(lock_);
+    }
+    StoreToRender(const StoreToRender&) = delete;
+    StoreToRender& operator=(const StoreToRender&) = delete;
+    const std::string& path() const { return path_; }
+
+private:
+    std::string path_;
+    std::filesystem::path temp_;
+    int lock_ = -1;
+};
+
+// What the render job gives the reports: the final frame and how it came.
+struct RenderJob {
+    render::FrameResult frame;
+    double updateSeconds = 0;  // the technique's cache updates, all frames
+    std::optional<render::QualityFit> autoFit;
+    render::QualityChoice autoChoice;
+    std::optional<render::ProgressiveResult> progressive;
+    double firstFrameRmse = -1, firstFrameRatio = 1;  // streamed --target-error: the first frame against the mean
+};
+
+// --quality auto, then the frames: streamed until converged (resident, the
+// first frame is final), then path's batches to --target-error.
+RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& renderer) {
+    render::FrameSettings& fs = plan.fs;
+    const bool stream = plan.stream;
+    RenderJob job;
+    render::FrameResult& r = job.frame;
+    if (plan.autoError > 0 || plan.autoTime > 0) {
+        job.autoFit = render::measureQuality(renderer, fs);
+        job.autoChoice = plan.autoError > 0 ? render::chooseQuality(*job.autoFit, plan.autoError)
+                                            : render::chooseQualityForTime(*job.autoFit, plan.autoTime);
+        render::applyQuality(fs, job.autoChoice);
+        std::fprintf(stderr, "svi render: quality auto for %s %g%s: %s (%s; probes took %.2f s)\n",
+                     plan.autoError > 0 ? "error" : "time", plan.autoError > 0 ? plan.autoError : plan.autoTime,
+                     plan.autoError > 0 ? "" : " s", job.autoChoice.label().c_str(), job.autoChoice.reason.c_str(),
+                     job.autoFit->probeSeconds);
+    }
+    // Streaming refines over frames until the rays find every brick they
+    // enter at its selected level; resident, the first frame is final
+    // (with --target-error, the batches below are the frames).
+    std::vector<float> firstFrame;  // streamed --target-error: the image on the first pool, for its bias
+    if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
+        job.updateSeconds += f.updateSeconds;
+        if (stream && plan.targetError > 0 && firstFrame.empty()) firstFrame = f.rgba;
+        if (stream)
+            std::fprintf(stderr, "svi render: frame %u: %.3f s, %llu bricks entered, %llu at their level, %llu loaded, %llu evicted\n",
+                         f.frames, f.frameSeconds, (unsigned long long)f.feedback.touched,
+                         (unsigned long long)f.feedback.satisfied, (unsigned long long)f.feedback.loaded,
+                         (unsigned long long)f.feedback.evicted);
+    });
+    if (plan.targetError == 0) return job;
+    // A progress line: rewritten in place on a terminal, else at every
+    // power-of-two batch count (and the last).
+    const bool tty = ::isatty(STDERR_FILENO);
+    auto line = [&](const render::ProgressiveResult& p, bool last) {
+        if (!tty && !last && (p.batches & (p.batches - 1)) != 0) return;
+        std::fprintf(stderr, "%ssvi render: path: %u spp, estimated error %.3g (target %g), %.1f s%s", tty ? "\r" : "",
+                     p.spp, p.estimatedError, plan.targetError, p.frame.frameSeconds, tty && !last ? "" : "\n");
+    };
+    job.progressive = render::renderProgressive(renderer, fs, plan.targetError, plan.maxSpp,
+                                                [&](const render::ProgressiveResult& p) { line(p, false); });
+    const auto& progressive = *job.progressive;
+    line(progressive, true);
+    if (!progressive.reached)
+        std::fprintf(stderr, "svi render: stopped at --max-spp %u with the estimated error %.3g above the target %g\n",
+                     plan.maxSpp, progressive.estimatedError, plan.targetError);
+    if (!firstFrame.empty() && firstFrame.size() == progressive.frame.rgba.size()) {
+        // The batches ran on the converged pool; the first frame, on the
+        // ancestors resident before the rays asked for more, shows the bias
+        // streaming would have left (its noise included).
+        double d2 = 0, m2 = 0, sumFirst = 0, sumMean = 0;
+        for (size_t i = 0; i < firstFrame.size(); ++i) {
+            if (i % 4 == 3) continue;
+            const double m = progressive.frame.rgba[i], d = firstFrame[i] - m;
+            d2 += d * d, m2 += m * m, sumFirst += firstFrame[i], sumMean += m;
+        }
+        job.firstFrameRmse = m2 > 0 ? std::sqrt(d2 / m2) : 0;
+        job.firstFrameRatio = sumMean > 0 ? sumFirst / sumMean : 1;
+        std::fprintf(stderr, "svi render: path: the first frame, on the pool before streaming, against the mean: "
+                     "relative RMSE %.3g (one batch's noise included), sum ratio %.4f\n",
+                     job.firstFrameRmse, job.firstFrameRatio);
+    }
+    const uint32_t frames = r.frames;
+    job.updateSeconds += progressive.frame.updateSeconds;
+    r = progressive.frame;
+    r.frames = stream ? frames : 1;
+    return job;
+}
+
+// The --stats "quality" block: the pool's level of detail, path's batches,
+// and what --quality auto chose, predicted and reached.
+nlohmann::json qualityReport(const render::DevicePool& pool, uint32_t level, const RenderPlan& plan, const RenderJob& job) {
+    nlohmann::json quality = reportQuality(pool, level);
+    const render::FrameResult& r = job.frame;
+    if (job.progressive) {
+        const auto& pr = *job.progressive;
+        quality["progressive"] = {{"target_error", plan.targetError}, {"estimated_error", pr.estimatedError},
+                                  {"reached", pr.reached}, {"spp", pr.spp},
+                                  {"batches", pr.batches}, {"max_spp", plan.maxSpp}};
+        if (job.firstFrameRmse >= 0) {
+            quality["progressive"]["first_frame_relative_rmse"] = job.firstFrameRmse;
+            quality["progressive"]["first_frame_sum_ratio"] = job.firstFrameRatio;
+        }
+    }
+    if (job.autoFit) {
+        const auto& fit = *job.autoFit;
+        const auto& choice = job.autoChoice;
+        // path renders no reference: its probes measured its noise.
+        const bool measured = !fit.reference.empty();
+        const double reached = measured ? render::relativeRmse(r.rgba, fit.reference) : 0;
+        const double took = r.frameSeconds + job.updateSeconds;
+        if (measured)
+            std::fprintf(stderr, "svi render: quality auto: reached error %.3g in %.3g s against %s (predicted %.3g in %.3g s)\n",
+                         reached, took, fit.technique.c_str(), choice.predictedError, choice.predictedSeconds);
+        else
+            std::fprintf(stderr, "svi render: quality auto: %.3g s (predicted %.3g s); the error, predicted %.3g, is not "
+                                 "measured: %s has no reference render (its probes measured its noise from two seeds)\n",
+                         took, choice.predictedSeconds, choice.predictedError, fit.technique.c_str());
+        nlohmann::json knobs = nlohmann::json::array();
+        for (const auto& k : fit.knobs) {
+            nlohmann::json probes = nlohmann::json::array();
+            for (const auto& p : k.probes) probes.push_back({{"value", p.value}, {"error", p.error}, {"seconds", p.seconds}});
+            knobs.push_back({{"parameter", k.parameter}, {"reference_value", k.referenceValue}, {"probes", probes}});
+        }
+        nlohmann::json chosen = nlohmann::json::object();
+        for (const auto& [p, v] : choice.settings) chosen[p] = v;
+        quality["auto"] = {{"target_error", plan.autoError > 0 ? nlohmann::json(plan.autoError) : nlohmann::json(nullptr)},
+                           {"target_seconds", plan.autoTime > 0 ? nlohmann::json(plan.autoTime) : nlohmann::json(nullptr)},
+                           {"chosen", chosen}, {"predicted_error", choice.predictedError},
+                           {"predicted_seconds", choice.predictedSeconds}, {"reached_error", measured ? nlohmann::json(reached) : nlohmann::json(nullptr)},
+                           {"reached_seconds", took}, {"knobs", knobs}, {"reference_seconds", fit.referenceSeconds},
+                           {"probe_seconds", fit.probeSeconds}, {"reason", choice.reason}};
+    }
+    return quality;
+}
+
 int runRender(const RenderArgs& a) {
     if (a.device == "list") return listDevices();
 
     // Every option is checked before any file is read or written.
     RenderPlan plan = planRender(a);
     render::FrameSettings& fs = plan.fs;
-    const std::optional<uint32_t> deviceIndex = plan.deviceIndex;
-    const uint64_t budget = plan.deviceMemory, memoryLimit = plan.memoryLimit;
-    const bool stream = plan.stream;
 
-    // The store, or the default scene converted into a temporary one.
-    std::string storePath = a.store;
-    std::filesystem::path tempStore;
-    struct Cleanup {
-        std::filesystem::path p;
-        int lock = -1;
-        ~Cleanup() {
-            if (!p.empty()) std::filesystem::remove(p);
-            if (lock >= 0) ::close(lock);
-        }
-    } cleanup;
-    if (storePath.empty()) {
-        // Named like a partial file (sparse/atomic_file.h) and held locked
-        // while the render runs: one killed before it removes the store
-        // leaves a file that the next svi writing in that folder removes.
-        tempStore = std::filesystem::temp_directory_path() /
-                    (".svi-default-scene.vdb.partial-" + std::to_string(::getpid()));
-        auto src = sparse::makeScene(a.scene, a.sceneSize);
-        removeOnInterrupt(tempStore.string());
-        sparse::writeStore(*src, tempStore.string());
-        cleanup.p = tempStore;
-        cleanup.lock = ::open(tempStore.c_str(), O_RDONLY | O_CLOEXEC);
-        if (cleanup.lock >= 0) ::flock(cleanup.lock, LOCK_EX);
-        storePath = tempStore.string();
-        std::fprintf(stderr, "svi render: no store given, rendering the built-in scene '%s' (%llu^3)\n", a.scene.c_str(),
-                     (unsigned long long)a.sceneSize);
-    }
-    auto store = sparse::Store::open(storePath);
+    const StoreToRender storeFile(a);
+    auto store = sparse::Store::open(storeFile.path());
     const auto& info = store->info();
     std::string tfArg = a.tf.empty() ? (a.store.empty() ? "phantom" : "grayscale") : a.tf;
     auto tf = render::TransferFunction::fromArgument(tfArg, info.valueRange);
-
     if (a.level >= info.levels.size())
         throw InputError(a.store, "--level", std::to_string(a.level) + " but the store has levels 0.." +
                                                  std::to_string(info.levels.size() - 1));
     fs.camera = placeCamera(plan, render::geometryOf(info));
 
     gpu::ContextOptions co;
-    co.deviceIndex = deviceIndex;
+    co.deviceIndex = plan.deviceIndex;
     auto ctxResult = gpu::Context::create(co);
     if (!ctxResult) {
         const auto& e = ctxResult.error();
-        if (deviceIndex && !e.noDevice && e.result == VK_SUCCESS) throw InputError("", "--device", e.text());
+        if (plan.deviceIndex && !e.noDevice && e.result == VK_SUCCESS) throw InputError("", "--device", e.text());
         std::fprintf(stderr, "svi: %s%s\n", e.noDevice ? "no Vulkan device: " : "Vulkan set-up failed: ", e.text().c_str());
         return kFailure;
     }
@@ -565,134 +694,36 @@ int runRender(const RenderArgs& a) {
         if (d.index != ctx.chosen().index) std::fprintf(stderr, "svi render:   not used %s: %s\n", d.describe().c_str(), d.reason.c_str());
 
     // The ledger: everything the caches, the pool and the frame hold.
-    streaming::MemoryBudget ledger(memoryLimit);
+    streaming::MemoryBudget ledger(plan.memoryLimit);
     render::Renderer renderer(ctx);
     render::PoolOptions po;
     po.level = a.level;
-    po.budgetBytes = budget;
+    po.budgetBytes = plan.deviceMemory;
     po.memory = &ledger;
-    po.stream = stream;
+    po.stream = plan.stream;
     po.maxLoadsPerFrame = a.maxLoadsPerFrame;
     // The frame buffers, the transfer-function table and the pass
     // parameters come after the pool: hold their bytes back.
     po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
-    po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store->info().brickSize);
+    po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, info.brickSize);
     po.lodTolerance = fs.lodTolerance;  // resident: the pool holds the cut for this view
     po.lodView = render::lodViewOf(fs);
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
-    render::FrameResult r;
-    double updateSeconds = 0;  // the technique's cache updates, all frames
-    std::optional<render::QualityFit> autoFit;
-    render::QualityChoice autoChoice;
-    std::optional<render::ProgressiveResult> progressive;
-    double firstFrameRmse = -1, firstFrameRatio = 1;  // streamed --target-error: the first frame against the mean
+    RenderJob job;
     try {
         renderer.setVolume(*store, tf, po);
-        if (plan.autoError > 0 || plan.autoTime > 0) {
-            autoFit = render::measureQuality(renderer, fs);
-            autoChoice = plan.autoError > 0 ? render::chooseQuality(*autoFit, plan.autoError)
-                                            : render::chooseQualityForTime(*autoFit, plan.autoTime);
-            render::applyQuality(fs, autoChoice);
-            std::fprintf(stderr, "svi render: quality auto for %s %g%s: %s (%s; probes took %.2f s)\n",
-                         plan.autoError > 0 ? "error" : "time", plan.autoError > 0 ? plan.autoError : plan.autoTime,
-                         plan.autoError > 0 ? "" : " s", autoChoice.label().c_str(), autoChoice.reason.c_str(),
-                         autoFit->probeSeconds);
-        }
-        // Streaming refines over frames until the rays find every brick they
-        // enter at its selected level; resident, the first frame is final
-        // (with --target-error, the batches below are the frames).
-        std::vector<float> firstFrame;  // streamed --target-error: the image on the first pool, for its bias
-        if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
-            updateSeconds += f.updateSeconds;
-            if (stream && plan.targetError > 0 && firstFrame.empty()) firstFrame = f.rgba;
-            if (stream)
-                std::fprintf(stderr, "svi render: frame %u: %.3f s, %llu bricks entered, %llu at their level, %llu loaded, %llu evicted\n",
-                             f.frames, f.frameSeconds, (unsigned long long)f.feedback.touched,
-                             (unsigned long long)f.feedback.satisfied, (unsigned long long)f.feedback.loaded,
-                             (unsigned long long)f.feedback.evicted);
-        });
-        if (plan.targetError > 0) {
-            // A progress line: rewritten in place on a terminal, else at
-            // every power-of-two batch count (and the last).
-            const bool tty = ::isatty(STDERR_FILENO);
-            auto line = [&](const render::ProgressiveResult& p, bool last) {
-                if (!tty && !last && (p.batches & (p.batches - 1)) != 0) return;
-                std::fprintf(stderr, "%ssvi render: path: %u spp, estimated error %.3g (target %g), %.1f s%s", tty ? "\r" : "",
-                             p.spp, p.estimatedError, plan.targetError, p.frame.frameSeconds, tty && !last ? "" : "\n");
-            };
-            progressive = render::renderProgressive(renderer, fs, plan.targetError, plan.maxSpp,
-                                                    [&](const render::ProgressiveResult& p) { line(p, false); });
-            line(*progressive, true);
-            if (!progressive->reached)
-                std::fprintf(stderr, "svi render: stopped at --max-spp %u with the estimated error %.3g above the target %g\n",
-                             plan.maxSpp, progressive->estimatedError, plan.targetError);
-            if (!firstFrame.empty() && firstFrame.size() == progressive->frame.rgba.size()) {
-                // The batches ran on the converged pool; the first frame, on
-                // the ancestors resident before the rays asked for more,
-                // shows the bias streaming would have left (its noise included).
-                double d2 = 0, m2 = 0, sumFirst = 0, sumMean = 0;
-                for (size_t i = 0; i < firstFrame.size(); ++i) {
-                    if (i % 4 == 3) continue;
-                    const double m = progressive->frame.rgba[i], d = firstFrame[i] - m;
-                    d2 += d * d, m2 += m * m, sumFirst += firstFrame[i], sumMean += m;
-                }
-                firstFrameRmse = m2 > 0 ? std::sqrt(d2 / m2) : 0;
-                firstFrameRatio = sumMean > 0 ? sumFirst / sumMean : 1;
-                std::fprintf(stderr, "svi render: path: the first frame, on the pool before streaming, against the mean: "
-                             "relative RMSE %.3g (one batch's noise included), sum ratio %.4f\n",
-                             firstFrameRmse, firstFrameRatio);
-            }
-            const uint32_t frames = r.frames;
-            updateSeconds += progressive->frame.updateSeconds;
-            r = progressive->frame;
-            r.frames = stream ? frames : 1;
-        }
+        job = runJob(a, plan, renderer);
     } catch (const streaming::BudgetError& e) {
         throw InputError("", a.memory.empty() ? "--device-memory" : "--memory", e.what());
     }
+    render::FrameResult& r = job.frame;
     auto& pool = renderer.pool();
     for (const auto& c : pool.corruptReports()) std::fprintf(stderr, "svi render: corrupt brick treated as missing: %s\n", c.c_str());
-    if (stream)
+    if (plan.stream)
         std::fprintf(stderr, "svi render: %s after %u frames; peak accounted %s of %s\n",
                      r.converged ? "converged" : "not converged", r.frames, sparse::formatBytes(ledger.peak()).c_str(),
-                     memoryLimit ? sparse::formatBytes(memoryLimit).c_str() : "unlimited");
-    nlohmann::json quality = reportQuality(pool, a.level);
-    if (progressive) {
-        quality["progressive"] = {{"target_error", plan.targetError}, {"estimated_error", progressive->estimatedError},
-                                  {"reached", progressive->reached}, {"spp", progressive->spp},
-                                  {"batches", progressive->batches}, {"max_spp", plan.maxSpp}};
-        if (firstFrameRmse >= 0) {
-            quality["progressive"]["first_frame_relative_rmse"] = firstFrameRmse;
-            quality["progressive"]["first_frame_sum_ratio"] = firstFrameRatio;
-        }
-    }
-    if (autoFit) {
-        // path renders no reference: its probes measured its noise.
-        const bool measured = !autoFit->reference.empty();
-        const double reached = measured ? render::relativeRmse(r.rgba, autoFit->reference) : 0;
-        const double took = r.frameSeconds + updateSeconds;
-        if (measured)
-            std::fprintf(stderr, "svi render: quality auto: reached error %.3g in %.3g s against %s (predicted %.3g in %.3g s)\n",
-                         reached, took, autoFit->technique.c_str(), autoChoice.predictedError, autoChoice.predictedSeconds);
-        else
-            std::fprintf(stderr, "svi render: quality auto: %.3g s (predicted %.3g s); the error, predicted %.3g, is not "
-                                 "measured: %s has no reference render (its probes measured its noise from two seeds)\n",
-                         took, autoChoice.predictedSeconds, autoChoice.predictedError, autoFit->technique.c_str());
-        nlohmann::json knobs = nlohmann::json::array();
-        for (const auto& k : autoFit->knobs) {
-            nlohmann::json probes = nlohmann::json::array();
-            for (const auto& p : k.probes) probes.push_back({{"value", p.value}, {"error", p.error}, {"seconds", p.seconds}});
-            knobs.push_back({{"parameter", k.parameter}, {"reference_value", k.referenceValue}, {"probes", probes}});
-        }
-        nlohmann::json chosen = nlohmann::json::object();
-        for (const auto& [p, v] : autoChoice.settings) chosen[p] = v;
-        quality["auto"] = {{"target_error", plan.autoError > 0 ? nlohmann::json(plan.autoError) : nlohmann::json(nullptr)},
-                           {"target_seconds", plan.autoTime > 0 ? nlohmann::json(plan.autoTime) : nlohmann::json(nullptr)},
-                           {"chosen", chosen}, {"predicted_error", autoChoice.predictedError},
-                           {"predicted_seconds", autoChoice.predictedSeconds}, {"reached_error", measured ? nlohmann::json(reached) : nlohmann::json(nullptr)},
-                           {"reached_seconds", took}, {"knobs", knobs}, {"reference_seconds", autoFit->referenceSeconds},
-                           {"probe_seconds", autoFit->probeSeconds}, {"reason", autoChoice.reason}};
-    }
+                     plan.memoryLimit ? sparse::formatBytes(plan.memoryLimit).c_str() : "unlimited");
+    const nlohmann::json quality = qualityReport(pool, a.level, plan, job);
     if (!a.dumpCache.empty()) {
         std::ofstream os(a.dumpCache);
         if (!os) throw IoError("cannot write " + a.dumpCache);
@@ -705,7 +736,7 @@ int runRender(const RenderArgs& a) {
     for (uint32_t i = 1; i < a.repeat; ++i) {
         r = renderer.render(fs);
         frameTimes.push_back(r.frameSeconds);
-        updateSeconds += r.updateSeconds;
+        job.updateSeconds += r.updateSeconds;
     }
 
     std::fprintf(stderr,
@@ -716,15 +747,15 @@ int runRender(const RenderArgs& a) {
                  r.samplesTotal / std::max(r.frameSeconds, 1e-9) / 1e6, r.uploadSeconds);
     if (r.cacheBytes)
         std::fprintf(stderr, "svi render: %s cache: %llu bricks, %s, updated in %.3f s\n", r.technique.c_str(),
-                     (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), updateSeconds);
+                     (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), job.updateSeconds);
     for (const auto& [name, value] : r.cacheFigures)
         std::fprintf(stderr, "svi render: %s cache: %s %.4g\n", r.technique.c_str(), name.c_str(), value);
 
-    writeImage(a, fs, r, tfArg, store->info().worldFrame, render::geometryOf(store->info()).deltaRef,
-               progressive ? &*progressive : nullptr);
+    writeImage(a, fs, r, tfArg, info.worldFrame, render::geometryOf(info).deltaRef,
+               job.progressive ? &*job.progressive : nullptr);
 
     if (!a.stats.empty())
-        writeStats(a.stats, a, plan, r, frameTimes, updateSeconds, tfArg, quality, *store, renderer.pool(), ledger, ctx);
+        writeStats(a.stats, a, plan, r, frameTimes, job.updateSeconds, tfArg, quality, *store, pool, ledger, ctx);
     auto messages = ctx.validationMessages();
     for (const auto& m : messages) std::fprintf(stderr, "svi render: validation %s\n", m.c_str());
     if (!messages.empty() && ctx.validation().failOnMessage) {
