@@ -16,6 +16,13 @@
 // result is int16 when both are whole numbers and every stored value maps
 // inside int16 (CT in Hounsfield units), else float32; without a rescale the
 // stored type is kept.
+//
+// GDCM runs in a child process. Debian's GDCM keeps its assertions, and
+// damaged files that pass our own Part 10 walk still reach them (fuzz
+// findings: an element GDCM reads past, a pixel codec's bit depths), which
+// would abort svi. A forked child parses each header, and decodes each
+// slice's pixels into a pipe; a child that dies makes the file bad input,
+// named, instead. The cost is a fork per file (about a millisecond).
 #include <gdcmImageHelper.h>
 #include <gdcmImageReader.h>
 #include <gdcmReader.h>
@@ -28,8 +35,15 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <vector>
+
+#include <csignal>
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "sparse/byte_stream.h"
 #include "sparse/errors.h"
@@ -219,10 +233,118 @@ private:
     size_t size_ = 0;
 };
 
+/// Runs `work` in a forked child and returns the bytes it wrote to the fd it
+/// is given. An InputError the child throws comes back as the same error; a
+/// child that dies (a GDCM assertion, or out of memory under its limit)
+/// becomes InputError(file, "file", ...). The child never returns into the
+/// caller's code: it leaves by _exit, so nothing of the parent's state (temp
+/// files, destructors) runs twice.
+std::vector<char> inChildProcess(const std::string& file, const std::function<void(int fd)>& work) {
+    int out[2];
+    if (::pipe(out) != 0) throw IoError("cannot create a pipe to read " + file + ": " + std::strerror(errno));
+    std::fflush(nullptr);
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+        ::close(out[0]);
+        ::close(out[1]);
+        throw IoError("cannot fork to read " + file + ": " + std::strerror(errno));
+    }
+    if (pid == 0) {
+        ::close(out[0]);
+        std::signal(SIGPIPE, SIG_DFL);
+        // GDCM's assertion text would read as svi crashing: the parent names
+        // the file and what happened instead.
+        const int devNull = ::open("/dev/null", O_WRONLY);
+        if (devNull >= 0) ::dup2(devNull, STDERR_FILENO);
+        // A bound on the child's own allocations: a damaged length field
+        // asks GDCM for gigabytes (a fuzz finding), which it would then try
+        // to read. Beyond what the process maps already: 512 MiB, plus 16
+        // times the file (a compressed slice decodes to more than its file).
+        rlimit lim{};
+        std::error_code ec;
+        const uint64_t fileBytes = std::filesystem::file_size(file, ec);
+        if (::getrlimit(RLIMIT_AS, &lim) == 0) {
+            std::ifstream statm("/proc/self/statm");
+            uint64_t pages = 0;
+            if (statm >> pages) {
+                const rlim_t cap = rlim_t(pages) * rlim_t(::sysconf(_SC_PAGESIZE)) + (rlim_t(512) << 20) +
+                                   rlim_t(ec ? 0 : fileBytes) * 16;
+                if (lim.rlim_max == RLIM_INFINITY || cap < lim.rlim_max) lim.rlim_cur = cap;
+                ::setrlimit(RLIMIT_AS, &lim);
+            }
+        }
+        int code = 0;
+        std::string message;
+        try {
+            work(out[1]);
+        } catch (const InputError& e) {
+            // file, field and the message without their prefix, one a line.
+            code = 3;
+            std::string text = e.what();
+            const std::string prefix = e.file() + (e.field().empty() ? "" : (e.file().empty() ? "" : ": ") + e.field()) + ": ";
+            if (text.rfind(prefix, 0) == 0) text = text.substr(prefix.size());
+            message = e.file() + '\n' + e.field() + '\n' + text;
+        } catch (const std::exception& e) {
+            code = 4;
+            message = e.what();
+        }
+        if (code) {
+            // After the payload marker, so the parent tells the two apart.
+            const char marker = 0;
+            (void)!::write(out[1], &marker, 1);
+            (void)!::write(out[1], message.data(), message.size());
+        }
+        ::close(out[1]);
+        ::_exit(code);
+    }
+    ::close(out[1]);
+    std::vector<char> got;
+    char buf[1 << 16];
+    for (;;) {
+        const ssize_t n = ::read(out[0], buf, sizeof buf);
+        if (n > 0) got.insert(got.end(), buf, buf + n);
+        else if (n == 0 || errno != EINTR) break;
+    }
+    ::close(out[0]);
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    if (WIFSIGNALED(status))
+        throw InputError(file, "file", std::string("GDCM could not read it (it stopped with signal ") +
+                                           std::to_string(WTERMSIG(status)) + ", " + strsignal(WTERMSIG(status)) + ")");
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+    if (code == 0) return got;
+    // The child's error follows its partial payload after a 0 byte: its
+    // message is the text after the last 0.
+    const auto zero = std::find(got.rbegin(), got.rend(), 0);
+    std::string text(zero.base(), got.end());
+    if (code == 3) {
+        const size_t a = text.find('\n'), b = text.find('\n', a + 1);
+        throw InputError(text.substr(0, a), text.substr(a + 1, b - a - 1), text.substr(b + 1));
+    }
+    throw InputError(file, "file", code == 4 ? "GDCM could not read it: " + text : "GDCM could not read it");
+}
+
 /// Header of one file, up to the pixel data; nothing when it is not DICOM
 /// Part 10.
 std::optional<std::pair<Slice, SeriesFormat>> readHeader(const std::string& path) {
     if (!Part10Walk(path).check()) return std::nullopt;
+    // GDCM's parse of the header in a child first, where a damaged file can
+    // only end the child (and a damaged length meets the child's memory
+    // bound); then here, only when the child found an image header.
+    const auto verdict = inChildProcess(path, [&](int fd) {
+        gdcm::Reader probe;
+        probe.SetFileName(path.c_str());
+        char image = 0;
+        if (probe.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010)) &&
+            probe.GetFile().GetDataSet().FindDataElement(gdcm::Tag(0x0028, 0x0010))) {
+            gdcm::ImageHelper::GetDimensionsValue(probe.GetFile());
+            gdcm::ImageHelper::GetPixelFormatValue(probe.GetFile());
+            image = 1;
+        }
+        if (::write(fd, &image, 1) != 1) throw IoError("cannot report on " + path);
+    });
+    if (verdict.size() != 1 || verdict[0] != 1) return std::nullopt;
     gdcm::Reader reader;
     reader.SetFileName(path.c_str());
     if (!reader.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return std::nullopt;
@@ -273,15 +395,27 @@ public:
         std::vector<char> buf;
         for (uint64_t k = 0; k < count; ++k) {
             const Slice& s = slices_[slicesRead_ + k];
-            gdcm::ImageReader reader;
-            reader.SetFileName(s.path.c_str());
-            if (!reader.Read()) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
-            const gdcm::Image& image = reader.GetImage();
-            if (image.GetBufferLength() != n * inBytes)
-                throw InputError(s.path, "PixelData", "decodes to " + std::to_string(image.GetBufferLength()) +
-                                                          " bytes, the slice needs " + std::to_string(n * inBytes));
-            buf.resize(image.GetBufferLength());
-            if (!image.GetBuffer(buf.data())) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
+            // Decoded in a child (see the top of the file), sent back through a pipe.
+            buf = inChildProcess(s.path, [&](int fd) {
+                gdcm::ImageReader reader;
+                reader.SetFileName(s.path.c_str());
+                if (!reader.Read()) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
+                const gdcm::Image& image = reader.GetImage();
+                if (image.GetBufferLength() != n * inBytes)
+                    throw InputError(s.path, "PixelData", "decodes to " + std::to_string(image.GetBufferLength()) +
+                                                              " bytes, the slice needs " + std::to_string(n * inBytes));
+                std::vector<char> pixels(image.GetBufferLength());
+                if (!image.GetBuffer(pixels.data())) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
+                for (size_t done = 0; done < pixels.size();) {
+                    const ssize_t w = ::write(fd, pixels.data() + done, pixels.size() - done);
+                    if (w < 0 && errno == EINTR) continue;
+                    if (w <= 0) throw IoError("cannot send the pixels of " + s.path + " from the decoder");
+                    done += size_t(w);
+                }
+            });
+            if (buf.size() != n * inBytes)
+                throw InputError(s.path, "PixelData", "decodes to " + std::to_string(buf.size()) + " bytes, the slice needs " +
+                                                          std::to_string(n * inBytes));
             std::byte* dst = out.data() + k * n * outBytes;
             if (!rescale_) {
                 std::memcpy(dst, buf.data(), n * inBytes);

@@ -12,7 +12,8 @@ find_library(BLOSC_LIBRARY blosc REQUIRED)
 target_link_libraries(svi_sparse_tests PRIVATE svi::sparse svi::warnings GTest::gtest_main ZLIB::ZLIB TIFF::TIFF gdcmMSFF
   ${BLOSC_LIBRARY})
 target_compile_definitions(svi_sparse_tests PRIVATE
-  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>")
+  SVI_SHARED_DATA="${SVI_SHARED_DATA}" SVI_BINARY="$<TARGET_FILE:svi>"
+  SVI_FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/fuzz/corpus")
 add_dependencies(svi_sparse_tests svi)
 gtest_discover_tests(svi_sparse_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sparse)
 

@@ -273,5 +273,31 @@ TEST(Dicom, FilesWithoutThePreambleAreNotRead) {
     EXPECT_EQ(folder->info().dims[2], 2u) << "the bare file beside the series is skipped";
 }
 
+// Files that pass our own Part 10 walk but make GDCM's assertions abort
+// (fuzz findings, kept in the corpus): each is bad input naming the file, in
+// the header scan or in the pixel decode, and this process goes on.
+TEST(Dicom, FilesGdcmAbortsOnAreBadInputNamingThem) {
+    int refused = 0, byTheChild = 0;
+    for (const auto& e : fs::directory_iterator(SVI_FUZZ_CORPUS "/dicom")) {
+        const std::string name = e.path().filename().string();
+        if (name.rfind("regression-gdcm-crash-", 0) != 0) continue;
+        try {
+            auto v = openDicomFiles({e.path().string()}, {});
+            std::vector<std::byte> slices(v->info().dims[0] * v->info().dims[1] * v->info().dims[2] *
+                                          bytesOf(v->info().type));
+            v->readSlices(v->info().dims[2], slices);
+            ADD_FAILURE() << name << " read without an error";
+        } catch (const InputError& err) {
+            ++refused;
+            EXPECT_NE(std::string(err.what()).find(name), std::string::npos) << err.what();
+            byTheChild += std::string(err.what()).find("GDCM could not read it") != std::string::npos;
+        }
+    }
+    std::printf("[ figures ] %d files GDCM aborts on refused, %d of them when its child process stopped\n", refused,
+                byTheChild);
+    EXPECT_EQ(refused, 9);
+    EXPECT_GT(byTheChild, 0);
+}
+
 }  // namespace
 }  // namespace svi
