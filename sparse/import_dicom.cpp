@@ -22,7 +22,7 @@
 // findings: an element GDCM reads past, a pixel codec's bit depths), which
 // would abort svi. A forked child parses each header, and decodes each
 // slice's pixels into a pipe; a child that dies makes the file bad input,
-// named, instead. The cost is a fork per file (about a millisecond).
+// named, instead. The cost is two forks per file (0.5 to 1.5 ms each).
 #include <gdcmImageHelper.h>
 #include <gdcmImageReader.h>
 #include <gdcmReader.h>
