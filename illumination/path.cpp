@@ -386,6 +386,8 @@ public:
     }
     std::string shaderName() const override { return "path_trace"; }
     bool usesLights() const override { return true; }
+    // ka La, the ambient light of pwi, lao and phong: path is their ground truth.
+    std::string_view defaultEnvironment() const override { return "uniform"; }
     std::vector<gpu::BindingSpec> extraBindings() const override {
         return {{9, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                 {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},

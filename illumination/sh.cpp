@@ -190,6 +190,7 @@ public:
                "lit by an environment and directional or point lights without a visibility update";
     }
     bool usesLights() const override { return true; }
+    std::string_view defaultEnvironment() const override { return "sky"; }  // the paper's setting
     std::vector<gpu::BindingSpec> extraBindings() const override {
         std::vector<gpu::BindingSpec> b;
         for (uint32_t i = 9; i <= 12; ++i) b.push_back({i, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});

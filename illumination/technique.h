@@ -148,6 +148,9 @@ public:
     /// this technique's shade(), unless the technique has its own.
     virtual std::string shaderName() const { return "raycast_" + std::string(name()); }
     virtual bool usesLights() const = 0;
+    /// The environment (--env) a frame takes when none is given: "sky" or
+    /// "uniform"; empty for techniques that take no environment.
+    virtual std::string_view defaultEnvironment() const { return {}; }
     /// Bindings of the ray-cast pipeline beyond the common ones (the cache's).
     virtual std::vector<gpu::BindingSpec> extraBindings() const;
     /// Values of the frame shader's specialisation constants 1, 2, ... (0 is

@@ -202,11 +202,9 @@ RenderPlan planRender(const RenderArgs& a) {
     sh.global = a.shVisibility == "global";
     illumination::validate(sh);
     // The environment is made or read only for a technique that uses it. Its
-    // default is each one's natural light: the sky for sh (the paper's
-    // setting), for path the uniform ka La that pwi, lao and phong call
-    // ambient, so that path is their ground truth as it stands.
-    const bool takesEnvironment = fs.technique->name() == "sh" || fs.technique->name() == "path";
-    const std::string env = a.env.empty() ? (fs.technique->name() == "sh" ? "sky" : "uniform") : a.env;
+    // default is each one's natural light (Technique::defaultEnvironment).
+    const bool takesEnvironment = !fs.technique->defaultEnvironment().empty();
+    const std::string env = a.env.empty() ? std::string(fs.technique->defaultEnvironment()) : a.env;
     if (takesEnvironment && env != "uniform")
         fs.params.environment = env == "sky" ? illumination::sh::proceduralSky() : render::readEnvironment(env);
 
@@ -416,7 +414,7 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
         };
         // The environment of the techniques that take one: "uniform" (ka La),
         // "sky" or the map's file.
-        if (fs.technique->name() == "sh" || fs.technique->name() == "path")
+        if (!fs.technique->defaultEnvironment().empty())
             attrs["svi:environment"] = fs.params.environment ? fs.params.environment->name : "uniform";
         if (progressive) {  // the mean in RGBA; its variance as a channel of its own
             attrs["svi:spp"] = std::to_string(progressive->spp);
