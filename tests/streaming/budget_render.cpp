@@ -32,7 +32,9 @@ constexpr uint64_t kUnaccountedSlack = 16ull << 20;
 void checkAllocations(const nlohmann::json& stats) {
     const auto& m = stats["memory"];
     const auto& alloc = m["allocated"];
-    const auto& owners = m["peak_accounted_by_owner"];
+    // One ledger on a CPU device; on a GPU the device's owners are in a second.
+    nlohmann::json owners = m["peak_accounted_by_owner"];
+    if (m.contains("device_peak_accounted_by_owner")) owners.update(m["device_peak_accounted_by_owner"]);
     const uint64_t limit = m["limit_bytes"];
     ASSERT_GT(uint64_t(alloc["device_allocations"]), 0u);
     for (const auto& [owner, peak] : alloc["device_peak_by_owner"].items()) {
