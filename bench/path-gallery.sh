@@ -9,9 +9,9 @@
 # OUT_DIR (default docs/images) gets path-gallery.png; each render's command
 # and time is printed. path multiple-scatters (8 bounces); pwi and lao have
 # one bounce's worth of light (pwi: the light's transmittance plus ka La
-# unoccluded; lao: ka La times the local ambient occlusion plus the light
-# unshadowed) and phong no shadows at all: the sheet shows what each leaves
-# out. Run from the repository root.
+# unoccluded; lao: occlusion-only ambient light, La times the local ambient
+# occlusion, no light) and phong no shadows at all: the sheet shows what
+# each leaves out. Run from the repository root.
 set -euo pipefail
 build=${1:-build}
 out=${2:-docs/images}
