@@ -122,7 +122,13 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     // One invocation per output word of R16 (two texels), else per texel (all its layers).
     const uint64_t texels = uint64_t(edge) * edge * edge;
     const uint64_t invocations = format_.format == VK_FORMAT_R16_UNORM ? texels / 2 : texels;
-    const uint32_t batchSlots = uint32_t(std::clamp<uint64_t>(kMaxBatchBytes / (slotWords * 4), 1, slots.size()));
+    // Fewer slots a batch where the ledger has less left, down to one (the
+    // batches take longer, the budget holds); the pass parameters' share of
+    // it stays free for them (gpu::kPassParameterBytes).
+    const uint64_t perSlot = slotWords * 4 + 16, fixed = sizeof(gpu::FrameParams) + gpu::kPassParameterBytes;
+    const uint64_t left = v.memory->available(), fits = left > fixed ? (left - fixed) / perSlot : 0;
+    const uint32_t batchSlots =
+        uint32_t(std::clamp<uint64_t>(std::min(kMaxBatchBytes / (slotWords * 4), fits), 1, slots.size()));
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
     const uint64_t outBytes = slotWords * 4 * batchSlots;
     // The pass's buffers live for this call only; the ledger holds them meanwhile.

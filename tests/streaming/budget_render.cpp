@@ -243,6 +243,29 @@ TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
 // are then all rendered on the converged pool, and how far the first frame
 // (on the resident ancestors) was from their mean is reported. The fixed
 // overhead is path's own, on the tiny store.
+// lao and pwi on the same store under --memory 8M: their caches are in the
+// ledger and each update's staging shrinks its batches to what the ledger
+// has left (pwi's second cache found 1.1 MiB where a full batch needed 1.2).
+TEST_F(Budget, LaoAndPwiRenderAStoreSixteenTimesTheBudget) {
+    for (const std::string t : {"lao", "pwi"}) {
+        const auto [overhead, r, j] = sixteenTimesTheBudget(
+            {"--size", "96x96", "--tf", "ct-soft", "--technique", t, "--memory", "8M", "--stream"}, t);
+        if (r.exitCode != 0) continue;
+        const auto& owners = j["memory"]["peak_accounted_by_owner"];
+        const uint64_t peak = j["memory"]["peak_accounted_bytes"];
+        const uint64_t cache = t == "lao" ? uint64_t(owners["lao cache"])
+                                          : uint64_t(owners["pwi segment cache"]) + uint64_t(owners["pwi light cache"]);
+        std::printf("[ figures ] %s, 512^3 store under --memory 8M: ledger peak %.1f MiB (caches %.1f MiB, %d bricks), "
+                    "peak RSS %.1f MiB (%s overhead %.1f), %d frames, converged %d\n",
+                    t.c_str(), peak / 1048576.0, cache / 1048576.0, int(j["cache"]["bricks"]), r.peakRssBytes / 1048576.0,
+                    t.c_str(), overhead / 1048576.0, int(j["frames"]), int(bool(j["converged"])));
+        EXPECT_LE(peak, 8ull << 20) << t;
+        EXPECT_GT(cache, 0u) << t;
+        EXPECT_LE(r.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack) << t;
+        EXPECT_TRUE(bool(j["converged"])) << t << ": " << r.output;
+    }
+}
+
 TEST_F(Budget, PathTracesAStoreSixteenTimesTheBudgetToItsTargetNoise) {
     const auto [overhead, r, j] = sixteenTimesTheBudget({"--size", "64x64", "--tf", "ct-soft", "--technique", "path",
                                                          "--memory", "8M", "--stream", "--spp", "8", "--target-error",
