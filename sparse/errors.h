@@ -13,10 +13,12 @@ namespace svi {
 class InputError : public std::runtime_error {
 public:
     InputError(const std::string& file, const std::string& field, const std::string& message)
-        : std::runtime_error(format(file, field, message)), file_(file), field_(field) {}
+        : std::runtime_error(format(file, field, message)), file_(file), field_(field), message_(message) {}
 
     const std::string& file() const { return file_; }
     const std::string& field() const { return field_; }
+    /// The message without the file and field in front.
+    const std::string& message() const { return message_; }
 
 private:
     static std::string format(const std::string& file, const std::string& field,
@@ -25,7 +27,7 @@ private:
         if (!field.empty()) s += (s.empty() ? "" : ": ") + field;
         return s + ": " + message;
     }
-    std::string file_, field_;
+    std::string file_, field_, message_;
 };
 
 /// Failure while working on valid input (disk full, read error, corrupt brick).

@@ -278,12 +278,8 @@ std::vector<char> inChildProcess(const std::string& file, const std::function<vo
         try {
             work(out[1]);
         } catch (const InputError& e) {
-            // file, field and the message without their prefix, one a line.
-            code = 3;
-            std::string text = e.what();
-            const std::string prefix = e.file() + (e.field().empty() ? "" : (e.file().empty() ? "" : ": ") + e.field()) + ": ";
-            if (text.rfind(prefix, 0) == 0) text = text.substr(prefix.size());
-            message = e.file() + '\n' + e.field() + '\n' + text;
+            code = 3;  // file, field and message, one a line
+            message = e.file() + '\n' + e.field() + '\n' + e.message();
         } catch (const std::exception& e) {
             code = 4;
             message = e.what();
