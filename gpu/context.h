@@ -78,8 +78,8 @@ public:
 
     /// Device memory as vkAllocateMemory gave it (the driver's sizes), counted
     /// so that what a run really holds can be checked against the ledger that
-    /// was meant to bound it. Owners are the ledger's names; "" is memory no
-    /// ledger owner accounts for.
+    /// was meant to bound it. Owners are the ledger's names, or
+    /// kPassParameters (gpu/buffer.h) for what no reservation holds.
     struct Allocated {
         uint64_t bytes = 0, peakBytes = 0, allocations = 0;
     };

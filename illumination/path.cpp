@@ -244,10 +244,6 @@ private:
         return 1;
     }
 
-    static uint64_t packed(const sparse::BrickKey& k) {
-        return uint64_t(k.level) << 60 | uint64_t(k.x) << 40 | uint64_t(k.y) << 20 | uint64_t(k.z);
-    }
-
     // Per resident brick, the [min, max] of its voxels inside the volume over
     // each block of C x C x C of its own level's voxels (x fastest), read
     // from the store once while the brick stays resident.
@@ -260,8 +256,8 @@ private:
         for (size_t i = 0; i < page.size(); ++i) {
             if (!usable(page[i])) continue;
             const auto key = v.pool->residentKey(i);
-            if (!key || kept.count(packed(*key))) continue;
-            if (auto it = blocks_.find(packed(*key)); it != blocks_.end()) {
+            if (!key || kept.count(streaming::brickKeyHash(*key))) continue;
+            if (auto it = blocks_.find(streaming::brickKeyHash(*key)); it != blocks_.end()) {
                 kept.emplace(it->first, std::move(it->second));
                 continue;
             }
@@ -278,7 +274,7 @@ private:
                         auto& b = r[(size_t(z / C) * K + y / C) * K + x / C];
                         b = {std::min(b[0], f), std::max(b[1], f)};
                     }
-            kept.emplace(packed(*key), std::move(r));
+            kept.emplace(streaming::brickKeyHash(*key), std::move(r));
         }
         blocks_ = std::move(kept);  // bricks no longer resident are dropped
     }
@@ -319,7 +315,7 @@ private:
                     if (!inside) continue;
                     const sparse::BrickKey k{key.level, uint32_t(brick[0]), uint32_t(brick[1]), uint32_t(brick[2])};
                     std::array<double, 2> r;
-                    if (auto it = blocks_.find(packed(k)); it != blocks_.end()) {
+                    if (auto it = blocks_.find(streaming::brickKeyHash(k)); it != blocks_.end()) {
                         const auto& f = it->second[size_t((local[2] * K + local[1]) * K + local[0])];
                         if (f[0] > f[1]) continue;  // a block wholly outside the volume
                         r = {f[0], f[1]};
@@ -372,7 +368,7 @@ private:
     std::shared_ptr<const sh::Environment> environment_;  // the map envTables_ holds
     bool envHasLight_ = false;
     std::vector<uint32_t> lastPage_;
-    std::unordered_map<uint64_t, std::vector<std::array<float, 2>>> blocks_;  // blocksOfResident, by packed key
+    std::unordered_map<uint64_t, std::vector<std::array<float, 2>>> blocks_;  // blocksOfResident, by streaming::brickKeyHash
     uint32_t cellsPerBrick_ = 0;  // chooseCells, once per volume
     uint64_t bricks_ = 0, cells_ = 0;
     double tightness_ = 0;

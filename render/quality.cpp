@@ -136,7 +136,6 @@ double solveTime(const std::vector<std::pair<double, double>>& pts, double& A, d
 // algorithm leads one to expect and is refined over [0, 4] by coordinate
 // descent: the probes measure it (sh's band count costs far less than its
 // coefficients suggest: the rays dominate).
-
 void fitTime(QualityFit& fit, bool mustRise) {
     auto points = [&] {
         std::vector<std::pair<double, double>> pts;  // cost, seconds

@@ -481,7 +481,7 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
     // vkAllocateMemory, and the store reader's own count of what it held.
     const auto alloc = ctx.allocated();
     nlohmann::json allocOwners = nlohmann::json::object();
-    for (const auto& [name, a] : ctx.allocatedByOwner()) allocOwners[name.empty() ? "(none)" : name] = a.peakBytes;
+    for (const auto& [name, a] : ctx.allocatedByOwner()) allocOwners[name] = a.peakBytes;
     j["memory"]["allocated"] = {{"device_peak_bytes", alloc.peakBytes},
                                 {"device_allocations", alloc.allocations},
                                 {"device_peak_by_owner", allocOwners},
@@ -594,13 +594,10 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
         // The batches ran on the converged pool; the first frame, on the
         // ancestors resident before the rays asked for more, shows the bias
         // streaming would have left (its noise included).
-        double d2 = 0, m2 = 0, sumFirst = 0, sumMean = 0;
-        for (size_t i = 0; i < firstFrame.size(); ++i) {
-            if (i % 4 == 3) continue;
-            const double m = progressive.frame.rgba[i], d = firstFrame[i] - m;
-            d2 += d * d, m2 += m * m, sumFirst += firstFrame[i], sumMean += m;
-        }
-        job.firstFrameRmse = m2 > 0 ? std::sqrt(d2 / m2) : 0;
+        double sumFirst = 0, sumMean = 0;
+        for (size_t i = 0; i < firstFrame.size(); ++i)
+            if (i % 4 != 3) sumFirst += firstFrame[i], sumMean += progressive.frame.rgba[i];
+        job.firstFrameRmse = render::relativeRmse(firstFrame, progressive.frame.rgba);
         job.firstFrameRatio = sumMean > 0 ? sumFirst / sumMean : 1;
         std::fprintf(stderr, "svi render: path: the first frame, on the pool before streaming, against the mean: "
                      "relative RMSE %.3g (one batch's noise included), sum ratio %.4f\n",
