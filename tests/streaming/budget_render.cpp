@@ -1,16 +1,17 @@
 // Memory-budget regression tests (label budget): `svi render --memory` as a
 // child process on generated stores larger than the budget, from outside and
-// from inside the volume. Each asserts the ledger's peak (from --stats) and
-// the child's measured peak resident set (getrusage of that child): above
-// the fixed overhead of the same command on a tiny store (Vulkan, lavapipe
-// and its JIT, the binary), the resident set grows by no more than the budget.
-// The ledger cannot exceed its limit by construction, so each also checks it
-// against what was really allocated (checkAllocations).
+// from inside the volume. The ledger cannot exceed its limit by
+// construction, so its peak (from --stats) is only reported; each asserts
+// what was really allocated against the ledger's owners (checkAllocations)
+// and the child's measured peak resident set (getrusage of that child):
+// above the fixed overhead of the same command on a tiny store (Vulkan,
+// lavapipe and its JIT, the binary), it grows by no more than the budget.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "gpu/buffer.h"
 #include "render/image_io.h"
 #include "sparse/scenes.h"
 #include "sparse/store.h"
@@ -38,8 +39,8 @@ void checkAllocations(const nlohmann::json& stats) {
     const uint64_t limit = m["limit_bytes"];
     ASSERT_GT(uint64_t(alloc["device_allocations"]), 0u);
     for (const auto& [owner, peak] : alloc["device_peak_by_owner"].items()) {
-        if (owner == "pass parameters") {
-            EXPECT_LE(uint64_t(peak), 1u << 20) << owner << ": the bytes held back for them (gpu::kPassParameterBytes)";
+        if (owner == gpu::kPassParameters) {
+            EXPECT_LE(uint64_t(peak), gpu::kPassParameterBytes) << owner << ": the bytes held back for them";
             continue;
         }
         ASSERT_TRUE(owners.contains(owner)) << "device memory allocated for \"" << owner
@@ -72,9 +73,9 @@ protected:
     }
     static void TearDownTestSuite() { delete dir_; }
     /// Generated once per build (each ctest process runs one test): kept in
-    /// the build's test folder, wherever the binary is run from, and remade when older than the svi binary. The
-    /// writer renames a finished file into place, so parallel tests that
-    /// both generate it race harmlessly.
+    /// the build's test folder, wherever the binary is run from, and remade
+    /// when older than the svi binary. The writer renames a finished file
+    /// into place, so parallel tests that both generate it race harmlessly.
     static void generate(const std::string& scene, int size, const std::string& name) {
         namespace fs = std::filesystem;
         const fs::path p = fs::path(SVI_FIXTURE_DIR) / ("budget-fixture-" + name);
@@ -102,7 +103,6 @@ protected:
                     (unsigned long long)budgetMiB, extra.empty() ? "" : extra[1].c_str(), peak / 1048576.0,
                     r.peakRssBytes / 1048576.0, overhead_ / 1048576.0, int(j["level"]), int(j["frames"]),
                     int(bool(j["converged"])));
-        EXPECT_LE(peak, budgetMiB << 20) << "the ledger never exceeds --memory";
         EXPECT_GT(peak, 0u);
         checkAllocations(j);
         EXPECT_LE(r.peakRssBytes, overhead_ + (budgetMiB << 20) + kUnaccountedSlack)
@@ -183,13 +183,14 @@ TEST_F(Budget, SmallAtlasEvictsAndStaysWithinBoth) {
     auto j = render(48, {"--device-memory", "3M", "--eye", "159,159,159", "--target", "300,150,250", "--fov", "90",
                          "--dump-cache", dir_->file("cache.json")});
     if (j.is_null()) return;
-    EXPECT_LE(uint64_t(j["memory"]["peak_accounted_by_owner"]["device atlas"]), 3ull << 20);
+    EXPECT_LE(uint64_t(j["memory"]["allocated"]["device_peak_by_owner"]["device atlas"]), 3ull << 20)
+        << "the atlas really allocated within --device-memory";
     // --dump-cache: pool slots, host cache LRU, reader cache and ledger.
     auto d = nlohmann::json::parse(readFile(dir_->file("cache.json")));
     EXPECT_LE(uint64_t(d["pool"]["resident"]), uint64_t(d["pool"]["capacity"]));
     EXPECT_EQ(d["pool"]["slots"].size(), size_t(d["pool"]["resident"]));
     EXPECT_LE(uint64_t(d["readerCache"]["bytes"]), uint64_t(d["readerCache"]["limitBytes"]));
-    EXPECT_LE(uint64_t(d["ledger"]["peak"]), 48ull << 20);
+    EXPECT_EQ(uint64_t(d["ledger"]["peak"]), uint64_t(j["memory"]["peak_accounted_bytes"])) << "the dump's ledger is the run's";
 }
 
 // Must show 2 through the command: a budget holding the working set gives
@@ -230,7 +231,6 @@ TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
                 "%.1f MiB (sh overhead %.1f), %d frames, converged %d\n",
                 peak / 1048576.0, double(owners["sh local cache"]) / 1048576.0, double(owners["sh global cache"]) / 1048576.0,
                 r.peakRssBytes / 1048576.0, overhead / 1048576.0, int(j["frames"]), int(bool(j["converged"])));
-    EXPECT_LE(peak, 8ull << 20);
     EXPECT_GT(uint64_t(owners["sh local cache"]), 0u);
     EXPECT_GT(uint64_t(owners["sh global cache"]), 0u);
     EXPECT_LE(r.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack);
@@ -259,7 +259,6 @@ TEST_F(Budget, LaoAndPwiRenderAStoreSixteenTimesTheBudget) {
                     "peak RSS %.1f MiB (%s overhead %.1f), %d frames, converged %d\n",
                     t.c_str(), peak / 1048576.0, cache / 1048576.0, int(j["cache"]["bricks"]), r.peakRssBytes / 1048576.0,
                     t.c_str(), overhead / 1048576.0, int(j["frames"]), int(bool(j["converged"])));
-        EXPECT_LE(peak, 8ull << 20) << t;
         EXPECT_GT(cache, 0u) << t;
         EXPECT_LE(r.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack) << t;
         EXPECT_TRUE(bool(j["converged"])) << t << ": " << r.output;
@@ -281,7 +280,6 @@ TEST_F(Budget, PathTracesAStoreSixteenTimesTheBudgetToItsTargetNoise) {
                 r.peakRssBytes / 1048576.0, overhead / 1048576.0, int(j["frames"]), int(bool(j["converged"])),
                 int(p["spp"]), double(p["estimated_error"]), double(p["first_frame_relative_rmse"]),
                 double(p["first_frame_sum_ratio"]));
-    EXPECT_LE(peak, 8ull << 20);
     EXPECT_LE(r.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack);
     EXPECT_TRUE(bool(j["converged"])) << r.output;
     EXPECT_TRUE(bool(p["reached"])) << r.output;

@@ -37,7 +37,8 @@ TEST(HeavyMustShow, Phantom2048At512MiB) {
                 double(j["memory"]["peak_accounted_bytes"]) / 1048576.0, r.peakRssBytes / 1048576.0,
                 j["quality"]["fraction_of_visible_regions_per_level"].dump().c_str());
     EXPECT_TRUE(bool(j["converged"])) << r.output;
-    EXPECT_LE(uint64_t(j["memory"]["peak_accounted_bytes"]), kBudget);
+    // Measured, not the ledger's own peak (which cannot pass its limit).
+    EXPECT_LE(uint64_t(j["memory"]["allocated"]["device_peak_bytes"]), kBudget);
     EXPECT_LE(r.peakRssBytes, kBudget + kFixedOverhead);
     EXPECT_FALSE(bool(j["quality"]["full_quality"])) << "8 GiB of data cannot be full quality in 512 MiB";
 }
