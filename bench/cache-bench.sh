@@ -1,17 +1,23 @@
 #!/usr/bin/env bash
-# sh benchmark (not a test): the visibility update and the frame on a 256^3
-# scene, per band count.
+# Benchmark of the techniques with a cache (not a test): on a 256^3 scene,
+# the cache update, its bytes and the fastest 512^2 frame, for sh per band
+# count, then for lao and pwi beside phong (issue 9's figures).
 #
-#   bench/sh-bench.sh [BUILD_DIR] [SIZE] [REPEAT]
+#   bench/cache-bench.sh [BUILD_DIR] [SIZE] [REPEAT]
 #
-# Generates the phantom at SIZE^3 (default 256) and runs
+# Generates the phantom at SIZE^3 (default 256) and runs, on lavapipe with
+# LP_NUM_THREADS=2,
 #   svi render STORE --technique sh --sh-bands B --size 512x512 --repeat REPEAT --stats
-# for B = 2, 3, 4 on lavapipe with LP_NUM_THREADS=2. It reports the cache
-# update (what a transfer-function change costs: a new transfer function
-# rebuilds the pool and both caches), the caches' bytes, and the fastest
-# frame. A light rotation or a new environment re-projects the light on the
-# host (16 sums per light; the map once) and costs one such frame, no
-# update (Sh.LightChangesReprojectOnlyAndCachesAreAccounted asserts it).
+# for B = 2, 3, 4, then
+#   svi render STORE --technique T --size 512x512 --tf ct-soft --repeat REPEAT --stats
+# for T = phong, lao, pwi. The cache update is what a transfer-function
+# change costs (a new transfer function rebuilds the pool and the caches).
+# A light change: sh re-projects the light on the host (16 sums per light;
+# a map once) and costs one frame, no update
+# (Sh.LightChangesReprojectOnlyAndCachesAreAccounted asserts it); lao
+# nothing (occlusion-only ambient light, it takes no light); pwi a whole
+# update (its segments run towards the light; Pwi.UpdatesOnLightChangeOnly
+# asserts that a light change, and not a camera change, updates).
 # Run from the repository root.
 set -euo pipefail
 build=${1:-build}
@@ -30,5 +36,19 @@ for b in 2 3 4; do
     --stats "$work/s.json" 2>/dev/null
   printf '| %s | %.1f | %.1f | %s | %.2f |\n' "$b" "$(json "$work/s.json" "['cache']['update_seconds']")" \
     "$(json "$work/s.json" "['cache']['bytes']/1048576")" "$(json "$work/s.json" "['cache']['bricks']")" \
+    "$(json "$work/s.json" "['frame_seconds_min']")"
+done
+
+echo
+echo "| technique | transfer-function update (s) | light update (s) | cache (MiB) | cache bricks | frame 512² (s) |"
+echo "|---|---|---|---|---|---|"
+for t in phong lao pwi; do
+  "$svi" render "$work/p.vdb" -o "$work/o.png" --technique "$t" --size 512x512 --tf ct-soft --repeat "$repeat" \
+    --stats "$work/s.json" 2>/dev/null
+  update=$(json "$work/s.json" "['cache']['update_seconds']")
+  light=0
+  [ "$t" = pwi ] && light=$update
+  printf "| %s | %.2f | %.2f | %.1f | %s | %.3f |\n" "$t" "$update" "$light" \
+    "$(json "$work/s.json" "['cache']['bytes'] / 1048576")" "$(json "$work/s.json" "['cache']['bricks']")" \
     "$(json "$work/s.json" "['frame_seconds_min']")"
 done

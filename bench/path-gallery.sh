@@ -13,45 +13,18 @@
 # occlusion, no light) and phong no shadows at all: the sheet shows what
 # each leaves out. Run from the repository root.
 set -euo pipefail
-build=${1:-build}
-out=${2:-docs/images}
+# shellcheck source=bench/sheet.sh
+. "$(dirname "$0")/sheet.sh"
+sheet_setup path-gallery.sh "${1:-build}" "${2:-docs/images}"
 size=${SIZE:-192}
 error=${ERROR:-0.03}
-svi="$build/tools/svi"
-sheet="$build/bench/svi_contact_sheet"
-data=../shared/data
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-[ -d "$data" ] || { echo "path-gallery.sh: $data is absent (the shared data sets sit beside the repository)" >&2; exit 1; }
-mkdir -p "$out"
-light="dir:-0.5,-1,-0.3:1"
 
 "$svi" generate cloud "$work/cloud.vdb" >/dev/null
 "$svi" convert "$data/openvdb_samples/smoke.vdb" "$work/smoke.vdb" >/dev/null 2>&1
 "$svi" convert "$data/opensci/engine.nii.gz" "$work/engine.vdb" >/dev/null 2>&1
+export EXTRA_path="--spp 16 --target-error $error --max-spp 8192"
 # name | render options (preset, camera)
-cases=(
-  "cloud|--tf cloud"
-  "smoke|--tf cloud"
+render_sheet "$out/path-gallery.png" "dir:-0.5,-1,-0.3:1" "$size" "path pwi lao phong" \
+  "cloud|--tf cloud" \
+  "smoke|--tf cloud" \
   "engine|--tf ct-bone"
-)
-tiles=""
-for c in "${cases[@]}"; do
-  IFS='|' read -r name opts <<<"$c"
-  for t in path pwi lao phong; do
-    extra=""
-    [ "$t" = path ] && extra="--spp 16 --target-error $error --max-spp 8192"
-    png="$work/$name-$t.png"
-    # shellcheck disable=SC2086  # the option strings are word lists on purpose
-    t0=$(date +%s.%N)
-    "$svi" render "$work/$name.vdb" -o "$png" --technique "$t" \
-      --size "${size}x$size" --light "$light" $opts $extra >"$work/log" 2>&1 || { cat "$work/log" >&2; exit 1; }
-    seconds=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
-    spp=$(grep -o '[0-9]* spp' "$work/log" | tail -1 || true)
-    echo "svi render $name.vdb --technique $t --size ${size}x$size --light $light $opts $extra    # $seconds s${spp:+, $spp}"
-    tiles+=" $name-$t=$png"
-  done
-done
-# shellcheck disable=SC2086
-"$sheet" "$out/path-gallery.png" 4 $tiles
-echo "wrote $out/path-gallery.png ($(stat -c %s "$out/path-gallery.png") bytes)"

@@ -26,9 +26,8 @@ for e in $errors; do
   "$svi" render "$out/$scene.vdb" --technique path --size "${size}x$size" --spp 16 --target-error "$e" \
     -o "$out/$scene-$e.exr" --stats "$out/$scene-$e.json" >"$out/$scene-$e.log" 2>&1
   t1=$(date +%s.%N)
-  spp=$(exrheader "$out/$scene-$e.exr" | sed -n 's/^svi:spp (type string): "\(.*\)"/\1/p')
-  reached=$(exrheader "$out/$scene-$e.exr" | sed -n 's/^svi:estimatedError (type string): "\(.*\)"/\1/p')
-  lookups=$(sed -n 's/.*"samples_taken": *\([0-9]*\).*/\1/p' "$out/$scene-$e.json" | head -1)
+  read -r spp reached lookups < <(python3 -c "import json,sys; j=json.load(open(sys.argv[1])); p=j['quality']['progressive']
+print(p['spp'], p['estimated_error'], j['samples_taken'])" "$out/$scene-$e.json")
   awk -v s="$spp" -v r="$reached" -v a="$t0" -v b="$t1" -v n="$lookups" -v px=$((size * size)) -v e="$e" 'BEGIN {
     t = b - a
     printf "path-speed: target %s: %d spp, estimated %s, %.1f s, %.2f M medium lookups/s, %.3f M paths/s; ", e, s, r, t, n / t / 1e6, s * px / t / 1e6
