@@ -341,7 +341,7 @@ Result<std::unique_ptr<Context>> Context::create(const ContextOptions& options) 
     r = vkCreateFence(ctx->device_, &fci, nullptr, &ctx->fence_);
     if (r != VK_SUCCESS) return VkError{"vkCreateFence failed", r};
     ctx->creationMessages_ = ctx->validationMessages().size();
-    return std::move(ctx);
+    return ctx;
 }
 
 Context::~Context() {

@@ -115,13 +115,15 @@ std::vector<float> readExr(const std::string& path, uint32_t& w, uint32_t& h, st
         for (int c = 0; c < 4; ++c) fb.insert(names[c], Imf::Slice(Imf::FLOAT, base + 4 * c, 16, size_t(16) * w));
         file.setFrameBuffer(fb);
         file.readPixels(dw.min.y, dw.max.y);
-        if (attrs)
-            for (auto it = file.header().begin(); it != file.header().end(); ++it)
+        if (attrs) {
+            for (auto it = file.header().begin(); it != file.header().end(); ++it) {
                 if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) (*attrs)[it.name()] = s->value();
                 else if (auto* d = dynamic_cast<const Imf::DoubleAttribute*>(&it.attribute()))
                     (*attrs)[it.name()] = number(d->value());
                 else if (auto* v = dynamic_cast<const Imf::V3dAttribute*>(&it.attribute()))
                     (*attrs)[it.name()] = number(v->value().x) + " " + number(v->value().y) + " " + number(v->value().z);
+            }
+        }
         return rgba;
     } catch (const std::exception& e) {
         throw IoError(path + ": cannot read EXR: " + e.what());
