@@ -4,7 +4,13 @@
 //
 //   A(x) = 1/N sum_i 1/(R - a) int_a^R T(x + a w_i, x + s w_i) ds   (volumetric, g_A = 1/(R - a))
 //   A(x) = 1/N sum_i T(x + a w_i, x + R w_i)                         (Dirac: light at the boundary)
-//   s(x) = c(x) * La * A(x)
+//   s(x) = c(x) * (La A(x) + sum_l Ll (kd max(n.wi, 0) + ks max(n.h, 0)^shininess))
+//
+// The ambient term is A's: the fraction of the ambient light La that reaches
+// x (so ka does not scale it). The lights' gradient terms are phong's, as in
+// the papers, where local ambient occlusion shades beside diffuse lights; a
+// frame without --light has none (the default is occlusion alone, the
+// picture the technique is named for).
 //
 // The cache is sparse the way the pool is: one R16 UNORM value per voxel of
 // every resident slot, apron included, in an image with the atlas's slot grid
@@ -97,9 +103,11 @@ class LocalAmbientOcclusion final : public Technique {
 public:
     std::string_view name() const override { return "lao"; }
     std::string_view description() const override {
-        return "local ambient occlusion (Hernell et al. 2010): ambient light through a neighbourhood of radius R, cached per brick";
+        return "local ambient occlusion (Hernell et al. 2010): ambient light through a neighbourhood of radius R, cached per "
+               "brick, plus gradient lights (--light)";
     }
-    bool usesLights() const override { return false; }
+    bool usesLights() const override { return true; }
+    std::vector<Light> defaultLights(const glm::dvec3&) const override { return {}; }
     std::vector<gpu::BindingSpec> extraBindings() const override {
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }

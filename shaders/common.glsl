@@ -274,6 +274,40 @@ vec3 opacityGradient(vec3 p) {
                 dot(frame.gradientToWorld[2].xyz, g));
 }
 
+// The gradient lights of phong and lao (docs/rendering.md, "phong"): the sum
+// over the frame's lights of Ll (kd max(n.wi, 0) + ks max(n.h, 0)^shininess),
+// n = -grad alpha / |grad alpha|, h the normalised half vector of wi and wo.
+// Where |grad alpha| * delta_ref is below kMinGradient the sample has no
+// normal and the lights add nothing; without lights the six gradient
+// samples are not taken.
+const float kMinGradient = 1e-4;
+
+vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
+    vec3 radiance = vec3(0.0);
+    if (frame.image.w == 0u) return radiance;
+    vec3 g = opacityGradient(pIndex);
+    float gl = length(g);
+    if (!(gl * frame.march.w > kMinGradient)) return radiance;
+    vec3 n = -g / gl;
+    for (uint i = 0u; i < frame.image.w; ++i) {
+        vec3 wi;
+        if (lights[i].position.w == 0.0) {
+            wi = -lights[i].position.xyz;  // host normalises directions
+        } else {
+            vec3 toLight = lights[i].position.xyz - xWorld;
+            float dist = length(toLight);
+            if (dist < 1e-6) continue;  // light at the sample: no direction
+            wi = toLight / dist;
+        }
+        float diffuse = frame.material.y * max(dot(n, wi), 0.0);
+        vec3 h = wi + toEye;
+        float hl = length(h);
+        float specular = hl > 1e-6 ? frame.material.z * pow(max(dot(n, h / hl), 0.0), frame.material.w) : 0.0;
+        radiance += lights[i].color.rgb * (diffuse + specular);
+    }
+    return radiance;
+}
+
 // The per-voxel offset j of a pass's ray segments (docs/rendering.md, "lao").
 float voxelJitter(ivec3 v, uint m) { return jitter(uint(v.x) + 7919u * uint(v.z), uint(v.y) + 104729u * m); }
 

@@ -1,13 +1,15 @@
 // lao: local ambient occlusion (Hernell, Ljung, Ynnerman 2007/2010; survey
-// eq. 11-12), occlusion-only ambient light:
-//   s = c * La * A(x)
-// with A the fraction of ambient light reaching x through its neighbourhood,
-// read from the technique's cache: per resident brick one slot of (B+2)^3
-// values in an image that shares the atlas's slot grid, trilinear between
-// voxel centres like the volume itself. shaders/ao_update.comp fills it;
-// illumination/lao.cpp owns it. Reference: tests/reference/.
+// eq. 11-12): the ambient light that reaches x through its neighbourhood,
+// plus, as in the papers, the gradient diffuse and specular terms of the
+// frame's lights (none unless --light gives some):
+//   s = c * (La A(x) + sum_l Ll (kd max(n.wi, 0) + ks max(n.h, 0)^shininess))
+// with A read from the technique's cache: per resident brick one slot of
+// (B+2)^3 values in an image that shares the atlas's slot grid, trilinear
+// between voxel centres like the volume itself. shaders/ao_update.comp
+// fills it; illumination/lao.cpp owns it. The lights' sum is phong's
+// (gradientLights, shaders/common.glsl). Reference: tests/reference/.
 layout(binding = 9) uniform sampler3D aoCache;
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
-    return color * frame.ambient.rgb * fetchTrilinear(aoCache, cell.i0, cell.t);
+    return color * (frame.ambient.rgb * fetchTrilinear(aoCache, cell.i0, cell.t) + gradientLights(pIndex, xWorld, toEye));
 }

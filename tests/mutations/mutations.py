@@ -2,8 +2,8 @@
 """Mutation evidence for the main claims (docs/testing.md): each mutation
 breaks one feature and the test that guards the claim must then fail.
 Shader mutations edit a copy of shaders/, compiled with glslangValidator and
-loaded through SVI_SHADER_DIR (no rebuild). Host mutations (file paths
-outside shaders/) edit the source in place, rebuild the test binary, run it,
+loaded through SVI_SHADER_DIR (no rebuild). Host mutations (repository
+paths, not under shaders/) edit the source in place, rebuild the test binary, run it,
 and restore the file and the binary, whatever happens. Prints one markdown
 row per mutation; exits 1 when a mutation survives (its test still passes)
 or does not apply.
@@ -237,6 +237,10 @@ MUTATIONS = [
     ("ao-form", "lao's Dirac form is the transmittance at R", "ao_update.comp",
      "sum += ao.count.z == kAoDirac ? T : lit / (R - a);", "sum += lit / (R - a);",
      "svi_render_tests", "Lao.HomogeneousMediumHasTheClosedForm"),
+    ("lao-lights", "lao adds the gradient lights' diffuse and specular terms to La A", "techniques/lao.glsl",
+     "fetchTrilinear(aoCache, cell.i0, cell.t) + gradientLights(pIndex, xWorld, toEye)",
+     "fetchTrilinear(aoCache, cell.i0, cell.t) + 0.5 * gradientLights(pIndex, xWorld, toEye)",
+     "svi_render_tests", "Lao.GradientLightsMatchTheReference"),
 ]
 
 
@@ -264,7 +268,7 @@ def main():
     for name, claim, path, text, repl, binary, test in MUTATIONS:
         if only and name not in only:
             continue
-        host = "/" in path
+        host = not os.path.exists(os.path.join(root, "shaders", path))
         with tempfile.TemporaryDirectory() as tmp:
             src, out = os.path.join(tmp, "shaders"), os.path.join(tmp, "spirv")
             f = os.path.join(root, path) if host else os.path.join(src, path)

@@ -539,8 +539,9 @@ private:
     glm::dvec3 shade(const glm::dvec3& colour, const glm::dvec3& q, const glm::dvec3& x, const glm::dvec3& toEye) const {
         if (s_.shading == Shading::Emission) return colour;
         if (s_.shading == Shading::AmbientOcclusion)
-            return colour * s_.ambient *
-                   interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+            return colour * (s_.ambient * interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims,
+                                                      s_.level, q) +
+                             gradientLights(q, x, toEye));
         if (s_.shading == Shading::ShVisibility) {
             // Trilinear on the lattice at j = (x - (sp - 1)/2) / sp, x the level
             // position of q clamped to the level's voxel centres.
@@ -586,7 +587,14 @@ private:
         if (s_.shading == Shading::Shadowed)
             return colour * (s_.ambient * s_.ka + lights_.at(0).color * interpolate(ambient_, vol_.info().levels[s_.level].dims,
                                                                                    vol_.info().dims, s_.level, q));
-        glm::dvec3 radiance = s_.ambient * s_.ka;
+        return colour * (s_.ambient * s_.ka + gradientLights(q, x, toEye));
+    }
+
+    // Blinn-Phong's diffuse and specular terms summed over the lights (phong,
+    // and lao's lights): zero where the opacity gradient is too small for a normal.
+    glm::dvec3 gradientLights(const glm::dvec3& q, const glm::dvec3& x, const glm::dvec3& toEye) const {
+        glm::dvec3 radiance(0.0);
+        if (lights_.empty()) return radiance;
         // Central differences of the opacity over 2^level level-0 voxels along
         // each index axis, then to world space through A^-T.
         const double h = gradientStep_;
@@ -598,7 +606,7 @@ private:
         }
         const glm::dvec3 g = normalMap_ * gIndex;
         const double gl = glm::length(g);
-        if (!(gl * deltaRef_ > kMinGradient)) return colour * radiance;
+        if (!(gl * deltaRef_ > kMinGradient)) return radiance;
         const glm::dvec3 n = -g / gl;
         for (const auto& l : lights_) {
             glm::dvec3 wi;
@@ -616,7 +624,7 @@ private:
             const double specular = hl > 1e-6 ? s_.ks * std::pow(std::max(glm::dot(n, half / hl), 0.0), s_.shininess) : 0;
             radiance += l.color * (diffuse + specular);
         }
-        return colour * radiance;
+        return radiance;
     }
 
     const DenseLevels& vol_;

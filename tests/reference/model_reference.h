@@ -80,6 +80,8 @@ struct Light {
     glm::dvec3 color{1, 1, 1};
 };
 
+/// AmbientOcclusion: lao's model, s = c (La A + the BlinnPhong lights'
+/// diffuse and specular terms), A interpolated from ambientGrid; no default light.
 /// Shadowed: pwi's model, s = c (La ka + Ll T_l) with T_l marched from the
 /// level's voxel centres and interpolated like pwi's cache.
 /// SingleScattering: the limit the path tracer reaches with one scattering

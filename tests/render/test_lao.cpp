@@ -82,6 +82,36 @@ TEST_F(Lao, CacheAndImageMatchTheReference) {
     }
 }
 
+// With lights, lao adds phong's gradient terms to La A (as in the papers):
+// the image against the reference's, which sums the same Blinn-Phong terms
+// from its own gradients, with a directional and a point light; the light
+// changes the image but not the cache (A takes no light).
+TEST_F(Lao, GradientLightsMatchTheReference) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = laoFrame(*store, 64, 56);
+    const auto unlit = r.render(fs);
+    EXPECT_GT(unlit.updateSeconds, 0);
+    fs.lights = {illumination::parseLight("dir:-0.3,-1,-0.5:0.8"), illumination::parseLight("point:40,40,60:0.6")};
+    const auto lit = r.render(fs);
+    EXPECT_EQ(lit.updateSeconds, 0) << "a light does not touch A";
+    const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+    const auto e = reference::compare(lit.rgba, ref);
+    std::printf("[ figures ] lao with a directional and a point light, image vs matched reference: %s\n",
+                e.describe().c_str());
+    // The same discretisation on both sides (measured 2.5e-6).
+    EXPECT_LE(e.worstRelativeRmse(), 1e-3) << e.describe();
+    if (!(e.worstRelativeRmse() <= 1e-3)) ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, lit.rgba, ref);
+    // The lights add light: the lit image is brighter than the unlit one by
+    // far more than that error.
+    double sumLit = 0, sumUnlit = 0;
+    for (size_t i = 0; i < lit.rgba.size(); i += 4) sumLit += lit.rgba[i], sumUnlit += unlit.rgba[i];
+    EXPECT_GT(sumLit, 1.2 * sumUnlit);
+}
+
 // Against a converged A (256 directions, midpoints of Δref/8 segments; on
 // every 23rd voxel, for time) the cache's error is the cost of its direction
 // count and step (with per-voxel offsets the step's share is noise, not
