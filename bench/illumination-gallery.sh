@@ -2,7 +2,8 @@
 # Issue 9's gallery: engine, vtkjs_lidc2 and the cloud rendered with phong,
 # lao and pwi side by side under one directional light, tiled into one
 # sheet: a row per data set, a column per technique. phong shades by the
-# gradient only; lao is occlusion-only ambient light (it takes no light);
+# gradient only; lao replaces phong's constant ambient term by the local
+# ambient occlusion and keeps the light's gradient terms (as in the papers);
 # pwi shadows the light through the volume (global transmittance).
 #
 #   bench/illumination-gallery.sh [BUILD_DIR] [OUT_DIR]    (env: SIZE=256)

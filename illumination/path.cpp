@@ -42,7 +42,10 @@ namespace svi::illumination {
 void validate(const PathParams& p) {
     if (p.spp < 1 || p.spp > (1u << 20)) throw InputError("", "--spp", "must be a whole number from 1 to 1048576");
     if (p.bounces > 1024) throw InputError("", "--bounces", "must be a whole number from 0 to 1024");
-    if (!(p.g > -0.99 && p.g < 0.99)) throw InputError("", "--phase-g", "must be in (-0.99, 0.99)");
+}
+
+void validatePhaseG(double g) {
+    if (!(g > -0.99 && g < 0.99)) throw InputError("", "--phase-g", "must be in (-0.99, 0.99)");
 }
 
 namespace {
@@ -107,11 +110,12 @@ class PathCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
         validate(tp.path);
+        validatePhaseG(tp.phaseG);
         const auto t0 = std::chrono::steady_clock::now();
         if (tp.environment != environment_ || !envTables_.size()) uploadEnvironment(v, tp.environment);
         if (!cellsPerBrick_) cellsPerBrick_ = chooseCells(v);
         const PathBlock block{{tp.path.spp, tp.path.bounces, tp.path.seed, cellsPerBrick_},
-                              {float(tp.path.g), 0, 0, 0},
+                              {float(tp.phaseG), 0, 0, 0},
                               {environment_ ? environment_->width : 0, environment_ ? environment_->height : 0,
                                envHasLight_ ? 1u : 0u, 0}};
         if (!params_.size()) {

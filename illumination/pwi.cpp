@@ -4,16 +4,20 @@
 //
 //   T_seg(x) = T(x, x + L w_l)                  first pass: ao_update.comp with the one
 //                                               direction w_l towards the light, Dirac form
-//   T_l(x)   = prod_n T_seg(x + n L w_l)        second pass: pwi_chain.comp, n while inside the volume
-//   s(x)     = c(x) (La ka + Ll T_l(x))         isotropic single scattering, phase normalised to 1
+//                                               (a point light: over min(L, |p_l - x|))
+//   T_l(x)   = prod_n T_seg(x + n L w_l)        second pass: pwi_chain.comp, n while inside the
+//                                               volume (a point light: and while n L < |p_l - x|)
+//   s(x)     = c(x) (La ka + Ll T_l(x) p(theta)) single scattering, Henyey-Greenstein phase
+//                                               normalised so that the isotropic one is 1
 //
 // Both caches are SlotCaches (R16 on the atlas's slot grid, apron included):
 // sparse like the pool, a value per voxel of every resident brick. A new
-// light direction, L or step recomputes both; the camera is free. A brick
-// arriving in a streaming pool recomputes its segments and then every
-// chain (a chain crosses other bricks). One directional light; the
-// default is one from above the front right, not the headlight, under
-// which shadows would fall out of sight.
+// light (direction or position), L or step recomputes both; the camera and
+// the phase are free (the phase is shading's). A brick arriving in a
+// streaming pool recomputes its segments and then every chain (a chain
+// crosses other bricks). One light, directional or point, inside the volume
+// or out; the default is a directional one from above the front right, not
+// the headlight, under which shadows would fall out of sight.
 #include <chrono>
 #include <cmath>
 #include <glm/geometric.hpp>
@@ -47,15 +51,20 @@ public:
         const uint32_t B = v.volume->volumeDims.w;
         if (tp.pwi.segment > B)
             throw InputError("", "--pwi-segment", "must be at most the brick size (" + std::to_string(B) + " delta_ref)");
-        if (!v.lights || v.lights->size() != 1 || v.lights->front().kind != Light::Kind::Directional)
-            throw InputError("", "--light", "pwi takes one directional light (dir:X,Y,Z), for now");
-        const glm::dvec3 toLight = -glm::normalize(v.lights->front().vector);
+        validatePhaseG(tp.phaseG);
+        if (!v.lights || v.lights->size() != 1)
+            throw InputError("", "--light", "pwi takes one light (dir:X,Y,Z or point:X,Y,Z)");
+        const Light& light = v.lights->front();
+        const bool point = light.kind == Light::Kind::Point;
+        // Directional: the direction towards the light; point: its position.
+        const glm::dvec3 where = point ? light.vector : -glm::normalize(light.vector);
         const auto t0 = std::chrono::steady_clock::now();
         segments_.fit(v);
         light_.fit(v);
-        if (!(tp.pwi == params_) || toLight != toLight_) {
+        if (!(tp.pwi == params_) || point != point_ || where != where_) {
             params_ = tp.pwi;
-            toLight_ = toLight;
+            point_ = point;
+            where_ = where;
             segments_.invalidate();
             light_.invalidate();
         }
@@ -65,11 +74,13 @@ public:
         if (segTodo.empty() && lightTodo.empty()) return 0;
 
         const double deltaRef = v.volume->march.w, L = params_.segment * deltaRef, dt = params_.step * deltaRef;
-        const gpu::vec4 dq = toIndex(*v.volume, toLight);
+        const gpu::vec4 dq = point ? gpu::vec4{} : toIndex(*v.volume, where);
+        const gpu::vec4 lightAt = point ? toIndexPosition(*v.volume, where) : gpu::vec4{};
         if (!segTodo.empty()) {
             gpu::AoParams ap{};
             ap.ray = {0, float(L), float(dt), float(deltaRef)};
             ap.count = {1, uint32_t(std::ceil(L / dt - 1e-9)), gpu::kAoDirac, 0};
+            ap.light = lightAt;
             gpu::Buffer paramBuf(*v.ctx, sizeof(ap), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
             gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
@@ -79,9 +90,9 @@ public:
             pipe.bind(12, dirBuf);
             segments_.compute(v, pipe, segTodo, tp.keepCacheValues);
         }
-        const gpu::vec4 chain{dq.x, dq.y, dq.z, float(L)};
+        const gpu::vec4 chain[2] = {{dq.x, dq.y, dq.z, float(L)}, lightAt};  // PwiBlock of pwi_chain.comp
         gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
-        chainBuf.upload(std::as_bytes(std::span(&chain, 1)));
+        chainBuf.upload(std::as_bytes(std::span(chain)));
         const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
         if (!chainPass_ || chainPass_->specialization() != std::vector<uint32_t>{blend})
             chainPass_ = std::make_unique<gpu::ComputePipeline>(
@@ -102,7 +113,8 @@ public:
 private:
     SlotCache segments_{"pwi segment cache"}, light_{"pwi light cache"};
     PwiParams params_;
-    glm::dvec3 toLight_{0.0};
+    bool point_ = false;
+    glm::dvec3 where_{0.0};
     std::unique_ptr<gpu::ComputePipeline> segmentPass_, chainPass_;
 };
 
@@ -110,7 +122,8 @@ class PiecewiseIntegration final : public Technique {
 public:
     std::string_view name() const override { return "pwi"; }
     std::string_view description() const override {
-        return "piecewise integration (Hernell et al. 2008): transmittance to one directional light chained from cached segments";
+        return "piecewise integration (Hernell et al. 2008): transmittance to one directional or point light chained from "
+               "cached segments, Henyey-Greenstein phase";
     }
     bool usesLights() const override { return true; }
     std::vector<gpu::BindingSpec> extraBindings() const override {

@@ -51,6 +51,11 @@ gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w) {
     return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 0};
 }
 
+gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p) {
+    auto row = [&](const gpu::vec4& r) { return float(r.x * p.x + r.y * p.y + r.z * p.z + r.w); };
+    return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 1};
+}
+
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe) {
     // The pass samples like the ray caster: with the blend code where the pool has level seams.
     const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;

@@ -41,6 +41,8 @@ std::vector<gpu::BindingSpec> slotPassBindings(std::vector<gpu::BindingSpec> own
 
 /// World direction w as the level-0 index displacement per world unit (A^-1 w).
 gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w);
+/// World position p as the level-0 index position (A^-1 (p - origin)), w = 1.
+gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p);
 
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
 /// directions: lao, and pwi's segments), made again when the pool's need

@@ -62,13 +62,14 @@ void validate(const PwiParams&);
 
 /// Path tracing (path.cpp): samples per pixel, scattering events per path
 /// at most, the seed of the random numbers (a seed gives the same image bit
-/// for bit), the Henyey-Greenstein phase parameter (0: isotropic).
+/// for bit).
 struct PathParams {
     uint32_t spp = 64, bounces = 8, seed = 0;
-    double g = 0;
     bool operator==(const PathParams&) const = default;
 };
 void validate(const PathParams&);
+/// Throws InputError naming --phase-g unless g is in (-0.99, 0.99).
+void validatePhaseG(double g);
 
 /// Spherical-harmonic visibility (sh.cpp): bands (2 to 4: 4 to 16
 /// coefficients), the local neighbourhood's radius R and the step of its
@@ -91,6 +92,9 @@ struct TechniqueParams {
     PwiParams pwi;
     PathParams path;
     ShParams sh;
+    /// The medium's Henyey-Greenstein phase parameter g (0: isotropic), of
+    /// the techniques that scatter light (path, pwi); --phase-g.
+    double phaseG = 0;
     /// The environment light of sh and path, a lat-long map (null: the
     /// uniform radiance ka La, the others' ambient light).
     std::shared_ptr<const sh::Environment> environment;

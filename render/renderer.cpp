@@ -178,12 +178,15 @@ FrameResult Renderer::render(const FrameSettings& s) {
                                 float(shift[r]));
         fp.gradientToWorld[r] =
             v4(glm::dvec3(geo.gradientToWorld[0][r], geo.gradientToWorld[1][r], geo.gradientToWorld[2][r]));
+        fp.indexToWorld[r] = v4(glm::dvec3(geo.indexToWorld[0][r], geo.indexToWorld[1][r], geo.indexToWorld[2][r]),
+                                float(geo.origin[r]));
     }
     fp.background = v4(s.background, 1);
     fp.march = {float(s.stepVoxels * geo.deltaRef), float(s.terminateBelow), float(1u << pool_->level()),
                 float(geo.deltaRef)};
     fp.material = {float(s.material.ka), float(s.material.kd), float(s.material.ks), float(s.material.shininess)};
     fp.ambient = v4(s.ambient);
+    fp.medium = {float(s.params.phaseG), 0, 0, 0};
     fp.image = {s.width, s.height, uint32_t(tf_.points().size()), uint32_t(lights.size())};
     volumeParams(fp);
 

@@ -17,24 +17,46 @@
 layout(std140, binding = 10) uniform AoBlock { AoParams ao; };
 layout(std430, binding = 12) readonly buffer DirectionBlock { vec4 directions[]; };
 
+// One ray from p0 along dq (index displacement per world unit) over [a, R]
+// in `segments` segments of the step, the last one shorter: its
+// transmittance T (the Dirac form) and the integral of T over it.
+float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, out float T) {
+    float dt = ao.ray.z, deltaRef = ao.ray.w;
+    float lit = 0.0;
+    T = 1.0;
+    [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
+        float s0 = a + float(k) * dt;
+        float seg = min(dt, R - s0);
+        float alpha = opacityInside(p0 + (s0 + j * seg) * dq);
+        float sigma = sigmaT(alpha, deltaRef);
+        float x = sigma * seg, tr = exp(-x);
+        // (1 - e^-x) / sigma, without the cancellation of 1 - e^-x in
+        // 32-bit floats where x is small (1 - tr is 0 below x ~ 6e-8).
+        lit += T * (x < 1e-3 ? seg * (1.0 - 0.5 * x) : (1.0 - tr) / sigma);
+        T *= tr;
+    }
+    return lit;
+}
+
+// The transmittance from p0 over min(R, distance) towards the point light
+// (a voxel at the light sees it unoccluded).
+float towardsPointLight(vec3 p0, float j) {
+    vec3 d = ao.light.xyz - p0;
+    float dist = length(vec3(dot(frame.indexToWorld[0].xyz, d), dot(frame.indexToWorld[1].xyz, d),
+                             dot(frame.indexToWorld[2].xyz, d)));
+    if (dist < 1e-6) return 1.0;
+    float R = min(ao.ray.y, dist), T;
+    rayIntegral(p0, d / dist, 0.0, R, uint(ceil(R / ao.ray.z - 1e-6)), j, T);
+    return T;
+}
+
 float ambientAt(vec3 p0, float j) {
-    float a = ao.ray.x, R = ao.ray.y, dt = ao.ray.z, deltaRef = ao.ray.w;
-    uint segments = ao.count.y;
+    if (ao.light.w != 0.0) return towardsPointLight(p0, j);
+    float a = ao.ray.x, R = ao.ray.y;
     float sum = 0.0;
     [[dont_unroll]] for (uint d = 0u; d < ao.count.x; ++d) {
-        vec3 dq = directions[d].xyz;
-        float T = 1.0, lit = 0.0;
-        [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
-            float s0 = a + float(k) * dt;
-            float seg = min(dt, R - s0);
-            float alpha = opacityInside(p0 + (s0 + j * seg) * dq);
-            float sigma = sigmaT(alpha, deltaRef);
-            float x = sigma * seg, tr = exp(-x);
-            // (1 - e^-x) / sigma, without the cancellation of 1 - e^-x in
-            // 32-bit floats where x is small (1 - tr is 0 below x ~ 6e-8).
-            lit += T * (x < 1e-3 ? seg * (1.0 - 0.5 * x) : (1.0 - tr) / sigma);
-            T *= tr;
-        }
+        float T;
+        float lit = rayIntegral(p0, directions[d].xyz, a, R, ao.count.y, j, T);
         sum += ao.count.z == kAoDirac ? T : lit / (R - a);
     }
     return sum / float(ao.count.x);

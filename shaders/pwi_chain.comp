@@ -2,11 +2,14 @@
 // Piecewise integration's chaining pass (Hernell, Ljung, Ynnerman 2008;
 // survey eq. 35): the transmittance from each voxel to the light as the
 // product of the segment transmittances cached along the way,
-//   T_l(x) = prod_n T_seg(x + n L w_l),   n = 0, 1, ... while inside the volume,
+//   T_l(x) = prod_n T_seg(x + n L w_l),   n = 0, 1, ... while inside the volume
+//                                         (and, for a point light, while n L < |p_l - x|),
 // with T_seg(y) the transmittance from y over the next L towards the light
 // (the first pass: ao_update.comp with the one direction w_l, Dirac form,
-// radius L). T_seg is read trilinearly from its cache through the page
-// table; a point in a brick the transfer function makes invisible has
+// radius L; for a point light over min(L, |p_l - y|), so the last link ends
+// at the light). On the line from x to a point light every point sees the
+// light in the same direction: the chain is straight for both kinds.
+// T_seg is read trilinearly from its cache through the page table; a point in a brick the transfer function makes invisible has
 // T_seg = 1, exact while L is at most a brick: the segment then stays in
 // the invisible brick's neighbourhood, transparent by definition.
 #extension GL_GOOGLE_include_directive : require
@@ -15,7 +18,8 @@
 
 layout(binding = 9) uniform sampler3D segmentCache;
 layout(std140, binding = 10) uniform PwiBlock {
-    vec4 toLight;  // xyz: level-0 index displacement per world unit towards the light; w: L (world)
+    vec4 toLight;  // directional: xyz the level-0 index displacement per world unit towards the light; w: L (world)
+    vec4 light;    // w = 1: a point light at level-0 index position xyz (toLight.xyz unused); w = 0: directional
 } pwi;
 
 float segmentAt(vec3 q) {
@@ -28,9 +32,20 @@ float segmentAt(vec3 q) {
 }
 
 float slotValue(vec3 p0, ivec3 v, uint m) {
-    vec3 step = pwi.toLight.xyz * pwi.toLight.w;
-    float T = 1.0;
-    // The chain ends where it leaves the volume box (step is not zero: A and w_l are).
-    [[dont_unroll]] for (vec3 q = p0; insideVolume(q); q += step) T *= segmentAt(q);
+    float L = pwi.toLight.w;
+    vec3 dq = pwi.toLight.xyz;
+    float links = 1e30;  // directional: until the chain leaves the volume box
+    if (pwi.light.w != 0.0) {
+        vec3 d = pwi.light.xyz - p0;
+        float dist = length(vec3(dot(frame.indexToWorld[0].xyz, d), dot(frame.indexToWorld[1].xyz, d),
+                                 dot(frame.indexToWorld[2].xyz, d)));
+        if (dist < 1e-6) return 1.0;
+        dq = d / dist;
+        links = ceil(dist / L - 1e-6);
+    }
+    vec3 step = dq * L;
+    float T = 1.0, n = 0.0;
+    // The chain also ends where it leaves the volume box (step is not zero: A and w_l are).
+    [[dont_unroll]] for (vec3 q = p0; n < links && insideVolume(q); q += step, n += 1.0) T *= segmentAt(q);
     return T;
 }

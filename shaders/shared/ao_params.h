@@ -22,6 +22,9 @@ SVI_CONST(uint, kAoDirac, 1u);       // light only at the neighbourhood's bounda
 struct AoParams {
     vec4 ray;     // x: offset a, y: radius R, z: step, all world units; w: delta_ref
     uvec4 count;  // x: directions, y: segments per direction, z: form
+    vec4 light;   // w = 1 (pwi's segments to a point light): xyz its level-0 index position; the
+                  // one ray of each voxel goes towards it over min(R, its distance), in as many
+                  // segments as that takes, and the directions buffer is not read. w = 0: the directions
 };
 
 #ifdef __cplusplus

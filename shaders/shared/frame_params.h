@@ -73,6 +73,7 @@ struct FrameParams {
     vec4 worldToIndex[3];     // row r: xyz row r of A^-1, w: row r of -A^-1 origin (world -> level-0 index;
                               // A = [axes[a] * spacing[a]]); the voxel cells are [-1/2, dims - 1/2] there
     vec4 gradientToWorld[3];  // row r: xyz row r of A^-T (index-space gradient -> world)
+    vec4 indexToWorld[3];     // row r: xyz row r of A, w: origin[r] (level-0 index -> world)
     vec4 background;  // rgba the image is composited over (host side only for PNG)
     vec4 decode;      // x: offset, y: scale (value = x + y * fetched UNORM value in [0, 1]; the
                       // value is the data value over a power of two, Renderer::valueUnit_)
@@ -81,6 +82,7 @@ struct FrameParams {
                       // w: delta_ref (smallest spacing)
     vec4 material;    // phong: ka, kd, ks, shininess
     vec4 ambient;     // rgb: ambient light La
+    vec4 medium;      // x: the Henyey-Greenstein g of pwi's phase (0: isotropic)
     uvec4 image;      // x: width, y: height, z: tf points, w: lights
     uvec4 tile;       // x: first image row of this dispatch, y: its rows (a frame larger than one
                       // output binding renders in bands of rows; buffers 4 and 5 hold the band);

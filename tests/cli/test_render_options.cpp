@@ -221,13 +221,14 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--ao-directions", "1.5"}, "--ao-directions"},
         {{"--ao-directions", "many"}, "--ao-directions"},
         {{"--ao-form", "box"}, "--ao-form"},
-        // pwi: --pwi-segment and --pwi-step in [1/64, 1e4], the segment at most a brick; one directional light
+        // pwi: --pwi-segment and --pwi-step in [1/64, 1e4], the segment at most a brick; one light
         {{"--pwi-segment", "0"}, "--pwi-segment"},
         {{"--pwi-segment", "nan"}, "--pwi-segment"},
         {{"--pwi-step", "1e-9"}, "--pwi-step"},
         {{"--pwi-step", "2x"}, "--pwi-step"},
         {{"--technique", "pwi", "--scene-size", "8", "--pwi-segment", "33"}, "--pwi-segment"},
-        {{"--technique", "pwi", "--scene-size", "8", "--light", "point:1,2,3"}, "--light"},
+        {{"--technique", "pwi", "--scene-size", "8", "--light", "point:1,2,3", "--light", "dir:0,-1,0"}, "--light"},
+        {{"--technique", "pwi", "--scene-size", "8", "--phase-g", "-0.99"}, "--phase-g"},
         // path: --spp 1..2^20 and --bounces 0..1024 whole, --seed 0..2^32-1, --phase-g (-0.99, 0.99); directional lights
         {{"--spp", "0"}, "--spp"},
         {{"--spp", "1.5"}, "--spp"},
@@ -291,6 +292,7 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--technique", "lao", "--scene-size", "8", "--ao-directions", "1", "--ao-form", "dirac"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--pwi-segment", "32", "--pwi-step", "0.015625"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--light", "dir:0,0,-1:2"}, ""},
+        {{"--technique", "pwi", "--scene-size", "8", "--light", "point:1,2,3", "--phase-g", "0.98"}, ""},
         {{"--technique", "path", "--scene-size", "8", "--size", "32x32", "--spp", "1", "--bounces", "0", "--seed",
           "4294967295", "--phase-g", "-0.98"}, ""},
         {{"--technique", "lao", "--scene-size", "8", "--ao-radius", "1e4", "--ao-offset", "9999", "--ao-step", "1e4"}, ""},

@@ -241,6 +241,15 @@ MUTATIONS = [
      "fetchTrilinear(aoCache, cell.i0, cell.t) + gradientLights(pIndex, xWorld, toEye)",
      "fetchTrilinear(aoCache, cell.i0, cell.t) + 0.5 * gradientLights(pIndex, xWorld, toEye)",
      "svi_render_tests", "Lao.GradientLightsMatchTheReference"),
+    ("pwi-point-chain", "pwi: a point light's chain ends at the light", "pwi_chain.comp",
+     "n < links && insideVolume(q)", "insideVolume(q)",
+     "svi_render_tests", "Pwi.PointLightChainsApproachTheShadowRays"),
+    ("pwi-point-segment", "pwi: a point light's last segment ends at the light", "ao_update.comp",
+     "float R = min(ao.ray.y, dist), T;", "float R = ao.ray.y, T;",
+     "svi_render_tests", "Pwi.HomogeneousMediumHasTheClosedForm"),
+    ("pwi-phase", "pwi: the Henyey-Greenstein phase of the light's angle to the view", "techniques/pwi.glsl",
+     "2.0 * g * dot(travel, toEye)", "2.0 * g * dot(-travel, toEye)",
+     "svi_render_tests", "Pwi.HenyeyGreensteinPhaseMatchesTheReference"),
 ]
 
 

@@ -184,6 +184,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     s.ks = fs.material.ks;
     s.shininess = fs.material.shininess;
     s.ambient = fs.ambient;
+    s.phaseG = fs.params.phaseG;
     s.level = level;
     s.integration = integration;
     s.stepDeltaRef = fs.stepVoxels;
@@ -487,16 +488,26 @@ public:
             shLight_ = shLight(s.sh, lights_, s.ka, s.ambient);
         }
         if (s.shading == Shading::Shadowed) {
-            // T to the one directional light on the level's voxels, shading interpolates it like pwi's cache.
+            // T to the one light on the level's voxels (to the volume's exit
+            // or to a point light's position), shading interpolates it like pwi's cache.
             const auto& lv = v.info().levels[s.level].dims;
             const double m = std::ldexp(1.0, int(s.level));
-            const glm::dvec3 toLight = -glm::normalize(s.lights.at(0).vector);
+            const Light& light = lights_.at(0);
             ambient_.resize(lv[0] * lv[1] * lv[2]);
             for (uint64_t z = 0; z < lv[2]; ++z)
                 for (uint64_t y = 0; y < lv[1]; ++y)
-                    for (uint64_t x = 0; x < lv[0]; ++x)
-                        ambient_[x + lv[0] * (y + lv[1] * z)] = transmittanceToLight(
-                            v, s.tf, s.level, m * glm::dvec3(x, y, z) + (m - 1) / 2, toLight, s.shadowStep);
+                    for (uint64_t x = 0; x < lv[0]; ++x) {
+                        const glm::dvec3 p = m * glm::dvec3(x, y, z) + (m - 1) / 2;
+                        double T = 1;
+                        if (light.directional) {
+                            T = transmittanceToLight(v, s.tf, s.level, p, -light.vector, s.shadowStep);
+                        } else {
+                            const glm::dvec3 d = light.vector - map_.world(p);
+                            const double dist = glm::length(d);
+                            if (dist > 1e-6) T = transmittanceToLight(v, s.tf, s.level, p, d / dist, s.shadowStep, dist);
+                        }
+                        ambient_[x + lv[0] * (y + lv[1] * z)] = T;
+                    }
         }
     }
 
@@ -585,9 +596,26 @@ private:
             return colour * shTruth(vol_, s_.tf, s_.level, q, s_.sh, true, lights_, s_.ka, s_.ambient, s_.shadowStep);
         }
         if (s_.shading == Shading::Shadowed)
-            return colour * (s_.ambient * s_.ka + lights_.at(0).color * interpolate(ambient_, vol_.info().levels[s_.level].dims,
-                                                                                   vol_.info().dims, s_.level, q));
+            return colour * (s_.ambient * s_.ka + lights_.at(0).color *
+                                                      interpolate(ambient_, vol_.info().levels[s_.level].dims,
+                                                                  vol_.info().dims, s_.level, q) *
+                                                      henyeyGreenstein(x, toEye));
         return colour * (s_.ambient * s_.ka + gradientLights(q, x, toEye));
+    }
+
+    // pwi's phase, normalised so that the isotropic one is 1, of the angle
+    // between the direction the one light travels at x and the one towards the eye.
+    double henyeyGreenstein(const glm::dvec3& x, const glm::dvec3& toEye) const {
+        const double g = s_.phaseG;
+        const Light& l = lights_.at(0);
+        glm::dvec3 travel = l.vector;
+        if (!l.directional) {
+            const double dist = glm::length(x - l.vector);
+            if (dist < 1e-6) return 1;
+            travel = (x - l.vector) / dist;
+        }
+        const double k = 1 + g * g - 2 * g * glm::dot(travel, toEye);
+        return (1 - g * g) / (k * std::sqrt(k));
     }
 
     // Blinn-Phong's diffuse and specular terms summed over the lights (phong,

@@ -82,8 +82,10 @@ struct Light {
 
 /// AmbientOcclusion: lao's model, s = c (La A + the BlinnPhong lights'
 /// diffuse and specular terms), A interpolated from ambientGrid; no default light.
-/// Shadowed: pwi's model, s = c (La ka + Ll T_l) with T_l marched from the
-/// level's voxel centres and interpolated like pwi's cache.
+/// Shadowed: pwi's model, s = c (La ka + Ll T_l p), T_l marched from the
+/// level's voxel centres (to the box's exit, or to a point light) and
+/// interpolated like pwi's cache, p the Henyey-Greenstein phase of phaseG
+/// normalised so that the isotropic one is 1.
 /// SingleScattering: the limit the path tracer reaches with one scattering
 /// event and the isotropic phase, s = c (1/4π) ∫ T(w) L_in(w) dw with T
 /// marched from the sample point itself to the volume box's exit (shTruth,
@@ -197,6 +199,7 @@ struct Scene {
     std::vector<Light> lights;        // BlinnPhong: empty -> one headlight along the view
     double ka = 0.25, kd = 0.75, ks = 0.35, shininess = 32;
     glm::dvec3 ambient{1, 1, 1};
+    double phaseG = 0;                // Shadowed: Henyey-Greenstein g
     AoModel ao;                       // AmbientOcclusion
     ShModel sh;                       // ShVisibility
     double shadowStep = 0.125;        // Shadowed: Δref of the brute-force shadow rays

@@ -1,5 +1,7 @@
-// shaders/shared/frame_params.h compiles as GLSL and C++: every member offset
-// glslang reflects for the compiled ray-cast shader equals the C++ offsetof.
+// shaders/shared/frame_params.h and ao_params.h compile as GLSL and C++:
+// every member offset glslang reflects for the compiled shaders equals the
+// C++ offsetof. glslang reflects the members a shader uses, so each member
+// is looked up in a shader that uses it.
 #include <gtest/gtest.h>
 
 #include <cstddef>
@@ -9,6 +11,7 @@
 #include <string>
 
 #include "shaders/shared/frame_params.h"
+#include "shaders/shared/ao_params.h"
 
 namespace {
 
@@ -23,9 +26,20 @@ std::map<std::string, long> reflectedOffsets(const std::string& file) {
     return m;
 }
 
+void expectOffsets(const std::string& shader, const std::map<std::string, size_t>& cpp) {
+    auto glsl = reflectedOffsets(std::string(SVI_SPIRV_DIR) + "/" + shader + ".reflect.txt");
+    ASSERT_FALSE(glsl.empty()) << "no reflection of " << shader << " in " << SVI_SPIRV_DIR;
+    for (const auto& [name, off] : cpp) {
+        auto it = glsl.find(name);
+        ASSERT_NE(it, glsl.end()) << name << " not reflected by glslang in " << shader;
+        EXPECT_EQ(size_t(it->second), off) << name;
+    }
+}
+
 TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
     using svi::gpu::FrameParams;
-    const std::map<std::string, size_t> cpp = {
+    // phong uses every member the ray caster has but pwi's phase.
+    expectOffsets("raycast_phong", {
         {"frame.eye", offsetof(FrameParams, eye)},
         {"frame.forward", offsetof(FrameParams, forward)},
         {"frame.right", offsetof(FrameParams, right)},
@@ -45,16 +59,15 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         {"frame.levelDims", offsetof(FrameParams, levelDims)},
         {"lights.position", offsetof(svi::gpu::Light, position)},
         {"lights.color", offsetof(svi::gpu::Light, color)},
-    };
-    // phong uses every member the ray caster has.
-    auto glsl = reflectedOffsets(std::string(SVI_SPIRV_DIR) + "/raycast_phong.reflect.txt");
-    ASSERT_FALSE(glsl.empty()) << "no reflection in " << SVI_SPIRV_DIR;
-    for (const auto& [name, off] : cpp) {
-        auto it = glsl.find(name);
-        ASSERT_NE(it, glsl.end()) << name << " not reflected by glslang";
-        EXPECT_EQ(size_t(it->second), off) << name;
-    }
-    EXPECT_EQ(sizeof(FrameParams), 592u);  // glslang: FrameBlock size 592
+    });
+    expectOffsets("raycast_pwi", {{"frame.medium", offsetof(FrameParams, medium)}});
+    // The update pass: the world distance to a point light, and its own block.
+    using svi::gpu::AoParams;
+    expectOffsets("ao_update", {{"frame.indexToWorld", offsetof(FrameParams, indexToWorld)},
+                                {"ao.ray", offsetof(AoParams, ray)},
+                                {"ao.count", offsetof(AoParams, count)},
+                                {"ao.light", offsetof(AoParams, light)}});
+    EXPECT_EQ(sizeof(FrameParams), 656u);  // glslang: FrameBlock size 656
     EXPECT_EQ(sizeof(svi::gpu::Light), 32u);
 }
 

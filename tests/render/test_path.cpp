@@ -183,7 +183,7 @@ TEST_F(Path, WhiteFurnaceKeepsEnergy) {
         auto fs = frame(*store, 32, 28);
         fs.params.path.spp = 32;
         fs.params.path.bounces = 1024;
-        fs.params.path.g = g;
+        fs.params.phaseG = g;
         fs.material.ka = 1;
         fs.ambient = {1, 1, 1};
         fs.lights = {illumination::parseLight("dir:0,-1,0:0")};
@@ -255,7 +255,7 @@ TEST_F(Path, RefusesBadParameters) {
     r.setVolume(*store, tf);
     auto fs = frame(*store, 8, 8);
     fs.params.path.spp = 1;
-    fs.params.path.g = 1.0;
+    fs.params.phaseG = 1.0;
     EXPECT_THROW(r.render(fs), InputError);
 }
 
@@ -356,7 +356,7 @@ TEST_F(Path, WhiteFurnaceUnderAMap) {
         auto fs = frame(*store, 32, 28);
         fs.params.path.spp = 16;
         fs.params.path.bounces = 1024;
-        fs.params.path.g = g;
+        fs.params.phaseG = g;
         fs.params.environment = one;
         fs.lights = {illumination::parseLight("dir:0,-1,0:0")};
         // Per pixel, C − alpha over independent batches: its mean and spread.

@@ -42,6 +42,20 @@ protected:
                                return reference::transmittanceToLight(dense, points, r.pool().level(), p, toLight, 0.125);
                            });
     }
+    // The same towards a point light at world position `light`, over the distance to it.
+    VoxelErrors cacheAgainstPointShadowRays(render::Renderer& r, const reference::DenseLevels& dense,
+                                            const render::TransferFunction& tf, const glm::dvec3& light, uint32_t stride) {
+        const auto points = reference::controlPoints(tf);
+        const auto map = reference::IndexToWorld::of(dense.info());
+        return cacheErrors(r, illumination::pwiTechnique(), dense.info(), stride,
+                           [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t) {
+                               const glm::dvec3 d = light - map.world(p);
+                               const double dist = glm::length(d);
+                               if (dist < 1e-6) return 1.0;
+                               return reference::transmittanceToLight(dense, points, r.pool().level(), p, d / dist,
+                                                                      0.125, dist);
+                           });
+    }
 };
 
 // In a homogeneous medium the chain is exact: T = exp(−σt d), d the distance
@@ -67,6 +81,27 @@ TEST_F(Pwi, HomogeneousMediumHasTheClosedForm) {
         std::printf("[ figures ] pwi in a homogeneous medium, voxel y %d: %.6f, closed form %.6f\n", y, got, want);
         EXPECT_NEAR(got, want, 1e-4);
     }
+    // A point light inside, between voxel centres (index (11.3, 11.3, 11)):
+    // T = exp(−σt |p_l − x|) along the column x = z = 11, the chain ending at
+    // the light; its links start between voxel centres, where T_seg is
+    // interpolated (across the kink of |p_l − y| at the light for the last).
+    fs.lights = {illumination::parseLight("point:5.65,5.65,5.5")};
+    r.render(fs);
+    double worst = 0;
+    int worstY = -1;
+    const auto values = r.cache(illumination::pwiTechnique())->values(*pool.slotOf({0, 0, 0, 0}));
+    for (int y = 0; y < 16; ++y) {
+        const double got = values[12 + edge * (size_t(y + 1) + size_t(edge) * 12)];
+        const double want = std::exp(-sigma * std::hypot(0.3, 11.3 - y) * 0.5);
+        if (std::abs(got - want) > worst) worst = std::abs(got - want), worstY = y;
+        if (y % 5 == 0 || y == 11)
+            std::printf("[ figures ] pwi, point light inside a homogeneous medium, voxel y %d: %.6f, closed form %.6f\n", y,
+                        got, want);
+    }
+    std::printf("[ figures ] pwi, point light inside a homogeneous medium: worst of 16 voxels %.3g (y %d)\n", worst,
+                worstY);
+    // Measured 9.5e-3, + 25 %: the interpolation across the kink.
+    EXPECT_LT(worst, 0.012);
 }
 
 // Against shadow rays marched to the exit at Δref/8, the chained cache's
@@ -100,8 +135,78 @@ TEST_F(Pwi, ChainsApproachTheShadowRays) {
     EXPECT_LT(previous, 0.0165);
 }
 
+// A point light: each voxel's segment goes towards it over min(L, its
+// distance), and the chain stops at the light. Outside the volume (above
+// the front right) and inside it (at the centre, in the brain's soft
+// tissue) the cache approaches shadow rays to the light as the directional
+// one does (HomogeneousMediumHasTheClosedForm isolates the interpolation
+// across the kink at the light). Bounds: the measured figures + 25 %.
+TEST_F(Pwi, PointLightChainsApproachTheShadowRays) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    struct Case {
+        const char* light;
+        glm::dvec3 at;
+        double cacheBound, imageBound;
+    };
+    const Case cases[] = {{"point:40,45,36", {40, 45, 36}, 0.018, 0.02},
+                          {"point:15.5,15.5,15.5", {15.5, 15.5, 15.5}, 0.008, 0.01}};
+    for (const Case& c : cases) {
+        auto fs = frame(*store, 64, 56, c.light);
+        fs.params.pwi.step = 0.5;
+        const auto img = r.render(fs);
+        EXPECT_GT(img.updateSeconds, 0);
+        const auto e = cacheAgainstPointShadowRays(r, dense, tf, c.at, 5);
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+        const auto ie = reference::compare(img.rgba, ref);
+        std::printf("[ figures ] pwi, %s, segment 8, step 0.5: cache vs shadow rays over %llu voxels rms %.3g max %.3g; "
+                    "image vs reference %s\n",
+                    c.light, (unsigned long long)e.voxels, e.rms, e.max, ie.describe().c_str());
+        EXPECT_GT(e.voxels, 1000u);
+        EXPECT_LT(e.rms, c.cacheBound);
+        EXPECT_LT(ie.worstRelativeRmse(), c.imageBound) << ie.describe();
+        if (!(ie.worstRelativeRmse() < c.imageBound))
+            ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, img.rgba, ref);
+    }
+}
+
+// The Henyey-Greenstein phase weighs the light by the angle between the
+// direction it travels and the view: the image against the reference's with
+// the same g, for a light behind the volume (forward scattering brightens
+// it) and a new g recomputes nothing (the phase is shading, not cache).
+TEST_F(Pwi, HenyeyGreensteinPhaseMatchesTheReference) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 64, 56, "dir:0.4,0.2,1");
+    fs.params.pwi.step = 0.25;
+    const auto isotropic = r.render(fs);
+    double sumIsotropic = 0;
+    for (size_t i = 0; i < isotropic.rgba.size(); i += 4) sumIsotropic += isotropic.rgba[i];
+    for (double g : {0.6, -0.4}) {
+        fs.params.phaseG = g;
+        const auto img = r.render(fs);
+        EXPECT_EQ(img.updateSeconds, 0) << "a new phase keeps the caches";
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+        const auto ie = reference::compare(img.rgba, ref);
+        double sum = 0;
+        for (size_t i = 0; i < img.rgba.size(); i += 4) sum += img.rgba[i];
+        std::printf("[ figures ] pwi, g %g, light towards the eye: image vs reference %s; red sum %.4g vs isotropic %.4g\n", g,
+                    ie.describe().c_str(), sum, sumIsotropic);
+        EXPECT_LT(ie.worstRelativeRmse(), 0.012) << ie.describe();  // measured 9.5e-3 at g 0.6
+        // Looking into the light, forward scattering (g > 0) sends more of it to the eye, backward less.
+        if (g > 0) EXPECT_GT(sum, 1.5 * sumIsotropic);
+        else EXPECT_LT(sum, 0.9 * sumIsotropic);
+    }
+}
+
 // The light and the parameters recompute the caches; the camera does not.
-// One directional light only, and segments within a brick.
+// One light only, and segments within a brick.
 TEST_F(Pwi, UpdatesOnLightChangeOnly) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
@@ -115,7 +220,11 @@ TEST_F(Pwi, UpdatesOnLightChangeOnly) {
     fs.lights = {illumination::parseLight("dir:0.3,-1,-0.5")};
     EXPECT_GT(r.render(fs).updateSeconds, 0) << "a new light direction recomputes them";
     fs.lights = {illumination::parseLight("point:1,2,3")};
-    EXPECT_THROW(r.render(fs), InputError);
+    EXPECT_GT(r.render(fs).updateSeconds, 0) << "a point light recomputes them";
+    fs.lights = {illumination::parseLight("point:1,2,4")};
+    EXPECT_GT(r.render(fs).updateSeconds, 0) << "so does its new position";
+    fs.lights = {illumination::parseLight("point:1,2,4"), illumination::parseLight("dir:0,-1,0")};
+    EXPECT_THROW(r.render(fs), InputError) << "two lights";
     fs.lights = {illumination::parseLight("dir:0,-1,0")};
     fs.params.pwi.segment = 17;
     EXPECT_THROW(r.render(fs), InputError) << "a segment longer than a 16^3 brick";

@@ -235,8 +235,10 @@ TEST_F(Stability, NoiseSpecklesGradientsMoreThanIntegrals) {
 // A point light at the centre of the volume: phong shades from it (matched
 // to the reference, which attenuates nothing and skips a light at the
 // sample); sh evaluates the visibility towards it per sample and stays
-// finite and non-negative; path, finite and non-negative too; pwi refuses
-// point lights, naming --light.
+// finite and non-negative; path, finite and non-negative too; pwi chains
+// its segments to the light and matches the reference image shaded with
+// shadow rays to it (Pwi.PointLightChainsApproachTheShadowRays has the
+// cache's figures).
 TEST_F(Stability, PointLightInsideTheVolume) {
     auto store = sceneStore("phantom", 32, 16);
     const auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
@@ -261,12 +263,12 @@ TEST_F(Stability, PointLightInsideTheVolume) {
     ASSERT_TRUE(finite(path.rgba));
     for (float c : path.rgba) EXPECT_GE(c, 0.0f);
     fs.technique = &illumination::pwiTechnique();
-    try {
-        r.render(fs);
-        ADD_FAILURE() << "pwi rendered a point light";
-    } catch (const InputError& err) {
-        EXPECT_NE(std::string(err.what()).find("--light"), std::string::npos) << err.what();
-    }
+    const auto pwi = r.render(fs);
+    ASSERT_TRUE(finite(pwi.rgba));
+    for (float c : pwi.rgba) EXPECT_GE(c, 0.0f);
+    const double ep = matchedError(*store, tf, fs, pwi);
+    std::printf("[ figures ] point light inside: pwi against the reference, worst channel %.2e\n", ep);
+    EXPECT_LT(ep, 0.01);  // measured 7.9e-3
     sheetRow("light-inside", *store, tf, fs);
 }
 

@@ -188,8 +188,9 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.params.path.spp = whole(a.spp, "--spp", 1, 1u << 20);
     fs.params.path.bounces = whole(a.bounces, "--bounces", 0, 1024);
     fs.params.path.seed = whole(a.seed, "--seed", 0, 4294967295.0);
-    fs.params.path.g = sparse::parseNumber(a.phaseG, "--phase-g");
+    fs.params.phaseG = sparse::parseNumber(a.phaseG, "--phase-g");
     illumination::validate(fs.params.path);
+    illumination::validatePhaseG(fs.params.phaseG);
     illumination::ShParams& sh = fs.params.sh;
     sh.bands = whole(a.shBands, "--sh-bands", 2, 4);
     sh.radius = sparse::parseNumber(a.shRadius, "--sh-radius");
@@ -383,8 +384,9 @@ std::map<std::string, std::vector<double>> sceneNumbers(const render::FrameSetti
         n[k + (dir ? "direction" : "position")] = v3(lights[i].vector);
         n[k + "intensity"] = v3(lights[i].color);
     }
+    if (fs.technique->name() == "pwi") n["svi:pwi:phaseG"] = {fs.params.phaseG};
     if (fs.technique->name() == "path") {
-        n["svi:path:phaseG"] = {fs.params.path.g};
+        n["svi:path:phaseG"] = {fs.params.phaseG};
         n["svi:path:bounces"] = {double(fs.params.path.bounces)};
     }
     return n;
@@ -839,7 +841,9 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--env", args->env,
                   "sh, path: environment light: sky (procedural), uniform (ka La, the others' ambient light) or a "
                   "lat-long EXR, +y up; default sky for sh, uniform for path");
-    c->add_option("--phase-g", args->phaseG, "path: Henyey-Greenstein phase parameter g in (-0.99, 0.99); 0 isotropic")->capture_default_str();
+    c->add_option("--phase-g", args->phaseG,
+                  "path and pwi: Henyey-Greenstein phase parameter g in (-0.99, 0.99); 0 isotropic")
+        ->capture_default_str();
     c->add_option("--device", args->device, "device index, or 'list' to list the devices");
     c->add_option("--stats", args->stats, "write what the render did as JSON");
     c->add_option("--scene", args->scene, "built-in scene when no STORE is given")->capture_default_str();
