@@ -7,8 +7,14 @@
 //                                               (a point light: over min(L, |p_l - x|))
 //   T_l(x)   = prod_n T_seg(x + n L w_l)        second pass: pwi_chain.comp, n while inside the
 //                                               volume (a point light: and while n L < |p_l - x|)
-//   s(x)     = c(x) (La ka + Ll T_l(x) p(theta)) single scattering, Henyey-Greenstein phase
-//                                               normalised so that the isotropic one is 1
+//   s(x)     = c(x) (La ka + Ll (T_l(x) p(theta) + W S(x)))
+//                                               single scattering, Henyey-Greenstein phase
+//                                               normalised so that the isotropic one is 1, and
+//                                               with --pwi-scatter W > 0 the paper's first-order
+//                                               in-scattering treated as emission:
+//   E_seg(x) = int_0^L T(x, x + s w_l) sigma_t c ds        beside T_seg (first pass)
+//   S(x)     = sum_n prod_{k<n} T_seg(x_k) E_seg(x_n)      beside T_l (second pass): the
+//                                               emission of the whole shadow ray, towards x
 //
 // Both caches are SlotCaches (R16 on the atlas's slot grid, apron included):
 // sparse like the pool, a value per voxel of every resident brick. A new
@@ -38,6 +44,7 @@ void validate(const PwiParams& p) {
     if (!(p.segment >= 1.0 / 64 && p.segment <= 1e4)) throw InputError("", "--pwi-segment", "must be in [1/64, 10000] delta_ref");
     if (!(p.step >= 1.0 / 64 && p.step <= 1e4)) throw InputError("", "--pwi-step", "must be in [1/64, 10000] delta_ref");
     if (p.segment / p.step > 1e5) throw InputError("", "--pwi-step", "more than 100000 steps per segment");
+    if (!(p.scatter >= 0 && p.scatter <= 1e3)) throw InputError("", "--pwi-scatter", "must be in [0, 1000]");
 }
 
 namespace {
@@ -59,10 +66,19 @@ public:
         // Directional: the direction towards the light; point: its position.
         const glm::dvec3 where = point ? light.vector : -glm::normalize(light.vector);
         const auto t0 = std::chrono::steady_clock::now();
+        // In-scattering keeps each segment's emission beside its
+        // transmittance, and the chained light beside T_l; its weight is
+        // shading's alone.
+        const bool scatter = tp.pwi.scatter > 0;
+        const SlotCacheFormat format{scatter ? VK_FORMAT_R16G16B16A16_SNORM : VK_FORMAT_R16_UNORM};
+        segments_.setFormat(format);
+        light_.setFormat(format);
         segments_.fit(v);
         light_.fit(v);
-        if (!(tp.pwi == params_) || point != point_ || where != where_) {
-            params_ = tp.pwi;
+        PwiParams key = tp.pwi;
+        key.scatter = scatter;
+        if (!(key == params_) || point != point_ || where != where_) {
+            params_ = key;
             point_ = point;
             where_ = where;
             segments_.invalidate();
@@ -85,7 +101,7 @@ public:
             paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
             gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             dirBuf.upload(std::as_bytes(std::span(&dq, 1)));
-            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_);
+            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_, scatter);
             pipe.bind(10, paramBuf);
             pipe.bind(12, dirBuf);
             segments_.compute(v, pipe, segTodo, tp.keepCacheValues);
@@ -93,12 +109,12 @@ public:
         const gpu::vec4 chain[2] = {{dq.x, dq.y, dq.z, float(L)}, lightAt};  // PwiBlock of pwi_chain.comp
         gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
         chainBuf.upload(std::as_bytes(std::span(chain)));
-        const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
-        if (!chainPass_ || chainPass_->specialization() != std::vector<uint32_t>{blend})
+        const auto spec = slotPassSpecialization(v, scatter);
+        if (!chainPass_ || chainPass_->specialization() != spec)
             chainPass_ = std::make_unique<gpu::ComputePipeline>(
                 *v.ctx, "pwi_chain",
                 slotPassBindings({{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}}),
-                std::vector<uint32_t>{blend});
+                spec);
         chainPass_->bind(9, segments_.image());
         chainPass_->bind(10, chainBuf);
         light_.compute(v, *chainPass_, light_.stale(*v.pool), tp.keepCacheValues);
@@ -130,7 +146,10 @@ public:
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PwiCache>(); }
-    double cacheBytesPerVoxel(const TechniqueParams&, uint32_t) const override { return 4; }  // segments and chains, 2 bytes each
+    // Segments and chains, 2 bytes each, or 8 with in-scattering (RGBA16).
+    double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t) const override { return tp.pwi.scatter > 0 ? 16 : 4; }
+    // Constant 1: the cache holds the in-scattered light (shaders/techniques/pwi.glsl).
+    std::vector<uint32_t> specialization(const TechniqueParams& tp) const override { return {tp.pwi.scatter > 0 ? 1u : 0u}; }
     std::vector<Light> defaultLights(const glm::dvec3&) const override {
         Light sun;
         sun.kind = Light::Kind::Directional;

@@ -56,14 +56,18 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p) {
     return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 1};
 }
 
-gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe) {
+std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba) {
     // The pass samples like the ray caster: with the blend code where the pool has level seams.
     const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
-    if (!pipe || pipe->specialization() != std::vector<uint32_t>{blend})
+    return {blend, rgba ? 1u : 0u};
+}
+
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe, bool rgba) {
+    const auto spec = slotPassSpecialization(v, rgba);
+    if (!pipe || pipe->specialization() != spec)
         pipe = std::make_unique<gpu::ComputePipeline>(
             *v.ctx, "ao_update",
-            slotPassBindings({{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}}),
-            std::vector<uint32_t>{blend});
+            slotPassBindings({{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}}), spec);
     return *pipe;
 }
 

@@ -44,10 +44,15 @@ gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w);
 /// World position p as the level-0 index position (A^-1 (p - origin)), w = 1.
 gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p);
 
+/// A slot pass's specialisation constants (shaders/slot_pass.glsl): 0 the
+/// level blend where the pool needs it, 1 the R16G16B16A16_SNORM output.
+std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba);
+
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
-/// directions: lao, and pwi's segments), made again when the pool's need
-/// for the level blend changes.
-gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe);
+/// directions: lao, and pwi's segments; rgba: with the rays' emission, for
+/// a cache of that format), made again when its specialisation changes.
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
+                                   bool rgba = false);
 
 /// What a cache texel holds and how densely texels sit in a slot.
 struct SlotCacheFormat {

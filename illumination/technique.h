@@ -53,9 +53,10 @@ struct AoParams {
 void validate(const AoParams&);
 
 /// Piecewise integration (pwi.cpp): the segment length L and the step of
-/// its rays, in units of delta_ref (L at most the brick size).
+/// its rays, in units of delta_ref (L at most the brick size), and the
+/// weight of the first-order in-scattering (0: none, and no cache for it).
 struct PwiParams {
-    double segment = 8, step = 0.5;
+    double segment = 8, step = 0.5, scatter = 0;
     bool operator==(const PwiParams&) const = default;
 };
 void validate(const PwiParams&);

@@ -186,7 +186,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
                 float(geo.deltaRef)};
     fp.material = {float(s.material.ka), float(s.material.kd), float(s.material.ks), float(s.material.shininess)};
     fp.ambient = v4(s.ambient);
-    fp.medium = {float(s.params.phaseG), 0, 0, 0};
+    fp.medium = {float(s.params.phaseG), float(s.params.pwi.scatter), 0, 0};
     fp.image = {s.width, s.height, uint32_t(tf_.points().size()), uint32_t(lights.size())};
     volumeParams(fp);
 

@@ -8,6 +8,8 @@
 // per-voxel offset j in each segment through the page table (so rays cross
 // brick borders) and taken constant over it, which makes the segment's integral of T exact:
 // T0 (1 - exp(-sigma dt)) / sigma (T0 dt where sigma is 0). Outside the volume box the medium is empty.
+// With kSlotRgba (pwi's in-scattering) the emission of the ray's medium
+// towards x is written beside it (slotValue).
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "shared/ao_params.h"
@@ -19,49 +21,60 @@ layout(std430, binding = 12) readonly buffer DirectionBlock { vec4 directions[];
 
 // One ray from p0 along dq (index displacement per world unit) over [a, R]
 // in `segments` segments of the step, the last one shorter: its
-// transmittance T (the Dirac form) and the integral of T over it.
-float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, out float T) {
+// transmittance T (the Dirac form), the integral of T over it, and the
+// light its medium emits towards p0, E = sum_k T_k (1 - e^(-sigma_k dt_k)) c_k
+// (the ray caster's compositing; pwi's in-scattering).
+float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, out float T, out vec3 E) {
     float dt = ao.ray.z, deltaRef = ao.ray.w;
     float lit = 0.0;
     T = 1.0;
+    E = vec3(0.0);
     [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
         float s0 = a + float(k) * dt;
         float seg = min(dt, R - s0);
-        float alpha = opacityInside(p0 + (s0 + j * seg) * dq);
-        float sigma = sigmaT(alpha, deltaRef);
+        vec4 medium = rgbaInside(p0 + (s0 + j * seg) * dq);
+        float sigma = sigmaT(medium.a, deltaRef);
         float x = sigma * seg, tr = exp(-x);
-        // (1 - e^-x) / sigma, without the cancellation of 1 - e^-x in
-        // 32-bit floats where x is small (1 - tr is 0 below x ~ 6e-8).
-        lit += T * (x < 1e-3 ? seg * (1.0 - 0.5 * x) : (1.0 - tr) / sigma);
+        // 1 - e^-x, without its cancellation in 32-bit floats where x is
+        // small (1 - tr is 0 below x ~ 6e-8).
+        float absorbed = x < 1e-3 ? x * (1.0 - 0.5 * x) : 1.0 - tr;
+        lit += T * (x < 1e-3 ? seg * (1.0 - 0.5 * x) : absorbed / sigma);
+        E += T * absorbed * medium.rgb;
         T *= tr;
     }
     return lit;
 }
 
 // The transmittance from p0 over min(R, distance) towards the point light
-// (a voxel at the light sees it unoccluded).
-float towardsPointLight(vec3 p0, float j) {
+// (a voxel at the light sees it unoccluded), and the ray's emission E.
+float towardsPointLight(vec3 p0, float j, out vec3 E) {
+    E = vec3(0.0);
     vec3 d = ao.light.xyz - p0;
     float dist = length(vec3(dot(frame.indexToWorld[0].xyz, d), dot(frame.indexToWorld[1].xyz, d),
                              dot(frame.indexToWorld[2].xyz, d)));
     if (dist < 1e-6) return 1.0;
     float R = min(ao.ray.y, dist), T;
-    rayIntegral(p0, d / dist, 0.0, R, uint(ceil(R / ao.ray.z - 1e-6)), j, T);
+    rayIntegral(p0, d / dist, 0.0, R, uint(ceil(R / ao.ray.z - 1e-6)), j, T, E);
     return T;
 }
 
-float ambientAt(vec3 p0, float j) {
-    if (ao.light.w != 0.0) return towardsPointLight(p0, j);
+// A, and the emission E of the last direction's ray (pwi's one direction).
+float ambientAt(vec3 p0, float j, out vec3 E) {
+    if (ao.light.w != 0.0) return towardsPointLight(p0, j, E);
     float a = ao.ray.x, R = ao.ray.y;
     float sum = 0.0;
     [[dont_unroll]] for (uint d = 0u; d < ao.count.x; ++d) {
         float T;
-        float lit = rayIntegral(p0, directions[d].xyz, a, R, ao.count.y, j, T);
+        float lit = rayIntegral(p0, directions[d].xyz, a, R, ao.count.y, j, T, E);
         sum += ao.count.z == kAoDirac ? T : lit / (R - a);
     }
     return sum / float(ao.count.x);
 }
 
 // Each voxel samples its segments at its own offset: one offset for all
-// would band thin shells into contour rings.
-float slotValue(vec3 p0, ivec3 v, uint m) { return ambientAt(p0, voxelJitter(v, m)); }
+// would band thin shells into contour rings. x: A (pwi: T_seg); yzw: E.
+vec4 slotValue(vec3 p0, ivec3 v, uint m) {
+    vec3 E;
+    float A = ambientAt(p0, voxelJitter(v, m), E);
+    return vec4(A, E);
+}

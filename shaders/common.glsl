@@ -186,6 +186,15 @@ float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) {
     return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
 }
 
+// The same for four channels (sh's coefficients, pwi's light with in-scattering).
+vec4 fetchTrilinear4(sampler3D img, ivec3 i0, vec3 t) {
+    vec4 c000 = texelFetch(img, i0, 0), c100 = texelFetch(img, i0 + ivec3(1,0,0), 0);
+    vec4 c010 = texelFetch(img, i0 + ivec3(0,1,0), 0), c110 = texelFetch(img, i0 + ivec3(1,1,0), 0);
+    vec4 c001 = texelFetch(img, i0 + ivec3(0,0,1), 0), c101 = texelFetch(img, i0 + ivec3(1,0,1), 0);
+    vec4 c011 = texelFetch(img, i0 + ivec3(0,1,1), 0), c111 = texelFetch(img, i0 + ivec3(1,1,1), 0);
+    return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
+}
+
 // Data value at level-0 index position p; valid only where the entry is resident.
 float sampleResident(uint entry, vec3 pc, uvec3 b0) {
     ivec3 i0; vec3 t;
@@ -244,16 +253,18 @@ float blendAcrossLevels(float v, uint e, vec3 pc, uvec3 b0) {
 
 float sampleVolume(uint e, vec3 pc, uvec3 b0) { return blendAcrossLevels(sampleResident(e, pc, b0), e, pc, b0); }
 
-// Opacity alpha(f(p)); 0 in bricks the transfer function makes invisible.
-float opacityAt(vec3 p) {
+// Colour and opacity c, alpha of f(p); 0 in bricks the transfer function makes invisible.
+vec4 rgbaAt(vec3 p) {
     vec3 pc; uvec3 b0;
     uint e = pageEntry(p, pc, b0);
-    if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) return 0.0;
+    if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) return vec4(0.0);
     // Gradient samples may reach bricks the ray itself never enters: ask for
     // those too, or the converged image would keep a coarse stand-in there.
     if ((e & kPageRefineBit) != 0u) requests[pageIndex(b0)] = 1u;
-    return transfer(sampleVolume(e, pc, b0)).a;
+    return transfer(sampleVolume(e, pc, b0));
 }
+
+float opacityAt(vec3 p) { return rgbaAt(p).a; }
 
 // World-space gradient of alpha(f) by central differences of h level-0 voxels:
 // the index-space differences mapped by A^-T (chain rule: the gradient is a
@@ -316,5 +327,7 @@ bool insideVolume(vec3 q) {
     return all(greaterThanEqual(q, vec3(-0.5))) && all(lessThanEqual(q, vec3(frame.volumeDims.xyz) - 0.5));
 }
 
-// Opacity with the medium empty outside the volume box (rays of the update passes).
+// Opacity (colour and opacity) with the medium empty outside the volume box
+// (rays of the update passes).
 float opacityInside(vec3 q) { return insideVolume(q) ? opacityAt(q) : 0.0; }
+vec4 rgbaInside(vec3 q) { return insideVolume(q) ? rgbaAt(q) : vec4(0.0); }

@@ -11,7 +11,9 @@
 // light in the same direction: the chain is straight for both kinds.
 // T_seg is read trilinearly from its cache through the page table; a point in a brick the transfer function makes invisible has
 // T_seg = 1, exact while L is at most a brick: the segment then stays in
-// the invisible brick's neighbourhood, transparent by definition.
+// the invisible brick's neighbourhood, transparent by definition. With
+// kSlotRgba (in-scattering, --pwi-scatter) the chain composites the
+// segments' emission too: S(x) = sum_n (prod_{k<n} T_seg,k) E_seg,n.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "slot_pass.glsl"
@@ -22,16 +24,19 @@ layout(std140, binding = 10) uniform PwiBlock {
     vec4 light;    // w = 1: a point light at level-0 index position xyz (toLight.xyz unused); w = 0: directional
 } pwi;
 
-float segmentAt(vec3 q) {
+// x: T_seg, yzw: the segment's emission E_seg (kSlotRgba; else 0).
+vec4 segmentAt(vec3 q) {
     vec3 pc; uvec3 b0;
     uint e = pageEntry(q, pc, b0);
-    if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) return 1.0;
+    if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) return vec4(1.0, 0.0, 0.0, 0.0);
     ivec3 i0; vec3 t;
     slotCell(e, pc, b0, i0, t);
-    return fetchTrilinear(segmentCache, i0, t);
+    return kSlotRgba != 0u ? fetchTrilinear4(segmentCache, i0, t) : vec4(fetchTrilinear(segmentCache, i0, t), vec3(0.0));
 }
 
-float slotValue(vec3 p0, ivec3 v, uint m) {
+// x: T_l; yzw: the in-scattered light S = sum_n (prod_{k<n} T_seg,k) E_seg,n,
+// the emission of the whole shadow ray composited front to back.
+vec4 slotValue(vec3 p0, ivec3 v, uint m) {
     float L = pwi.toLight.w;
     vec3 dq = pwi.toLight.xyz;
     float links = 1e30;  // directional: until the chain leaves the volume box
@@ -39,13 +44,18 @@ float slotValue(vec3 p0, ivec3 v, uint m) {
         vec3 d = pwi.light.xyz - p0;
         float dist = length(vec3(dot(frame.indexToWorld[0].xyz, d), dot(frame.indexToWorld[1].xyz, d),
                                  dot(frame.indexToWorld[2].xyz, d)));
-        if (dist < 1e-6) return 1.0;
+        if (dist < 1e-6) return vec4(1.0, vec3(0.0));
         dq = d / dist;
         links = ceil(dist / L - 1e-6);
     }
     vec3 step = dq * L;
     float T = 1.0, n = 0.0;
+    vec3 S = vec3(0.0);
     // The chain also ends where it leaves the volume box (step is not zero: A and w_l are).
-    [[dont_unroll]] for (vec3 q = p0; n < links && insideVolume(q); q += step, n += 1.0) T *= segmentAt(q);
-    return T;
+    [[dont_unroll]] for (vec3 q = p0; n < links && insideVolume(q); q += step, n += 1.0) {
+        vec4 seg = segmentAt(q);
+        S += T * seg.yzw;
+        T *= seg.x;
+    }
+    return vec4(T, S);
 }

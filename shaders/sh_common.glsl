@@ -46,14 +46,6 @@ SlotCell shCell(ShGrid g, SlotCell cell) {
     return r;
 }
 
-vec4 fetchTrilinear4(sampler3D img, ivec3 i0, vec3 t) {
-    vec4 c000 = texelFetch(img, i0, 0), c100 = texelFetch(img, i0 + ivec3(1,0,0), 0);
-    vec4 c010 = texelFetch(img, i0 + ivec3(0,1,0), 0), c110 = texelFetch(img, i0 + ivec3(1,1,0), 0);
-    vec4 c001 = texelFetch(img, i0 + ivec3(0,0,1), 0), c101 = texelFetch(img, i0 + ivec3(1,0,1), 0);
-    vec4 c011 = texelFetch(img, i0 + ivec3(0,1,1), 0), c111 = texelFetch(img, i0 + ivec3(1,1,1), 0);
-    return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
-}
-
 // The same at the cell's nearest texel: one fetch per layer instead of eight.
 Sh16 shCoefficientsNearest(ShGrid g, sampler3D l0, sampler3D l1, sampler3D l2, sampler3D l3, SlotCell c) {
     float k = g.scale.x;

@@ -1,32 +1,44 @@
 // What every slot pass (illumination/slot_cache.h) shares: its batch and
 // output bindings, and the voxel an invocation computes. One invocation
-// writes two neighbouring voxels of a slot (one packed unorm16 pair); a slot
-// voxel u is brick voxel u - 1 (the apron), clamped at the border like the
-// atlas's aprons, so an apron value equals the neighbour's interior one.
+// writes two neighbouring voxels of a slot (one packed unorm16 pair of the
+// values' x), or with kSlotRgba one voxel's four values (two snorm16
+// pairs); a slot voxel u is brick voxel u - 1 (the apron), clamped at the
+// border like the atlas's aprons, so an apron value equals the neighbour's
+// interior one.
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+
+layout(constant_id = 1) const uint kSlotRgba = 0u;  // 1: R16G16B16A16_SNORM output, else R16_UNORM
 
 layout(std430, binding = 11) readonly buffer SlotBlock { uvec4 batch[]; };
 layout(std430, binding = 13) writeonly buffer SlotOutBlock { uint slotOut[]; };
 
-// The pass's value at level-0 index position p0 of voxel v of level m.
-float slotValue(vec3 p0, ivec3 v, uint m);
+// The pass's values at level-0 index position p0 of voxel v of level m (x
+// alone in an R16 cache).
+vec4 slotValue(vec3 p0, ivec3 v, uint m);
+
+vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
+    ivec3 dims = ivec3(frame.levelDims[level].xyz);
+    float scale = float(1u << level);
+    ivec3 u = ivec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
+    ivec3 v = clamp(ivec3(brick * frame.volumeDims.w) + u - 1, ivec3(0), dims - 1);
+    return slotValue(scale * vec3(v) + 0.5 * (scale - 1.0), v, level);
+}
 
 void main() {
     uint edge = frame.atlasLayout.z;
-    uint pairs = edge * edge * edge / 2u;
-    uint pair = gl_GlobalInvocationID.x, b = gl_GlobalInvocationID.y;
-    if (pair >= pairs) return;
+    uint texels = edge * edge * edge;
+    uint i = gl_GlobalInvocationID.x, b = gl_GlobalInvocationID.y;
     uvec4 s = batch[b];
-    uint level = s.y;
     uvec3 brick = uvec3(s.z, s.w & 0xFFFFu, s.w >> 16u);
-    ivec3 dims = ivec3(frame.levelDims[level].xyz);
-    float scale = float(1u << level);
-    vec2 v2;
-    for (uint k = 0u; k < 2u; ++k) {
-        uint lin = pair * 2u + k;
-        ivec3 u = ivec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
-        ivec3 v = clamp(ivec3(brick * frame.volumeDims.w) + u - 1, ivec3(0), dims - 1);
-        v2[k] = slotValue(scale * vec3(v) + 0.5 * (scale - 1.0), v, level);
+    if (kSlotRgba != 0u) {
+        if (i >= texels) return;
+        vec4 c = slotVoxelValue(i, brick, s.y, edge);
+        slotOut[b * 2u * texels + 2u * i] = packSnorm2x16(c.xy);
+        slotOut[b * 2u * texels + 2u * i + 1u] = packSnorm2x16(c.zw);
+        return;
     }
-    slotOut[b * pairs + pair] = packUnorm2x16(v2);
+    uint pairs = texels / 2u;
+    if (i >= pairs) return;
+    vec2 v2 = vec2(slotVoxelValue(2u * i, brick, s.y, edge).x, slotVoxelValue(2u * i + 1u, brick, s.y, edge).x);
+    slotOut[b * pairs + i] = packUnorm2x16(v2);
 }

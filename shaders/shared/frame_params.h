@@ -82,7 +82,7 @@ struct FrameParams {
                       // w: delta_ref (smallest spacing)
     vec4 material;    // phong: ka, kd, ks, shininess
     vec4 ambient;     // rgb: ambient light La
-    vec4 medium;      // x: the Henyey-Greenstein g of pwi's phase (0: isotropic)
+    vec4 medium;      // x: the Henyey-Greenstein g of pwi's phase (0: isotropic); y: pwi's in-scattering weight
     uvec4 image;      // x: width, y: height, z: tf points, w: lights
     uvec4 tile;       // x: first image row of this dispatch, y: its rows (a frame larger than one
                       // output binding renders in bands of rows; buffers 4 and 5 hold the band);

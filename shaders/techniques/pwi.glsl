@@ -8,7 +8,13 @@
 // that the isotropic phase is 1, theta the angle between the direction the
 // light travels at x and the direction towards the eye. A point light is
 // not attenuated with distance (as in phong). Reference: tests/reference/.
+// With kScatter (--pwi-scatter W > 0) the cache holds the in-scattered
+// light S beside T_l, the emission of the medium along the shadow ray
+// composited towards x (the paper's first-order in-scattering treated as
+// emission), and the light adds W Ll S:
+//   s = c * (La ka + Ll (T_l(x) p(cos theta) + W S(x)))
 layout(binding = 9) uniform sampler3D lightCache;
+layout(constant_id = 1) const uint kScatter = 0u;
 
 float phase(vec3 xWorld, vec3 toEye) {
     float g = frame.medium.x;
@@ -25,6 +31,8 @@ float phase(vec3 xWorld, vec3 toEye) {
 }
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
+    vec4 L = kScatter != 0u ? fetchTrilinear4(lightCache, cell.i0, cell.t)
+                            : vec4(fetchTrilinear(lightCache, cell.i0, cell.t), vec3(0.0));
     return color * (frame.ambient.rgb * frame.material.x +
-                    lights[0].color.rgb * (fetchTrilinear(lightCache, cell.i0, cell.t) * phase(xWorld, toEye)));
+                    lights[0].color.rgb * (L.x * phase(xWorld, toEye) + frame.medium.y * L.yzw));
 }

@@ -185,6 +185,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     s.shininess = fs.material.shininess;
     s.ambient = fs.ambient;
     s.phaseG = fs.params.phaseG;
+    s.scatter = fs.params.pwi.scatter;
     s.level = level;
     s.integration = integration;
     s.stepDeltaRef = fs.stepVoxels;
@@ -381,21 +382,28 @@ glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& t
     return sum;
 }
 
-double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
-                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef, double maxLength) {
+LightRay lightAlongRay(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                       const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef, double maxLength) {
     const auto& info = volume.info();
     const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
     const glm::dvec3 dq = glm::inverse(IndexToWorld::of(info).A) * toLight;
+    LightRay r;
     double t0, t1;
-    if (!clip(p, dq, info.dims, t0, t1)) return 1;
+    if (!clip(p, dq, info.dims, t0, t1)) return r;
     const double len = std::min(t1, maxLength), h = stepDeltaRef * deltaRef;  // p is inside: the ray starts at 0
     const uint64_t n = std::max<uint64_t>(1, uint64_t(std::ceil(len / h)));
-    double tau = 0;
     for (uint64_t k = 0; k < n; ++k) {
-        const double alpha = transfer(tf, volume.field(level, p + (double(k) + 0.5) * (len / n) * dq)).a;
-        tau += -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef * (len / n);
+        const glm::dvec4 rgba = transfer(tf, volume.field(level, p + (double(k) + 0.5) * (len / n) * dq));
+        const double a = 1 - std::exp(-(-std::log(1 - std::min(rgba.a, kAlphaMax)) / deltaRef * (len / n)));
+        r.emission += r.transmittance * a * glm::dvec3(rgba);
+        r.transmittance *= 1 - a;
     }
-    return std::exp(-tau);
+    return r;
+}
+
+double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                            const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef, double maxLength) {
+    return lightAlongRay(volume, tf, level, p, toLight, stepDeltaRef, maxLength).transmittance;
 }
 
 double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m) {
@@ -494,19 +502,21 @@ public:
             const double m = std::ldexp(1.0, int(s.level));
             const Light& light = lights_.at(0);
             ambient_.resize(lv[0] * lv[1] * lv[2]);
+            for (auto& c : scattered_) c.resize(ambient_.size());
             for (uint64_t z = 0; z < lv[2]; ++z)
                 for (uint64_t y = 0; y < lv[1]; ++y)
                     for (uint64_t x = 0; x < lv[0]; ++x) {
                         const glm::dvec3 p = m * glm::dvec3(x, y, z) + (m - 1) / 2;
-                        double T = 1;
+                        LightRay r;
                         if (light.directional) {
-                            T = transmittanceToLight(v, s.tf, s.level, p, -light.vector, s.shadowStep);
+                            r = lightAlongRay(v, s.tf, s.level, p, -light.vector, s.shadowStep);
                         } else {
                             const glm::dvec3 d = light.vector - map_.world(p);
                             const double dist = glm::length(d);
-                            if (dist > 1e-6) T = transmittanceToLight(v, s.tf, s.level, p, d / dist, s.shadowStep, dist);
+                            if (dist > 1e-6) r = lightAlongRay(v, s.tf, s.level, p, d / dist, s.shadowStep, dist);
                         }
-                        ambient_[x + lv[0] * (y + lv[1] * z)] = T;
+                        ambient_[x + lv[0] * (y + lv[1] * z)] = r.transmittance;
+                        for (int c = 0; c < 3; ++c) scattered_[c][x + lv[0] * (y + lv[1] * z)] = r.emission[c];
                     }
         }
     }
@@ -595,11 +605,14 @@ private:
             // Shadow rays from q itself, to every light and over the environment.
             return colour * shTruth(vol_, s_.tf, s_.level, q, s_.sh, true, lights_, s_.ka, s_.ambient, s_.shadowStep);
         }
-        if (s_.shading == Shading::Shadowed)
-            return colour * (s_.ambient * s_.ka + lights_.at(0).color *
-                                                      interpolate(ambient_, vol_.info().levels[s_.level].dims,
-                                                                  vol_.info().dims, s_.level, q) *
-                                                      henyeyGreenstein(x, toEye));
+        if (s_.shading == Shading::Shadowed) {
+            const auto& lv = vol_.info().levels[s_.level].dims;
+            const double T = interpolate(ambient_, lv, vol_.info().dims, s_.level, q);
+            glm::dvec3 S(0.0);
+            if (s_.scatter > 0)
+                for (int c = 0; c < 3; ++c) S[c] = interpolate(scattered_[c], lv, vol_.info().dims, s_.level, q);
+            return colour * (s_.ambient * s_.ka + lights_.at(0).color * (T * henyeyGreenstein(x, toEye) + s_.scatter * S));
+        }
         return colour * (s_.ambient * s_.ka + gradientLights(q, x, toEye));
     }
 
@@ -662,6 +675,7 @@ private:
     double deltaRef_ = 1, gradientStep_ = 1;
     std::vector<Light> lights_;
     std::vector<double> ambient_;  // A (lao) or T to the light (pwi) on the level's voxels
+    std::array<std::vector<double>, 3> scattered_;  // pwi: the shadow ray's emission S (R, G, B) on the level's voxels
     std::vector<std::vector<double>> shGrid_;  // sh: V_k on the texel lattice, one grid per k
     uint64_t shDims_[3] = {0, 0, 0};
     std::vector<glm::dvec3> shLight_;          // sh: L_k

@@ -82,10 +82,10 @@ struct Light {
 
 /// AmbientOcclusion: lao's model, s = c (La A + the BlinnPhong lights'
 /// diffuse and specular terms), A interpolated from ambientGrid; no default light.
-/// Shadowed: pwi's model, s = c (La ka + Ll T_l p), T_l marched from the
-/// level's voxel centres (to the box's exit, or to a point light) and
-/// interpolated like pwi's cache, p the Henyey-Greenstein phase of phaseG
-/// normalised so that the isotropic one is 1.
+/// Shadowed: pwi's model, s = c (La ka + Ll (T_l p + W S)), T_l and S
+/// marched from the level's voxel centres (to the box's exit, or to a point
+/// light; lightAlongRay) and interpolated like pwi's cache, p the
+/// Henyey-Greenstein phase of phaseG normalised so that the isotropic one is 1.
 /// SingleScattering: the limit the path tracer reaches with one scattering
 /// event and the isotropic phase, s = c (1/4π) ∫ T(w) L_in(w) dw with T
 /// marched from the sample point itself to the volume box's exit (shTruth,
@@ -123,6 +123,16 @@ double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoin
 double transmittanceToLight(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
                             const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef,
                             double maxLength = std::numeric_limits<double>::infinity());
+/// That ray's transmittance and the light its medium emits towards p,
+/// emission-absorption composited front to back on the same midpoints:
+/// S = Σ_k T_k (1 − e^(−σt,k h)) c_k (pwi's in-scattering treated as emission).
+struct LightRay {
+    double transmittance = 1;
+    glm::dvec3 emission{0.0};
+};
+LightRay lightAlongRay(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                       const glm::dvec3& p, const glm::dvec3& toLight, double stepDeltaRef,
+                       double maxLength = std::numeric_limits<double>::infinity());
 
 /// The segment offset j of voxel (x, y, z) of level m (docs/rendering.md, "lao").
 double voxelJitter(int64_t x, int64_t y, int64_t z, uint32_t m);
@@ -200,6 +210,7 @@ struct Scene {
     double ka = 0.25, kd = 0.75, ks = 0.35, shininess = 32;
     glm::dvec3 ambient{1, 1, 1};
     double phaseG = 0;                // Shadowed: Henyey-Greenstein g
+    double scatter = 0;               // Shadowed: the in-scattering's weight W
     AoModel ao;                       // AmbientOcclusion
     ShModel sh;                       // ShVisibility
     double shadowStep = 0.125;        // Shadowed: Δref of the brute-force shadow rays

@@ -205,6 +205,86 @@ TEST_F(Pwi, HenyeyGreensteinPhaseMatchesTheReference) {
     }
 }
 
+// First-order in-scattering treated as emission (--pwi-scatter W): beside
+// T_l the light cache holds S, the emission of the medium along the shadow
+// ray composited towards x. In a homogeneous medium of colour c it is
+// exactly c (1 − T_l) (each segment's is c (1 − T_seg), and the chain
+// composites them); on the phantom S follows the reference's shadow rays as
+// T_l does, and the image with W = 2 the reference's. W is shading's alone:
+// a new weight recomputes nothing, turning it on recomputes both caches in
+// four channels.
+TEST_F(Pwi, InScatteringIsTheShadowRaysEmission) {
+    {
+        auto store = homogeneousStore(24, 0.5);
+        const double alpha = 0.1;
+        const glm::dvec3 c(0.5, 0.25, 1);
+        render::TransferFunction tf({{0, {c.r, c.g, c.b, alpha}}, {2, {c.r, c.g, c.b, alpha}}});
+        render::Renderer r(ctx());
+        r.setVolume(*store, tf);
+        auto fs = frame(*store, 8, 8, "dir:0,-1,0");
+        fs.params.pwi.scatter = 1;
+        r.render(fs);
+        const auto& pool = r.pool().pool();
+        const uint32_t edge = pool.layout().slotEdge;
+        const auto values = r.cache(illumination::pwiTechnique())->values(*pool.slotOf({0, 0, 0, 0}));
+        ASSERT_EQ(values.size(), size_t(edge) * edge * edge * 4);
+        double worst = 0;
+        for (int y : {3, 11}) {
+            const float* v = values.data() + 4 * (12 + edge * (size_t(y + 1) + size_t(edge) * 12));
+            const double T = std::exp(-std::log(1 / (1 - alpha)) / 0.5 * (23.5 - y) * 0.5);
+            std::printf("[ figures ] pwi in-scattering in a homogeneous medium, voxel y %d: T %.6f S %.6f %.6f %.6f, "
+                        "closed form T %.6f S %.6f %.6f %.6f\n",
+                        y, v[0], v[1], v[2], v[3], T, c.r * (1 - T), c.g * (1 - T), c.b * (1 - T));
+            worst = std::max({worst, std::abs(v[0] - T), std::abs(v[1] - c.r * (1 - T)), std::abs(v[2] - c.g * (1 - T)),
+                              std::abs(v[3] - c.b * (1 - T))});
+        }
+        EXPECT_LT(worst, 1e-4);
+    }
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    const auto points = reference::controlPoints(tf);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 64, 56, "dir:-0.3,-1,-0.5");
+    fs.params.pwi.step = 0.25;
+    const auto plain = r.render(fs);
+    fs.params.pwi.scatter = 2;
+    const auto img = r.render(fs);
+    EXPECT_GT(img.updateSeconds, 0) << "in-scattering recomputes the caches";
+    EXPECT_EQ(img.cacheBytes, 4 * plain.cacheBytes) << "in four channels";
+    const glm::dvec3 toLight = -glm::normalize(glm::dvec3(-0.3, -1, -0.5));
+    double sum = 0, worst = 0, sumRef = 0;
+    const uint64_t n = forEachCacheTexel(
+        r, illumination::pwiTechnique(), dense.info(), 1, 4, 5,
+        [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t, const float* v) {
+            const auto ray = reference::lightAlongRay(dense, points, r.pool().level(), p, toLight, 0.125);
+            for (int c = 0; c < 3; ++c) {
+                const double d = v[1 + c] - ray.emission[c];
+                sum += d * d;
+                sumRef += ray.emission[c] * ray.emission[c];
+                worst = std::max(worst, std::abs(d));
+            }
+        });
+    const double rms = std::sqrt(sum / (3.0 * n)), refRms = std::sqrt(sumRef / (3.0 * n));
+    const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+    const auto ie = reference::compare(img.rgba, ref);
+    std::printf("[ figures ] pwi in-scattering, step 0.25: S vs the shadow rays' emission over %llu voxels rms %.3g "
+                "(of rms S %.3g) max %.3g; image (W 2) vs reference %s\n",
+                (unsigned long long)n, rms, refRms, worst, ie.describe().c_str());
+    EXPECT_GT(refRms, 0.01) << "the phantom emits along its shadow rays";
+    // Measured 1.24e-2 and 3.3e-3, + 25 %.
+    EXPECT_LT(rms, 0.0155);
+    EXPECT_LT(ie.worstRelativeRmse(), 0.0041) << ie.describe();
+    double sumPlain = 0, sumLit = 0;
+    for (size_t i = 0; i < img.rgba.size(); i += 4) sumPlain += plain.rgba[i], sumLit += img.rgba[i];
+    EXPECT_GT(sumLit, sumPlain) << "in-scattering adds light";
+    fs.params.pwi.scatter = 1;
+    const auto weaker = r.render(fs);
+    EXPECT_EQ(weaker.updateSeconds, 0) << "a new weight keeps the caches";
+    EXPECT_NE(weaker.rgba, img.rgba);
+}
+
 // The light and the parameters recompute the caches; the camera does not.
 // One light only, and segments within a brick.
 TEST_F(Pwi, UpdatesOnLightChangeOnly) {

@@ -50,7 +50,7 @@ struct RenderArgs {
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
     // pwi (illumination::PwiParams)
-    std::string pwiSegment = "8", pwiStep = "0.5";
+    std::string pwiSegment = "8", pwiStep = "0.5", pwiScatter = "0";
     // path (illumination::PathParams)
     std::string spp = "64", bounces = "8", seed = "0", phaseG = "0", targetError, maxSpp = "65536";
     // sh (illumination::ShParams)
@@ -184,6 +184,7 @@ RenderPlan planRender(const RenderArgs& a) {
     illumination::validate(ao);
     fs.params.pwi.segment = sparse::parseNumber(a.pwiSegment, "--pwi-segment");
     fs.params.pwi.step = sparse::parseNumber(a.pwiStep, "--pwi-step");
+    fs.params.pwi.scatter = sparse::parseNumber(a.pwiScatter, "--pwi-scatter");
     illumination::validate(fs.params.pwi);
     fs.params.path.spp = whole(a.spp, "--spp", 1, 1u << 20);
     fs.params.path.bounces = whole(a.bounces, "--bounces", 0, 1024);
@@ -384,7 +385,10 @@ std::map<std::string, std::vector<double>> sceneNumbers(const render::FrameSetti
         n[k + (dir ? "direction" : "position")] = v3(lights[i].vector);
         n[k + "intensity"] = v3(lights[i].color);
     }
-    if (fs.technique->name() == "pwi") n["svi:pwi:phaseG"] = {fs.params.phaseG};
+    if (fs.technique->name() == "pwi") {
+        n["svi:pwi:phaseG"] = {fs.params.phaseG};
+        n["svi:pwi:scatter"] = {fs.params.pwi.scatter};
+    }
     if (fs.technique->name() == "path") {
         n["svi:path:phaseG"] = {fs.params.phaseG};
         n["svi:path:bounces"] = {double(fs.params.path.bounces)};
@@ -823,6 +827,9 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--ao-directions", args->aoDirections, "lao: rays per voxel, 1 to 4096")->capture_default_str();
     c->add_option("--pwi-segment", args->pwiSegment, "pwi: segment length L in units of the smallest voxel spacing, at most the brick size")->capture_default_str();
     c->add_option("--pwi-step", args->pwiStep, "pwi: step along each segment, same units")->capture_default_str();
+    c->add_option("--pwi-scatter", args->pwiScatter,
+                  "pwi: weight W of the first-order in-scattering, the shadow ray's emission, in [0, 1000]; 0 none")
+        ->capture_default_str();
     c->add_option("--ao-form", args->aoForm, "lao: volumetric (light all along each ray) or dirac (at radius R only)")->capture_default_str();
     c->add_option("--spp", args->spp, "path: samples per pixel (with --target-error: per batch)")->capture_default_str();
     c->add_option("--target-error", args->targetError,
