@@ -56,6 +56,10 @@ void main() {
         vec3 pc; uvec3 b0;
         uint e = pageEntry(p, pc, b0);
         if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) {
+            // A visible brick with nothing resident, not even a coarser
+            // stand-in (a store of one level has none): ask for it, and
+            // skip it this frame.
+            if ((e & kPageVisibleBit) != 0u) requests[pageIndex(b0)] = 1u;
             // Empty-space skip: resume at the segment holding the brick exit.
             float tExit = t + brickExit(p, dIdx, b0);
             uint next = uint(max(floor((tExit - tNear) / dt), 0.0));

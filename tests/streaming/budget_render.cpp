@@ -8,6 +8,7 @@
 // lavapipe and its JIT, the binary), it grows by no more than the budget.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -60,6 +61,12 @@ class Budget : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
         dir_ = new ScratchDir();
+        // Mesa keeps compiled shaders on disk: a run that finds its
+        // pipelines there skips the compiler's ~20 MiB of peak memory, one
+        // that does not pays it. Every run below compiles, so the fixed
+        // overhead and the measured runs pay alike whatever the machine's
+        // cache holds (the svi children inherit this).
+        setenv("MESA_SHADER_CACHE_DISABLE", "true", 1);
         // 320^3 u8: 32 MiB at level 0 (37 MiB with the pyramid), 555 stored
         // bricks; the atlas alone would need 31.7 MiB for the visible ones.
         generate("phantom", 320, "big.vdb");

@@ -369,6 +369,29 @@ TEST_F(StreamingGpu, ConvergedStreamEqualsResidentImage) {
     }
 }
 
+// A store of one level has no coarser stand-ins to start from: the rays ask
+// for the visible bricks they find empty, and the stream converges to the
+// resident image (it once converged on an empty frame, nothing requested).
+TEST_F(StreamingGpu, AStoreOfOneLevelStreamsToo) {
+    auto store = sceneStore("phantom", 32, 32);
+    ASSERT_EQ(store->info().levels.size(), 1u);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto fs = settings(*store, 48, 40);
+    MemoryBudget ledger(16ull << 20);
+    render::Renderer resident(ctx()), streamed(ctx());
+    resident.setVolume(*store, tf);
+    render::PoolOptions po;
+    po.stream = true;
+    po.memory = &ledger;
+    streamed.setVolume(*store, tf, po);
+    const auto a = resident.render(fs);
+    const auto b = streamed.renderConverged(fs, 8);
+    ASSERT_TRUE(b.converged);
+    EXPECT_EQ(b.frames, 2u) << "one frame asks, the next renders";
+    EXPECT_GT(a.samplesTotal, 0u);
+    EXPECT_EQ(a.rgba, b.rgba) << "streamed and resident images differ";
+}
+
 // A small atlas and a camera flying through the volume: bricks come and go,
 // the page table stays consistent, every frame renders, nothing exceeds the
 // ledger.
