@@ -10,12 +10,14 @@
 #   svi render STORE --technique sh --sh-bands B --size 512x512 --repeat REPEAT --stats
 # for B = 2, 3, 4, then
 #   svi render STORE --technique T --size 512x512 --tf ct-soft --repeat REPEAT --stats
-# for T = phong, lao, pwi. The cache update is what a transfer-function
+# for T = phong, lao, pwi, and pwi with --pwi-scatter 1 (its caches in four
+# channels). The cache update is what a transfer-function
 # change costs (a new transfer function rebuilds the pool and the caches).
 # A light change: sh re-projects the light on the host (16 sums per light;
 # a map once) and costs one frame, no update
 # (Sh.LightChangesReprojectOnlyAndCachesAreAccounted asserts it); lao
-# nothing (occlusion-only ambient light, it takes no light); pwi a whole
+# nothing (A takes no light; the lights' gradient terms are shading's;
+# Lao.GradientLightsMatchTheReference asserts no update); pwi a whole
 # update (its segments run towards the light; Pwi.UpdatesOnLightChangeOnly
 # asserts that a light change, and not a camera change, updates).
 # Run from the repository root.
@@ -42,12 +44,14 @@ done
 echo
 echo "| technique | transfer-function update (s) | light update (s) | cache (MiB) | cache bricks | frame 512² (s) |"
 echo "|---|---|---|---|---|---|"
-for t in phong lao pwi; do
-  "$svi" render "$work/p.vdb" -o "$work/o.png" --technique "$t" --size 512x512 --tf ct-soft --repeat "$repeat" \
+for t in phong lao pwi pwi-scatter; do
+  opts=(--technique "$t")
+  [ "$t" = pwi-scatter ] && opts=(--technique pwi --pwi-scatter 1)
+  "$svi" render "$work/p.vdb" -o "$work/o.png" "${opts[@]}" --size 512x512 --tf ct-soft --repeat "$repeat" \
     --stats "$work/s.json" 2>/dev/null
   update=$(json "$work/s.json" "['cache']['update_seconds']")
   light=0
-  [ "$t" = pwi ] && light=$update
+  [ "${t%-scatter}" = pwi ] && light=$update
   printf "| %s | %.2f | %.2f | %.1f | %s | %.3f |\n" "$t" "$update" "$light" \
     "$(json "$work/s.json" "['cache']['bytes'] / 1048576")" "$(json "$work/s.json" "['cache']['bricks']")" \
     "$(json "$work/s.json" "['frame_seconds_min']")"

@@ -108,6 +108,12 @@ public:
     }
     bool usesLights() const override { return true; }
     std::vector<Light> defaultLights(const glm::dvec3&) const override { return {}; }
+    // Constant 1: whether the frame has lights. Without, the gradient code
+    // is compiled out: merely present, it slowed lavapipe's unlit frames
+    // 1.8x (0.37 s to 0.66 s, the default scene at 512^2).
+    std::vector<uint32_t> specialization(const TechniqueParams&, size_t lights) const override {
+        return {lights > 0 ? 1u : 0u};
+    }
     std::vector<gpu::BindingSpec> extraBindings() const override {
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }

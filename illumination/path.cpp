@@ -396,7 +396,7 @@ public:
     // Constant 1: whether the environment is a map (next-event estimation
     // of it, with multiple importance sampling against the phase) or the
     // uniform ka La (escaping paths bring it back, exactly in a furnace).
-    std::vector<uint32_t> specialization(const TechniqueParams& tp) const override {
+    std::vector<uint32_t> specialization(const TechniqueParams& tp, size_t) const override {
         return {tp.environment ? 1u : 0u};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PathCache>(); }

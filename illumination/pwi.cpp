@@ -149,7 +149,9 @@ public:
     // Segments and chains, 2 bytes each, or 8 with in-scattering (RGBA16).
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t) const override { return tp.pwi.scatter > 0 ? 16 : 4; }
     // Constant 1: the cache holds the in-scattered light (shaders/techniques/pwi.glsl).
-    std::vector<uint32_t> specialization(const TechniqueParams& tp) const override { return {tp.pwi.scatter > 0 ? 1u : 0u}; }
+    std::vector<uint32_t> specialization(const TechniqueParams& tp, size_t) const override {
+        return {tp.pwi.scatter > 0 ? 1u : 0u};
+    }
     std::vector<Light> defaultLights(const glm::dvec3&) const override {
         Light sun;
         sun.kind = Light::Kind::Directional;

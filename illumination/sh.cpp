@@ -198,7 +198,9 @@ public:
         return b;
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<ShCache>(); }
-    std::vector<uint32_t> specialization(const TechniqueParams& tp) const override { return {cacheFormat(tp.sh).layers}; }
+    std::vector<uint32_t> specialization(const TechniqueParams& tp, size_t) const override {
+        return {cacheFormat(tp.sh).layers};
+    }
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
         const SlotCacheFormat f = cacheFormat(tp.sh);
         const double ratio = double(brickSize / f.spacing + 2) / (brickSize + 2);

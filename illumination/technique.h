@@ -159,8 +159,9 @@ public:
     /// Bindings of the ray-cast pipeline beyond the common ones (the cache's).
     virtual std::vector<gpu::BindingSpec> extraBindings() const;
     /// Values of the frame shader's specialisation constants 1, 2, ... (0 is
-    /// the renderer's: whether samples blend across levels).
-    virtual std::vector<uint32_t> specialization(const TechniqueParams&) const { return {}; }
+    /// the renderer's: whether samples blend across levels), for a frame
+    /// with `lights` lights.
+    virtual std::vector<uint32_t> specialization(const TechniqueParams&, size_t /*lights*/) const { return {}; }
     /// A new, empty cache for one volume; null for techniques without one.
     virtual std::unique_ptr<Cache> makeCache() const { return nullptr; }
     /// Bytes per atlas voxel the cache needs beside the atlas (for sizing the

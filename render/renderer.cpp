@@ -217,7 +217,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     // change every frame; a second JIT compile would cost more).
     const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
     gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend, s.technique->extraBindings(),
-                                           s.technique->specialization(s.params));
+                                           s.technique->specialization(s.params, lights.size()));
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
     pipe->bind(2, tfTable_);

@@ -32,14 +32,17 @@ float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, ou
     [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
         float s0 = a + float(k) * dt;
         float seg = min(dt, R - s0);
-        vec4 medium = rgbaInside(p0 + (s0 + j * seg) * dq);
+        // The colour only where the cache keeps the emission (kSlotRgba,
+        // folded at pipeline creation): lao's rays take the opacity alone.
+        vec3 q = p0 + (s0 + j * seg) * dq;
+        vec4 medium = kSlotRgba != 0u ? rgbaInside(q) : vec4(0.0, 0.0, 0.0, opacityInside(q));
         float sigma = sigmaT(medium.a, deltaRef);
         float x = sigma * seg, tr = exp(-x);
         // 1 - e^-x, without its cancellation in 32-bit floats where x is
         // small (1 - tr is 0 below x ~ 6e-8).
         float absorbed = x < 1e-3 ? x * (1.0 - 0.5 * x) : 1.0 - tr;
         lit += T * (x < 1e-3 ? seg * (1.0 - 0.5 * x) : absorbed / sigma);
-        E += T * absorbed * medium.rgb;
+        if (kSlotRgba != 0u) E += T * absorbed * medium.rgb;
         T *= tr;
     }
     return lit;

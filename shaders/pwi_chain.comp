@@ -54,7 +54,7 @@ vec4 slotValue(vec3 p0, ivec3 v, uint m) {
     // The chain also ends where it leaves the volume box (step is not zero: A and w_l are).
     [[dont_unroll]] for (vec3 q = p0; n < links && insideVolume(q); q += step, n += 1.0) {
         vec4 seg = segmentAt(q);
-        S += T * seg.yzw;
+        if (kSlotRgba != 0u) S += T * seg.yzw;
         T *= seg.x;
     }
     return vec4(T, S);

@@ -9,7 +9,10 @@
 // fills it; illumination/lao.cpp owns it. The lights' sum is phong's
 // (gradientLights, shaders/common.glsl). Reference: tests/reference/.
 layout(binding = 9) uniform sampler3D aoCache;
+layout(constant_id = 1) const uint kLaoLights = 0u;  // the frame has lights (illumination/lao.cpp)
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
-    return color * (frame.ambient.rgb * fetchTrilinear(aoCache, cell.i0, cell.t) + gradientLights(pIndex, xWorld, toEye));
+    vec3 radiance = frame.ambient.rgb * fetchTrilinear(aoCache, cell.i0, cell.t);
+    if (kLaoLights != 0u) radiance += gradientLights(pIndex, xWorld, toEye);
+    return color * radiance;
 }

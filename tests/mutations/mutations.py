@@ -242,8 +242,8 @@ MUTATIONS = [
      "sum += ao.count.z == kAoDirac ? T : lit / (R - a);", "sum += lit / (R - a);",
      "svi_render_tests", "Lao.HomogeneousMediumHasTheClosedForm"),
     ("lao-lights", "lao adds the gradient lights' diffuse and specular terms to La A", "techniques/lao.glsl",
-     "fetchTrilinear(aoCache, cell.i0, cell.t) + gradientLights(pIndex, xWorld, toEye)",
-     "fetchTrilinear(aoCache, cell.i0, cell.t) + 0.5 * gradientLights(pIndex, xWorld, toEye)",
+     "radiance += gradientLights(pIndex, xWorld, toEye);",
+     "radiance += 0.5 * gradientLights(pIndex, xWorld, toEye);",
      "svi_render_tests", "Lao.GradientLightsMatchTheReference"),
     ("pwi-point-chain", "pwi: a point light's chain ends at the light", "pwi_chain.comp",
      "n < links && insideVolume(q)", "insideVolume(q)",
@@ -255,10 +255,10 @@ MUTATIONS = [
      "2.0 * g * dot(travel, toEye)", "2.0 * g * dot(-travel, toEye)",
      "svi_render_tests", "Pwi.HenyeyGreensteinPhaseMatchesTheReference"),
     ("pwi-scatter-chain", "pwi: the in-scattered light is the shadow ray's emission composited towards x",
-     "pwi_chain.comp", "S += T * seg.yzw;", "S += seg.yzw;",
+     "pwi_chain.comp", "if (kSlotRgba != 0u) S += T * seg.yzw;", "if (kSlotRgba != 0u) S += seg.yzw;",
      "svi_render_tests", "Pwi.InScatteringIsTheShadowRaysEmission"),
     ("pwi-scatter-segment", "pwi: a segment's emission is attenuated on its way back to x", "ao_update.comp",
-     "E += T * absorbed * medium.rgb;", "E += absorbed * medium.rgb;",
+     "if (kSlotRgba != 0u) E += T * absorbed * medium.rgb;", "if (kSlotRgba != 0u) E += absorbed * medium.rgb;",
      "svi_render_tests", "Pwi.InScatteringIsTheShadowRaysEmission"),
 ]
 
