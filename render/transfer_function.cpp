@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <glm/glm.hpp>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "sparse/errors.h"
+#include "sparse/number_list.h"
 
 namespace svi::render {
 
@@ -212,9 +214,36 @@ TransferFunction TransferFunction::preset(const std::string& name, std::array<do
     throw InputError("", "--tf", "'" + name + "' is neither a preset (" + names + ") nor a .json file");
 }
 
+TransferFunction TransferFunction::medium(double sigmaA, double sigmaS, std::array<double, 2> range) {
+    for (double s : {sigmaA, sigmaS})
+        if (!(s >= 0 && s <= 1e6)) throw InputError("", "--tf", "medium coefficients must be in [0, 1e6]");
+    if (!(sigmaA + sigmaS > 0)) throw InputError("", "--tf", "medium: sigma_a + sigma_s must be above 0");
+    const double k = sigmaA + sigmaS, albedo = sigmaS / k, hi = range[1];
+    // alpha is the opacity of one delta_ref: 1 - exp(-sigma_t delta_ref) =
+    // 1 - exp(-k v). Piecewise linear on 256 intervals, it is within
+    // (k h)^2 / 8 of the curve, h the interval (docs/transfer-function.md).
+    std::vector<TfControlPoint> pts;
+    const int n = hi > 0 ? 256 : 0;
+    for (int i = 0; i <= n; ++i) {
+        const double v = n ? hi * i / n : 0.0;
+        pts.push_back({v, {albedo, albedo, albedo, 1 - std::exp(-k * v)}});
+    }
+    char name[96];
+    std::snprintf(name, sizeof name, "medium sigma_a %g, sigma_s %g", sigmaA, sigmaS);
+    return TransferFunction(pts, name);
+}
+
 TransferFunction TransferFunction::fromArgument(const std::string& arg, std::array<double, 2> range) {
     for (const auto& n : presetNames())
         if (n == arg) return preset(arg, range);
+    if (arg.rfind("medium:", 0) == 0) {
+        const std::string list = arg.substr(7);
+        const auto comma = list.find(',');
+        if (comma == std::string::npos || list.find(',', comma + 1) != std::string::npos)
+            throw InputError("", "--tf", "medium takes two coefficients, medium:SIGMA_A,SIGMA_S (got '" + arg + "')");
+        return medium(sparse::parseNumber(list.substr(0, comma), "--tf"), sparse::parseNumber(list.substr(comma + 1), "--tf"),
+                      range);
+    }
     if (arg.size() > 5 && arg.substr(arg.size() - 5) == ".json") return load(arg, range);
     return preset(arg, range);  // throws, listing the presets
 }

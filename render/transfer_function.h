@@ -31,7 +31,13 @@ public:
     /// A preset (defined over [0,1], mapped onto valueRange); throws InputError listing the presets.
     static TransferFunction preset(const std::string& name, std::array<double, 2> valueRange);
     static std::vector<std::string> presetNames();
-    /// A preset name or a file path.
+    /// A physical medium (docs/transfer-function.md, "A physical medium"):
+    /// extinction linear in the value, sigma_t = v (sigmaA + sigmaS) per
+    /// delta_ref for v > 0 (0 below), albedo sigmaS / (sigmaA + sigmaS), as
+    /// 257 control points over [0, valueRange max]. Throws InputError naming
+    /// --tf for coefficients that are negative, not finite, above 1e6 or both 0.
+    static TransferFunction medium(double sigmaA, double sigmaS, std::array<double, 2> valueRange);
+    /// A preset name, "medium:SIGMA_A,SIGMA_S" or a file path.
     static TransferFunction fromArgument(const std::string& arg, std::array<double, 2> valueRange);
 
     glm::dvec4 evaluate(double f) const;

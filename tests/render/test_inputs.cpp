@@ -2,6 +2,8 @@
 // render command's handling of bad input (exit code 2, the field named).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <glm/glm.hpp>
 
 #include "illumination/technique.h"
@@ -57,6 +59,35 @@ TEST(TransferFunction, ParaViewColourMapImport) {
     EXPECT_DOUBLE_EQ(tf.evaluate(5).r, 0.5);
     EXPECT_DOUBLE_EQ(tf.evaluate(5).b, 0.5);
     EXPECT_DOUBLE_EQ(tf.evaluate(5).a, 0.4);
+}
+
+// The physical medium: sigma_t = v (sigma_a + sigma_s) per delta_ref, so
+// −ln(1 − α(v)) = k v, within the piecewise-linear bound (k h)² / 8 (h the
+// control points' spacing), and the albedo as colour; nothing below 0.
+TEST(TransferFunction, MediumExtinctionIsLinearInTheValue) {
+    const double sa = 0.1, ss = 1.5, k = sa + ss, hi = 5.7;
+    const auto tf = TransferFunction::fromArgument("medium:0.1,1.5", {-1, hi});
+    const double h = hi / 256, bound = (k * h) * (k * h) / 8;
+    double worst = 0;
+    for (int i = 0; i <= 1000; ++i) {
+        const double v = hi * i / 1000;
+        const auto c = tf.evaluate(v);
+        worst = std::max(worst, std::abs(-std::log(1 - c.a) - k * v));
+        EXPECT_NEAR(c.r, ss / k, 1e-12);
+        EXPECT_EQ(c.r, c.b);
+    }
+    std::printf("[ figures ] medium:0.1,1.5 over [0, 5.7]: worst |−ln(1 − α) − k v| %.2e, bound %.2e\n", worst, bound);
+    EXPECT_LE(worst, bound * 1.01);  // the bound is reached at v = 0's first interval
+    EXPECT_GT(worst, 0.0) << "a piecewise-linear table, not the curve";
+    EXPECT_EQ(tf.evaluate(-0.5).a, 0);
+    for (const char* bad : {"medium:-1,2", "medium:0,0", "medium:1", "medium:1,2,3", "medium:x,1", "medium:nan,1"}) {
+        try {
+            TransferFunction::fromArgument(bad, {0, 1});
+            ADD_FAILURE() << bad;
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("--tf"), std::string::npos) << bad << ": " << e.what();
+        }
+    }
 }
 
 TEST(TransferFunction, PresetsCoverTheValueRange) {

@@ -778,7 +778,8 @@ void addRender(CLI::App& app, Commands& commands) {
         std::string s;
         for (const auto& n : render::TransferFunction::presetNames()) s += (s.empty() ? "" : ", ") + n;
         return s;
-    }() + ") or a .json file (docs/transfer-function.md); default phantom for the built-in scene, else grayscale");
+    }() + "), medium:SIGMA_A,SIGMA_S (extinction linear in the value) or a .json file (docs/transfer-function.md); "
+                "default phantom for the built-in scene, else grayscale");
     c->add_option("--technique", args->technique, "illumination technique: " + illumination::techniqueNames())
         ->capture_default_str();
     c->add_option("--light", args->lights, "dir:X,Y,Z (direction light travels) or point:X,Y,Z [:INTENSITY]; repeatable");
