@@ -60,22 +60,38 @@ public:
         validate(tp.ao);
         const auto t0 = std::chrono::steady_clock::now();
         cache_.fit(v);
-        if (!(tp.ao == params_)) {
-            params_ = tp.ao;
+        AoParams key = tp.ao;
+        key.progressive = false;  // how the cache gets there, not what it holds
+        if (!(key == params_)) {
+            params_ = key;
             cache_.invalidate();
+            coarse_ = false;
         }
-        const auto todo = cache_.stale(*v.pool);
+        auto todo = cache_.stale(*v.pool);
+        uint32_t directions = params_.directions;
+        if (coarse_) {
+            // The refinement: every slot again with all the directions.
+            cache_.invalidate();
+            todo = cache_.stale(*v.pool);
+            coarse_ = false;
+        } else if (tp.ao.progressive && directions >= 4 && !todo.empty() && todo.size() == cache_.residentSlots(*v.pool)) {
+            // A whole new cache (a new transfer function or parameter):
+            // first with a quarter of the directions, a spherical Fibonacci
+            // set of its own, about 4x sooner.
+            directions /= 4;
+            coarse_ = true;
+        }
         if (todo.empty()) return 0;
 
         const double deltaRef = v.volume->march.w;
         gpu::AoParams ap{};
         const double a = params_.offset * deltaRef, R = params_.radius * deltaRef, dt = params_.step * deltaRef;
         ap.ray = {float(a), float(R), float(dt), float(deltaRef)};
-        ap.count = {params_.directions, uint32_t(std::ceil((R - a) / dt - 1e-9)),
+        ap.count = {directions, uint32_t(std::ceil((R - a) / dt - 1e-9)),
                     params_.dirac ? gpu::kAoDirac : gpu::kAoVolumetric, 0};
         // Each direction as the level-0 index displacement per world unit: A^-1 w.
         std::vector<gpu::vec4> dirs;
-        for (const auto& w : fibonacciDirections(params_.directions)) dirs.push_back(toIndex(*v.volume, w));
+        for (const auto& w : fibonacciDirections(directions)) dirs.push_back(toIndex(*v.volume, w));
         gpu::Buffer paramBuf(*v.ctx, sizeof(ap), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
         paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
@@ -92,10 +108,12 @@ public:
     uint64_t bytes() const override { return cache_.bytes(); }
     uint64_t bricks() const override { return cache_.bricks(); }
     std::vector<float> values(uint32_t slot) const override { return cache_.values(slot); }
+    bool refining() const override { return coarse_; }
 
 private:
     SlotCache cache_{"lao cache"};
     AoParams params_;
+    bool coarse_ = false;  // the cache holds the quarter-direction first version
     std::unique_ptr<gpu::ComputePipeline> pipeline_;
 };
 

@@ -41,11 +41,14 @@ struct Environment;
 
 /// Local ambient occlusion (lao.cpp): the neighbourhood's radius R and the
 /// offset a in units of delta_ref, the number of directions, the step in
-/// units of delta_ref, and the light-contribution form.
+/// units of delta_ref, the light-contribution form, and whether a whole
+/// new cache comes first with a quarter of the directions (refined with
+/// all of them in the next frame).
 struct AoParams {
     double radius = 4, offset = 0.5, step = 1;
     uint32_t directions = 16;
     bool dirac = false;  // false: volumetric g_A = 1 / (R - a)
+    bool progressive = false;
     bool operator==(const AoParams&) const = default;
 };
 
@@ -142,6 +145,9 @@ public:
     /// Figures about the cache worth reporting (name, value), e.g. path's
     /// majorant tightness.
     virtual std::vector<std::pair<std::string, double>> figures() const { return {}; }
+    /// Whether the cache holds a coarse first version that the next update
+    /// refines (a frame on it is not converged).
+    virtual bool refining() const { return false; }
 };
 
 class Technique {

@@ -305,10 +305,11 @@ FrameResult Renderer::render(const FrameSettings& s) {
     if (cache) {
         r.cacheBytes = cache->bytes();
         r.cacheBricks = cache->bricks();
+        r.cacheRefining = cache->refining();
         r.cacheFigures = cache->figures();
         r.deviceBytes += cache->bytes();
     }
-    r.converged = r.feedback.wanted == 0;
+    r.converged = r.feedback.wanted == 0 && !r.cacheRefining;
     return r;
 }
 
@@ -396,8 +397,9 @@ FrameResult Renderer::renderConverged(const FrameSettings& s, uint32_t maxFrames
         r.firstFrameSeconds = first;
         r.totalSeconds = now;
         // Converged: every visible brick a ray entered was there at its
-        // selected level (nothing wanted); or nothing more can be loaded.
-        r.converged = r.feedback.wanted == 0;
+        // selected level (nothing wanted), and the cache is no coarse first
+        // version; or nothing more can be loaded.
+        r.converged = r.feedback.wanted == 0 && !r.cacheRefining;
         const bool stuck = r.feedback.wanted > 0 && r.feedback.loaded == 0;
         if (onFrame) onFrame(r);
         if (r.converged || stuck || f >= maxFrames) return r;

@@ -67,6 +67,7 @@ struct FrameResult {
     double serviceSeconds = 0;        // reading the requests and loading after the frame
     double updateSeconds = 0;         // the technique's cache update passes before this frame
     uint64_t cacheBytes = 0, cacheBricks = 0;  // the technique's cache (lao)
+    bool cacheRefining = false;  // the cache is a coarse first version (lao --ao-progressive)
     std::vector<std::pair<std::string, double>> cacheFigures;  // Cache::figures()
     // renderConverged(): frames rendered, whether the last one needed nothing
     // it did not have, and seconds from the first submit to each milestone.

@@ -293,6 +293,8 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--technique", "pwi", "--scene-size", "8", "--pwi-segment", "32", "--pwi-step", "0.015625"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--light", "dir:0,0,-1:2"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--light", "point:1,2,3", "--phase-g", "0.98"}, ""},
+        {{"--technique", "lao", "--scene-size", "8", "--ao-progressive"}, ""},
+        {{"--technique", "pwi", "--scene-size", "8", "--tf", "medium:0.5,2"}, ""},
         {{"--technique", "path", "--scene-size", "8", "--size", "32x32", "--spp", "1", "--bounces", "0", "--seed",
           "4294967295", "--phase-g", "-0.98"}, ""},
         {{"--technique", "lao", "--scene-size", "8", "--ao-radius", "1e4", "--ao-offset", "9999", "--ao-step", "1e4"}, ""},

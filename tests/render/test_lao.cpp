@@ -112,6 +112,47 @@ TEST_F(Lao, GradientLightsMatchTheReference) {
     EXPECT_GT(sumLit, 1.2 * sumUnlit);
 }
 
+// --ao-progressive: a whole new cache comes first from a quarter of the
+// directions (their own spherical Fibonacci set), and the next frame
+// refines it with all of them. The first is the reference's A at 4
+// directions, the second at 16 and the image of a plain render bit for bit;
+// a converging render takes the two frames and stops.
+TEST_F(Lao, ProgressiveCacheRefinesInTheNextFrame) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx()), plain(ctx());
+    r.setVolume(*store, tf);
+    plain.setVolume(*store, tf);
+    auto fs = laoFrame(*store, 48, 40);
+    const auto full = plain.render(fs);
+    fs.params.ao.progressive = true;
+    const auto first = r.render(fs);
+    EXPECT_TRUE(first.cacheRefining);
+    EXPECT_FALSE(first.converged) << "a frame on the coarse cache is not final";
+    auto quarter = modelOf(fs.params.ao);
+    quarter.directions = 4;
+    const auto e1 = cacheAgainst(r, dense, tf, quarter);
+    const auto second = r.render(fs);
+    EXPECT_FALSE(second.cacheRefining);
+    EXPECT_GT(second.updateSeconds, 0) << "the refinement";
+    const auto e2 = cacheAgainst(r, dense, tf, modelOf(fs.params.ao));
+    std::printf("[ figures ] lao progressive: first cache (4 directions) in %.3f s, max %.3g from the reference's; "
+                "refined (16) in %.3f s, max %.3g\n",
+                first.updateSeconds, e1.max, second.updateSeconds, e2.max);
+    EXPECT_LT(e1.max, 5e-5);
+    EXPECT_LT(e2.max, 5e-5);
+    EXPECT_EQ(second.rgba, full.rgba) << "refined equals a plain render";
+    EXPECT_NE(first.rgba, full.rgba);
+    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined once, then final";
+    render::Renderer converging(ctx());
+    converging.setVolume(*store, tf);
+    const auto c = converging.renderConverged(fs, 8);
+    EXPECT_TRUE(c.converged);
+    EXPECT_EQ(c.frames, 2u);
+    EXPECT_EQ(c.rgba, full.rgba);
+}
+
 // Against a converged A (256 directions, midpoints of Δref/8 segments; on
 // every 23rd voxel, for time) the cache's error is the cost of its direction
 // count and step (with per-voxel offsets the step's share is noise, not

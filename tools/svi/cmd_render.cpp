@@ -49,6 +49,7 @@ struct RenderArgs {
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
+    bool aoProgressive = false;
     // pwi (illumination::PwiParams)
     std::string pwiSegment = "8", pwiStep = "0.5", pwiScatter = "0";
     // path (illumination::PathParams)
@@ -181,6 +182,7 @@ RenderPlan planRender(const RenderArgs& a) {
     if (a.aoForm != "volumetric" && a.aoForm != "dirac")
         throw InputError("", "--ao-form", "'" + a.aoForm + "' (valid: volumetric, dirac)");
     ao.dirac = a.aoForm == "dirac";
+    ao.progressive = a.aoProgressive;
     illumination::validate(ao);
     fs.params.pwi.segment = sparse::parseNumber(a.pwiSegment, "--pwi-segment");
     fs.params.pwi.step = sparse::parseNumber(a.pwiStep, "--pwi-step");
@@ -569,10 +571,15 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
     }
     // Streaming refines over frames until the rays find every brick they
     // enter at its selected level; resident, the first frame is final
-    // (with --target-error, the batches below are the frames).
+    // (with --target-error, the batches below are the frames), unless lao's
+    // progressive cache refines it in a second.
     std::vector<float> firstFrame;  // streamed --target-error: the image on the first pool, for its bias
-    if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, stream ? a.maxFrames : 1, [&](const render::FrameResult& f) {
+    const uint32_t maxFrames = stream ? a.maxFrames : fs.params.ao.progressive ? 2 : 1;
+    if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, maxFrames, [&](const render::FrameResult& f) {
         job.updateSeconds += f.updateSeconds;
+        if (f.cacheRefining)
+            std::fprintf(stderr, "svi render: frame %u: %.3f s on a first cache from a quarter of the directions "
+                         "(updated in %.3f s); refining\n", f.frames, f.frameSeconds, f.updateSeconds);
         if (stream && plan.targetError > 0 && firstFrame.empty()) firstFrame = f.rgba;
         if (stream)
             std::fprintf(stderr, "svi render: frame %u: %.3f s, %llu bricks entered, %llu at their level, %llu loaded, %llu evicted\n",
@@ -832,6 +839,8 @@ void addRender(CLI::App& app, Commands& commands) {
                   "pwi: weight W of the first-order in-scattering, the shadow ray's emission, in [0, 1000]; 0 none")
         ->capture_default_str();
     c->add_option("--ao-form", args->aoForm, "lao: volumetric (light all along each ray) or dirac (at radius R only)")->capture_default_str();
+    c->add_flag("--ao-progressive", args->aoProgressive,
+                "lao: a new cache first from a quarter of the directions, refined with all of them in the next frame");
     c->add_option("--spp", args->spp, "path: samples per pixel (with --target-error: per batch)")->capture_default_str();
     c->add_option("--target-error", args->targetError,
                   "path: batches of --spp samples, each its own seed, until the relative error estimated from their "
