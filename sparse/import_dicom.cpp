@@ -1,12 +1,18 @@
-// DICOM series: a folder of single-frame slices of one series, read through
+// DICOM series: a folder of single-frame slices of one series, or a
+// multi-frame (enhanced) file whose frames are the slices, read through
 // GDCM (which decodes every transfer syntax it knows, compressed ones too).
+// A frame's position comes from its Per-frame Functional Groups (Plane
+// Position), its rescale from them or the Shared Functional Groups (Pixel
+// Value Transformation); frames and single-frame files of one series are
+// sorted together, so each is one slice.
 //
 // At open only the headers are read (up to the pixel data): the slices are
 // sorted by their position along the slice normal, not by file name, and
 // checked to form one regular volume (one series, one size, one pixel
 // format, one orientation, evenly spaced). Pixels are decoded slice by slice
 // as the conversion asks for them, so a series of any length converts in the
-// memory of a few slices.
+// memory of a few slices; a multi-frame file is decoded whole (in the child)
+// for each run of its frames a read asks for.
 //
 // Geometry, DICOM's patient frame being LPS: ImageOrientationPatient gives
 // the directions of index axes i (along a row) and j (down a column),
@@ -23,7 +29,9 @@
 // would abort svi. A forked child parses each header, and decodes each
 // slice's pixels into a pipe; a child that dies makes the file bad input,
 // named, instead. The cost is two forks per file (0.5 to 1.5 ms each).
+#include <gdcmAttribute.h>
 #include <gdcmImageHelper.h>
+#include <gdcmSequenceOfItems.h>
 #include <gdcmImageReader.h>
 #include <gdcmReader.h>
 #include <gdcmStringFilter.h>
@@ -57,9 +65,12 @@ namespace fs = std::filesystem;
 
 struct Slice {
     std::string path;
+    uint32_t frame = 0, frames = 1;  // this slice's frame of the file, of how many
     Vec3d position{0, 0, 0};  // ImagePositionPatient, LPS
     double along = 0;         // position along the slice normal
     double slope = 1, intercept = 0;
+    /// The file, and the frame of a multi-frame one, for messages.
+    std::string label() const { return frames > 1 ? path + " (frame " + std::to_string(frame + 1) + ")" : path; }
 };
 
 struct SeriesFormat {
@@ -323,7 +334,54 @@ std::vector<char> inChildProcess(const std::string& file, const std::function<vo
 
 /// Header of one file, up to the pixel data; nothing when it is not DICOM
 /// Part 10.
-std::optional<std::pair<Slice, SeriesFormat>> readHeader(const std::string& path) {
+// The nested data set of item `index` (1-based) of sequence `tag` in ds, or null.
+const gdcm::DataSet* sequenceItem(const gdcm::DataSet& ds, const gdcm::Tag& tag, size_t index) {
+    if (!ds.FindDataElement(tag)) return nullptr;
+    const auto sq = ds.GetDataElement(tag).GetValueAsSQ();
+    if (!sq || sq->GetNumberOfItems() < index) return nullptr;
+    return &sq->GetItem(index).GetNestedDataSet();
+}
+
+// A multi-frame file's frames as slices: the position of each from the
+// Per-frame Functional Groups' Plane Position; the rescale from the frame's
+// Pixel Value Transformation, else the shared one, else the file's.
+std::vector<Slice> framesOf(const gdcm::File& f, const Slice& whole, uint32_t frames) {
+    const gdcm::DataSet& ds = f.GetDataSet();
+    const gdcm::Tag perFrame(0x5200, 0x9230), shared(0x5200, 0x9229), plane(0x0020, 0x9113), pixelValue(0x0028, 0x9145);
+    auto rescale = [&](const gdcm::DataSet* group, Slice& s) {
+        const gdcm::DataSet* t = group ? sequenceItem(*group, pixelValue, 1) : nullptr;
+        if (!t) return false;
+        gdcm::Attribute<0x0028, 0x1052> intercept;
+        gdcm::Attribute<0x0028, 0x1053> slope;
+        if (!t->FindDataElement(intercept.GetTag()) || !t->FindDataElement(slope.GetTag())) return false;
+        intercept.SetFromDataElement(t->GetDataElement(intercept.GetTag()));
+        slope.SetFromDataElement(t->GetDataElement(slope.GetTag()));
+        s.intercept = intercept.GetValue();
+        s.slope = slope.GetValue();
+        return true;
+    };
+    const gdcm::DataSet* sharedGroup = sequenceItem(ds, shared, 1);
+    std::vector<Slice> out;
+    for (uint32_t i = 0; i < frames; ++i) {
+        Slice s = whole;
+        s.frame = i;
+        s.frames = frames;
+        const gdcm::DataSet* group = sequenceItem(ds, perFrame, i + 1);
+        const gdcm::DataSet* pos = group ? sequenceItem(*group, plane, 1) : nullptr;
+        gdcm::Attribute<0x0020, 0x0032> ipp;
+        if (!pos || !pos->FindDataElement(ipp.GetTag()))
+            throw InputError(whole.path, "PerFrameFunctionalGroupsSequence",
+                             "frame " + std::to_string(i + 1) + " of " + std::to_string(frames) +
+                                 " has no PlanePositionSequence/ImagePositionPatient");
+        ipp.SetFromDataElement(pos->GetDataElement(ipp.GetTag()));
+        for (int a = 0; a < 3; ++a) s.position[a] = ipp.GetValue(a);
+        if (!rescale(group, s)) rescale(sharedGroup, s);
+        out.push_back(s);
+    }
+    return out;
+}
+
+std::optional<std::pair<std::vector<Slice>, SeriesFormat>> readHeader(const std::string& path) {
     if (!Part10Walk(path).check()) return std::nullopt;
     // GDCM's parse of the header in a child first, where a damaged file can
     // only end the child (and a damaged length meets the child's memory
@@ -334,8 +392,14 @@ std::optional<std::pair<Slice, SeriesFormat>> readHeader(const std::string& path
         char image = 0;
         if (probe.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010)) &&
             probe.GetFile().GetDataSet().FindDataElement(gdcm::Tag(0x0028, 0x0010))) {
-            gdcm::ImageHelper::GetDimensionsValue(probe.GetFile());
+            const auto dims = gdcm::ImageHelper::GetDimensionsValue(probe.GetFile());
             gdcm::ImageHelper::GetPixelFormatValue(probe.GetFile());
+            // A multi-frame file's functional groups are walked here first
+            // too (our own refusals come again in the parent, named).
+            if (dims.size() > 2 && dims[2] > 1) try {
+                    framesOf(probe.GetFile(), Slice{path}, dims[2]);
+                } catch (const InputError&) {
+                }
             image = 1;
         }
         if (::write(fd, &image, 1) != 1) throw IoError("cannot report on " + path);
@@ -361,7 +425,9 @@ std::optional<std::pair<Slice, SeriesFormat>> readHeader(const std::string& path
         s.intercept = is[0];
         s.slope = is[1];
     }
-    return std::make_pair(s, fmt);
+    const uint32_t frames = fmt.dims.size() > 2 ? fmt.dims[2] : 1;
+    if (frames > 1) return std::make_pair(framesOf(f, s, frames), fmt);
+    return std::make_pair(std::vector<Slice>{s}, fmt);
 }
 
 ValueType storedType(const gdcm::PixelFormat& p, const std::string& file) {
@@ -389,42 +455,56 @@ public:
         const size_t n = size_t(info_.dims[0]) * info_.dims[1];
         const size_t inBytes = bytesOf(stored_), outBytes = bytesOf(info_.type);
         std::vector<char> buf;
-        for (uint64_t k = 0; k < count; ++k) {
+        for (uint64_t k = 0; k < count;) {
+            // The run of slices from one file (the frames of a multi-frame
+            // one, in slice order): decoded once in a child (see the top of
+            // the file), which sends back those frames through a pipe.
             const Slice& s = slices_[slicesRead_ + k];
-            // Decoded in a child (see the top of the file), sent back through a pipe.
+            uint64_t run = 1;
+            while (k + run < count && slices_[slicesRead_ + k + run].path == s.path) ++run;
+            std::vector<uint32_t> frames;
+            for (uint64_t r = 0; r < run; ++r) frames.push_back(slices_[slicesRead_ + k + r].frame);
+            const size_t frameBytes = n * inBytes;
             buf = inChildProcess(s.path, [&](int fd) {
                 gdcm::ImageReader reader;
                 reader.SetFileName(s.path.c_str());
                 if (!reader.Read()) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
                 const gdcm::Image& image = reader.GetImage();
-                if (image.GetBufferLength() != n * inBytes)
+                if (image.GetBufferLength() != frameBytes * s.frames)
                     throw InputError(s.path, "PixelData", "decodes to " + std::to_string(image.GetBufferLength()) +
-                                                              " bytes, the slice needs " + std::to_string(n * inBytes));
+                                                              " bytes, " + std::to_string(s.frames) + " frame(s) need " +
+                                                              std::to_string(frameBytes * s.frames));
                 std::vector<char> pixels(image.GetBufferLength());
                 if (!image.GetBuffer(pixels.data())) throw InputError(s.path, "PixelData", "cannot decode the pixel data");
-                for (size_t done = 0; done < pixels.size();) {
-                    const ssize_t w = ::write(fd, pixels.data() + done, pixels.size() - done);
-                    if (w < 0 && errno == EINTR) continue;
-                    if (w <= 0) throw IoError("cannot send the pixels of " + s.path + " from the decoder");
-                    done += size_t(w);
-                }
+                for (uint32_t f : frames)
+                    for (size_t done = 0; done < frameBytes;) {
+                        const ssize_t w = ::write(fd, pixels.data() + size_t(f) * frameBytes + done, frameBytes - done);
+                        if (w < 0 && errno == EINTR) continue;
+                        if (w <= 0) throw IoError("cannot send the pixels of " + s.path + " from the decoder");
+                        done += size_t(w);
+                    }
             });
-            if (buf.size() != n * inBytes)
-                throw InputError(s.path, "PixelData", "decodes to " + std::to_string(buf.size()) + " bytes, the slice needs " +
-                                                          std::to_string(n * inBytes));
-            std::byte* dst = out.data() + k * n * outBytes;
-            if (!rescale_) {
-                std::memcpy(dst, buf.data(), n * inBytes);
-                continue;
-            }
-            for (size_t i = 0; i < n; ++i) {
-                const double v = valueAt(stored_, reinterpret_cast<const std::byte*>(buf.data()), i) * s.slope + s.intercept;
-                if (info_.type == ValueType::I16) {
-                    const int16_t t = int16_t(std::lround(v));
-                    std::memcpy(dst + i * 2, &t, 2);
-                } else {
-                    const float t = float(v);
-                    std::memcpy(dst + i * 4, &t, 4);
+            if (buf.size() != frameBytes * run)
+                throw InputError(s.path, "PixelData", "decodes to " + std::to_string(buf.size()) + " bytes, " +
+                                                          std::to_string(run) + " slice(s) need " +
+                                                          std::to_string(frameBytes * run));
+            for (uint64_t r = 0; r < run; ++r, ++k) {
+                const Slice& sr = slices_[slicesRead_ + k];
+                const std::byte* src = reinterpret_cast<const std::byte*>(buf.data()) + r * frameBytes;
+                std::byte* dst = out.data() + k * n * outBytes;
+                if (!rescale_) {
+                    std::memcpy(dst, src, frameBytes);
+                    continue;
+                }
+                for (size_t i = 0; i < n; ++i) {
+                    const double v = valueAt(stored_, src, i) * sr.slope + sr.intercept;
+                    if (info_.type == ValueType::I16) {
+                        const int16_t t = int16_t(std::lround(v));
+                        std::memcpy(dst + i * 2, &t, 2);
+                    } else {
+                        const float t = float(v);
+                        std::memcpy(dst + i * 4, &t, 4);
+                    }
                 }
             }
         }
@@ -466,13 +546,11 @@ std::unique_ptr<SlabSource> openSeries(const std::string& path, const std::vecto
                                                "preamble, then \"DICM\")");
             continue;  // other files beside a series (DICOMDIR, notes) are left alone
         }
-        auto& [slice, fmt] = *h;
+        auto& [fileSlices, fmt] = *h;
         series[fmt.series]++;
         if (!first) first = fmt;
-        slices.push_back(slice);
+        slices.insert(slices.end(), fileSlices.begin(), fileSlices.end());
         if (fmt.series != first->series) continue;  // refused below, with the count of each
-        if (fmt.dims.size() > 2 && fmt.dims[2] > 1)
-            throw InputError(file, "NumberOfFrames", "multi-frame images are not read; svi reads series of single-frame slices");
         if (fmt.dims[0] != first->dims[0] || fmt.dims[1] != first->dims[1])
             throw InputError(file, "Rows", "slice size differs from " + slices.front().path + "'s");
         if (!(fmt.pixel == first->pixel))
@@ -502,9 +580,9 @@ std::unique_ptr<SlabSource> openSeries(const std::string& path, const std::vecto
         for (size_t i = 1; i < slices.size(); ++i) {
             const double d = slices[i].along - slices[i - 1].along;
             if (d <= 1e-6 * std::max(1.0, std::abs(step)))
-                throw InputError(slices[i].path, "ImagePositionPatient", "lies where " + slices[i - 1].path + " does");
+                throw InputError(slices[i].label(), "ImagePositionPatient", "lies where " + slices[i - 1].label() + " does");
             if (std::abs(d - step) > 1e-3 * step + 1e-4)
-                throw InputError(slices[i].path, "ImagePositionPatient",
+                throw InputError(slices[i].label(), "ImagePositionPatient",
                                  "slices are not evenly spaced (" + std::to_string(d) + " mm here, " + std::to_string(step) +
                                      " mm on average); svi stores regular grids");
         }

@@ -5,10 +5,13 @@
 #include <gdcmAttribute.h>
 #include <gdcmImageReader.h>
 #include <gdcmImageWriter.h>
+#include <gdcmReader.h>
+#include <gdcmWriter.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -63,6 +66,7 @@ struct CtSlice {
     double position;  // along the normal, mm
     std::string series = "1.2.826.0.1.3680043.2.1125.1";
     double slope = 1, intercept = -1024;
+    std::string sopClass = "1.2.840.10008.5.1.4.1.1.2";  // CT Image Storage
 };
 
 constexpr uint32_t kW = 16, kH = 12;
@@ -95,7 +99,7 @@ void writeCt(const std::string& path, uint32_t z, const CtSlice& s, const double
     im.SetDataElement(pixels);
     gdcm::DataSet& ds = w.GetFile().GetDataSet();
     gdcm::Attribute<0x0008, 0x0016> sop;
-    sop.SetValue("1.2.840.10008.5.1.4.1.1.2");  // CT Image Storage
+    sop.SetValue(s.sopClass);
     ds.Replace(sop.GetAsDataElement());
     gdcm::Attribute<0x0020, 0x000e> series;
     series.SetValue(s.series);
@@ -156,6 +160,121 @@ TEST(Dicom, RescaledObliqueCtSeries) {
                 std::memcpy(&v, voxels.data() + ((size_t(z) * kH + y) * kW + x) * 2, 2);
                 ASSERT_EQ(v, int(stored(x, y, order[z])) - 1024) << x << "," << y << "," << z;
             }
+}
+
+// A multi-frame (enhanced) file made of a series by GDCM's own gdcmtar
+// (libgdcm-tools, installed by tools/setup.sh): `gdcmtar --enhance` puts
+// the slices into one file's frames, each with its position in the
+// Per-frame Functional Groups. The file reads as the series it was made
+// of: the same geometry, the same voxels. Returns the file, alone in a folder.
+std::string enhance(test::ScratchDir& dir, const std::string& series, const std::string& name) {
+    const std::string out = dir.file(name + "-tar");
+    const std::string log = dir.file(name + "-gdcmtar.log");
+    const std::string cmd = "gdcmtar -V --enhance -i '" + series + "' -o '" + out + "' > '" + log + "' 2>&1";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd << ":\n" << test::readFile(log);
+    std::string multi;
+    if (fs::exists(out))
+        for (const auto& e : fs::recursive_directory_iterator(out))
+            if (e.is_regular_file() && e.path().filename() == "new.dcm") multi = e.path().string();
+    EXPECT_FALSE(multi.empty()) << "gdcmtar wrote no new.dcm under " << out << ":\n" << test::readFile(log);
+    const std::string alone = dir.file(name + "-multiframe.dcm");
+    if (!multi.empty()) fs::copy_file(multi, alone);
+    return alone;
+}
+
+void expectSameVolume(const std::string& multi, const std::string& series) {
+    auto a = openVolume(multi), b = openVolume(series);
+    const auto &va = a->info(), &vb = b->info();
+    EXPECT_EQ(va.dims, vb.dims);
+    EXPECT_EQ(va.type, vb.type);
+    for (int i = 0; i < 3; ++i) {
+        EXPECT_NEAR(va.spacing[i], vb.spacing[i], 1e-6) << i;
+        EXPECT_NEAR(va.origin[i], vb.origin[i], 1e-4) << i;
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(va.axes[i][c], vb.axes[i][c], 1e-6) << i << "," << c;
+    }
+    EXPECT_EQ(readAll(*a), readAll(*b)) << multi << " and " << series << " hold different voxels";
+}
+
+// Five frames of kW x kH, oblique, rescaled like writeCt's slices, as one
+// file of SOP class `sop` written by GDCM's ImageWriter (for the enhanced
+// classes its helper writes each frame's Plane Position and the shared
+// Pixel Value Transformation).
+void writeMultiFrame(const std::string& path, const std::vector<uint16_t>& px, const std::string& sopClass) {
+    const Oblique o;
+    gdcm::ImageWriter w;
+    gdcm::Image& im = w.GetImage();
+    im.SetNumberOfDimensions(3);
+    im.SetDimension(0, kW);
+    im.SetDimension(1, kH);
+    im.SetDimension(2, 5);
+    gdcm::PixelFormat pf(gdcm::PixelFormat::UINT16);
+    pf.SetBitsStored(12);
+    pf.SetHighBit(11);
+    im.SetPixelFormat(pf);
+    im.SetPhotometricInterpretation(gdcm::PhotometricInterpretation::MONOCHROME2);
+    im.SetDirectionCosines(o.cosines);
+    im.SetSpacing(0, 0.7);
+    im.SetSpacing(1, 0.8);
+    im.SetSpacing(2, 2.5);
+    for (int a = 0; a < 3; ++a) im.SetOrigin(a, 10.0 * (a + 1));
+    im.SetIntercept(-1024);
+    im.SetSlope(1);
+    gdcm::DataElement pixels(gdcm::Tag(0x7fe0, 0x0010));
+    pixels.SetByteValue(reinterpret_cast<const char*>(px.data()), uint32_t(px.size() * 2));
+    im.SetDataElement(pixels);
+    gdcm::DataSet& ds = w.GetFile().GetDataSet();
+    gdcm::Attribute<0x0008, 0x0016> sop;
+    sop.SetValue(sopClass);
+    ds.Replace(sop.GetAsDataElement());
+    w.SetFileName(path.c_str());
+    ASSERT_TRUE(w.Write()) << path;
+}
+
+TEST(Dicom, AMultiFrameFileReadsAsItsSeries) {
+    test::ScratchDir dir;
+    // An Enhanced CT file written by GDCM's ImageWriter (its helper writes
+    // each frame's Plane Position and the shared Pixel Value
+    // Transformation), beside the same five slices as a series.
+    const Oblique o;
+    const std::string series = dir.file("ct");
+    fs::create_directories(series);
+    std::vector<uint16_t> px;
+    for (uint32_t z = 0; z < 5; ++z) {
+        writeCt(series + "/IM" + std::to_string(z) + ".dcm", z, {2.5 * z}, o.cosines, o.normal);
+        for (uint32_t y = 0; y < kH; ++y)
+            for (uint32_t x = 0; x < kW; ++x) px.push_back(stored(x, y, z));
+    }
+    writeMultiFrame(dir.file("enhanced.dcm"), px, "1.2.840.10008.5.1.4.1.1.2.1");  // Enhanced CT Image Storage
+    auto src = openVolume(dir.file("enhanced.dcm"));
+    EXPECT_EQ(src->info().dims, (Dims{kW, kH, 5}));
+    EXPECT_EQ(src->info().type, ValueType::I16) << "the frames' rescale (slope 1, intercept -1024) applied";
+    expectSameVolume(dir.file("enhanced.dcm"), series);
+    // The real MR stack of ../shared/data the same way.
+    const std::string mr = test::sharedData("tcia_dicom_stack");
+    if (mr.empty()) GTEST_SKIP() << "../shared/data/tcia_dicom_stack is absent (the CT case ran)";
+    expectSameVolume(enhance(dir, mr, "mr"), mr);
+}
+
+// Frames without positions (the Per-frame Functional Groups removed from an
+// Enhanced CT file) are refused naming the sequence.
+TEST(Dicom, MultiFrameWithoutFramePositionsIsRefused) {
+    test::ScratchDir dir;
+    writeMultiFrame(dir.file("full.dcm"), std::vector<uint16_t>(size_t(kW) * kH * 5, 7), "1.2.840.10008.5.1.4.1.1.2.1");
+    gdcm::Reader r;
+    r.SetFileName(dir.file("full.dcm").c_str());
+    ASSERT_TRUE(r.Read());
+    ASSERT_TRUE(r.GetFile().GetDataSet().FindDataElement(gdcm::Tag(0x5200, 0x9230))) << "GDCM wrote the groups";
+    r.GetFile().GetDataSet().Remove(gdcm::Tag(0x5200, 0x9230));
+    gdcm::Writer w;
+    w.SetFile(r.GetFile());
+    w.SetFileName(dir.file("stripped.dcm").c_str());
+    ASSERT_TRUE(w.Write());
+    try {
+        openVolume(dir.file("stripped.dcm"));
+        ADD_FAILURE() << "read frames without positions";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("PerFrameFunctionalGroupsSequence"), std::string::npos) << e.what();
+    }
 }
 
 TEST(Dicom, FractionalSlopeGivesFloat) {
