@@ -392,8 +392,16 @@ std::optional<std::pair<std::vector<Slice>, SeriesFormat>> readHeader(const std:
         char image = 0;
         if (probe.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010)) &&
             probe.GetFile().GetDataSet().FindDataElement(gdcm::Tag(0x0028, 0x0010))) {
-            const auto dims = gdcm::ImageHelper::GetDimensionsValue(probe.GetFile());
-            gdcm::ImageHelper::GetPixelFormatValue(probe.GetFile());
+            // Every GDCM call the parent makes below, first here (a fuzz
+            // finding: GetSpacingValue asserts on a damaged enhanced file).
+            const gdcm::File& pf = probe.GetFile();
+            const auto dims = gdcm::ImageHelper::GetDimensionsValue(pf);
+            gdcm::ImageHelper::GetPixelFormatValue(pf);
+            gdcm::ImageHelper::GetDirectionCosinesValue(pf);
+            gdcm::ImageHelper::GetSpacingValue(pf);
+            gdcm::ImageHelper::GetOriginValue(pf);
+            gdcm::ImageHelper::GetRescaleInterceptSlopeValue(pf);
+            tagText(pf, 0x0020, 0x000e);
             // A multi-frame file's functional groups are walked here first
             // too (our own refusals come again in the parent, named).
             if (dims.size() > 2 && dims[2] > 1) try {

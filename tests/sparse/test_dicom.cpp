@@ -414,7 +414,7 @@ TEST(Dicom, FilesGdcmAbortsOnAreBadInputNamingThem) {
     }
     std::printf("[ figures ] %d files GDCM aborts on refused, %d of them when its child process stopped\n", refused,
                 byTheChild);
-    EXPECT_EQ(refused, 9);
+    EXPECT_EQ(refused, 10);
     EXPECT_GT(byTheChild, 0);
 }
 
