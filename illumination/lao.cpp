@@ -74,7 +74,7 @@ public:
             cache_.invalidate();
             todo = cache_.stale(*v.pool);
             coarse_ = false;
-        } else if (tp.ao.progressive && directions >= 4 && !todo.empty() && todo.size() == cache_.residentSlots(*v.pool)) {
+        } else if (tp.ao.progressive && directions >= 4 && !todo.empty() && todo.size() == v.pool->resident()) {
             // A whole new cache (a new transfer function or parameter):
             // first with a quarter of the directions, a spherical Fibonacci
             // set of its own, about 4x sooner.

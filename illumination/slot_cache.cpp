@@ -198,12 +198,6 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     }
 }
 
-uint64_t SlotCache::residentSlots(const streaming::BrickPool& pool) const {
-    uint64_t n = 0;
-    for (uint32_t s = 0; s < computed_.size(); ++s) n += pool.keyOfSlot(s).has_value();
-    return n;
-}
-
 uint64_t SlotCache::bricks() const {
     return uint64_t(std::count_if(computed_.begin(), computed_.end(), [](const auto& k) { return k.has_value(); }));
 }

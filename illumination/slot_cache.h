@@ -82,8 +82,6 @@ public:
     void invalidate();
     /// Resident slots whose values are not those of the brick in them now.
     std::vector<uint32_t> stale(const streaming::BrickPool& pool) const;
-    /// Slots holding a brick.
-    uint64_t residentSlots(const streaming::BrickPool& pool) const;
     /// Runs `pipe` over `slots` in batches of at most 4 MiB of output,
     /// copying each batch into the image. Binds the common bindings; the
     /// caller has bound the pass's own. keepValues: a host copy per slot.

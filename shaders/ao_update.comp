@@ -53,8 +53,7 @@ float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, ou
 float towardsPointLight(vec3 p0, float j, out vec3 E) {
     E = vec3(0.0);
     vec3 d = ao.light.xyz - p0;
-    float dist = length(vec3(dot(frame.indexToWorld[0].xyz, d), dot(frame.indexToWorld[1].xyz, d),
-                             dot(frame.indexToWorld[2].xyz, d)));
+    float dist = worldLength(d);
     if (dist < 1e-6) return 1.0;
     float R = min(ao.ray.y, dist), T;
     rayIntegral(p0, d / dist, 0.0, R, uint(ceil(R / ao.ray.z - 1e-6)), j, T, E);

@@ -327,6 +327,12 @@ bool insideVolume(vec3 q) {
     return all(greaterThanEqual(q, vec3(-0.5))) && all(lessThanEqual(q, vec3(frame.volumeDims.xyz) - 0.5));
 }
 
+// The world length of a level-0 index displacement d: |A d|.
+float worldLength(vec3 d) {
+    return length(vec3(dot(frame.indexToWorld[0].xyz, d), dot(frame.indexToWorld[1].xyz, d),
+                       dot(frame.indexToWorld[2].xyz, d)));
+}
+
 // Opacity (colour and opacity) with the medium empty outside the volume box
 // (rays of the update passes).
 float opacityInside(vec3 q) { return insideVolume(q) ? opacityAt(q) : 0.0; }

@@ -9,7 +9,8 @@
 // radius L; for a point light over min(L, |p_l - y|), so the last link ends
 // at the light). On the line from x to a point light every point sees the
 // light in the same direction: the chain is straight for both kinds.
-// T_seg is read trilinearly from its cache through the page table; a point in a brick the transfer function makes invisible has
+// T_seg is read trilinearly from its cache through the page table; a point
+// in a brick the transfer function makes invisible has
 // T_seg = 1, exact while L is at most a brick: the segment then stays in
 // the invisible brick's neighbourhood, transparent by definition. With
 // kSlotRgba (in-scattering, --pwi-scatter) the chain composites the
@@ -42,8 +43,7 @@ vec4 slotValue(vec3 p0, ivec3 v, uint m) {
     float links = 1e30;  // directional: until the chain leaves the volume box
     if (pwi.light.w != 0.0) {
         vec3 d = pwi.light.xyz - p0;
-        float dist = length(vec3(dot(frame.indexToWorld[0].xyz, d), dot(frame.indexToWorld[1].xyz, d),
-                                 dot(frame.indexToWorld[2].xyz, d)));
+        float dist = worldLength(d);
         if (dist < 1e-6) return vec4(1.0, vec3(0.0));
         dq = d / dist;
         links = ceil(dist / L - 1e-6);
