@@ -23,6 +23,7 @@
 // for any N). Parameters: --ao-radius, --ao-offset, --ao-directions,
 // --ao-step, --ao-form (AoParams in technique.h).
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -67,12 +68,14 @@ public:
             cache_.invalidate();
             coarse_ = false;
         }
-        auto todo = cache_.stale(*v.pool);
+        // What the cache file holds under these parameters needs no pass.
+        const std::string fileKey = this->fileKey();
+        auto todo = cache_.load(v, cache_.stale(*v.pool), fileKey, tp.keepCacheValues);
         uint32_t directions = params_.directions;
         if (coarse_) {
             // The refinement: every slot again with all the directions.
             cache_.invalidate();
-            todo = cache_.stale(*v.pool);
+            todo = cache_.load(v, cache_.stale(*v.pool), fileKey, tp.keepCacheValues);
             coarse_ = false;
         } else if (tp.ao.progressive && directions >= 4 && !todo.empty() && todo.size() == v.pool->resident()) {
             // A whole new cache (a new transfer function or parameter):
@@ -100,7 +103,8 @@ public:
         gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
-        cache_.compute(v, pipe, todo, tp.keepCacheValues);
+        // The quarter-direction first version is not kept: the file holds what the parameters say.
+        cache_.compute(v, pipe, todo, tp.keepCacheValues, coarse_ ? std::string() : fileKey);
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
 
@@ -109,8 +113,19 @@ public:
     uint64_t bricks() const override { return cache_.bricks(); }
     std::vector<float> values(uint32_t slot) const override { return cache_.values(slot); }
     bool refining() const override { return coarse_; }
+    std::vector<std::pair<std::string, double>> figures() const override {
+        return {{"bricks_loaded", double(cache_.loaded())}, {"bricks_computed", double(cache_.computedBricks())}};
+    }
 
 private:
+    // The parameters a brick's values depend on, as the cache file's key.
+    std::string fileKey() const {
+        char k[160];
+        std::snprintf(k, sizeof k, "lao radius %.17g offset %.17g step %.17g directions %u %s", params_.radius,
+                      params_.offset, params_.step, params_.directions, params_.dirac ? "dirac" : "volumetric");
+        return k;
+    }
+
     SlotCache cache_{"lao cache"};
     AoParams params_;
     bool coarse_ = false;  // the cache holds the quarter-direction first version

@@ -26,6 +26,7 @@
 // the headlight, under which shadows would fall out of sight.
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <glm/geometric.hpp>
 
 #include "gpu/buffer.h"
@@ -84,10 +85,16 @@ public:
             segments_.invalidate();
             light_.invalidate();
         }
-        const auto segTodo = segments_.stale(*v.pool);
+        auto segTodo = segments_.stale(*v.pool);
         if (!segTodo.empty()) light_.invalidate();  // a new segment changes the chains through it
-        const auto lightTodo = light_.stale(*v.pool);
-        if (segTodo.empty() && lightTodo.empty()) return 0;
+        if (segTodo.empty() && light_.stale(*v.pool).empty()) return 0;
+        // What the cache file holds under these parameters needs no pass
+        // (the chains' segments are loaded too: a chain not on file crosses them).
+        const std::string fileKey = this->fileKey();
+        segTodo = segments_.load(v, segTodo, fileKey, tp.keepCacheValues);
+        const auto lightTodo = light_.load(v, light_.stale(*v.pool), fileKey, tp.keepCacheValues);
+        const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+        if (segTodo.empty() && lightTodo.empty()) return elapsed();
 
         const double deltaRef = v.volume->march.w, L = params_.segment * deltaRef, dt = params_.step * deltaRef;
         const gpu::vec4 dq = point ? gpu::vec4{} : toIndex(*v.volume, where);
@@ -104,7 +111,7 @@ public:
             gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_, scatter);
             pipe.bind(10, paramBuf);
             pipe.bind(12, dirBuf);
-            segments_.compute(v, pipe, segTodo, tp.keepCacheValues);
+            segments_.compute(v, pipe, segTodo, tp.keepCacheValues, fileKey);
         }
         const gpu::vec4 chain[2] = {{dq.x, dq.y, dq.z, float(L)}, lightAt};  // PwiBlock of pwi_chain.comp
         gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
@@ -117,16 +124,28 @@ public:
                 spec);
         chainPass_->bind(9, segments_.image());
         chainPass_->bind(10, chainBuf);
-        light_.compute(v, *chainPass_, light_.stale(*v.pool), tp.keepCacheValues);
-        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        light_.compute(v, *chainPass_, lightTodo, tp.keepCacheValues, fileKey);
+        return elapsed();
     }
 
     void bind(gpu::ComputePipeline& pipe) const override { pipe.bind(9, light_.image()); }
     uint64_t bytes() const override { return segments_.bytes() + light_.bytes(); }
     uint64_t bricks() const override { return light_.bricks(); }
     std::vector<float> values(uint32_t slot) const override { return light_.values(slot); }
+    std::vector<std::pair<std::string, double>> figures() const override {
+        return {{"bricks_loaded", double(segments_.loaded() + light_.loaded())},
+                {"bricks_computed", double(segments_.computedBricks() + light_.computedBricks())}};
+    }
 
 private:
+    // The parameters and the light a brick's values depend on, as the cache file's key.
+    std::string fileKey() const {
+        char k[256];
+        std::snprintf(k, sizeof k, "pwi segment %.17g step %.17g %s %.17g,%.17g,%.17g", params_.segment, params_.step,
+                      point_ ? "point light at" : "light towards", where_.x, where_.y, where_.z);
+        return k;
+    }
+
     SlotCache segments_{"pwi segment cache"}, light_{"pwi light cache"};
     PwiParams params_;
     bool point_ = false;

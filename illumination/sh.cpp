@@ -18,6 +18,7 @@
 // on the host). A brick arriving in a streaming pool recomputes its local
 // coefficients and then every global one (a chain crosses other bricks).
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <numbers>
@@ -85,10 +86,18 @@ public:
         grid_.scale = {float(kScale), 0, 0, 0};
         projectLights(v, p, tp.environment);
 
-        const auto localTodo = local_.stale(*v.pool);
+        auto localTodo = local_.stale(*v.pool);
         if (!localTodo.empty()) global_.invalidate();  // a new brick changes the chains through it
-        const auto globalTodo = global_.stale(*v.pool);
-        if (localTodo.empty() && globalTodo.empty()) return 0;
+        if (localTodo.empty() && global_.stale(*v.pool).empty()) return 0;
+        // What the cache file holds under these parameters needs no pass (the
+        // local coefficients are loaded too: a global one not on file chains them).
+        char key[160];
+        std::snprintf(key, sizeof key, "sh bands %u radius %.17g step %.17g directions %u", p.bands, p.radius, p.step,
+                      p.directions);
+        localTodo = local_.load(v, localTodo, key, tp.keepCacheValues);
+        const auto globalTodo = global_.load(v, global_.stale(*v.pool), key, tp.keepCacheValues);
+        if (localTodo.empty() && globalTodo.empty())
+            return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
         const double deltaRef = v.volume->march.w, R = p.radius * deltaRef, dt = p.step * deltaRef;
         std::vector<gpu::ShDirection> dirs;
@@ -119,7 +128,7 @@ public:
             gpu::Buffer paramBuf(*v.ctx, sizeof(sp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             paramBuf.upload(std::as_bytes(std::span(&sp, 1)));
             pass_->bind(10, paramBuf);
-            cache.compute(v, *pass_, todo, tp.keepCacheValues);
+            cache.compute(v, *pass_, todo, tp.keepCacheValues, key);
         };
         if (!localTodo.empty()) run(local_, gpu::kShLocal, localTodo);
         run(global_, gpu::kShGlobal, globalTodo);
@@ -134,6 +143,10 @@ public:
     }
     uint64_t bytes() const override { return local_.bytes() + global_.bytes(); }
     uint64_t bricks() const override { return (params_.global ? global_ : local_).bricks(); }
+    std::vector<std::pair<std::string, double>> figures() const override {
+        return {{"bricks_loaded", double(local_.loaded() + global_.loaded())},
+                {"bricks_computed", double(local_.computedBricks() + global_.computedBricks())}};
+    }
     std::vector<float> values(uint32_t slot) const override {
         std::vector<float> c = (params_.global ? global_ : local_).values(slot);
         for (float& x : c) x *= float(kScale);

@@ -6,6 +6,7 @@
 
 #include "gpu/buffer.h"
 #include "gpu/context.h"
+#include "illumination/cache_file.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/types.h"
 #include "streaming/brick_pool.h"
@@ -121,23 +122,98 @@ std::vector<uint32_t> SlotCache::stale(const streaming::BrickPool& pool) const {
     return todo;
 }
 
-void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots,
-                        bool keepValues) {
-    if (slots.empty()) return;
-    const streaming::BrickPool& pool = *v.pool;
-    const uint32_t slotEdge = pool.layout().slotEdge, edge = texelEdge(pool);
-    const uint64_t layerWords = uint64_t(edge) * edge * edge * format_.texelBytes() / 4;
-    const uint64_t slotWords = layerWords * format_.layers;
-    // One invocation per output word of R16 (two texels), else per texel (all its layers).
-    const uint64_t texels = uint64_t(edge) * edge * edge;
-    const uint64_t invocations = format_.format == VK_FORMAT_R16_UNORM ? texels / 2 : texels;
+std::string SlotCache::fileKey(const VolumeOnDevice& v, const std::string& key) const {
+    static const char* names[] = {"R16_UNORM", "R8G8B8A8_SNORM", "R16G16B16A16_SNORM"};
+    const char* format = format_.format == VK_FORMAT_R16_UNORM       ? names[0]
+                         : format_.format == VK_FORMAT_R8G8B8A8_SNORM ? names[1]
+                                                                      : names[2];
+    return key + "; " + v.volumeKey + "; texels " + format + " x" + std::to_string(format_.layers) + ", spacing " +
+           std::to_string(format_.spacing) + ", edge " + std::to_string(texelEdge(*v.pool));
+}
+
+uint32_t SlotCache::batchSlots(const VolumeOnDevice& v, uint64_t slotWords, size_t count) const {
     // Fewer slots a batch where the ledger has less left, down to one (the
     // batches take longer, the budget holds); the pass parameters' share of
     // it stays free for them (gpu::kPassParameterBytes).
     const uint64_t perSlot = slotWords * 4 + 16, fixed = sizeof(gpu::FrameParams) + gpu::kPassParameterBytes;
     const uint64_t left = v.memory->available(), fits = left > fixed ? (left - fixed) / perSlot : 0;
-    const uint32_t batchSlots =
-        uint32_t(std::clamp<uint64_t>(std::min(kMaxBatchBytes / (slotWords * 4), fits), 1, slots.size()));
+    return uint32_t(std::clamp<uint64_t>(std::min(kMaxBatchBytes / (slotWords * 4), fits), 1, count));
+}
+
+std::vector<std::vector<VkBufferImageCopy>> SlotCache::regions(const streaming::BrickPool& pool,
+                                                               std::span<const uint32_t> slots, uint64_t slotWords) const {
+    const uint32_t slotEdge = pool.layout().slotEdge, edge = texelEdge(pool);
+    const uint64_t layerWords = slotWords / format_.layers;
+    std::vector<std::vector<VkBufferImageCopy>> copies(format_.layers, std::vector<VkBufferImageCopy>(slots.size()));
+    for (uint32_t b = 0; b < slots.size(); ++b) {
+        const streaming::SlotAddress at = pool.address(slots[b]);
+        for (uint32_t l = 0; l < format_.layers; ++l) {
+            VkBufferImageCopy& c = copies[l][b];
+            c.bufferOffset = (b * slotWords + l * layerWords) * 4;
+            c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+            c.imageOffset = {int32_t(at.x / slotEdge * edge), int32_t(at.y / slotEdge * edge), int32_t(at.z / slotEdge * edge)};
+            c.imageExtent = {edge, edge, edge};
+        }
+    }
+    return copies;
+}
+
+std::vector<uint32_t> SlotCache::load(const VolumeOnDevice& v, std::span<const uint32_t> todo, const std::string& key,
+                                      bool keepValues) {
+    if (!v.cacheFile || key.empty() || todo.empty()) return {todo.begin(), todo.end()};
+    const streaming::BrickPool& pool = *v.pool;
+    const uint32_t edge = texelEdge(pool);
+    const uint64_t slotWords = uint64_t(edge) * edge * edge * format_.texelBytes() / 4 * format_.layers;
+    const std::string fk = fileKey(v, key);
+    const uint32_t n = batchSlots(v, slotWords, todo.size());
+    const uint64_t bytes = slotWords * 4 * n;
+    const std::string stagingOwner = owner_ + " update staging";
+    auto staging = v.memory->reserve(bytes, stagingOwner);
+    if (!staging)
+        throw streaming::BudgetError("loading the " + owner_ + " needs " + sparse::formatBytes(bytes) +
+                                     ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
+    gpu::Buffer upload(*v.ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Device, stagingOwner);
+    std::vector<uint32_t> words(slotWords * n), batch, rest;
+    auto flush = [&] {
+        if (batch.empty()) return;
+        upload.upload(std::as_bytes(std::span(words).first(batch.size() * slotWords)));
+        const auto copies = regions(pool, batch, slotWords);
+        v.ctx->submitAndWait([&](VkCommandBuffer cb) {
+            for (uint32_t l = 0; l < format_.layers; ++l) images_[l].copy(cb, upload, copies[l]);
+        });
+        for (uint32_t b = 0; b < batch.size(); ++b) {
+            computed_[batch[b]] = pool.keyOfSlot(batch[b]);
+            if (keepValues) kept_[batch[b]].assign(words.begin() + b * slotWords, words.begin() + (b + 1) * slotWords);
+        }
+        loaded_ += batch.size();
+        batch.clear();
+    };
+    for (uint32_t slot : todo) {
+        const std::span<uint32_t> into = std::span(words).subspan(batch.size() * slotWords, slotWords);
+        if (!v.cacheFile->find(owner_, v.storeDigest, fk, *pool.keyOfSlot(slot), into)) {
+            rest.push_back(slot);
+            continue;
+        }
+        batch.push_back(slot);
+        if (batch.size() == n) flush();
+    }
+    flush();
+    return rest;
+}
+
+void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots,
+                        bool keepValues, const std::string& key) {
+    if (slots.empty()) return;
+    const streaming::BrickPool& pool = *v.pool;
+    const uint32_t edge = texelEdge(pool);
+    const uint64_t layerWords = uint64_t(edge) * edge * edge * format_.texelBytes() / 4;
+    const uint64_t slotWords = layerWords * format_.layers;
+    // One invocation per output word of R16 (two texels), else per texel (all its layers).
+    const uint64_t texels = uint64_t(edge) * edge * edge;
+    const uint64_t invocations = format_.format == VK_FORMAT_R16_UNORM ? texels / 2 : texels;
+    const uint32_t batchSlots = this->batchSlots(v, slotWords, slots.size());
+    const bool persist = v.cacheFile && !key.empty();
+    const std::string fk = persist ? fileKey(v, key) : std::string();
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
     const uint64_t outBytes = slotWords * 4 * batchSlots;
     // The pass's buffers live for this call only; the ledger holds them meanwhile.
@@ -151,7 +227,7 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     frame.upload(std::as_bytes(std::span(v.volume, 1)));
     gpu::Buffer batchBuf(*v.ctx, batchSlots * sizeof(gpu::uvec4), ssbo, gpu::MemoryUse::Device, stagingOwner);
     gpu::Buffer out(*v.ctx, outBytes, ssbo | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                    keepValues ? gpu::MemoryUse::Readback : gpu::MemoryUse::Device, stagingOwner);
+                    keepValues || persist ? gpu::MemoryUse::Readback : gpu::MemoryUse::Device, stagingOwner);
     if (!keepValues) kept_.clear();
     pipe.bind(0, frame);
     pipe.bind(1, *v.pageTable);
@@ -160,24 +236,16 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     pipe.bind(8, *v.atlas);
     pipe.bind(11, batchBuf);
     pipe.bind(13, out);
+    std::vector<uint32_t> words;
     for (size_t first = 0; first < slots.size(); first += batchSlots) {
-        const uint32_t n = uint32_t(std::min<size_t>(batchSlots, slots.size() - first));
+        const auto part = slots.subspan(first, std::min<size_t>(batchSlots, slots.size() - first));
+        const uint32_t n = uint32_t(part.size());
         std::vector<gpu::uvec4> batch(n);
-        std::vector<std::vector<VkBufferImageCopy>> copies(format_.layers, std::vector<VkBufferImageCopy>(n));
         for (uint32_t b = 0; b < n; ++b) {
-            const uint32_t slot = slots[first + b];
-            const sparse::BrickKey k = *pool.keyOfSlot(slot);
-            batch[b] = {slot, k.level, k.x, k.y | (k.z << 16)};
-            const streaming::SlotAddress at = pool.address(slot);
-            for (uint32_t l = 0; l < format_.layers; ++l) {
-                VkBufferImageCopy& c = copies[l][b];
-                c.bufferOffset = (b * slotWords + l * layerWords) * 4;
-                c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-                c.imageOffset = {int32_t(at.x / slotEdge * edge), int32_t(at.y / slotEdge * edge),
-                                 int32_t(at.z / slotEdge * edge)};
-                c.imageExtent = {edge, edge, edge};
-            }
+            const sparse::BrickKey k = *pool.keyOfSlot(part[b]);
+            batch[b] = {part[b], k.level, k.x, k.y | (k.z << 16)};
         }
+        const auto copies = regions(pool, part, slotWords);
         batchBuf.upload(std::as_bytes(std::span(batch)));
         v.ctx->submitAndWait([&](VkCommandBuffer cb) {
             pipe.dispatch(cb, uint32_t((invocations + 63) / 64), n, 1);
@@ -187,14 +255,19 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
                                  0, nullptr, 0, nullptr);
             for (uint32_t l = 0; l < format_.layers; ++l) images_[l].copy(cb, out, copies[l]);
         });
-        for (uint32_t b = 0; b < n; ++b) {
-            const uint32_t slot = slots[first + b];
-            computed_[slot] = pool.keyOfSlot(slot);
-            if (!keepValues) continue;
-            auto& k = kept_[slot];
-            k.resize(slotWords);
-            out.download(std::as_writable_bytes(std::span(k)), b * slotWords * 4);
+        if (keepValues || persist) {
+            words.resize(slotWords * n);
+            out.download(std::as_writable_bytes(std::span(words)));
         }
+        for (uint32_t b = 0; b < n; ++b) {
+            const uint32_t slot = part[b];
+            computed_[slot] = pool.keyOfSlot(slot);
+            if (!keepValues && !persist) continue;
+            const auto w = std::span(words).subspan(b * slotWords, slotWords);
+            if (persist) v.cacheFile->add(owner_, v.storeDigest, fk, *computed_[slot], w);
+            if (keepValues) kept_[slot].assign(w.begin(), w.end());
+        }
+        computedCount_ += n;
     }
 }
 

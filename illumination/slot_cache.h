@@ -82,10 +82,22 @@ public:
     void invalidate();
     /// Resident slots whose values are not those of the brick in them now.
     std::vector<uint32_t> stale(const streaming::BrickPool& pool) const;
+    /// Fills the slots of `todo` whose bricks the cache file (v.cacheFile)
+    /// holds under `key` from it, and returns the others. `key` names the
+    /// inputs the values depend on beyond the store, the transfer function
+    /// and the texel format (the technique's parameters, the light); empty,
+    /// or no cache file: nothing is loaded.
+    std::vector<uint32_t> load(const VolumeOnDevice& v, std::span<const uint32_t> todo, const std::string& key,
+                               bool keepValues);
     /// Runs `pipe` over `slots` in batches of at most 4 MiB of output,
     /// copying each batch into the image. Binds the common bindings; the
     /// caller has bound the pass's own. keepValues: a host copy per slot.
-    void compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots, bool keepValues);
+    /// With a cache file and a key, each computed brick is added to it.
+    void compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots, bool keepValues,
+                 const std::string& key = {});
+    /// Bricks filled from the cache file and bricks computed, since the cache was made.
+    uint64_t loaded() const { return loaded_; }
+    uint64_t computedBricks() const { return computedCount_; }
 
     const gpu::Image& image(uint32_t layer = 0) const { return images_[layer]; }
     uint64_t bytes() const;
@@ -94,12 +106,23 @@ public:
     std::vector<float> values(uint32_t slot) const;
 
 private:
+    // The cache file's section key: `key` and the inputs every cache shares.
+    std::string fileKey(const VolumeOnDevice& v, const std::string& key) const;
+    // Slots per batch of `slotWords` words each, for `count` slots: at most
+    // 4 MiB, fewer where the ledger has less left (at least one).
+    uint32_t batchSlots(const VolumeOnDevice& v, uint64_t slotWords, size_t count) const;
+    // Per layer, the copy of each slot's words (slot b of the batch at
+    // b * slotWords) to its place in the image.
+    std::vector<std::vector<VkBufferImageCopy>> regions(const streaming::BrickPool& pool, std::span<const uint32_t> slots,
+                                                        uint64_t slotWords) const;
+
     std::string owner_;
     SlotCacheFormat format_;
     std::vector<gpu::Image> images_;
     std::optional<streaming::Reservation> reservation_;
     std::vector<std::optional<sparse::BrickKey>> computed_;  // per slot
     std::map<uint32_t, std::vector<uint32_t>> kept_;  // the pass's words
+    uint64_t loaded_ = 0, computedCount_ = 0;
 };
 
 }  // namespace svi::illumination

@@ -38,6 +38,7 @@ namespace svi::illumination {
 namespace sh {
 struct Environment;
 }
+class CacheFile;
 
 /// Local ambient occlusion (lao.cpp): the neighbourhood's radius R and the
 /// offset a in units of delta_ref, the number of directions, the step in
@@ -126,6 +127,13 @@ struct VolumeOnDevice {
     /// value in [lo, hi] (a bound: table cells and decoding included).
     std::function<double(double, double)> maxOpacity;
     std::function<double(double)> opacity;  // the transfer function's opacity at a data value
+    /// Where caches keep their bricks between runs (null: nowhere; cache_file.h),
+    /// the store's digest, and as text the inputs besides the store and a
+    /// technique's parameters that every cache's values depend on: the
+    /// transfer-function table's digest and the atlas encoding.
+    CacheFile* cacheFile = nullptr;
+    uint64_t storeDigest = 0;
+    std::string volumeKey;
 };
 
 /// A technique's illumination cache for one volume.

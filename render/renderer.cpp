@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <cmath>
 #include <limits>
@@ -9,6 +10,7 @@
 #include <glm/mat3x3.hpp>
 
 #include "gpu/pipeline.h"
+#include "illumination/cache_file.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
 
@@ -95,6 +97,7 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
     cutTolerance_ = options.residentCut() ? options.lodTolerance : 0;
     cutView_ = options.residentCut() ? options.lodView : std::nullopt;
     store_ = &store;
+    digestOf_ = nullptr;
     tf_ = tf;
     pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);
 
@@ -123,6 +126,14 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
         throw streaming::BudgetError("the transfer-function table needs " + sparse::formatBytes(texels.size() * 4) +
                                      ", the memory budget has " + sparse::formatBytes(pool_->memory().available()) + " left");
     tfTableBytes_ = std::move(*r);
+    // What every cache's values depend on besides the store and the
+    // technique: the table the passes sample, its range, and the atlas's codes.
+    uint64_t h = illumination::digestAppend(illumination::kDigestStart, texels.data(), texels.size() * sizeof(float));
+    for (double d : {tfLo_, tfHi_, valueUnit_}) h = illumination::digestAppend(h, &d, sizeof d);
+    char key[160];
+    std::snprintf(key, sizeof key, "tf %016llx, atlas %u-bit offset %.17g scale %.17g", (unsigned long long)h,
+                  enc.bytesPerVoxel() * 8, enc.offset, enc.scale);
+    volumeKey_ = key;
     tfTable_ = gpu::Image(ctx_, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {gpu::kTfTableSize, 1, 1},
                           "transfer-function table");
     tfTable_.uploadAll(std::as_bytes(std::span(texels)));
@@ -250,6 +261,13 @@ FrameResult Renderer::render(const FrameSettings& s) {
             return tf_.maxOpacity(lo - pad, hi + pad);
         };
         vod.opacity = [this](double v) { return tf_.evaluate(v).a; };
+        if (cacheFile_ && digestOf_ != store_) {
+            storeDigest_ = illumination::storeDigest(*store_);
+            digestOf_ = store_;
+        }
+        vod.cacheFile = cacheFile_;
+        vod.storeDigest = storeDigest_;
+        vod.volumeKey = volumeKey_;
         updateSeconds = cache->update(vod, s.params);
         cache->bind(*pipe);
     }

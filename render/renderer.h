@@ -143,6 +143,9 @@ public:
     /// diagnostics of the sampled field.
     std::vector<float> probe(std::span<const glm::vec3> indexPositions);
     DevicePool& pool() { return *pool_; }
+    /// Caches keep their bricks in `file` between runs (illumination/cache_file.h;
+    /// null: they are not kept). Not owned; the caller commits it.
+    void setCacheFile(illumination::CacheFile* file) { cacheFile_ = file; }
 
 private:
     gpu::Context& ctx_;
@@ -171,6 +174,12 @@ private:
     std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
     // Per technique with a cache, for the current volume.
     std::map<const illumination::Technique*, std::unique_ptr<illumination::Cache>> caches_;
+    illumination::CacheFile* cacheFile_ = nullptr;
+    // The cache file's keys: the store's digest (computed on the first
+    // frame with a cache file) and the table and encoding, as text (setVolume).
+    const sparse::Store* digestOf_ = nullptr;
+    uint64_t storeDigest_ = 0;
+    std::string volumeKey_;
 };
 
 }  // namespace svi::render
