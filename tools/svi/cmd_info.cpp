@@ -3,10 +3,13 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include "cli_common.h"
+#include "illumination/cache_file.h"
 #include "sparse/affine.h"
+#include "sparse/errors.h"
 #include "sparse/store.h"
 
 namespace svi::cli {
@@ -53,6 +56,35 @@ nlohmann::json toJson(const sparse::Store& store) {
     return j;
 }
 
+// The caches of the store's cache file (none: the file is absent); a
+// section computed from other data than this store's is stale.
+nlohmann::json cachesJson(const sparse::Store& store, const std::string& file) {
+    if (file.empty() || !std::filesystem::exists(file)) return nullptr;
+    const illumination::CacheFile cf(file);
+    const uint64_t digest = illumination::storeDigest(store);
+    nlohmann::json sections = nlohmann::json::array();
+    for (const auto& s : cf.sections())
+        sections.push_back({{"name", s.name},
+                            {"bricks", s.records},
+                            {"brick_bytes", uint64_t(s.recordWords) * 4},
+                            {"bytes", s.records * s.recordWords * 4},
+                            {"of_this_store", s.store == digest},
+                            {"key", s.key}});
+    return {{"file", file}, {"file_bytes", std::filesystem::file_size(file)}, {"sections", sections}};
+}
+
+void printCaches(const nlohmann::json& c) {
+    if (c.is_null()) return;
+    std::printf("caches       %s (%s)\n", c["file"].get<std::string>().c_str(),
+                sparse::formatBytes(c["file_bytes"].get<uint64_t>()).c_str());
+    for (const auto& s : c["sections"]) {
+        std::printf("  %-20s %6llu bricks  %10s  %s\n", s["name"].get<std::string>().c_str(),
+                    (unsigned long long)s["bricks"].get<uint64_t>(), sparse::formatBytes(s["bytes"].get<uint64_t>()).c_str(),
+                    s["of_this_store"].get<bool>() ? "of this store" : "stale: computed from other data");
+        std::printf("    %s\n", s["key"].get<std::string>().c_str());
+    }
+}
+
 void printText(const sparse::Store& store) {
     const auto& si = store.info();
     std::printf("store        %s (%s)\n", store.path().c_str(), sparse::formatBytes(si.fileBytes).c_str());
@@ -97,13 +129,23 @@ void printText(const sparse::Store& store) {
 void addInfo(CLI::App& app, Commands& commands) {
     auto path = std::make_shared<std::string>();
     auto json = std::make_shared<bool>(false);
-    auto* c = app.add_subcommand("info", "Describe a store: geometry, type, levels, bricks, histogram");
+    auto cache = std::make_shared<std::string>();
+    auto* c = app.add_subcommand("info", "Describe a store: geometry, type, levels, bricks, histogram, illumination caches");
     c->add_option("STORE", *path, "Store file")->required();
     c->add_flag("--json", *json, "machine-readable output (keys documented in docs/store-format.md)");
-    commands.push_back({c, [path, json] {
+    c->add_option("--cache", *cache, "the cache file to list (default: STEM.svicache beside the store, when there)");
+    commands.push_back({c, [path, json, cache] {
         auto store = sparse::Store::open(*path);
-        if (*json) std::cout << toJson(*store).dump(2) << "\n";
-        else printText(*store);
+        if (!cache->empty() && !std::filesystem::exists(*cache)) throw InputError(*cache, "--cache", "no such file");
+        const auto caches = cachesJson(*store, cache->empty() ? illumination::cacheFileBeside(*path) : *cache);
+        if (*json) {
+            auto j = toJson(*store);
+            j["caches"] = caches;
+            std::cout << j.dump(2) << "\n";
+        } else {
+            printText(*store);
+            printCaches(caches);
+        }
         return int(kOk);
     }});
 }

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "cli_common.h"
+#include "illumination/cache_file.h"
 #include "illumination/spherical_harmonics.h"
 #include "illumination/technique.h"
 #include "gpu/context.h"
@@ -39,6 +40,7 @@ struct RenderArgs {
     std::vector<std::string> lights;
     std::string camera = "perspective", eye, target, up, view, background = "0,0,0", material, device, stats, budget;
     std::string memory, deviceMemory, dumpCache;  // issue 4: the ledger and its state
+    std::string cache = "off";  // off, on (the cache file beside the store) or a cache file's path
     bool stream = false;
     uint32_t maxFrames = 64, maxLoadsPerFrame = 0;
     std::string scene = sparse::kDefaultScene;
@@ -158,6 +160,7 @@ struct RenderPlan {
     std::optional<double> orthoHeight;
     glm::dvec3 view = render::kDefaultViewDirection;
     std::optional<glm::dvec3> eye, target, up;
+    std::string cacheFile;  // --cache: the file caches keep their bricks in between runs; empty: none
 };
 
 RenderPlan planRender(const RenderArgs& a) {
@@ -167,6 +170,15 @@ RenderPlan planRender(const RenderArgs& a) {
     parseSize(a.size, fs.width, fs.height);
     for (const auto& l : a.lights) fs.lights.push_back(illumination::parseLight(l));
 
+    if (a.cache == "on") {
+        if (a.store.empty())
+            throw InputError("", "--cache", "'on' keeps the caches beside the STORE, and the built-in scene has none; give --cache FILE");
+        p.cacheFile = illumination::cacheFileBeside(a.store);
+    } else if (a.cache.empty()) {
+        throw InputError("", "--cache", "is empty; give off, on or a file");
+    } else if (a.cache != "off") {
+        p.cacheFile = a.cache;
+    }
     fs.stepVoxels = sparse::parseNumber(a.step, "--step");
     if (!(fs.stepVoxels >= kMinStep && fs.stepVoxels <= kMaxStep))
         throw InputError("", "--step", a.step + " is outside [1/64 = 0.015625, 1e6] (units of the smallest voxel spacing)");
@@ -554,7 +566,7 @@ struct RenderJob {
 
 // --quality auto, then the frames: streamed until converged (resident, the
 // first frame is final), then path's batches to --target-error.
-RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& renderer) {
+RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& renderer, illumination::CacheFile* cacheFile) {
     render::FrameSettings& fs = plan.fs;
     const bool stream = plan.stream;
     RenderJob job;
@@ -569,6 +581,8 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
                      plan.autoError > 0 ? "" : " s", job.autoChoice.label().c_str(), job.autoChoice.reason.c_str(),
                      job.autoFit->probeSeconds);
     }
+    // The cache file takes the chosen setting's caches, not the probes'.
+    renderer.setCacheFile(cacheFile);
     // Streaming refines over frames until the rays find every brick they
     // enter at its selected level; resident, the first frame is final
     // (with --target-error, the batches below are the frames), unless lao's
@@ -686,6 +700,9 @@ int runRender(const RenderArgs& a) {
         throw InputError(a.store, "--level", std::to_string(a.level) + " but the store has levels 0.." +
                                                  std::to_string(info.levels.size() - 1));
     fs.camera = placeCamera(plan, render::geometryOf(info));
+    // A damaged cache file is refused here, before anything is written.
+    std::unique_ptr<illumination::CacheFile> cacheFile;
+    if (!plan.cacheFile.empty()) cacheFile = std::make_unique<illumination::CacheFile>(plan.cacheFile);
 
     gpu::ContextOptions co;
     co.deviceIndex = plan.deviceIndex;
@@ -720,7 +737,7 @@ int runRender(const RenderArgs& a) {
     RenderJob job;
     try {
         renderer.setVolume(*store, tf, po);
-        job = runJob(a, plan, renderer);
+        job = runJob(a, plan, renderer, cacheFile.get());
     } catch (const streaming::BudgetError& e) {
         throw InputError("", a.memory.empty() ? "--device-memory" : "--memory", e.what());
     }
@@ -761,6 +778,12 @@ int runRender(const RenderArgs& a) {
 
     writeImage(a, fs, r, tfArg, info.worldFrame, render::geometryOf(info).deltaRef,
                job.progressive ? &*job.progressive : nullptr);
+    if (cacheFile) {
+        const uint64_t added = cacheFile->added();
+        cacheFile->commit();
+        std::fprintf(stderr, "svi render: cache file %s: %llu bricks written%s\n", cacheFile->path().c_str(),
+                     (unsigned long long)added, added ? "" : " (it holds what this render needed)");
+    }
 
     if (!a.stats.empty())
         writeStats(a.stats, a, plan, r, frameTimes, job.updateSeconds, tfArg, quality, *store, pool, ledger, ctx);
@@ -825,6 +848,10 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_flag("--stream", args->stream, "stream bricks as rays request them (implied by --memory)");
     c->add_option("--max-frames", args->maxFrames, "streaming: frames rendered at most while refining")->capture_default_str();
     c->add_option("--max-loads", args->maxLoadsPerFrame, "streaming: bricks loaded between two frames at most (0: all requested)")
+        ->capture_default_str();
+    c->add_option("--cache", args->cache,
+                  "lao, pwi, sh: keep the caches between runs: off, on (STEM.svicache beside the store) or a cache file; "
+                  "reused while store, transfer function, light and parameters are unchanged")
         ->capture_default_str();
     c->add_option("--dump-cache", args->dumpCache, "write the brick pool, page table, host cache and ledger state as JSON");
     c->add_option("--background", args->background, "background colour R,G,B (linear) for PNG output")->capture_default_str();
