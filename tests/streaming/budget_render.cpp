@@ -253,10 +253,15 @@ TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
 // lao and pwi on the same store under --memory 8M: their caches are in the
 // ledger and each update's staging shrinks its batches to what the ledger
 // has left (pwi's second cache found 1.1 MiB where a full batch needed 1.2).
+// Their caches go to a cache file (--cache), which a second run reads in
+// place of every update pass: the same image, within the same budget.
 TEST_F(Budget, LaoAndPwiRenderAStoreSixteenTimesTheBudget) {
     for (const std::string t : {"lao", "pwi"}) {
-        const auto [overhead, r, j] = sixteenTimesTheBudget(
-            {"--size", "96x96", "--tf", "ct-soft", "--technique", t, "--memory", "8M", "--stream"}, t);
+        const std::string cacheFile = dir_->file(t + ".svicache");
+        std::filesystem::remove(cacheFile);
+        const std::vector<std::string> options = {"--size",   "96x96", "--tf",     "ct-soft", "--technique", t,
+                                                  "--memory", "8M",    "--stream", "--cache", cacheFile};
+        const auto [overhead, r, j] = sixteenTimesTheBudget(options, t);
         if (r.exitCode != 0) continue;
         const auto& owners = j["memory"]["peak_accounted_by_owner"];
         const uint64_t peak = j["memory"]["peak_accounted_bytes"];
@@ -269,6 +274,27 @@ TEST_F(Budget, LaoAndPwiRenderAStoreSixteenTimesTheBudget) {
         EXPECT_GT(cache, 0u) << t;
         EXPECT_LE(r.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack) << t;
         EXPECT_TRUE(bool(j["converged"])) << t << ": " << r.output;
+
+        // Again, from the cache file (the tiny store's caches, written there first, were replaced: another store).
+        const std::string firstImage = readFile(dir_->file(t + ".png"));
+        std::vector<std::string> args = {"render", dir_->file("huge.vdb"), "-o", dir_->file(t + ".png"), "--stats",
+                                         dir_->file(t + ".json")};
+        args.insert(args.end(), options.begin(), options.end());
+        const auto again = runSvi(args);
+        ASSERT_EQ(again.exitCode, 0) << again.output;
+        const auto j2 = nlohmann::json::parse(readFile(dir_->file(t + ".json")));
+        checkAllocations(j2);
+        const auto& figures = j2["cache"]["figures"];
+        std::printf("[ figures ] %s, the same from its cache file (%.1f MiB): %d bricks loaded, %d computed, update %.3f s "
+                    "(was %.3f s), peak RSS %.1f MiB\n",
+                    t.c_str(), std::filesystem::file_size(cacheFile) / 1048576.0, int(figures["bricks_loaded"]),
+                    int(figures["bricks_computed"]), double(j2["cache"]["update_seconds"]),
+                    double(j["cache"]["update_seconds"]), again.peakRssBytes / 1048576.0);
+        EXPECT_GT(int(figures["bricks_loaded"]), 0) << t;
+        EXPECT_EQ(int(figures["bricks_computed"]), 0) << t << ": no update pass";
+        EXPECT_EQ(readFile(dir_->file(t + ".png")), firstImage) << t;
+        EXPECT_LE(again.peakRssBytes, overhead + (8ull << 20) + kUnaccountedSlack) << t;
+        EXPECT_TRUE(bool(j2["converged"])) << t;
     }
 }
 
