@@ -266,6 +266,19 @@ MUTATIONS = [
     ("pwi-scatter-segment", "pwi: a segment's emission is attenuated on its way back to x", "ao_update.comp",
      "if (kSlotRgba != 0u) E += T * absorbed * medium.rgb;", "if (kSlotRgba != 0u) E += absorbed * medium.rgb;",
      "svi_render_tests", "Pwi.InScatteringIsTheShadowRaysEmission"),
+    ("cache-key-tf", "a cache file's key covers the transfer function", "render/renderer.cpp",
+     "digestAppend(illumination::kDigestStart, texels.data(), texels.size() * sizeof(float));",
+     "kDigestStart;",
+     "svi_render_tests", "CacheReuse.ChangedInputsComputeAgain"),
+    ("cache-key-light", "a cache file's key covers pwi's light", "illumination/pwi.cpp",
+     'point_ ? "point light at" : "light towards", where_.x, where_.y, where_.z);', '"light", 0.0, 0.0, 0.0);',
+     "svi_render_tests", "CacheReuse.ChangedInputsComputeAgain"),
+    ("cache-load", "bricks loaded from a cache file are the computed ones", "illumination/slot_cache.cpp",
+     "for (uint32_t l = 0; l < format_.layers; ++l) images_[l].copy(cb, upload, copies[l]);", "(void)cb;",
+     "svi_render_tests", "CacheReuse.SecondRunLoadsEveryBrickAndRendersTheSameImage"),
+    ("cache-crc", "a damaged cache record is refused", "illumination/cache_file.cpp",
+     "if (sparse::format::checksum(out.data(), out.size_bytes()) != it->second.crc)", "if (false)",
+     "svi_render_tests", "CacheFile.DamageIsRefusedNamingTheField"),
 ]
 
 
