@@ -26,6 +26,8 @@ constexpr uint64_t kMaxReaderCacheBytes = 16ull << 20;
 /// decodes each brick about once), at most this many bricks.
 constexpr uint64_t kMaxDefaultCacheBricks = 8192;
 
+/// A slot's sub-block occupancy: 64 bits (markOccupancy).
+constexpr uint64_t kOccupancyBytesPerSlot = 8;
 /// Staging ring for atlas uploads: at most this many slots and bytes. Too few
 /// and every brick waits on its own fence (a submission per brick on a GPU);
 /// more costs ledger bytes that the caches could use.
@@ -170,6 +172,10 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
             wanted = standIns + streaming::selectLod(store, rq).bricks.size();
         }
         uint64_t atlasBytes = cpu ? hostLeft() : deviceMemory_->available();
+        // Each slot's occupancy bits (a device buffer and its host copy, one
+        // ledger on a CPU device) come out of what the ledger leaves the
+        // atlas; --device-memory bounds the atlas alone.
+        atlasBytes = atlasBytes / (slotBytes + (cpu ? 2 : 1) * kOccupancyBytesPerSlot) * slotBytes;
         if (options.budgetBytes) atlasBytes = std::min(atlasBytes, options.budgetBytes);
         if (options.cacheBytesPerVoxel) {
             const uint64_t voxelBytes = encoding_.format == streaming::AtlasFormat::U8 ? 1 : 2;
@@ -201,6 +207,9 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
         if (options.log) options.log(msg + "; using level " + std::to_string(level_ + 1));
     }
     need(*deviceMemory_, layout.totalBytes(), "device atlas");
+    const uint64_t occupancyBytes = std::max<uint64_t>(layout.capacity, 1) * kOccupancyBytesPerSlot;
+    need(*deviceMemory_, occupancyBytes, "slot occupancy");
+    need(*memory_, occupancyBytes, "host slot occupancy");
 
     pool_ = std::make_unique<streaming::BrickPool>(layout, pageDims);
     lastUsed_.assign(layout.capacity, 0);
@@ -236,8 +245,14 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
     pageTable_ = gpu::Buffer(ctx, pages * 4, storage, gpu::MemoryUse::Device, "device page table");
     requests_ = gpu::Buffer(ctx, pages * 4, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, gpu::MemoryUse::Readback,
                             "device page table");
+    occupancy_.assign(occupancyBytes / 4, 0);
+    occupancyBuf_ = gpu::Buffer(ctx, occupancyBytes, storage, gpu::MemoryUse::Device, "slot occupancy");
+    {
+        const auto& pts = tf.points();
+        tfPad_ = (pts.back().value - pts.front().value) / double(gpu::kTfTableSize - 1) + std::abs(encoding_.scale);
+    }
     load(std::move(keys));
-    pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
+    uploadPageTable();
     checkInvariants();
     buildSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -305,15 +320,60 @@ FrameFeedback DevicePool::load(std::vector<sparse::BrickKey> keys) {
         totals_.loads++;
     }
     flushUploads();
-    if (changed) pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
+    if (changed) uploadPageTable();
 #ifndef NDEBUG
     if (changed) checkInvariants();
 #endif
     return fb;
 }
 
+void DevicePool::uploadPageTable() {
+    pageTable_.upload(std::as_bytes(std::span(pool_->pageTable())));
+    occupancyBuf_.upload(std::as_bytes(std::span(occupancy_)));
+}
+
+void DevicePool::markOccupancy(uint32_t slot) {
+    // Sub-block j along an axis holds the trilinear cells whose low texel is
+    // in [j S, (j + 1) S) (S = B / 4; the last also the cell at B), so its
+    // samples read texels [j S, (j + 1) S], the last [3 S, B + 1]: a sample
+    // there takes a value within their range, and where the transfer
+    // function's table is 0 over that range (padded by a table cell and a
+    // code step) its opacity is exactly 0.
+    const uint32_t E = pool_->layout().slotEdge, B = E - 2, S = B / 4;
+    const bool u8 = encoding_.format == streaming::AtlasFormat::U8;
+    const auto* bytes = reinterpret_cast<const unsigned char*>(assembled_.data());
+    auto code = [&](uint32_t x, uint32_t y, uint32_t z) {
+        const size_t i = x + size_t(E) * (y + size_t(E) * z);
+        return u8 ? uint32_t(bytes[i]) : uint32_t(bytes[2 * i]) | uint32_t(bytes[2 * i + 1]) << 8;
+    };
+    uint32_t bits[2] = {0, 0};
+    for (uint32_t bz = 0; bz < 4; ++bz)
+        for (uint32_t by = 0; by < 4; ++by)
+            for (uint32_t bx = 0; bx < 4; ++bx) {
+                const uint32_t lo[3] = {bx * S, by * S, bz * S};
+                const uint32_t hi[3] = {bx == 3 ? B + 1 : (bx + 1) * S, by == 3 ? B + 1 : (by + 1) * S,
+                                        bz == 3 ? B + 1 : (bz + 1) * S};
+                uint32_t mn = UINT32_MAX, mx = 0;
+                for (uint32_t z = lo[2]; z <= hi[2]; ++z)
+                    for (uint32_t y = lo[1]; y <= hi[1]; ++y)
+                        for (uint32_t x = lo[0]; x <= hi[0]; ++x) {
+                            const uint32_t c = code(x, y, z);
+                            mn = std::min(mn, c);
+                            mx = std::max(mx, c);
+                        }
+                const double a = encoding_.decode(mn), b = encoding_.decode(mx);
+                if (!options_.subBlockSkip || tfMaxOpacity_(std::min(a, b) - tfPad_, std::max(a, b) + tfPad_) > 0) {
+                    const uint32_t bit = bx + 4 * by + 16 * bz;
+                    bits[bit / 32] |= 1u << (bit % 32);
+                }
+            }
+    occupancy_[2 * slot] = bits[0];
+    occupancy_[2 * slot + 1] = bits[1];
+}
+
 bool DevicePool::assembleInto(uint32_t slot, const sparse::BrickKey& key) {
     if (!assembler_->assemble(key, assembled_)) return false;
+    markOccupancy(slot);
     if (pendingCopies_.size() == stagingSlots_) flushUploads();
     const uint64_t offset = pendingCopies_.size() * assembled_.size() * 4;
     staging_.upload(std::as_bytes(std::span(assembled_)), offset);

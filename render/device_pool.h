@@ -68,6 +68,10 @@ struct PoolOptions {
     double lodTolerance = 0;
     std::optional<streaming::LodView> lodView;
     std::function<void(const std::string&)> log;
+    /// Whether the ray caster skips the sub-blocks of a slot that the
+    /// transfer function makes invisible (false: every sub-block marked
+    /// visible, for tests that the skip changes nothing but the samples taken).
+    bool subBlockSkip = true;
 
     /// Whether a resident pool holds the cut (lodTolerance, lodView).
     bool residentCut() const { return !stream && lodTolerance > 0 && lodView; }
@@ -102,6 +106,9 @@ public:
     uint32_t level() const { return level_; }
     const gpu::Buffer& pageTable() const { return pageTable_; }
     const gpu::Buffer& requests() const { return requests_; }
+    /// Per slot, 64 bits: which of its 4x4x4 sub-blocks the transfer function
+    /// may show (shaders/common.glsl, kSubBlocks); the ray caster skips the others.
+    const gpu::Buffer& occupancy() const { return occupancyBuf_; }
     /// The atlas image (streaming/brick_pool.h has its layout).
     const gpu::Image& atlas() const { return atlas_; }
     uint64_t deviceBytes() const;
@@ -165,6 +172,13 @@ private:
     uint32_t stagingSlots_ = 0;
     std::vector<VkBufferImageCopy> pendingCopies_;
     gpu::Buffer pageTable_, requests_;
+    // Per slot its sub-blocks' visibility (occupancy()), set when a brick is
+    // assembled into it, uploaded with the page table.
+    void markOccupancy(uint32_t slot);
+    void uploadPageTable();  // and the occupancy
+    std::vector<uint32_t> occupancy_;
+    gpu::Buffer occupancyBuf_;
+    double tfPad_ = 0;  // value padding of a sub-block's range: a table cell and a code step
     gpu::Image atlas_;
     double buildSeconds_ = 0;
     PoolTotals totals_;

@@ -227,7 +227,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     // code is compiled out. A streaming pool keeps one variant (its levels
     // change every frame; a second JIT compile would cost more).
     const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
-    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6}, blend, s.technique->extraBindings(),
+    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6, 7}, blend, s.technique->extraBindings(),
                                            s.technique->specialization(s.params, lights.size()));
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
@@ -236,6 +236,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     pipe->bind(4, out);
     pipe->bind(5, samples);
     pipe->bind(6, pool_->requests());
+    pipe->bind(7, pool_->occupancy());
     pipe->bind(8, pool_->atlas());
     // A technique with a cache brings it up to date with the pool first.
     double updateSeconds = 0;

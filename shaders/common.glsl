@@ -23,6 +23,9 @@ layout(std430, binding = 4) buffer OutBlock { vec4 outColor[]; };
 layout(std430, binding = 5) buffer SampleBlock { uint outSamples[]; };
 layout(std430, binding = 6) writeonly buffer RequestBlock { uint requests[]; };
 
+// Per slot, which of its 4x4x4 sub-blocks the transfer function may show
+// (bit x + 4 y + 16 z of the pair; render/device_pool.cpp, markOccupancy).
+layout(std430, binding = 7) readonly buffer OccupancyBlock { uvec2 occupancy[]; };
 layout(binding = 8) uniform sampler3D atlas;
 
 // A 32-bit integer hash: one PCG step and its output permutation.

@@ -71,7 +71,31 @@ void main() {
             requests[pi] = 1u;
             lastPage = pi;
         }
-        SlotCell cell = cellAt(brickSlot(e, b0), pc);
+        BrickSlot bs = brickSlot(e, b0);
+        SlotCell cell = cellAt(bs, pc);
+        if ((e & kPageBlendBit) == 0u) {
+            // Empty-space skip inside the brick: a sub-block whose samples
+            // all have opacity 0. Resume at the segment holding the point
+            // half a texel before its exit (the exit's rounding cannot pass
+            // a sample of the next sub-block).
+            uint S = frame.volumeDims.w >> 2u;
+            uvec3 sb = min(uvec3(cell.i0 - bs.origin) / S, uvec3(3u));
+            uint bit = sb.x + 4u * sb.y + 16u * sb.z;
+            uvec2 occ = occupancy[(e & kPageSlotMask) - 1u];
+            if (((bit < 32u ? occ.x >> bit : occ.y >> (bit - 32u)) & 1u) == 0u) {
+                vec3 uLo = vec3(sb * S) + 0.5, uHi = vec3((sb + 1u) * S) - 0.5;
+                float s = 1.0 / bs.invS;
+                vec3 pLo = (uLo - 1.0 + bs.blB) * s + bs.c, pHi = (uHi - 1.0 + bs.blB) * s + bs.c;
+                float tx = 3.0e38;
+                for (int a = 0; a < 3; ++a) {
+                    if (dIdx[a] > 1e-20) tx = min(tx, (pHi[a] - p[a]) / dIdx[a]);
+                    else if (dIdx[a] < -1e-20) tx = min(tx, (pLo[a] - p[a]) / dIdx[a]);
+                }
+                uint next = uint(max(floor((t + max(tx, 0.0) - tNear) / dt), 0.0));
+                k = max(k + 1u, next);
+                continue;
+            }
+        }
         float f = frame.decode.x + frame.decode.y * fetchTrilinear(atlas, cell.i0, cell.t);
         vec4 rgba = transfer(blendAcrossLevels(f, e, pc, b0));
         ++samples;

@@ -279,6 +279,15 @@ MUTATIONS = [
     ("cache-crc", "a damaged cache record is refused", "illumination/cache_file.cpp",
      "if (sparse::format::checksum(out.data(), out.size_bytes()) != it->second.crc)", "if (false)",
      "svi_render_tests", "CacheFile.DamageIsRefusedNamingTheField"),
+    ("subblock-bit", "the ray caster skips the invisible sub-blocks and only those", "raycast.glsl",
+     "uint bit = sb.x + 4u * sb.y + 16u * sb.z;", "uint bit = sb.y + 4u * sb.x + 16u * sb.z;",
+     "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
+    ("subblock-footprint", "a sub-block's range covers the texels its cells interpolate", "render/device_pool.cpp",
+     "const uint32_t hi[3] = {bx == 3 ? B + 1 : (bx + 1) * S,", "const uint32_t hi[3] = {bx == 3 ? B + 1 : (bx + 1) * S - 1,",
+     "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
+    ("subblock-exit", "a skip resumes before the next sub-block", "raycast.glsl",
+     "uHi = vec3((sb + 1u) * S) - 0.5;", "uHi = vec3((sb + 1u) * S) + 1.5;",
+     "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
 ]
 
 

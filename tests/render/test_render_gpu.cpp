@@ -75,6 +75,44 @@ TEST_F(RenderGpu, BrickedEqualsDenseCopy) {
     if (ia.rgba != ib.rgba) ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, ia.rgba, ref);
 }
 
+// Skipping a slot's invisible sub-blocks (render/device_pool.cpp,
+// markOccupancy) changes nothing but the samples taken: the image of ea and
+// phong bit for bit, resident and streamed (where a blend bit keeps a brick
+// whole), with far fewer samples.
+TEST_F(RenderGpu, SubBlockSkipChangesOnlyTheSamplesTaken) {
+    auto store = sceneStore("phantom", 64, 16);
+    auto tf = TransferFunction::preset("phantom", store->info().valueRange);
+    for (const bool stream : {false, true}) {
+        for (const auto* t : {&illumination::eaTechnique(), &illumination::phongTechnique()}) {
+            SCOPED_TRACE(std::string(t->name()) + (stream ? ", streamed" : ", resident"));
+            auto fs = framed(*store, *t, 128, 112);
+            // A second view from the opposite side: rays leave sub-blocks through both faces of every axis.
+            auto back = fs;
+            const auto g = render::geometryOf(store->info());
+            back.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective, -render::kDefaultViewDirection);
+            render::PoolOptions po;
+            po.stream = stream;
+            if (stream) po.budgetBytes = 40 * 5832;  // 40 slots of 18^3 u8: a mix of levels
+            render::Renderer skip(ctx()), whole(ctx());
+            skip.setVolume(*store, tf, po);
+            po.subBlockSkip = false;
+            whole.setVolume(*store, tf, po);
+            for (const auto& view : {fs, back}) {
+                const auto a = stream ? skip.renderConverged(view, 16) : skip.render(view);
+                const auto b = stream ? whole.renderConverged(view, 16) : whole.render(view);
+                std::printf("[ figures ] %s%s: %llu samples with the sub-block skip, %llu without\n",
+                            std::string(t->name()).c_str(), stream ? " streamed" : "", (unsigned long long)a.samplesTotal,
+                            (unsigned long long)b.samplesTotal);
+                EXPECT_EQ(a.rgba, b.rgba);
+                EXPECT_LT(double(a.samplesTotal), 0.6 * double(b.samplesTotal));
+            }
+            if (stream) {
+                EXPECT_GT(skip.pool().pool().blendEntries(), 0u) << "the streamed pool mixes levels";
+            }
+        }
+    }
+}
+
 // A frame larger than the output binding renders in bands of rows: bands of
 // 5 rows (the last one shorter) give the image and the sample counts of one
 // dispatch, bit for bit, and the same requests.
