@@ -23,7 +23,19 @@
 # shadow ray per sample (single scattering from one directional light, step
 # 3 voxels), so it does more work per sample than ea and about as much as a
 # shadowed phong; the comparison is "the same scene, the same image, each
-# renderer's natural way", not per-sample cost. Run from the repository root.
+# renderer's natural way", not per-sample cost.
+#
+# When VTK's Python module and xvfb-run are installed (apt-get install
+# python3-vtk9 xvfb xauth; the README's commands do not need them), the same
+# scene is drawn by bench/vtk_render.py with vtkFixedPointVolumeRayCastMapper
+# (CPU, 2 threads) and vtkGPUVolumeRayCastMapper (OpenGL on Mesa's llvmpipe,
+# LP_NUM_THREADS=2): the store's level 0 exported raw, the same transfer
+# function's control points (svi_store_to_fog --tf-json), opacity per
+# delta_ref, sample distance 0.5 delta_ref, svi's camera, unshaded for ea
+# and shaded with svi's material and headlight for phong; the fastest of
+# REPEAT renders after a first one. Each VTK time comes with the relative
+# RMSE of its image against svi's (linear RGB over black). Run from the
+# repository root.
 set -euo pipefail
 build=${1:-build}
 sizes=${2:-"512 1024"}
@@ -42,6 +54,14 @@ camfield() { tr ' ' '\n' <<<"$1" | sed -n "s/^$2=//p"; }
 
 echo "machine: $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')), $(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}' /proc/meminfo); LP_NUM_THREADS=$LP_NUM_THREADS; load average $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "vdb_render: $(vdb_render -version 2>&1 | head -1)"
+vtk=""
+if command -v xvfb-run >/dev/null && /usr/bin/python3 -c 'import vtk' 2>/dev/null; then
+  vtk=yes
+  echo "VTK: $(/usr/bin/python3 -c 'import vtk; print(vtk.vtkVersion.GetVTKVersion())') (vtk_render.py under xvfb-run)"
+else
+  echo "render-bench.sh: VTK's Python module or xvfb-run absent, no VTK columns" >&2
+fi
+here=$(dirname "$0")
 
 "$svi" generate phantom "$work/default.vdb" >/dev/null 2>&1
 scenes=("default|$work/default.vdb|phantom")
@@ -52,10 +72,16 @@ else
   echo "render-bench.sh: $data/opensci/engine.nii.gz absent, default scene only" >&2
 fi
 
-printf "%-8s %-6s %-10s %10s %12s %10s   %12s %8s\n" scene tech size "svi s" "samples" "Msamp/s" "vdb_render s" "ratio"
+printf "%-8s %-6s %-10s %10s %12s %10s   %12s %8s   %18s %8s   %18s %8s\n" scene tech size "svi s" "samples" "Msamp/s" \
+  "vdb_render s" "ratio" "vtk cpu s (rmse)" "ratio" "vtk gpu s (rmse)" "ratio"
 for s in "${scenes[@]}"; do
   IFS='|' read -r name store tf <<<"$s"
-  "$tofog" "$store" "$work/$name-fog.vdb" --tf "$tf" >/dev/null
+  "$tofog" "$store" "$work/$name-fog.vdb" --tf "$tf" --tf-json "$work/$name-tf.json" >/dev/null
+  if [ -n "$vtk" ]; then
+    "$svi" export "$store" "$work/$name.raw" >/dev/null 2>&1
+    "$svi" info "$store" --json >"$work/$name-info.json"
+    geometry=$(/usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); c=lambda v: ','.join(str(x) for x in v); print(c(j['dims']), j['value_type'], c(j['spacing']), c(j['origin']))" "$work/$name-info.json")
+  fi
   for n in $sizes; do
     vdb_best=""
     for t in ea phong; do
@@ -75,9 +101,20 @@ for s in "${scenes[@]}"; do
           vdb_best=$(awk -v a="$v" -v b="$vdb_best" 'BEGIN { print (b == "" || a < b) ? a : b }')
         done
       fi
-      printf "%-8s %-6s %-10s %10.3f %12d %10.2f   %12.3f %8.2f\n" "$name" "$t" "${n}x$n" "$secs" "$samples" \
-        "$(awk -v a="$samples" -v b="$secs" 'BEGIN { print a / b / 1e6 }')" "$vdb_best" \
-        "$(awk -v a="$vdb_best" -v b="$secs" 'BEGIN { print a / b }')"
+      vtkcols=()
+      for mapper in fixed gpu; do
+        if [ -z "$vtk" ]; then vtkcols+=("-" "-"); continue; fi
+        read -r dims vtype spacing origin <<<"$geometry"
+        LP_NUM_THREADS=2 xvfb-run -a /usr/bin/python3 "$here/vtk_render.py" "$work/$name.raw" "$dims" "$vtype" "$spacing" \
+          "$origin" "$work/$name-tf.json" "$cam" "$n" "$mapper" "$([ "$t" = phong ] && echo 1 || echo 0)" "$repeat" \
+          "$work/vtk.png" "$work/out.png" >"$work/vtk.log" 2>&1 || { cat "$work/vtk.log" >&2; exit 1; }
+        vs=$(awk '/^seconds/ { print $2 }' "$work/vtk.log")
+        ve=$(awk '/^relative_rmse/ { print $2 }' "$work/vtk.log")
+        vtkcols+=("$(printf "%.3f (%.3f)" "$vs" "$ve")" "$(awk -v a="$vs" -v b="$secs" 'BEGIN { printf "%.2f", a / b }')")
+      done
+      printf "%-8s %-6s %-10s %10.3f %12d %10.2f   %12.3f %8.2f   %18s %8s   %18s %8s\n" "$name" "$t" "${n}x$n" "$secs" \
+        "$samples" "$(awk -v a="$samples" -v b="$secs" 'BEGIN { print a / b / 1e6 }')" "$vdb_best" \
+        "$(awk -v a="$vdb_best" -v b="$secs" 'BEGIN { print a / b }')" "${vtkcols[@]}"
     done
   done
 done

@@ -9,8 +9,10 @@
 // index length equals svi's sigma_t (docs/rendering.md). Voxels of zero density
 // stay inactive, so vdb_render skips them the way svi skips invisible bricks.
 //
-//   svi_store_to_fog STORE.vdb OUT.vdb [--tf PRESET|FILE.json] [--level L]
+//   svi_store_to_fog STORE.vdb OUT.vdb [--tf PRESET|FILE.json] [--level L] [--tf-json TF.json]
 //
+// --tf-json also writes the transfer function as resolved for this store
+// (svi's JSON, in data values), for renderers that take control points (VTK).
 // Prints the world bounding box and the index-space voxel size on stdout.
 #include <openvdb/openvdb.h>
 
@@ -18,6 +20,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -31,12 +34,13 @@ namespace {
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::string in, out, tfArg = "grayscale";
+    std::string in, out, tfArg = "grayscale", tfJson;
     uint32_t level = 0;
     for (int i = 1; i < argc; ++i) {
         std::string a = argv[i];
         if (a == "--tf" && i + 1 < argc) tfArg = argv[++i];
         else if (a == "--level" && i + 1 < argc) level = uint32_t(std::stoul(argv[++i]));
+        else if (a == "--tf-json" && i + 1 < argc) tfJson = argv[++i];
         else if (in.empty()) in = a;
         else if (out.empty()) out = a;
         else {
@@ -45,7 +49,7 @@ int main(int argc, char** argv) {
         }
     }
     if (in.empty() || out.empty()) {
-        std::fprintf(stderr, "usage: svi_store_to_fog STORE.vdb OUT.vdb [--tf PRESET|FILE.json] [--level L]\n");
+        std::fprintf(stderr, "usage: svi_store_to_fog STORE.vdb OUT.vdb [--tf PRESET|FILE.json] [--level L] [--tf-json TF.json]\n");
         return 2;
     }
     try {
@@ -57,6 +61,11 @@ int main(int argc, char** argv) {
             return 2;
         }
         auto tf = svi::render::TransferFunction::fromArgument(tfArg, info.valueRange);
+        if (!tfJson.empty()) {
+            std::FILE* f = std::fopen(tfJson.c_str(), "w");
+            if (!f || std::fprintf(f, "%s\n", tf.toJson().c_str()) < 0 || std::fclose(f) != 0)
+                throw std::runtime_error("cannot write " + tfJson);
+        }
         const double deltaRef = std::min({info.spacing[0], info.spacing[1], info.spacing[2]});
         const double scale = double(1u << level);
         const svi::sparse::Dims dims = info.levels[level].dims;
