@@ -14,3 +14,7 @@ target_link_libraries(svi_contact_sheet PRIVATE svi::render PNG::PNG svi::warnin
 # The distance between two renderers' EXRs of one scene (cycles-compare.sh).
 add_executable(svi_exr_diff exr_diff.cpp)
 target_link_libraries(svi_exr_diff PRIVATE svi::render svi::warnings)
+
+# Log-log charts of 'SERIES X Y' points (scaling.sh).
+add_executable(svi_chart chart_points.cpp)
+target_link_libraries(svi_chart PRIVATE svi::render svi::warnings)

@@ -149,7 +149,7 @@ void writeChartPng(const std::string& path, const Chart& chart) {
         cv.text("auto", px1 + 44, ly, 2, ink);
         ly += 26;
     }
-    cv.text("line: pareto front", px1 + 12, ly + 6, 1, {80, 80, 80});
+    if (!chart.lineNote.empty()) cv.text(chart.lineNote, px1 + 12, ly + 6, 1, {80, 80, 80});
 
     png_image img{};
     img.version = PNG_IMAGE_VERSION;

@@ -31,6 +31,7 @@ struct Chart {
     std::string title, subtitle, xLabel, yLabel;
     std::vector<ChartSeries> series;
     std::vector<ChartRule> rules;
+    std::string lineNote = "line: pareto front";  // what the series' lines are, under the legend (empty: nothing)
     uint32_t width = 960, height = 640;
 };
 
