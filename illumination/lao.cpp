@@ -100,7 +100,8 @@ public:
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                            gpu::MemoryUse::Device, gpu::kPassParameters);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
-        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_);
+        // A is read by the frame alone: texels no visible sample reads are not computed.
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, false, true);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The quarter-direction first version is not kept: the file holds what the parameters say.

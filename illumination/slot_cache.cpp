@@ -41,8 +41,8 @@ std::vector<glm::dvec3> fibonacciDirections(uint32_t n) {
 std::vector<gpu::BindingSpec> slotPassBindings(std::vector<gpu::BindingSpec> own) {
     std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},         {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                        {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {6, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                                       {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {11, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                                       {13, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+                                       {7, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},         {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
+                                       {11, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},        {13, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
     b.insert(b.end(), own.begin(), own.end());
     return b;
 }
@@ -57,14 +57,15 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p) {
     return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 1};
 }
 
-std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba) {
+std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly) {
     // The pass samples like the ray caster: with the blend code where the pool has level seams.
     const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
-    return {blend, rgba ? 1u : 0u};
+    return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u};
 }
 
-gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe, bool rgba) {
-    const auto spec = slotPassSpecialization(v, rgba);
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe, bool rgba,
+                                   bool readOnly) {
+    const auto spec = slotPassSpecialization(v, rgba, readOnly);
     if (!pipe || pipe->specialization() != spec)
         pipe = std::make_unique<gpu::ComputePipeline>(
             *v.ctx, "ao_update",
@@ -233,6 +234,7 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     pipe.bind(1, *v.pageTable);
     pipe.bind(2, *v.tfTable);
     pipe.bind(6, *v.requests);
+    pipe.bind(7, *v.occupancy);
     pipe.bind(8, *v.atlas);
     pipe.bind(11, batchBuf);
     pipe.bind(13, out);

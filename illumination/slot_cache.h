@@ -11,7 +11,7 @@
 //
 // A pass is a compute shader with the bindings of slotPassBindings(): the
 // ray caster's 0 (frame), 1 (page table), 2 (transfer-function table),
-// 6 (requests) and 8 (atlas), 11 (the batch: per slot uvec4(slot, level,
+// 6 (requests), 7 (the slots' sub-block occupancy) and 8 (atlas), 11 (the batch: per slot uvec4(slot, level,
 // brick x, brick y | brick z << 16)) and 13 (output: per slot of the batch,
 // layer after layer, the slot's texels x fastest, packed into 32-bit words:
 // two R16 values, one RGBA8 texel or half an RGBA16 one), plus its own. The
@@ -45,14 +45,17 @@ gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w);
 gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p);
 
 /// A slot pass's specialisation constants (shaders/slot_pass.glsl): 0 the
-/// level blend where the pool needs it, 1 the R16G16B16A16_SNORM output.
-std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba);
+/// level blend where the pool needs it, 1 the R16G16B16A16_SNORM output,
+/// 2 readOnly: only the texels a visible sample of the ray caster reads are
+/// computed (for an R16 cache that only the frame reads, as lao's; a cache
+/// that another pass reads anywhere, as pwi's segments, needs them all).
+std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly = false);
 
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
 /// directions: lao, and pwi's segments; rgba: with the rays' emission, for
 /// a cache of that format), made again when its specialisation changes.
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
-                                   bool rgba = false);
+                                   bool rgba = false, bool readOnly = false);
 
 /// What a cache texel holds and how densely texels sit in a slot.
 struct SlotCacheFormat {

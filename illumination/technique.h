@@ -118,6 +118,7 @@ struct VolumeOnDevice {
     const gpu::Image* tfTable = nullptr;
     const gpu::Buffer* pageTable = nullptr;
     const gpu::Buffer* requests = nullptr;
+    const gpu::Buffer* occupancy = nullptr;  // per slot, its sub-blocks' visibility (render::DevicePool::occupancy)
     const gpu::FrameParams* volume = nullptr;
     const streaming::BrickPool* pool = nullptr;
     streaming::MemoryBudget* memory = nullptr;

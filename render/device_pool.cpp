@@ -371,6 +371,22 @@ void DevicePool::markOccupancy(uint32_t slot) {
     occupancy_[2 * slot + 1] = bits[1];
 }
 
+bool DevicePool::texelRead(uint32_t slot, const std::array<uint32_t, 3>& u) const {
+    const uint32_t S = pool_->layout().brickSize / 4;
+    uint32_t lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+        hi[a] = std::min(u[a] / S, 3u);
+        lo[a] = hi[a] - (u[a] % S == 0 && u[a] > 0 && u[a] <= 3 * S ? 1 : 0);
+    }
+    for (uint32_t z = lo[2]; z <= hi[2]; ++z)
+        for (uint32_t y = lo[1]; y <= hi[1]; ++y)
+            for (uint32_t x = lo[0]; x <= hi[0]; ++x) {
+                const uint32_t bit = x + 4 * y + 16 * z;
+                if ((occupancy_[2 * slot + bit / 32] >> (bit % 32)) & 1u) return true;
+            }
+    return false;
+}
+
 bool DevicePool::assembleInto(uint32_t slot, const sparse::BrickKey& key) {
     if (!assembler_->assemble(key, assembled_)) return false;
     markOccupancy(slot);

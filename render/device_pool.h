@@ -109,6 +109,10 @@ public:
     /// Per slot, 64 bits: which of its 4x4x4 sub-blocks the transfer function
     /// may show (shaders/common.glsl, kSubBlocks); the ray caster skips the others.
     const gpu::Buffer& occupancy() const { return occupancyBuf_; }
+    /// Whether a visible sample reads texel u (apron included, [0, B+1] per
+    /// axis) of `slot`: u lies in the footprint of a sub-block marked visible
+    /// (shaders/slot_pass.glsl, texelRead: the texels a read-only cache computes).
+    bool texelRead(uint32_t slot, const std::array<uint32_t, 3>& u) const;
     /// The atlas image (streaming/brick_pool.h has its layout).
     const gpu::Image& atlas() const { return atlas_; }
     uint64_t deviceBytes() const;

@@ -249,6 +249,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.tfTable = &tfTable_;
         vod.pageTable = &pool_->pageTable();
         vod.requests = &pool_->requests();
+        vod.occupancy = &pool_->occupancy();
         vod.volume = &fp;
         vod.pool = &pool_->pool();
         vod.memory = &pool_->deviceMemory();

@@ -8,6 +8,9 @@
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(constant_id = 1) const uint kSlotRgba = 0u;  // 1: R16G16B16A16_SNORM output, else R16_UNORM
+// 1: only the texels a visible sample of the ray caster reads are computed,
+// the others written as 1 (a cache read by the frame alone: lao's).
+layout(constant_id = 2) const uint kSlotReadOnly = 0u;
 
 layout(std430, binding = 11) readonly buffer SlotBlock { uvec4 batch[]; };
 layout(std430, binding = 13) writeonly buffer SlotOutBlock { uint slotOut[]; };
@@ -22,6 +25,26 @@ vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
     ivec3 u = ivec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
     ivec3 v = clamp(ivec3(brick * frame.volumeDims.w) + u - 1, ivec3(0), dims - 1);
     return slotValue(scale * vec3(v) + 0.5 * (scale - 1.0), v, level);
+}
+
+// Whether a visible sample of the ray caster reads slot texel `lin`: the
+// texel lies in the footprint of a sub-block whose occupancy bit is set
+// (render/device_pool.cpp, markOccupancy: sub-block j along an axis reads
+// texels [j S, (j + 1) S], the last [3 S, B + 1]).
+bool texelRead(uint slot, uint lin, uint edge) {
+    uint S = frame.volumeDims.w >> 2u;
+    uvec3 u = uvec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
+    uvec3 hi = min(u / S, uvec3(3u));
+    uvec3 lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= 3u * S), hi.y - uint(u.y % S == 0u && u.y > 0u && u.y <= 3u * S),
+                     hi.z - uint(u.z % S == 0u && u.z > 0u && u.z <= 3u * S));
+    uvec2 occ = occupancy[slot];
+    for (uint z = lo.z; z <= hi.z; ++z)
+        for (uint y = lo.y; y <= hi.y; ++y)
+            for (uint x = lo.x; x <= hi.x; ++x) {
+                uint bit = x + 4u * y + 16u * z;
+                if (((bit < 32u ? occ.x >> bit : occ.y >> (bit - 32u)) & 1u) != 0u) return true;
+            }
+    return false;
 }
 
 void main() {
@@ -39,6 +62,10 @@ void main() {
     }
     uint pairs = texels / 2u;
     if (i >= pairs) return;
+    if (kSlotReadOnly != 0u && !texelRead(s.x, 2u * i, edge) && !texelRead(s.x, 2u * i + 1u, edge)) {
+        slotOut[b * pairs + i] = 0xFFFFFFFFu;
+        return;
+    }
     vec2 v2 = vec2(slotVoxelValue(2u * i, brick, s.y, edge).x, slotVoxelValue(2u * i + 1u, brick, s.y, edge).x);
     slotOut[b * pairs + i] = packUnorm2x16(v2);
 }

@@ -288,6 +288,9 @@ MUTATIONS = [
     ("subblock-exit", "a skip resumes before the next sub-block", "raycast.glsl",
      "uHi = vec3((sb + 1u) * S) - 0.5;", "uHi = vec3((sb + 1u) * S) + 1.5;",
      "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
+    ("lao-texels-read", "lao computes every cache texel a visible sample reads", "slot_pass.glsl",
+     "uvec3 lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= 3u * S),", "uvec3 lo = uvec3(hi.x,",
+     "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
 ]
 
 

@@ -25,10 +25,12 @@ struct VoxelErrors {
 /// `spacing` slot voxels per texel and `channels` values per texel: texel j
 /// stands at level voxel b B + spacing (j − 1) + (spacing − 1)/2 per axis
 /// (clamped to the level), `voxel` the one holding it, p its level-0 index
-/// position. Returns the texels visited.
+/// position. readOnly: only the texels a visible sample of the ray caster
+/// reads (DevicePool::texelRead; a read-only cache such as lao's computes
+/// no others). Returns the texels visited.
 template <class Fn>
 uint64_t forEachCacheTexel(render::Renderer& r, const illumination::Technique& technique, const sparse::StoreInfo& info,
-                           uint32_t spacing, uint32_t channels, uint32_t stride, const Fn& fn) {
+                           uint32_t spacing, uint32_t channels, uint32_t stride, const Fn& fn, bool readOnly = false) {
     const auto* cache = r.cache(technique);
     EXPECT_NE(cache, nullptr);
     if (!cache) return 0;
@@ -47,6 +49,7 @@ uint64_t forEachCacheTexel(render::Renderer& r, const illumination::Technique& t
         const int64_t b[3] = {key->x, key->y, key->z};
         for (size_t i = 0; i < texels; i += stride) {
             const uint32_t loc[3] = {uint32_t(i % edge), uint32_t(i / edge % edge), uint32_t(i / edge / edge)};
+            if (readOnly && !r.pool().texelRead(slot, {loc[0], loc[1], loc[2]})) continue;
             std::array<int64_t, 3> voxel;
             glm::dvec3 p;
             for (int a = 0; a < 3; ++a) {
@@ -67,7 +70,7 @@ uint64_t forEachCacheTexel(render::Renderer& r, const illumination::Technique& t
 /// clamped to the level, like the atlas's aprons).
 template <class Want>
 VoxelErrors cacheErrors(render::Renderer& r, const illumination::Technique& technique, const sparse::StoreInfo& info,
-                        uint32_t stride, const Want& want) {
+                        uint32_t stride, const Want& want, bool readOnly = false) {
     VoxelErrors e;
     double sum = 0;
     e.voxels = forEachCacheTexel(r, technique, info, 1, 1, stride,
@@ -75,7 +78,8 @@ VoxelErrors cacheErrors(render::Renderer& r, const illumination::Technique& tech
                                      const double d = v[0] - want(p, voxel, level);
                                      sum += d * d;
                                      e.max = std::max(e.max, std::abs(d));
-                                 });
+                                 },
+                                 readOnly);
     e.rms = e.voxels ? std::sqrt(sum / e.voxels) : 0;
     return e;
 }

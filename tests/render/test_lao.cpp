@@ -24,8 +24,9 @@ reference::AoModel modelOf(const illumination::AoParams& p) {
 
 class Lao : public GpuTest {
 protected:
-    // Every voxel of every cache slot against the reference A at the same
-    // point, sampling the field the page table shows (the pool's level).
+    // Every voxel of every cache slot that a visible sample reads (lao
+    // computes no others) against the reference A at the same point,
+    // sampling the field the page table shows (the pool's level).
     VoxelErrors cacheAgainst(render::Renderer& r, const reference::DenseLevels& dense,
                              const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1,
                              bool midpoints = false) {
@@ -34,7 +35,8 @@ protected:
                            [&](const glm::dvec3& p, const std::array<int64_t, 3>& v, uint32_t level) {
                                const double j = midpoints ? 0.5 : reference::voxelJitter(v[0], v[1], v[2], level);
                                return reference::ambientOcclusion(dense, points, r.pool().level(), p, model, j);
-                           });
+                           },
+                           true);
     }
 
     render::FrameSettings laoFrame(const sparse::Store& store, uint32_t w, uint32_t h) {

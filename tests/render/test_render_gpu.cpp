@@ -76,14 +76,15 @@ TEST_F(RenderGpu, BrickedEqualsDenseCopy) {
 }
 
 // Skipping a slot's invisible sub-blocks (render/device_pool.cpp,
-// markOccupancy) changes nothing but the samples taken: the image of ea and
-// phong bit for bit, resident and streamed (where a blend bit keeps a brick
+// markOccupancy) changes nothing but the samples taken: the image of ea,
+// phong and lao (whose cache computes only the texels visible samples read)
+// bit for bit, resident and streamed (where a blend bit keeps a brick
 // whole), with far fewer samples.
 TEST_F(RenderGpu, SubBlockSkipChangesOnlyTheSamplesTaken) {
     auto store = sceneStore("phantom", 64, 16);
     auto tf = TransferFunction::preset("phantom", store->info().valueRange);
     for (const bool stream : {false, true}) {
-        for (const auto* t : {&illumination::eaTechnique(), &illumination::phongTechnique()}) {
+        for (const auto* t : {&illumination::eaTechnique(), &illumination::phongTechnique(), &illumination::laoTechnique()}) {
             SCOPED_TRACE(std::string(t->name()) + (stream ? ", streamed" : ", resident"));
             auto fs = framed(*store, *t, 128, 112);
             // A second view from the opposite side: rays leave sub-blocks through both faces of every axis.
