@@ -35,7 +35,8 @@ MUTATIONS = [
     # range is part of the invisible brick's). Jumping 80 segments (40 voxels,
     # more than a 16^3 brick) past the exit is not.
     ("skip", "empty-space skipping changes nothing", "raycast.glsl",
-     "k = max(k + 1u, next);", "k = max(k + 1u, next + 80u);",
+     "uint next = uint(max(floor((tExit - tNear) / dt), 0.0));\n            k = max(k + 1u, next);",
+     "uint next = uint(max(floor((tExit - tNear) / dt), 0.0));\n            k = max(k + 1u, next + 80u);",
      "svi_render_tests", "Table/ReferenceAgreement.PerChannel/sparse_ea_L0"),
     # Shifting every slot alike keeps bricked and dense equal (both wrong):
     # the reference sees it.
@@ -59,7 +60,7 @@ MUTATIONS = [
      "/ deltaRef * 1.001);", "/ deltaRef * 0.8);",
      "svi_render_tests", "Path.HomogeneousBoxTransmittance"),
     ("sh-basis", "sh: the shader's SH basis is the reference's (point lights)", "sh_common.glsl",
-     "y[1] = 0.4886025119029199 * yy;", "y[1] = 0.4886025119029199 * x;",
+     "0.4886025119029199 * y, 0.4886025119029199 * z", "0.4886025119029199 * x, 0.4886025119029199 * z",
      "svi_render_tests", "Sh.CacheAndImageMatchTheReference"),
     ("sh-weight", "sh: the projection's quadrature weight 4 pi / N", "sh_visibility.comp",
      "float norm = sh.ray.w / sh.cache.scale.x;", "float norm = 1.0 / sh.cache.scale.x;",
@@ -97,7 +98,7 @@ MUTATIONS = [
      "conv.swapBytes = bigEndian != hostIsBigEndian();", "conv.swapBytes = bigEndian == hostIsBigEndian();",
      "svi_sparse_tests", "ImportShared.HeadSqNrrdMultiFileInt16"),
     ("page-upload", "the sampled field follows the page table while a stream changes it", "render/device_pool.cpp",
-     "if (changed) pageTable_.upload(", "if (false) pageTable_.upload(",
+     "if (changed) uploadPageTable();", "if (false) uploadPageTable();",
      "svi_streaming_tests", "Lod.SampledFieldIsContinuousAcrossLevels"),
     ("dicom-child", "a file GDCM aborts on is bad input, and svi goes on", "sparse/import_dicom.cpp",
      "const pid_t pid = ::fork();", "const pid_t pid = 0;",
