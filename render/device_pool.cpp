@@ -26,8 +26,11 @@ constexpr uint64_t kMaxReaderCacheBytes = 16ull << 20;
 /// decodes each brick about once), at most this many bricks.
 constexpr uint64_t kMaxDefaultCacheBricks = 8192;
 
-/// A slot's sub-block occupancy: 64 bits (markOccupancy).
-constexpr uint64_t kOccupancyBytesPerSlot = 8;
+/// Sub-blocks per axis of a slot (kSubBlocks in shaders/common.glsl) and
+/// the occupancy words a slot takes, one bit per sub-block (markOccupancy).
+constexpr uint32_t kSubBlocks = 4;
+constexpr uint32_t kOccupancyWords = (kSubBlocks * kSubBlocks * kSubBlocks + 31) / 32;
+constexpr uint64_t kOccupancyBytesPerSlot = kOccupancyWords * 4;
 /// Staging ring for atlas uploads: at most this many slots and bytes. Too few
 /// and every brick waits on its own fence (a submission per brick on a GPU);
 /// more costs ledger bytes that the caches could use.
@@ -334,25 +337,30 @@ void DevicePool::uploadPageTable() {
 
 void DevicePool::markOccupancy(uint32_t slot) {
     // Sub-block j along an axis holds the trilinear cells whose low texel is
-    // in [j S, (j + 1) S) (S = B / 4; the last also the cell at B), so its
-    // samples read texels [j S, (j + 1) S], the last [3 S, B + 1]: a sample
-    // there takes a value within their range, and where the transfer
+    // in [j S, (j + 1) S) (S = B / N; the last also the cell at B), so its
+    // samples read texels [j S, (j + 1) S], the last [(N - 1) S, B + 1]: a
+    // sample there takes a value within their range, and where the transfer
     // function's table is 0 over that range (padded by a table cell and a
     // code step) its opacity is exactly 0.
-    const uint32_t E = pool_->layout().slotEdge, B = E - 2, S = B / 4;
+    constexpr uint32_t N = kSubBlocks;
+    const uint32_t E = pool_->layout().slotEdge, B = E - 2, S = B / N;
     const bool u8 = encoding_.format == streaming::AtlasFormat::U8;
     const auto* bytes = reinterpret_cast<const unsigned char*>(assembled_.data());
     auto code = [&](uint32_t x, uint32_t y, uint32_t z) {
         const size_t i = x + size_t(E) * (y + size_t(E) * z);
         return u8 ? uint32_t(bytes[i]) : uint32_t(bytes[2 * i]) | uint32_t(bytes[2 * i + 1]) << 8;
     };
-    uint32_t bits[2] = {0, 0};
-    for (uint32_t bz = 0; bz < 4; ++bz)
-        for (uint32_t by = 0; by < 4; ++by)
-            for (uint32_t bx = 0; bx < 4; ++bx) {
-                const uint32_t lo[3] = {bx * S, by * S, bz * S};
-                const uint32_t hi[3] = {bx == 3 ? B + 1 : (bx + 1) * S, by == 3 ? B + 1 : (by + 1) * S,
-                                        bz == 3 ? B + 1 : (bz + 1) * S};
+    uint32_t* bits = occupancy_.data() + size_t(slot) * kOccupancyWords;
+    std::fill(bits, bits + kOccupancyWords, 0u);
+    for (uint32_t bz = 0; bz < N; ++bz)
+        for (uint32_t by = 0; by < N; ++by)
+            for (uint32_t bx = 0; bx < N; ++bx) {
+                const uint32_t b[3] = {bx, by, bz};
+                uint32_t lo[3], hi[3];
+                for (int a = 0; a < 3; ++a) {
+                    lo[a] = b[a] * S;
+                    hi[a] = b[a] == N - 1 ? B + 1 : (b[a] + 1) * S;
+                }
                 uint32_t mn = UINT32_MAX, mx = 0;
                 for (uint32_t z = lo[2]; z <= hi[2]; ++z)
                     for (uint32_t y = lo[1]; y <= hi[1]; ++y)
@@ -361,28 +369,28 @@ void DevicePool::markOccupancy(uint32_t slot) {
                             mn = std::min(mn, c);
                             mx = std::max(mx, c);
                         }
-                const double a = encoding_.decode(mn), b = encoding_.decode(mx);
-                if (!options_.subBlockSkip || tfMaxOpacity_(std::min(a, b) - tfPad_, std::max(a, b) + tfPad_) > 0) {
-                    const uint32_t bit = bx + 4 * by + 16 * bz;
+                const double va = encoding_.decode(mn), vb = encoding_.decode(mx);
+                if (!options_.subBlockSkip || tfMaxOpacity_(std::min(va, vb) - tfPad_, std::max(va, vb) + tfPad_) > 0) {
+                    const uint32_t bit = bx + N * (by + N * bz);
                     bits[bit / 32] |= 1u << (bit % 32);
                 }
             }
-    occupancy_[2 * slot] = bits[0];
-    occupancy_[2 * slot + 1] = bits[1];
 }
 
 bool DevicePool::texelRead(uint32_t slot, const std::array<uint32_t, 3>& u) const {
-    const uint32_t S = pool_->layout().brickSize / 4;
+    constexpr uint32_t N = kSubBlocks;
+    const uint32_t S = pool_->layout().brickSize / N;
     uint32_t lo[3], hi[3];
     for (int a = 0; a < 3; ++a) {
-        hi[a] = std::min(u[a] / S, 3u);
-        lo[a] = hi[a] - (u[a] % S == 0 && u[a] > 0 && u[a] <= 3 * S ? 1 : 0);
+        hi[a] = std::min(u[a] / S, N - 1);
+        lo[a] = hi[a] - (u[a] % S == 0 && u[a] > 0 && u[a] <= (N - 1) * S ? 1 : 0);
     }
+    const uint32_t* bits = occupancy_.data() + size_t(slot) * kOccupancyWords;
     for (uint32_t z = lo[2]; z <= hi[2]; ++z)
         for (uint32_t y = lo[1]; y <= hi[1]; ++y)
             for (uint32_t x = lo[0]; x <= hi[0]; ++x) {
-                const uint32_t bit = x + 4 * y + 16 * z;
-                if ((occupancy_[2 * slot + bit / 32] >> (bit % 32)) & 1u) return true;
+                const uint32_t bit = x + N * (y + N * z);
+                if ((bits[bit / 32] >> (bit % 32)) & 1u) return true;
             }
     return false;
 }

@@ -23,9 +23,15 @@ layout(std430, binding = 4) buffer OutBlock { vec4 outColor[]; };
 layout(std430, binding = 5) buffer SampleBlock { uint outSamples[]; };
 layout(std430, binding = 6) writeonly buffer RequestBlock { uint requests[]; };
 
-// Per slot, which of its 4x4x4 sub-blocks the transfer function may show
-// (bit x + 4 y + 16 z of the pair; render/device_pool.cpp, markOccupancy).
-layout(std430, binding = 7) readonly buffer OccupancyBlock { uvec2 occupancy[]; };
+// Per slot, which of its kSubBlocks^3 sub-blocks the transfer function may
+// show: bit x + N y + N^2 z of the slot's kSubBlocks^3 / 32 words
+// (render/device_pool.cpp, markOccupancy, with the same N).
+const uint kSubBlocks = 4u;
+layout(std430, binding = 7) readonly buffer OccupancyBlock { uint occupancy[]; };
+bool subBlockVisible(uint slot, uvec3 sb) {
+    uint bit = sb.x + kSubBlocks * (sb.y + kSubBlocks * sb.z);
+    return ((occupancy[slot * ((kSubBlocks * kSubBlocks * kSubBlocks + 31u) / 32u) + (bit >> 5u)] >> (bit & 31u)) & 1u) != 0u;
+}
 layout(binding = 8) uniform sampler3D atlas;
 
 // A 32-bit integer hash: one PCG step and its output permutation.

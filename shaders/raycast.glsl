@@ -78,11 +78,9 @@ void main() {
             // all have opacity 0. Resume at the segment holding the point
             // half a texel before its exit (the exit's rounding cannot pass
             // a sample of the next sub-block).
-            uint S = frame.volumeDims.w >> 2u;
-            uvec3 sb = min(uvec3(cell.i0 - bs.origin) / S, uvec3(3u));
-            uint bit = sb.x + 4u * sb.y + 16u * sb.z;
-            uvec2 occ = occupancy[(e & kPageSlotMask) - 1u];
-            if (((bit < 32u ? occ.x >> bit : occ.y >> (bit - 32u)) & 1u) == 0u) {
+            uint S = frame.volumeDims.w / kSubBlocks;
+            uvec3 sb = min(uvec3(cell.i0 - bs.origin) / S, uvec3(kSubBlocks - 1u));
+            if (!subBlockVisible((e & kPageSlotMask) - 1u, sb)) {
                 vec3 uLo = vec3(sb * S) + 0.5, uHi = vec3((sb + 1u) * S) - 0.5;
                 float s = 1.0 / bs.invS;
                 vec3 pLo = (uLo - 1.0 + bs.blB) * s + bs.c, pHi = (uHi - 1.0 + bs.blB) * s + bs.c;

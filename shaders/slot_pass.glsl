@@ -30,20 +30,17 @@ vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
 // Whether a visible sample of the ray caster reads slot texel `lin`: the
 // texel lies in the footprint of a sub-block whose occupancy bit is set
 // (render/device_pool.cpp, markOccupancy: sub-block j along an axis reads
-// texels [j S, (j + 1) S], the last [3 S, B + 1]).
+// texels [j S, (j + 1) S], the last [(N - 1) S, B + 1]).
 bool texelRead(uint slot, uint lin, uint edge) {
-    uint S = frame.volumeDims.w >> 2u;
+    uint S = frame.volumeDims.w / kSubBlocks, last = kSubBlocks - 1u;
     uvec3 u = uvec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
-    uvec3 hi = min(u / S, uvec3(3u));
-    uvec3 lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= 3u * S), hi.y - uint(u.y % S == 0u && u.y > 0u && u.y <= 3u * S),
-                     hi.z - uint(u.z % S == 0u && u.z > 0u && u.z <= 3u * S));
-    uvec2 occ = occupancy[slot];
+    uvec3 hi = min(u / S, uvec3(last));
+    uvec3 lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S), hi.y - uint(u.y % S == 0u && u.y > 0u && u.y <= last * S),
+                     hi.z - uint(u.z % S == 0u && u.z > 0u && u.z <= last * S));
     for (uint z = lo.z; z <= hi.z; ++z)
         for (uint y = lo.y; y <= hi.y; ++y)
-            for (uint x = lo.x; x <= hi.x; ++x) {
-                uint bit = x + 4u * y + 16u * z;
-                if (((bit < 32u ? occ.x >> bit : occ.y >> (bit - 32u)) & 1u) != 0u) return true;
-            }
+            for (uint x = lo.x; x <= hi.x; ++x)
+                if (subBlockVisible(slot, uvec3(x, y, z))) return true;
     return false;
 }
 
