@@ -80,6 +80,14 @@ public:
         if (!sameVisibility(p, params_)) {
             local_.invalidate();
             global_.invalidate();
+            coarse_ = false;
+        }
+        const bool refinement = coarse_;
+        if (refinement) {
+            // The refinement: every slot again with all the directions.
+            local_.invalidate();
+            global_.invalidate();
+            coarse_ = false;
         }
         params_ = p;
         grid_.grid = {p.spacing, local_.texelEdge(*v.pool), fmt.layers, p.bands * p.bands};
@@ -98,10 +106,19 @@ public:
         const auto globalTodo = global_.load(v, global_.stale(*v.pool), key, tp.keepCacheValues);
         if (localTodo.empty() && globalTodo.empty())
             return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        // A whole new cache (a new transfer function or parameter), with
+        // --sh-progressive: first from a quarter of the directions, their own
+        // spherical Fibonacci set, about 4x sooner; not kept in the cache file.
+        uint32_t directions = p.directions;
+        if (!refinement && p.progressive && directions >= 4 && localTodo.size() == v.pool->resident()) {
+            directions /= 4;
+            coarse_ = true;
+        }
+        const std::string fileKey = coarse_ ? std::string() : std::string(key);
 
         const double deltaRef = v.volume->march.w, R = p.radius * deltaRef, dt = p.step * deltaRef;
         std::vector<gpu::ShDirection> dirs;
-        for (const glm::dvec3& w : fibonacciDirections(p.directions)) {
+        for (const glm::dvec3& w : fibonacciDirections(directions)) {
             gpu::ShDirection d{};
             d.index = toIndex(*v.volume, w);
             const sh::Coefficients y = sh::basis(w);
@@ -123,12 +140,12 @@ public:
         auto run = [&](SlotCache& cache, uint32_t mode, const std::vector<uint32_t>& todo) {
             gpu::ShPassParams sp{};
             sp.cache = grid_;
-            sp.ray = {float(R), float(dt), float(deltaRef), float(4 * std::numbers::pi / p.directions)};
-            sp.count = {p.directions, uint32_t(std::ceil(R / dt - 1e-9)), mode, p.bits};
+            sp.ray = {float(R), float(dt), float(deltaRef), float(4 * std::numbers::pi / directions)};
+            sp.count = {directions, uint32_t(std::ceil(R / dt - 1e-9)), mode, p.bits};
             gpu::Buffer paramBuf(*v.ctx, sizeof(sp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             paramBuf.upload(std::as_bytes(std::span(&sp, 1)));
             pass_->bind(10, paramBuf);
-            cache.compute(v, *pass_, todo, tp.keepCacheValues, key);
+            cache.compute(v, *pass_, todo, tp.keepCacheValues, fileKey);
         };
         if (!localTodo.empty()) run(local_, gpu::kShLocal, localTodo);
         run(global_, gpu::kShGlobal, globalTodo);
@@ -143,6 +160,7 @@ public:
     }
     uint64_t bytes() const override { return local_.bytes() + global_.bytes(); }
     uint64_t bricks() const override { return (params_.global ? global_ : local_).bricks(); }
+    bool refining() const override { return coarse_; }
     std::vector<std::pair<std::string, double>> figures() const override {
         return {{"bricks_loaded", double(local_.loaded() + global_.loaded())},
                 {"bricks_computed", double(local_.computedBricks() + global_.computedBricks())}};
@@ -188,6 +206,7 @@ private:
 
     SlotCache local_{"sh local cache"}, global_{"sh global cache"};
     ShParams params_;
+    bool coarse_ = false;  // the caches hold the quarter-direction first version
     gpu::ShGrid grid_{};
     std::shared_ptr<const sh::Environment> projected_;  // the map envCoefficients_ holds
     std::array<sh::Coefficients, 3> envCoefficients_{};

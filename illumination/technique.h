@@ -81,12 +81,15 @@ void validatePhaseG(double g);
 /// rays in units of delta_ref (R at most the brick size), the number of
 /// directions, the cache's texel spacing in slot voxels (1, 2, 4, 8), its
 /// bits per coefficient (8 or 16, snorm), which visibility shades (global:
-/// to the volume's boundary; local: to R).
+/// to the volume's boundary; local: to R), and whether a whole new cache
+/// comes first from a quarter of the directions (refined with all of them
+/// in the next frame, as lao's --ao-progressive).
 struct ShParams {
     uint32_t bands = 3;
     double radius = 8, step = 1;
     uint32_t directions = 64, spacing = 4, bits = 16;
     bool global = true;
+    bool progressive = false;
     bool operator==(const ShParams&) const = default;
 };
 void validate(const ShParams&);

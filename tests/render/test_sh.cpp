@@ -265,6 +265,64 @@ TEST_F(Sh, CacheAndImageMatchTheReference) {
     }
 }
 
+// --sh-progressive: a whole new cache comes first from a quarter of the
+// directions (their own spherical Fibonacci set), and the next frame
+// refines it with all of them. The first local cache is the reference's at
+// a quarter of the directions (12 of 48), the second at all of them, and
+// the image of a plain render bit for bit; a converging render takes the
+// two frames and stops.
+TEST_F(Sh, ProgressiveCacheRefinesInTheNextFrame) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    const auto points = reference::controlPoints(tf);
+    auto fs = shFrame(*store, 40, 32);
+    fs.params.sh.spacing = 4;
+    fs.params.sh.global = false;  // the local cache is the one shown and checked
+    fs.params.environment = testEnvironment(false);
+    render::Renderer r(ctx()), plain(ctx());
+    r.setVolume(*store, tf);
+    plain.setVolume(*store, tf);
+    const auto full = plain.render(fs);
+    auto againstReference = [&](uint32_t directions) {
+        auto params = fs.params;
+        params.sh.directions = directions;
+        const auto model = reference::shModelOf(params);
+        double worst = 0;
+        forEachCacheTexel(r, illumination::shTechnique(), dense.info(), 4, 16, 1,
+                          [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t level, const float* got) {
+                              const double m = std::ldexp(1.0, int(level));
+                              const auto want = reference::shTexelCoefficients(dense, points, level, r.pool().level(),
+                                                                               (p - (m - 1) / 2) / m, model);
+                              for (size_t k = 0; k < want.size(); ++k) worst = std::max(worst, std::abs(got[k] - want[k]));
+                          });
+        return worst;
+    };
+    fs.params.sh.progressive = true;
+    const auto first = r.render(fs);
+    EXPECT_TRUE(first.cacheRefining);
+    EXPECT_FALSE(first.converged) << "a frame on the coarse cache is not final";
+    const double e1 = againstReference(fs.params.sh.directions / 4);
+    const auto second = r.render(fs);
+    EXPECT_FALSE(second.cacheRefining);
+    EXPECT_GT(second.updateSeconds, 0) << "the refinement";
+    const double e2 = againstReference(fs.params.sh.directions);
+    std::printf("[ figures ] sh progressive: first cache (%u directions) in %.3f s, max %.3g from the reference's; "
+                "refined (%u) in %.3f s, max %.3g\n",
+                fs.params.sh.directions / 4, first.updateSeconds, e1, fs.params.sh.directions, second.updateSeconds, e2);
+    EXPECT_LT(e1, 2e-4);
+    EXPECT_LT(e2, 2e-4);
+    EXPECT_EQ(second.rgba, full.rgba) << "refined equals a plain render";
+    EXPECT_NE(first.rgba, full.rgba);
+    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined once, then final";
+    render::Renderer converging(ctx());
+    converging.setVolume(*store, tf);
+    const auto c = converging.renderConverged(fs, 8);
+    EXPECT_TRUE(c.converged);
+    EXPECT_EQ(c.frames, 2u);
+    EXPECT_EQ(c.rgba, full.rgba);
+}
+
 // The error against the exact sphere integral (1/4π) ∫ V L_in dω, the true
 // V the transmittance over R (local) or to the volume's exit (global), for
 // 2, 3 and 4 bands, under a soft sky and under the sky with a small bright

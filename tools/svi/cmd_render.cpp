@@ -51,7 +51,7 @@ struct RenderArgs {
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
-    bool aoProgressive = false;
+    bool aoProgressive = false, shProgressive = false;
     // pwi (illumination::PwiParams)
     std::string pwiSegment = "8", pwiStep = "0.5", pwiScatter = "0";
     // path (illumination::PathParams)
@@ -216,6 +216,7 @@ RenderPlan planRender(const RenderArgs& a) {
     if (a.shVisibility != "global" && a.shVisibility != "local")
         throw InputError("", "--sh-visibility", "'" + a.shVisibility + "' (valid: global, local)");
     sh.global = a.shVisibility == "global";
+    sh.progressive = a.shProgressive;
     illumination::validate(sh);
     // The environment is made or read only for a technique that uses it. Its
     // default is each one's natural light (Technique::defaultEnvironment).
@@ -585,10 +586,10 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
     renderer.setCacheFile(cacheFile);
     // Streaming refines over frames until the rays find every brick they
     // enter at its selected level; resident, the first frame is final
-    // (with --target-error, the batches below are the frames), unless lao's
+    // (with --target-error, the batches below are the frames), unless lao's or sh's
     // progressive cache refines it in a second.
     std::vector<float> firstFrame;  // streamed --target-error: the image on the first pool, for its bias
-    const uint32_t maxFrames = stream ? a.maxFrames : fs.params.ao.progressive ? 2 : 1;
+    const uint32_t maxFrames = stream ? a.maxFrames : fs.params.ao.progressive || fs.params.sh.progressive ? 2 : 1;
     if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, maxFrames, [&](const render::FrameResult& f) {
         job.updateSeconds += f.updateSeconds;
         if (f.cacheRefining)
@@ -881,6 +882,8 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--sh-directions", args->shDirections, "sh: visibility rays per cache texel, 1 to 4096")->capture_default_str();
     c->add_option("--sh-spacing", args->shSpacing, "sh: cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8")->capture_default_str();
     c->add_option("--sh-precision", args->shPrecision, "sh: bits per stored coefficient, 8 or 16")->capture_default_str();
+    c->add_flag("--sh-progressive", args->shProgressive,
+                "sh: a new cache first from a quarter of the directions, refined with all of them in the next frame");
     c->add_option("--sh-visibility", args->shVisibility, "sh: global (to the volume's boundary) or local (to the radius)")->capture_default_str();
     c->add_option("--env", args->env,
                   "sh, path: environment light: sky (procedural), uniform (ka La, the others' ambient light) or a "
