@@ -1,6 +1,7 @@
 // A technique's cache checked voxel by voxel: every `stride`-th voxel (x
 // fastest, apron included) of every resident slot against an expected
-// value at the same point. Shared by the lao, pwi and sh tests.
+// value at the same point, and what a progressive cache must show. Shared by
+// the lao, pwi and sh tests.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -82,6 +83,26 @@ VoxelErrors cacheErrors(render::Renderer& r, const illumination::Technique& tech
                                  readOnly);
     e.rms = e.voxels ? std::sqrt(sum / e.voxels) : 0;
     return e;
+}
+
+/// What a progressive cache's frames must show once the first (on the coarse
+/// cache) and the second (the refinement) are rendered by `r`: the second
+/// is `full` (a plain render) bit for bit and the first is not, a third
+/// frame updates nothing, and a fresh renderer converges in those two frames
+/// to the same image.
+inline void expectRefinedInTheNextFrame(gpu::Context& ctx, const sparse::Store& store, const render::TransferFunction& tf,
+                                        render::Renderer& r, const render::FrameSettings& fs,
+                                        const render::FrameResult& first, const render::FrameResult& second,
+                                        const render::FrameResult& full) {
+    EXPECT_EQ(second.rgba, full.rgba) << "refined equals a plain render";
+    EXPECT_NE(first.rgba, full.rgba);
+    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined once, then final";
+    render::Renderer converging(ctx);
+    converging.setVolume(store, tf);
+    const auto c = converging.renderConverged(fs, 8);
+    EXPECT_TRUE(c.converged);
+    EXPECT_EQ(c.frames, 2u);
+    EXPECT_EQ(c.rgba, full.rgba);
 }
 
 }  // namespace svi::test

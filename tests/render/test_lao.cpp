@@ -144,15 +144,7 @@ TEST_F(Lao, ProgressiveCacheRefinesInTheNextFrame) {
                 first.updateSeconds, e1.max, second.updateSeconds, e2.max);
     EXPECT_LT(e1.max, 5e-5);
     EXPECT_LT(e2.max, 5e-5);
-    EXPECT_EQ(second.rgba, full.rgba) << "refined equals a plain render";
-    EXPECT_NE(first.rgba, full.rgba);
-    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined once, then final";
-    render::Renderer converging(ctx());
-    converging.setVolume(*store, tf);
-    const auto c = converging.renderConverged(fs, 8);
-    EXPECT_TRUE(c.converged);
-    EXPECT_EQ(c.frames, 2u);
-    EXPECT_EQ(c.rgba, full.rgba);
+    expectRefinedInTheNextFrame(ctx(), *store, tf, r, fs, first, second, full);
 }
 
 // Against a converged A (256 directions, midpoints of Δref/8 segments; on

@@ -312,15 +312,7 @@ TEST_F(Sh, ProgressiveCacheRefinesInTheNextFrame) {
                 fs.params.sh.directions / 4, first.updateSeconds, e1, fs.params.sh.directions, second.updateSeconds, e2);
     EXPECT_LT(e1, 2e-4);
     EXPECT_LT(e2, 2e-4);
-    EXPECT_EQ(second.rgba, full.rgba) << "refined equals a plain render";
-    EXPECT_NE(first.rgba, full.rgba);
-    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined once, then final";
-    render::Renderer converging(ctx());
-    converging.setVolume(*store, tf);
-    const auto c = converging.renderConverged(fs, 8);
-    EXPECT_TRUE(c.converged);
-    EXPECT_EQ(c.frames, 2u);
-    EXPECT_EQ(c.rgba, full.rgba);
+    expectRefinedInTheNextFrame(ctx(), *store, tf, r, fs, first, second, full);
 }
 
 // The error against the exact sphere integral (1/4π) ∫ V L_in dω, the true
