@@ -70,7 +70,8 @@ public:
         }
         // What the cache file holds under these parameters needs no pass.
         const std::string fileKey = this->fileKey();
-        auto todo = cache_.load(v, cache_.stale(*v.pool), fileKey, tp.keepCacheValues);
+        const auto stale = cache_.stale(*v.pool);
+        auto todo = cache_.load(v, stale, fileKey, tp.keepCacheValues);
         uint32_t directions = params_.directions;
         if (coarse_) {
             // The refinement: every slot again with all the directions.
@@ -84,7 +85,8 @@ public:
             directions /= 4;
             coarse_ = true;
         }
-        if (todo.empty()) return 0;
+        const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+        if (todo.empty()) return stale.empty() ? 0 : elapsed();  // up to date, or loaded from the cache file
 
         const double deltaRef = v.volume->march.w;
         gpu::AoParams ap{};
@@ -106,7 +108,7 @@ public:
         pipe.bind(12, dirBuf);
         // The quarter-direction first version is not kept: the file holds what the parameters say.
         cache_.compute(v, pipe, todo, tp.keepCacheValues, coarse_ ? std::string() : fileKey);
-        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return elapsed();
     }
 
     void bind(gpu::ComputePipeline& pipe) const override { pipe.bind(9, cache_.image()); }
