@@ -5,4 +5,4 @@ add_library(svi_illumination registry.cpp light.cpp ea.cpp phong.cpp cache_file.
   spherical_harmonics.cpp sh.cpp)
 add_library(svi::illumination ALIAS svi_illumination)
 target_include_directories(svi_illumination PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
-target_link_libraries(svi_illumination PUBLIC svi::streaming svi::gpu glm::glm PRIVATE svi::warnings)
+target_link_libraries(svi_illumination PUBLIC svi::streaming svi::gpu glm::glm PRIVATE svi::warnings PkgConfig::DEFLATE)

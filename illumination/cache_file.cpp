@@ -1,6 +1,7 @@
 #include "illumination/cache_file.h"
 
 #include <fcntl.h>
+#include <libdeflate.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -18,10 +19,12 @@ namespace svi::illumination {
 
 // The layout (little-endian; docs/store-format.md "Cache files"):
 //   header   "SVICACHE", u32 version, u32 0
-//   records  each recordWords u32, where the directory says
+//   records  each recordWords u32 compressed with DEFLATE (RFC 1951),
+//            where the directory says
 //   directory  u32 sections; per section: u32 n, name[n], u64 store digest,
 //            u32 n, key[n], u32 recordWords, u64 records; per record:
-//            u32 level, x, y, z, u64 offset, u32 CRC-32 of its bytes
+//            u32 level, x, y, z, u64 offset, u32 stored bytes, u32 CRC-32
+//            of the stored bytes
 //   trailer  u64 directory offset, u64 directory bytes, u32 CRC-32 of the
 //            directory, u32 0, "SVICEND1"
 // The directory sits at the end so that records stream out as they are
@@ -30,7 +33,10 @@ namespace {
 constexpr char kMagic[8] = {'S', 'V', 'I', 'C', 'A', 'C', 'H', 'E'};
 constexpr char kEndMagic[8] = {'S', 'V', 'I', 'C', 'E', 'N', 'D', '1'};
 constexpr uint32_t kVersion = 1;
-constexpr uint64_t kHeaderBytes = 16, kTrailerBytes = 32;
+constexpr uint64_t kHeaderBytes = 16, kTrailerBytes = 32, kRecordEntryBytes = 32;
+// Level 1: the cache's smooth 16-bit values shrink about 4x (the phantom's
+// lao, pwi and sh caches, 18.5 MB) at a small fraction of their update time.
+constexpr int kDeflateLevel = 1;
 
 void preadAll(int fd, void* out, uint64_t bytes, uint64_t offset, const std::string& file) {
     auto* p = static_cast<char*>(out);
@@ -152,6 +158,8 @@ CacheFile::CacheFile(std::string path) : path_(std::move(path)) {
     }
 }
 
+void CacheFile::FreeCompressor::operator()(libdeflate_compressor* c) const { libdeflate_free_compressor(c); }
+
 CacheFile::~CacheFile() {
     if (fd_ >= 0) ::close(fd_);
 }
@@ -193,7 +201,7 @@ void CacheFile::readDirectory() {
         s.recordWords = c.get<uint32_t>(name + " record size");
         const uint64_t n = c.get<uint64_t>(name + " records");
         if (s.recordWords == 0) throw InputError(path_, name + " record size", "is 0");
-        if (n > dirBytes / 28) throw InputError(path_, name + " records", "more than the directory holds");
+        if (n > dirBytes / kRecordEntryBytes) throw InputError(path_, name + " records", "more than the directory holds");
         for (uint64_t r = 0; r < n; ++r) {
             sparse::BrickKey k;
             k.level = c.get<uint32_t>(name + " record");
@@ -202,8 +210,9 @@ void CacheFile::readDirectory() {
             k.z = c.get<uint32_t>(name + " record");
             Record rec;
             rec.offset = c.get<uint64_t>(recordField(name, k));
+            rec.bytes = c.get<uint32_t>(recordField(name, k));
             rec.crc = c.get<uint32_t>(recordField(name, k));
-            if (rec.offset < kHeaderBytes || rec.offset > dirAt || uint64_t(s.recordWords) * 4 > dirAt - rec.offset)
+            if (rec.offset < kHeaderBytes || rec.offset > dirAt || rec.bytes > dirAt - rec.offset)
                 throw InputError(path_, recordField(name, k), "lies outside the records");
             if (!s.records.emplace(k, rec).second) throw InputError(path_, recordField(name, k), "appears twice");
         }
@@ -214,23 +223,27 @@ void CacheFile::readDirectory() {
 
 std::vector<CacheSectionInfo> CacheFile::sections() const {
     std::vector<CacheSectionInfo> out;
-    auto info = [](const std::string& name, const Section& s, uint64_t records) {
-        return CacheSectionInfo{name, s.store, s.key, s.recordWords, records};
+    // A section as it will be written: `s`'s records, and those of `old` it lacks (same key).
+    auto info = [](const std::string& name, const Section& s, const Section* old) {
+        CacheSectionInfo i{name, s.store, s.key, s.recordWords, 0, 0};
+        for (const auto& [k, r] : s.records) ++i.records, i.storedBytes += r.bytes;
+        if (old)
+            for (const auto& [k, r] : old->records)
+                if (!s.records.count(k)) ++i.records, i.storedBytes += r.bytes;
+        return i;
     };
     for (const auto& [name, s] : old_) {
         auto n = new_.find(name);
         if (n == new_.end()) {
-            out.push_back(info(name, s, s.records.size()));
+            out.push_back(info(name, s, nullptr));
             continue;
         }
         const Section& ns = n->second;
-        uint64_t records = ns.records.size();
-        if (ns.store == s.store && ns.key == s.key && ns.recordWords == s.recordWords)
-            for (const auto& [k, r] : s.records) records += !ns.records.count(k);
-        out.push_back(info(name, ns, records));
+        const bool same = ns.store == s.store && ns.key == s.key && ns.recordWords == s.recordWords;
+        out.push_back(info(name, ns, same ? &s : nullptr));
     }
     for (const auto& [name, s] : new_)
-        if (!old_.count(name)) out.push_back(info(name, s, s.records.size()));
+        if (!old_.count(name)) out.push_back(info(name, s, nullptr));
     return out;
 }
 
@@ -238,9 +251,15 @@ bool CacheFile::readRecord(int fd, const std::string& file, const std::string& n
                            const sparse::BrickKey& k, std::span<uint32_t> out) const {
     auto it = s.records.find(k);
     if (it == s.records.end()) return false;
-    preadAll(fd, out.data(), out.size_bytes(), it->second.offset, file);
-    if (sparse::format::checksum(out.data(), out.size_bytes()) != it->second.crc)
+    std::vector<char> stored(it->second.bytes);
+    preadAll(fd, stored.data(), stored.size(), it->second.offset, file);
+    if (sparse::format::checksum(stored.data(), stored.size()) != it->second.crc)
         throw InputError(path_, recordField(name, k), "CRC-32 does not match (the cache file is damaged; delete it to recompute)");
+    std::unique_ptr<libdeflate_decompressor, decltype(&libdeflate_free_decompressor)> d(libdeflate_alloc_decompressor(),
+                                                                                         libdeflate_free_decompressor);
+    if (!d || libdeflate_deflate_decompress(d.get(), stored.data(), stored.size(), out.data(), out.size_bytes(), nullptr) !=
+                  LIBDEFLATE_SUCCESS)
+        throw InputError(path_, recordField(name, k), "does not decompress to " + std::to_string(out.size_bytes()) + " bytes");
     return true;
 }
 
@@ -265,9 +284,15 @@ void CacheFile::add(const std::string& name, uint64_t store, const std::string& 
     // the new file; the next commit after this one copies only what the
     // directory names, so they go then.
     if (s.store != store || s.key != key || s.recordWords != words.size()) s = Section{store, key, uint32_t(words.size()), {}};
+    if (!compressor_) compressor_.reset(libdeflate_alloc_compressor(kDeflateLevel));
+    if (!compressor_) throw IoError("writing " + path_ + ": no memory for the compressor");
+    std::vector<char> stored(libdeflate_deflate_compress_bound(compressor_.get(), words.size_bytes()));
+    stored.resize(libdeflate_deflate_compress(compressor_.get(), words.data(), words.size_bytes(), stored.data(), stored.size()));
+    if (stored.empty()) throw IoError("writing " + path_ + ": DEFLATE failed");
     Record r;
-    r.crc = sparse::format::checksum(words.data(), words.size_bytes());
-    r.offset = writer_->write(words.data(), words.size_bytes());
+    r.bytes = uint32_t(stored.size());
+    r.crc = sparse::format::checksum(stored.data(), stored.size());
+    r.offset = writer_->write(stored.data(), stored.size());
     s.records[k] = r;  // computed again in this run: the newer record counts
     ++added_;
 } catch (const std::ios_base::failure& e) {
@@ -288,11 +313,11 @@ void CacheFile::commit() try {
             into = &n->second;
         }
         if (!into) continue;  // stale: another key
-        buf.resize(size_t(s.recordWords) * 4);
         for (const auto& [k, r] : s.records) {
             if (into->records.count(k)) continue;
+            buf.resize(r.bytes);  // copied as stored
             preadAll(fd_, buf.data(), buf.size(), r.offset, path_);
-            into->records[k] = Record{writer_->write(buf.data(), buf.size()), r.crc};
+            into->records[k] = Record{writer_->write(buf.data(), buf.size()), r.bytes, r.crc};
         }
     }
     std::ostringstream dir;
@@ -309,6 +334,7 @@ void CacheFile::commit() try {
             put(dir, k.y);
             put(dir, k.z);
             put(dir, r.offset);
+            put(dir, r.bytes);
             put(dir, r.crc);
         }
     }

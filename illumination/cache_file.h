@@ -7,7 +7,8 @@
 // transfer function's table, the atlas encoding, the technique's parameters,
 // the light, the texel format). A section holds one record per brick: the
 // brick's cache texels exactly as the update pass wrote them, apron
-// included, so a loaded brick renders bit for bit like a computed one.
+// included, so a loaded brick renders bit for bit like a computed one
+// (DEFLATE-compressed on disk, libdeflate level 1).
 //
 // A run adds the bricks it computes; commit() writes the new file in place
 // of the old (sparse::AtomicFile: never half a file at the path): this run's
@@ -26,6 +27,8 @@
 #include <vector>
 
 #include "sparse/store.h"
+
+struct libdeflate_compressor;
 
 namespace svi::illumination {
 
@@ -48,6 +51,7 @@ struct CacheSectionInfo {
     std::string key;       // the other inputs, as text
     uint32_t recordWords = 0;  // 32-bit words per brick record
     uint64_t records = 0;
+    uint64_t storedBytes = 0;  // the records' bytes in the file (compressed)
 };
 
 class CacheFile {
@@ -89,7 +93,8 @@ private:
     };
     struct Record {
         uint64_t offset = 0;  // in its file
-        uint32_t crc = 0;
+        uint32_t bytes = 0;   // stored (DEFLATE) bytes
+        uint32_t crc = 0;     // of the stored bytes
     };
     struct Section {
         uint64_t store = 0;
@@ -108,6 +113,10 @@ private:
     std::map<std::string, Section> old_;       // its directory
     std::map<std::string, Section> new_;       // this run's sections, in writer_'s file
     std::unique_ptr<Writer> writer_;
+    struct FreeCompressor {
+        void operator()(libdeflate_compressor* c) const;
+    };
+    std::unique_ptr<libdeflate_compressor, FreeCompressor> compressor_;
     uint64_t added_ = 0;
 };
 

@@ -278,7 +278,7 @@ MUTATIONS = [
      "for (uint32_t l = 0; l < format_.layers; ++l) images_[l].copy(cb, upload, copies[l]);", "(void)cb;",
      "svi_render_tests", "CacheReuse.SecondRunLoadsEveryBrickAndRendersTheSameImage"),
     ("cache-crc", "a damaged cache record is refused", "illumination/cache_file.cpp",
-     "if (sparse::format::checksum(out.data(), out.size_bytes()) != it->second.crc)", "if (false)",
+     "if (sparse::format::checksum(stored.data(), stored.size()) != it->second.crc)", "if (false)",
      "svi_render_tests", "CacheFile.DamageIsRefusedNamingTheField"),
     ("subblock-bit", "the ray caster skips the invisible sub-blocks and only those", "common.glsl",
      "uint bit = sb.x + kSubBlocks * (sb.y + kSubBlocks * sb.z);", "uint bit = sb.y + kSubBlocks * (sb.x + kSubBlocks * sb.z);",

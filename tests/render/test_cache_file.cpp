@@ -119,7 +119,8 @@ TEST(CacheFile, DamageIsRefusedNamingTheField) {
         std::ifstream in(path, std::ios::binary);
         bytes.assign(std::istreambuf_iterator<char>(in), {});
     }
-    auto expectRefused = [&](const std::string& content, const std::string& field, bool onRead) {
+    auto expectRefused = [&](const std::string& content, const std::string& field, bool onRead,
+                             const std::string& says = {}) {
         const std::string p = dir.file("damaged.svicache");
         std::ofstream(p, std::ios::binary | std::ios::trunc) << content;
         try {
@@ -130,6 +131,7 @@ TEST(CacheFile, DamageIsRefusedNamingTheField) {
         } catch (const InputError& e) {
             EXPECT_EQ(e.file(), p);
             EXPECT_NE(e.field().find(field), std::string::npos) << e.what();
+            EXPECT_NE(e.message().find(says), std::string::npos) << e.what();
         }
     };
     expectRefused("not a cache file at all, but long enough to have a header and a trailer", "header", false);
@@ -141,8 +143,10 @@ TEST(CacheFile, DamageIsRefusedNamingTheField) {
     version[8] = 9;
     expectRefused(version, "version", false);
     std::string record = bytes;
-    record[16 + 100] ^= 1;  // inside the one record
-    expectRefused(record, "lao cache record (level 0, brick 0,0,0)", true);
+    record[16 + 1] ^= 1;  // inside the one record (it starts after the 16-byte header)
+    // The record's CRC, not only its decompression, finds it (a flipped bit
+    // can leave a DEFLATE stream that decodes to other data of the same size).
+    expectRefused(record, "lao cache record (level 0, brick 0,0,0)", true, "CRC-32");
 }
 
 class CacheReuse : public GpuTest {

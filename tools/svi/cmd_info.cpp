@@ -68,6 +68,7 @@ nlohmann::json cachesJson(const sparse::Store& store, const std::string& file) {
                             {"bricks", s.records},
                             {"brick_bytes", uint64_t(s.recordWords) * 4},
                             {"bytes", s.records * s.recordWords * 4},
+                            {"stored_bytes", s.storedBytes},
                             {"of_this_store", s.store == digest},
                             {"key", s.key}});
     return {{"file", file}, {"file_bytes", std::filesystem::file_size(file)}, {"sections", sections}};
@@ -78,8 +79,9 @@ void printCaches(const nlohmann::json& c) {
     std::printf("caches       %s (%s)\n", c["file"].get<std::string>().c_str(),
                 sparse::formatBytes(c["file_bytes"].get<uint64_t>()).c_str());
     for (const auto& s : c["sections"]) {
-        std::printf("  %-20s %6llu bricks  %10s  %s\n", s["name"].get<std::string>().c_str(),
+        std::printf("  %-20s %6llu bricks  %10s (%s stored)  %s\n", s["name"].get<std::string>().c_str(),
                     (unsigned long long)s["bricks"].get<uint64_t>(), sparse::formatBytes(s["bytes"].get<uint64_t>()).c_str(),
+                    sparse::formatBytes(s["stored_bytes"].get<uint64_t>()).c_str(),
                     s["of_this_store"].get<bool>() ? "of this store" : "stale: computed from other data");
         std::printf("    %s\n", s["key"].get<std::string>().c_str());
     }
