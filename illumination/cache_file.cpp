@@ -159,6 +159,7 @@ CacheFile::CacheFile(std::string path) : path_(std::move(path)) {
 }
 
 void CacheFile::FreeCompressor::operator()(libdeflate_compressor* c) const { libdeflate_free_compressor(c); }
+void CacheFile::FreeDecompressor::operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
 
 CacheFile::~CacheFile() {
     if (fd_ >= 0) ::close(fd_);
@@ -255,25 +256,42 @@ bool CacheFile::readRecord(int fd, const std::string& file, const std::string& n
     preadAll(fd, stored.data(), stored.size(), it->second.offset, file);
     if (sparse::format::checksum(stored.data(), stored.size()) != it->second.crc)
         throw InputError(path_, recordField(name, k), "CRC-32 does not match (the cache file is damaged; delete it to recompute)");
-    std::unique_ptr<libdeflate_decompressor, decltype(&libdeflate_free_decompressor)> d(libdeflate_alloc_decompressor(),
-                                                                                         libdeflate_free_decompressor);
-    if (!d || libdeflate_deflate_decompress(d.get(), stored.data(), stored.size(), out.data(), out.size_bytes(), nullptr) !=
-                  LIBDEFLATE_SUCCESS)
+    if (!decompressor_) decompressor_.reset(libdeflate_alloc_decompressor());
+    if (!decompressor_) throw IoError("reading " + path_ + ": no memory for the decompressor");
+    if (libdeflate_deflate_decompress(decompressor_.get(), stored.data(), stored.size(), out.data(), out.size_bytes(),
+                                      nullptr) != LIBDEFLATE_SUCCESS)
         throw InputError(path_, recordField(name, k), "does not decompress to " + std::to_string(out.size_bytes()) + " bytes");
     return true;
 }
 
+const CacheFile::Section* CacheFile::holder(const std::string& name, uint64_t store, const std::string& key,
+                                            const sparse::BrickKey& k, size_t recordWords, bool& thisRun) const {
+    auto holds = [&](const std::map<std::string, Section>& sections) -> const Section* {
+        auto it = sections.find(name);
+        if (it == sections.end()) return nullptr;
+        const Section& s = it->second;
+        return s.store == store && s.key == key && s.recordWords == recordWords && s.records.count(k) ? &s : nullptr;
+    };
+    thisRun = true;
+    if (const Section* s = holds(new_)) return s;
+    thisRun = false;
+    return holds(old_);
+}
+
+bool CacheFile::holds(const std::string& name, uint64_t store, const std::string& key, const sparse::BrickKey& k,
+                      size_t recordWords) const {
+    bool thisRun;
+    return holder(name, store, key, k, recordWords, thisRun) != nullptr;
+}
+
 bool CacheFile::find(const std::string& name, uint64_t store, const std::string& key, const sparse::BrickKey& k,
                      std::span<uint32_t> out) const {
-    auto matches = [&](const Section& s) { return s.store == store && s.key == key && s.recordWords == out.size(); };
-    if (auto n = new_.find(name); n != new_.end() && matches(n->second)) {
-        if (n->second.records.count(k)) {
-            writer_->file.stream().flush();
-            return readRecord(writer_->file.descriptor(), path_ + " (being written)", name, n->second, k, out);
-        }
-    }
-    auto o = old_.find(name);
-    return o != old_.end() && matches(o->second) && readRecord(fd_, path_, name, o->second, k, out);
+    bool thisRun;
+    const Section* s = holder(name, store, key, k, out.size(), thisRun);
+    if (!s) return false;
+    if (!thisRun) return readRecord(fd_, path_, name, *s, k, out);
+    writer_->file.stream().flush();
+    return readRecord(writer_->file.descriptor(), path_ + " (being written)", name, *s, k, out);
 }
 
 void CacheFile::add(const std::string& name, uint64_t store, const std::string& key, const sparse::BrickKey& k,

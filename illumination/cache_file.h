@@ -29,6 +29,7 @@
 #include "sparse/store.h"
 
 struct libdeflate_compressor;
+struct libdeflate_decompressor;
 
 namespace svi::illumination {
 
@@ -74,6 +75,9 @@ public:
     /// record when its CRC does not match.
     bool find(const std::string& name, uint64_t store, const std::string& key, const sparse::BrickKey& k,
               std::span<uint32_t> out) const;
+    /// Whether find() would find that record (nothing read).
+    bool holds(const std::string& name, uint64_t store, const std::string& key, const sparse::BrickKey& k,
+               size_t recordWords) const;
     /// Adds brick `k`'s record (written to the new file at once, not held
     /// in memory). A section under another key, or another record size, is
     /// started afresh.
@@ -105,6 +109,9 @@ private:
     struct Writer;
 
     void readDirectory();
+    // The section holding brick k under (store, key): this run's (thisRun) or the old file's; null: none.
+    const Section* holder(const std::string& name, uint64_t store, const std::string& key, const sparse::BrickKey& k,
+                          size_t recordWords, bool& thisRun) const;
     bool readRecord(int fd, const std::string& file, const std::string& name, const Section&, const sparse::BrickKey&,
                     std::span<uint32_t> out) const;
 
@@ -117,6 +124,10 @@ private:
         void operator()(libdeflate_compressor* c) const;
     };
     std::unique_ptr<libdeflate_compressor, FreeCompressor> compressor_;
+    struct FreeDecompressor {
+        void operator()(libdeflate_decompressor* d) const;
+    };
+    mutable std::unique_ptr<libdeflate_decompressor, FreeDecompressor> decompressor_;  // made on the first read
     uint64_t added_ = 0;
 };
 

@@ -132,11 +132,12 @@ std::string SlotCache::fileKey(const VolumeOnDevice& v, const std::string& key) 
            std::to_string(format_.spacing) + ", edge " + std::to_string(texelEdge(*v.pool));
 }
 
-uint32_t SlotCache::batchSlots(const VolumeOnDevice& v, uint64_t slotWords, size_t count) const {
+uint32_t SlotCache::batchSlots(const VolumeOnDevice& v, uint64_t slotWords, size_t count, bool hostCopy) const {
     // Fewer slots a batch where the ledger has less left, down to one (the
     // batches take longer, the budget holds); the pass parameters' share of
     // it stays free for them (gpu::kPassParameterBytes).
-    const uint64_t perSlot = slotWords * 4 + 16, fixed = sizeof(gpu::FrameParams) + gpu::kPassParameterBytes;
+    const uint64_t perSlot = slotWords * 4 * (hostCopy ? 2 : 1) + 16,
+                   fixed = sizeof(gpu::FrameParams) + gpu::kPassParameterBytes;
     const uint64_t left = v.memory->available(), fits = left > fixed ? (left - fixed) / perSlot : 0;
     return uint32_t(std::clamp<uint64_t>(std::min(kMaxBatchBytes / (slotWords * 4), fits), 1, count));
 }
@@ -166,17 +167,25 @@ std::vector<uint32_t> SlotCache::load(const VolumeOnDevice& v, std::span<const u
     const uint32_t edge = texelEdge(pool);
     const uint64_t slotWords = uint64_t(edge) * edge * edge * format_.texelBytes() / 4 * format_.layers;
     const std::string fk = fileKey(v, key);
-    const uint32_t n = batchSlots(v, slotWords, todo.size());
+    std::vector<uint32_t> found, rest;
+    for (uint32_t slot : todo)
+        (v.cacheFile->holds(owner_, v.storeDigest, fk, *pool.keyOfSlot(slot), slotWords) ? found : rest).push_back(slot);
+    if (found.empty()) return rest;
+    // The batch's words on the host and in the buffer copied into the image, both in the ledger.
+    const uint32_t n = batchSlots(v, slotWords, found.size(), true);
     const uint64_t bytes = slotWords * 4 * n;
     const std::string stagingOwner = owner_ + " update staging";
-    auto staging = v.memory->reserve(bytes, stagingOwner);
+    auto staging = v.memory->reserve(2 * bytes, stagingOwner);
     if (!staging)
-        throw streaming::BudgetError("loading the " + owner_ + " needs " + sparse::formatBytes(bytes) +
+        throw streaming::BudgetError("loading the " + owner_ + " needs " + sparse::formatBytes(2 * bytes) +
                                      ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
     gpu::Buffer upload(*v.ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Device, stagingOwner);
-    std::vector<uint32_t> words(slotWords * n), batch, rest;
-    auto flush = [&] {
-        if (batch.empty()) return;
+    std::vector<uint32_t> words(slotWords * n);
+    for (size_t first = 0; first < found.size(); first += n) {
+        const auto batch = std::span(found).subspan(first, std::min<size_t>(n, found.size() - first));
+        for (uint32_t b = 0; b < batch.size(); ++b)
+            v.cacheFile->find(owner_, v.storeDigest, fk, *pool.keyOfSlot(batch[b]),
+                              std::span(words).subspan(b * slotWords, slotWords));
         upload.upload(std::as_bytes(std::span(words).first(batch.size() * slotWords)));
         const auto copies = regions(pool, batch, slotWords);
         v.ctx->submitAndWait([&](VkCommandBuffer cb) {
@@ -187,18 +196,7 @@ std::vector<uint32_t> SlotCache::load(const VolumeOnDevice& v, std::span<const u
             if (keepValues) kept_[batch[b]].assign(words.begin() + b * slotWords, words.begin() + (b + 1) * slotWords);
         }
         loaded_ += batch.size();
-        batch.clear();
-    };
-    for (uint32_t slot : todo) {
-        const std::span<uint32_t> into = std::span(words).subspan(batch.size() * slotWords, slotWords);
-        if (!v.cacheFile->find(owner_, v.storeDigest, fk, *pool.keyOfSlot(slot), into)) {
-            rest.push_back(slot);
-            continue;
-        }
-        batch.push_back(slot);
-        if (batch.size() == n) flush();
     }
-    flush();
     return rest;
 }
 
@@ -212,13 +210,16 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     // One invocation per output word of R16 (two texels), else per texel (all its layers).
     const uint64_t texels = uint64_t(edge) * edge * edge;
     const uint64_t invocations = format_.format == VK_FORMAT_R16_UNORM ? texels / 2 : texels;
-    const uint32_t batchSlots = this->batchSlots(v, slotWords, slots.size());
     const bool persist = v.cacheFile && !key.empty();
+    // With a cache file (or kept values) each batch's words come back to the host too.
+    const bool hostCopy = persist || keepValues;
+    const uint32_t batchSlots = this->batchSlots(v, slotWords, slots.size(), hostCopy);
     const std::string fk = persist ? fileKey(v, key) : std::string();
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
     const uint64_t outBytes = slotWords * 4 * batchSlots;
     // The pass's buffers live for this call only; the ledger holds them meanwhile.
-    auto staging = v.memory->reserve(sizeof(gpu::FrameParams) + batchSlots * 16 + outBytes, owner_ + " update staging");
+    auto staging = v.memory->reserve(sizeof(gpu::FrameParams) + batchSlots * 16 + outBytes * (hostCopy ? 2 : 1),
+                                     owner_ + " update staging");
     if (!staging)
         throw streaming::BudgetError("the " + owner_ + " update needs " + sparse::formatBytes(outBytes) +
                                      ", the budget has " + sparse::formatBytes(v.memory->available()) + " left");
@@ -228,7 +229,7 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
     frame.upload(std::as_bytes(std::span(v.volume, 1)));
     gpu::Buffer batchBuf(*v.ctx, batchSlots * sizeof(gpu::uvec4), ssbo, gpu::MemoryUse::Device, stagingOwner);
     gpu::Buffer out(*v.ctx, outBytes, ssbo | VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                    keepValues || persist ? gpu::MemoryUse::Readback : gpu::MemoryUse::Device, stagingOwner);
+                    hostCopy ? gpu::MemoryUse::Readback : gpu::MemoryUse::Device, stagingOwner);
     if (!keepValues) kept_.clear();
     pipe.bind(0, frame);
     pipe.bind(1, *v.pageTable);
@@ -257,14 +258,14 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
                                  0, nullptr, 0, nullptr);
             for (uint32_t l = 0; l < format_.layers; ++l) images_[l].copy(cb, out, copies[l]);
         });
-        if (keepValues || persist) {
+        if (hostCopy) {
             words.resize(slotWords * n);
             out.download(std::as_writable_bytes(std::span(words)));
         }
         for (uint32_t b = 0; b < n; ++b) {
             const uint32_t slot = part[b];
             computed_[slot] = pool.keyOfSlot(slot);
-            if (!keepValues && !persist) continue;
+            if (!hostCopy) continue;
             const auto w = std::span(words).subspan(b * slotWords, slotWords);
             if (persist) v.cacheFile->add(owner_, v.storeDigest, fk, *computed_[slot], w);
             if (keepValues) kept_[slot].assign(w.begin(), w.end());

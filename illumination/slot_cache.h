@@ -112,8 +112,9 @@ private:
     // The cache file's section key: `key` and the inputs every cache shares.
     std::string fileKey(const VolumeOnDevice& v, const std::string& key) const;
     // Slots per batch of `slotWords` words each, for `count` slots: at most
-    // 4 MiB, fewer where the ledger has less left (at least one).
-    uint32_t batchSlots(const VolumeOnDevice& v, uint64_t slotWords, size_t count) const;
+    // 4 MiB, fewer where the ledger has less left (at least one); hostCopy:
+    // the batch's words also held on the host.
+    uint32_t batchSlots(const VolumeOnDevice& v, uint64_t slotWords, size_t count, bool hostCopy) const;
     // Per layer, the copy of each slot's words (slot b of the batch at
     // b * slotWords) to its place in the image.
     std::vector<std::vector<VkBufferImageCopy>> regions(const streaming::BrickPool& pool, std::span<const uint32_t> slots,
