@@ -295,6 +295,9 @@ MUTATIONS = [
     ("sh-progressive", "sh --sh-progressive: the coarse first cache is refined in the next frame", "illumination/sh.cpp",
      "if (refinement) {", "if (false) {",
      "svi_render_tests", "Sh.ProgressiveCacheRefinesInTheNextFrame"),
+    ("cache-store-digest", "a cache file's store digest is of the store's voxels", "illumination/cache_file.cpp",
+     "add(store.stats(k)->checksum);", "(void)k;",
+     "svi_render_tests", "CacheFile.StoreDigestIsOfTheVoxels"),
 ]
 
 

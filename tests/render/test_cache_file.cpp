@@ -15,6 +15,8 @@
 #include "illumination/light.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
+#include "sparse/slab_source.h"
+#include "sparse/store.h"
 
 namespace svi::test {
 namespace {
@@ -147,6 +149,31 @@ TEST(CacheFile, DamageIsRefusedNamingTheField) {
     // The record's CRC, not only its decompression, finds it (a flipped bit
     // can leave a DEFLATE stream that decodes to other data of the same size).
     expectRefused(record, "lao cache record (level 0, brick 0,0,0)", true, "CRC-32");
+}
+
+// A store's digest is of its contents: the same voxels written again (another
+// file, another brick order on disk) give the same digest, one voxel changed
+// gives another, though dims, type and geometry are the same.
+TEST(CacheFile, StoreDigestIsOfTheVoxels) {
+    ScratchDir dir;
+    sparse::VolumeInfo vi;
+    vi.dims = {40, 24, 20};
+    vi.type = sparse::ValueType::U16;
+    vi.sourceFormat = "generated";
+    std::vector<uint16_t> voxels(40 * 24 * 20);
+    for (size_t i = 0; i < voxels.size(); ++i) voxels[i] = uint16_t((i * 2654435761u) >> 20);
+    auto write = [&](const std::string& name) {
+        auto src = sparse::memorySource(vi, std::as_bytes(std::span(voxels)));
+        sparse::WriteOptions wo;
+        wo.brickSize = 16;
+        sparse::writeStore(*src, dir.file(name), wo);
+        return illumination::storeDigest(*sparse::Store::open(dir.file(name)));
+    };
+    const uint64_t a = write("a.vdb"), again = write("again.vdb");
+    voxels[40 * 24 * 13 + 40 * 7 + 29] ^= 1;  // one voxel of one brick
+    const uint64_t changed = write("changed.vdb");
+    EXPECT_EQ(a, again);
+    EXPECT_NE(a, changed);
 }
 
 class CacheReuse : public GpuTest {
