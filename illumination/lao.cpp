@@ -60,6 +60,11 @@ public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
         validate(tp.ao);
         const auto t0 = std::chrono::steady_clock::now();
+        // Rays of R delta_ref reach at most R level-0 voxels (delta_ref is
+        // the smallest spacing), and the slot's apron and trilinear cell
+        // one voxel of its level each: a streamed neighbour's arrival makes
+        // the slots around it stale.
+        cache_.setReach(uint32_t(std::ceil(tp.ao.radius)) + 1, 2);
         cache_.fit(v);
         AoParams key = tp.ao;
         key.progressive = false;  // how the cache gets there, not what it holds

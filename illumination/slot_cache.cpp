@@ -100,6 +100,7 @@ void SlotCache::fit(const VolumeOnDevice& v) {
                                      sparse::formatBytes(v.memory->available()) + " left");
     for (uint32_t l = 0; l < format_.layers; ++l) images_.emplace_back(*v.ctx, VK_IMAGE_TYPE_3D, format_.format, extent, owner_);
     computed_.assign(v.pool->layout().capacity, std::nullopt);
+    neighbours_.assign(computed_.size(), 0);
     kept_.clear();
 }
 
@@ -118,9 +119,37 @@ std::vector<uint32_t> SlotCache::stale(const streaming::BrickPool& pool) const {
     std::vector<uint32_t> todo;
     for (uint32_t s = 0; s < computed_.size(); ++s) {
         auto key = pool.keyOfSlot(s);
-        if (key && !(computed_[s] && *computed_[s] == *key)) todo.push_back(s);
+        if (key && !(computed_[s] && *computed_[s] == *key && neighbours_[s] == neighbourhood(pool, *key)))
+            todo.push_back(s);
     }
     return todo;
+}
+
+uint64_t SlotCache::neighbourhood(const streaming::BrickPool& pool, const sparse::BrickKey& key) const {
+    if (reach_[0] == 0 && reach_[1] == 0) return 0;
+    const auto& dims = pool.pageDims();
+    const int64_t B = pool.layout().brickSize, span = int64_t(1) << key.level;
+    const int64_t k = (int64_t(reach_[0]) + int64_t(reach_[1]) * span + B - 1) / B;  // pages
+    const int64_t at[3] = {key.x, key.y, key.z};
+    int64_t lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = std::max<int64_t>(0, at[a] * span - k);
+        hi[a] = std::min<int64_t>(int64_t(dims[a]) - 1, (at[a] + 1) * span - 1 + k);
+    }
+    const auto& page = pool.pageTable();
+    uint64_t h = 1469598103934665603ull;  // FNV-1a over the entries
+    for (int64_t z = lo[2]; z <= hi[2]; ++z)
+        for (int64_t y = lo[1]; y <= hi[1]; ++y)
+            for (int64_t x = lo[0]; x <= hi[0]; ++x) {
+                h ^= page[pool.pageIndex(uint32_t(x), uint32_t(y), uint32_t(z))];
+                h *= 1099511628211ull;
+            }
+    return h;
+}
+
+void SlotCache::markComputed(const streaming::BrickPool& pool, uint32_t slot) {
+    computed_[slot] = pool.keyOfSlot(slot);
+    neighbours_[slot] = computed_[slot] ? neighbourhood(pool, *computed_[slot]) : 0;
 }
 
 std::string SlotCache::fileKey(const VolumeOnDevice& v, const std::string& key) const {
@@ -192,7 +221,7 @@ std::vector<uint32_t> SlotCache::load(const VolumeOnDevice& v, std::span<const u
             for (uint32_t l = 0; l < format_.layers; ++l) images_[l].copy(cb, upload, copies[l]);
         });
         for (uint32_t b = 0; b < batch.size(); ++b) {
-            computed_[batch[b]] = pool.keyOfSlot(batch[b]);
+            markComputed(pool, batch[b]);
             if (keepValues) kept_[batch[b]].assign(words.begin() + b * slotWords, words.begin() + (b + 1) * slotWords);
         }
         loaded_ += batch.size();
@@ -264,7 +293,7 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
         }
         for (uint32_t b = 0; b < n; ++b) {
             const uint32_t slot = part[b];
-            computed_[slot] = pool.keyOfSlot(slot);
+            markComputed(pool, slot);
             if (!hostCopy) continue;
             const auto w = std::span(words).subspan(b * slotWords, slotWords);
             if (persist) v.cacheFile->add(owner_, v.storeDigest, fk, *computed_[slot], w);

@@ -19,6 +19,7 @@
 // (writing it in every layer) in x, one slot of the batch per y.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -83,7 +84,17 @@ public:
     /// bytes reserved in the ledger as the owner; throws BudgetError.
     void fit(const VolumeOnDevice& v);
     void invalidate();
-    /// Resident slots whose values are not those of the brick in them now.
+    /// How far beyond its brick's footprint a slot's values read the volume
+    /// through the page table: `level0` level-0 voxels plus `own` voxels of
+    /// the slot's level (the apron and the trilinear cell). Without one (the
+    /// default) a slot's values are its brick's alone. With one they also
+    /// depend on the page entries of the bricks within reach, its own
+    /// footprint's included, and a slot is stale when one of those changed
+    /// since it was computed: a streamed neighbour arrived, or gave way to a
+    /// coarser stand-in.
+    void setReach(uint32_t level0, uint32_t own) { reach_ = {level0, own}; }
+    /// Resident slots whose values are not those of the brick in them now
+    /// (another brick, or with a reach other neighbours).
     std::vector<uint32_t> stale(const streaming::BrickPool& pool) const;
     /// Fills the slots of `todo` whose bricks the cache file (v.cacheFile)
     /// holds under `key` from it, and returns the others. `key` names the
@@ -120,8 +131,15 @@ private:
     std::vector<std::vector<VkBufferImageCopy>> regions(const streaming::BrickPool& pool, std::span<const uint32_t> slots,
                                                         uint64_t slotWords) const;
 
+    // What a slot's values read around it: the page entries of the level-0
+    // bricks within the reach of the brick's footprint, hashed (0 without a reach).
+    uint64_t neighbourhood(const streaming::BrickPool& pool, const sparse::BrickKey& key) const;
+    void markComputed(const streaming::BrickPool& pool, uint32_t slot);
+
     std::string owner_;
     SlotCacheFormat format_;
+    std::array<uint32_t, 2> reach_{0, 0};  // setReach: level-0 voxels, voxels of the slot's level
+    std::vector<uint64_t> neighbours_;  // per slot, neighbourhood() when computed
     std::vector<gpu::Image> images_;
     std::optional<streaming::Reservation> reservation_;
     std::vector<std::optional<sparse::BrickKey>> computed_;  // per slot
