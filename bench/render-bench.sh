@@ -8,6 +8,8 @@
 # (converted with `svi convert`, `ct-bone` preset). For each image size in
 # SIZES (default "512 1024") it runs
 #   svi render STORE --technique ea|phong --size NxN --repeat REPEAT --stats
+# and phong with --phong-gradient voxel (row "phong-vox": the gradient cache,
+# whose update time is the "update s" column, is built before the frames)
 # on lavapipe with LP_NUM_THREADS=2, and reports the fastest of REPEAT frames
 # (default 2; the first frame on a fresh device can carry one-off costs)
 # with samples taken and samples per second; then
@@ -72,8 +74,8 @@ else
   echo "render-bench.sh: $data/opensci/engine.nii.gz absent, default scene only" >&2
 fi
 
-printf "%-8s %-6s %-10s %10s %12s %10s   %12s %8s   %18s %8s   %18s %8s\n" scene tech size "svi s" "samples" "Msamp/s" \
-  "vdb_render s" "ratio" "vtk cpu s (rmse)" "ratio" "vtk gpu s (rmse)" "ratio"
+printf "%-8s %-9s %-10s %10s %9s %12s %10s   %12s %8s   %18s %8s   %18s %8s\n" scene tech size "svi s" "update s" "samples" \
+  "Msamp/s" "vdb_render s" "ratio" "vtk cpu s (rmse)" "ratio" "vtk gpu s (rmse)" "ratio"
 for s in "${scenes[@]}"; do
   IFS='|' read -r name store tf <<<"$s"
   "$tofog" "$store" "$work/$name-fog.vdb" --tf "$tf" --tf-json "$work/$name-tf.json" >/dev/null
@@ -84,10 +86,13 @@ for s in "${scenes[@]}"; do
   fi
   for n in $sizes; do
     vdb_best=""
-    for t in ea phong; do
-      "$svi" render "$store" -o "$work/out.png" --tf "$tf" --technique "$t" --size "${n}x$n" --repeat "$repeat" \
+    for t in ea phong phong-vox; do
+      args=(--technique "$t")
+      [ "$t" = phong-vox ] && args=(--technique phong --phong-gradient voxel)
+      "$svi" render "$store" -o "$work/out.png" --tf "$tf" "${args[@]}" --size "${n}x$n" --repeat "$repeat" \
         --stats "$work/stats.json" 2>"$work/log" || { cat "$work/log" >&2; exit 1; }
       secs=$(json "$work/stats.json" "['frame_seconds_min']")
+      update=$(json "$work/stats.json" "['cache']['update_seconds']")
       samples=$(json "$work/stats.json" "['samples_taken']")
       cam=$(json "$work/stats.json" "['camera']")
       if [ -z "$vdb_best" ]; then
@@ -106,14 +111,14 @@ for s in "${scenes[@]}"; do
         if [ -z "$vtk" ]; then vtkcols+=("-" "-"); continue; fi
         read -r dims vtype spacing origin <<<"$geometry"
         LP_NUM_THREADS=2 xvfb-run -a /usr/bin/python3 "$here/vtk_render.py" "$work/$name.raw" "$dims" "$vtype" "$spacing" \
-          "$origin" "$work/$name-tf.json" "$cam" "$n" "$mapper" "$([ "$t" = phong ] && echo 1 || echo 0)" "$repeat" \
+          "$origin" "$work/$name-tf.json" "$cam" "$n" "$mapper" "$([ "$t" = ea ] && echo 0 || echo 1)" "$repeat" \
           "$work/vtk.png" "$work/out.png" >"$work/vtk.log" 2>&1 || { cat "$work/vtk.log" >&2; exit 1; }
         vs=$(awk '/^seconds/ { print $2 }' "$work/vtk.log")
         ve=$(awk '/^relative_rmse/ { print $2 }' "$work/vtk.log")
         vtkcols+=("$(printf "%.3f (%.3f)" "$vs" "$ve")" "$(awk -v a="$vs" -v b="$secs" 'BEGIN { printf "%.2f", a / b }')")
       done
-      printf "%-8s %-6s %-10s %10.3f %12d %10.2f   %12.3f %8.2f   %18s %8s   %18s %8s\n" "$name" "$t" "${n}x$n" "$secs" \
-        "$samples" "$(awk -v a="$samples" -v b="$secs" 'BEGIN { print a / b / 1e6 }')" "$vdb_best" \
+      printf "%-8s %-9s %-10s %10.3f %9.3f %12d %10.2f   %12.3f %8.2f   %18s %8s   %18s %8s\n" "$name" "$t" "${n}x$n" "$secs" \
+        "$update" "$samples" "$(awk -v a="$samples" -v b="$secs" 'BEGIN { print a / b / 1e6 }')" "$vdb_best" \
         "$(awk -v a="$vdb_best" -v b="$secs" 'BEGIN { print a / b }')" "${vtkcols[@]}"
     done
   done

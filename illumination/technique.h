@@ -94,8 +94,18 @@ struct ShParams {
 };
 void validate(const ShParams&);
 
+/// Blinn-Phong (phong.cpp): where the opacity gradient is taken. false: by
+/// central differences at every sample (six lookups); true: the same
+/// differences at the voxel centres, computed once per resident brick into
+/// a cache and interpolated trilinearly at the sample (one cell's fetch).
+struct PhongParams {
+    bool voxelGradient = false;
+    bool operator==(const PhongParams&) const = default;
+};
+
 /// The parameters of every technique, one member per technique that has any.
 struct TechniqueParams {
+    PhongParams phong;
     AoParams ao;
     PwiParams pwi;
     PathParams path;

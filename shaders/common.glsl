@@ -275,13 +275,14 @@ vec4 rgbaAt(vec3 p) {
 
 float opacityAt(vec3 p) { return rgbaAt(p).a; }
 
-// World-space gradient of alpha(f) by central differences of h level-0 voxels:
-// the index-space differences mapped by A^-T (chain rule: the gradient is a
-// covector), which for axis-aligned volumes is the old division by spacing.
-vec3 opacityGradient(vec3 p) {
+// Index-space central differences of alpha(f) over h level-0 voxels,
+// alpha(p + h e_a) - alpha(p - h e_a) per axis a: the numerator of the
+// gradient, each in [-1, 1] (phong's gradient cache keeps these, packed
+// snorm16: shaders/gradient_update.comp).
+vec3 opacityDifferences(vec3 p) {
     float h = frame.march.z;
     vec3 g = vec3(0.0);
-    // g[a] = alpha(p + h e_a) - alpha(p - h e_a), the same sum as the CPU reference.
+    // The same sum as the CPU reference.
     [[dont_unroll]] for (int i = 0; i < 6; ++i) {
         int axis = i >> 1;
         float sgn = (i & 1) == 0 ? 1.0 : -1.0;
@@ -289,23 +290,30 @@ vec3 opacityGradient(vec3 p) {
         offset[axis] = sgn * h;
         g[axis] += sgn * opacityAt(p + offset);
     }
-    g /= 2.0 * h;
+    return g;
+}
+
+// The world-space gradient of central differences d: d / 2h in index space
+// mapped by A^-T (chain rule: the gradient is a covector), which for
+// axis-aligned volumes is the old division by spacing.
+vec3 worldGradient(vec3 d) {
+    vec3 g = d / (2.0 * frame.march.z);
     return vec3(dot(frame.gradientToWorld[0].xyz, g), dot(frame.gradientToWorld[1].xyz, g),
                 dot(frame.gradientToWorld[2].xyz, g));
 }
 
+// World-space gradient of alpha(f) by central differences at p.
+vec3 opacityGradient(vec3 p) { return worldGradient(opacityDifferences(p)); }
+
 // The gradient lights of phong and lao (docs/rendering.md, "phong"): the sum
 // over the frame's lights of Ll (kd max(n.wi, 0) + ks max(n.h, 0)^shininess),
-// n = -grad alpha / |grad alpha|, h the normalised half vector of wi and wo.
-// Where |grad alpha| * delta_ref is below kMinGradient the sample has no
-// normal and the lights add nothing; without lights the six gradient
-// samples are not taken.
+// n = -g / |g| for the opacity gradient g, h the normalised half vector of
+// wi and wo. Where |g| * delta_ref is below kMinGradient the sample has no
+// normal and the lights add nothing.
 const float kMinGradient = 1e-4;
 
-vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
+vec3 lightsOnGradient(vec3 g, vec3 xWorld, vec3 toEye) {
     vec3 radiance = vec3(0.0);
-    if (frame.image.w == 0u) return radiance;
-    vec3 g = opacityGradient(pIndex);
     float gl = length(g);
     if (!(gl * frame.march.w > kMinGradient)) return radiance;
     vec3 n = -g / gl;
@@ -326,6 +334,13 @@ vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
         radiance += lights[i].color.rgb * (diffuse + specular);
     }
     return radiance;
+}
+
+// The same with the gradient by central differences at the sample; without
+// lights the six gradient samples are not taken.
+vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
+    if (frame.image.w == 0u) return vec3(0.0);
+    return lightsOnGradient(opacityGradient(pIndex), xWorld, toEye);
 }
 
 // The per-voxel offset j of a pass's ray segments (docs/rendering.md, "lao").

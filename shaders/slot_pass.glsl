@@ -9,7 +9,8 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(constant_id = 1) const uint kSlotRgba = 0u;  // 1: R16G16B16A16_SNORM output, else R16_UNORM
 // 1: only the texels a visible sample of the ray caster reads are computed,
-// the others written as 1 (a cache read by the frame alone: lao's).
+// the others written as 1 (R16) or 0 (RGBA): a cache read by the frame
+// alone, lao's and phong's gradients.
 layout(constant_id = 2) const uint kSlotReadOnly = 0u;
 
 layout(std430, binding = 11) readonly buffer SlotBlock { uvec4 batch[]; };
@@ -52,7 +53,7 @@ void main() {
     uvec3 brick = uvec3(s.z, s.w & 0xFFFFu, s.w >> 16u);
     if (kSlotRgba != 0u) {
         if (i >= texels) return;
-        vec4 c = slotVoxelValue(i, brick, s.y, edge);
+        vec4 c = kSlotReadOnly != 0u && !texelRead(s.x, i, edge) ? vec4(0.0) : slotVoxelValue(i, brick, s.y, edge);
         slotOut[b * 2u * texels + 2u * i] = packSnorm2x16(c.xy);
         slotOut[b * 2u * texels + 2u * i + 1u] = packSnorm2x16(c.zw);
         return;

@@ -1,10 +1,21 @@
 // phong: gradient-based Blinn-Phong (Levoy 1988; survey eq. 7-10):
 //   s = c * (La ka + sum_l Ll (kd max(n.wi, 0) + ks max(n.h, 0)^shininess))
-// with n = -grad alpha(f) / |grad alpha(f)| by central differences, h the
-// normalised half vector of wi and wo (gradientLights, shaders/common.glsl).
-// Where |grad alpha| * delta_ref is below kMinGradient the sample has no
-// normal and gets the ambient term only.
+// with n = -g / |g| for the opacity gradient g, h the normalised half vector
+// of wi and wo (lightsOnGradient, shaders/common.glsl). Where |g| * delta_ref
+// is below kMinGradient the sample has no normal and gets the ambient term
+// only. g is one of two (--phong-gradient, illumination/phong.cpp):
+//   sample: grad alpha(f) by central differences at the sample (six lookups);
+//   voxel:  the same central differences at the voxel centres, kept per
+//           resident brick in the gradient cache (shaders/gradient_update.comp)
+//           and interpolated trilinearly like the volume (one cell's fetch).
 // Reference: tests/reference/ (written from docs/rendering.md).
+layout(constant_id = 1) const uint kPhongVoxelGradient = 0u;
+layout(binding = 9) uniform sampler3D gradientCache;  // voxel: alpha differences, R16G16B16A16_SNORM
+
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
-    return color * (frame.ambient.rgb * frame.material.x + gradientLights(pIndex, xWorld, toEye));
+    vec3 radiance = frame.ambient.rgb * frame.material.x;
+    if (frame.image.w == 0u) return color * radiance;
+    vec3 g = kPhongVoxelGradient != 0u ? worldGradient(fetchTrilinear4(gradientCache, cell.i0, cell.t).xyz)
+                                       : opacityGradient(pIndex);
+    return color * (radiance + lightsOnGradient(g, xWorld, toEye));
 }

@@ -221,6 +221,7 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--ao-directions", "1.5"}, "--ao-directions"},
         {{"--ao-directions", "many"}, "--ao-directions"},
         {{"--ao-form", "box"}, "--ao-form"},
+        {{"--phong-gradient", "cell"}, "--phong-gradient"},
         // pwi: --pwi-segment and --pwi-step in [1/64, 1e4], the segment at most a brick; one light
         {{"--pwi-segment", "0"}, "--pwi-segment"},
         {{"--pwi-segment", "nan"}, "--pwi-segment"},
@@ -294,6 +295,7 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--technique", "pwi", "--scene-size", "8", "--light", "dir:0,0,-1:2"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--light", "point:1,2,3", "--phase-g", "0.98"}, ""},
         {{"--technique", "lao", "--scene-size", "8", "--ao-progressive"}, ""},
+        {{"--technique", "phong", "--scene-size", "8", "--phong-gradient", "voxel"}, ""},
         {{"--technique", "pwi", "--scene-size", "8", "--tf", "medium:0.5,2"}, ""},
         {{"--technique", "path", "--scene-size", "8", "--size", "32x32", "--spp", "1", "--bounces", "0", "--seed",
           "4294967295", "--phase-g", "-0.98"}, ""},

@@ -35,6 +35,21 @@ glm::dvec4 transfer(const std::vector<ControlPoint>& tf, double f) {
     return a.rgba * (1 - t) + b.rgba * t;
 }
 
+}  // namespace
+
+glm::dvec3 opacityDifferences(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                              const glm::dvec3& p, double h) {
+    glm::dvec3 d;
+    for (int a = 0; a < 3; ++a) {
+        glm::dvec3 e(0.0);
+        e[a] = h;
+        d[a] = transfer(tf, volume.field(level, p + e)).a - transfer(tf, volume.field(level, p - e)).a;
+    }
+    return d;
+}
+
+namespace {
+
 // The ray's parameter interval inside the index box [-1/2, dims - 1/2] (the
 // voxel cells), with the ray mapped into index space: q(t) = q0 + t dq.
 bool clip(const glm::dvec3& q0, const glm::dvec3& dq, const sparse::Dims& dims, double& t0, double& t1) {
@@ -183,6 +198,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     s.kd = fs.material.kd;
     s.ks = fs.material.ks;
     s.shininess = fs.material.shininess;
+    s.voxelGradient = technique == "phong" && fs.params.phong.voxelGradient;
     s.ambient = fs.ambient;
     s.phaseG = fs.params.phaseG;
     s.scatter = fs.params.pwi.scatter;
@@ -474,6 +490,19 @@ public:
         for (auto& l : lights_)
             if (l.directional) l.vector = glm::normalize(l.vector);
         gradientStep_ = std::ldexp(1.0, int(s.level));
+        if (s.shading == Shading::BlinnPhong && s.voxelGradient) {
+            // The central differences of gradientLights at every voxel
+            // centre of the level, per index axis; shading interpolates them.
+            const auto& lv = v.info().levels[s.level].dims;
+            const double m = std::ldexp(1.0, int(s.level));
+            for (auto& g : voxelGradient_) g.resize(lv[0] * lv[1] * lv[2]);
+            for (uint64_t z = 0; z < lv[2]; ++z)
+                for (uint64_t y = 0; y < lv[1]; ++y)
+                    for (uint64_t x = 0; x < lv[0]; ++x) {
+                        const glm::dvec3 g = centralDifferences(m * glm::dvec3(x, y, z) + (m - 1) / 2);
+                        for (int a = 0; a < 3; ++a) voxelGradient_[a][x + lv[0] * (y + lv[1] * z)] = g[a];
+                    }
+        }
         if (s.shading == Shading::AmbientOcclusion) ambient_ = ambientGrid(v, s);
         if (s.shading == Shading::ShVisibility) {
             // The lattice j = -1, 0, 1, ... per axis at level voxel
@@ -631,19 +660,25 @@ private:
         return (1 - g * g) / (k * std::sqrt(k));
     }
 
+    // The opacity's index-space gradient at q by central differences over
+    // 2^level level-0 voxels along each axis.
+    glm::dvec3 centralDifferences(const glm::dvec3& q) const {
+        return opacityDifferences(vol_, s_.tf, s_.level, q, gradientStep_) / (2 * gradientStep_);
+    }
+
     // Blinn-Phong's diffuse and specular terms summed over the lights (phong,
     // and lao's lights): zero where the opacity gradient is too small for a normal.
     glm::dvec3 gradientLights(const glm::dvec3& q, const glm::dvec3& x, const glm::dvec3& toEye) const {
         glm::dvec3 radiance(0.0);
         if (lights_.empty()) return radiance;
-        // Central differences of the opacity over 2^level level-0 voxels along
-        // each index axis, then to world space through A^-T.
-        const double h = gradientStep_;
+        // Central differences of the opacity along each index axis at q, or
+        // interpolated from the voxels' (voxelGradient), then to world space through A^-T.
         glm::dvec3 gIndex;
-        for (int a = 0; a < 3; ++a) {
-            glm::dvec3 e(0.0);
-            e[a] = h;
-            gIndex[a] = (opacity(q + e) - opacity(q - e)) / (2 * h);
+        if (s_.voxelGradient) {
+            for (int a = 0; a < 3; ++a)
+                gIndex[a] = interpolate(voxelGradient_[a], vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+        } else {
+            gIndex = centralDifferences(q);
         }
         const glm::dvec3 g = normalMap_ * gIndex;
         const double gl = glm::length(g);
@@ -675,6 +710,7 @@ private:
     double deltaRef_ = 1, gradientStep_ = 1;
     std::vector<Light> lights_;
     std::vector<double> ambient_;  // A (lao) or T to the light (pwi) on the level's voxels
+    std::array<std::vector<double>, 3> voxelGradient_;  // phong, voxelGradient: the index-space gradient on the level's voxels
     std::array<std::vector<double>, 3> scattered_;  // pwi: the shadow ray's emission S (R, G, B) on the level's voxels
     std::vector<std::vector<double>> shGrid_;  // sh: V_k on the texel lattice, one grid per k
     uint64_t shDims_[3] = {0, 0, 0};

@@ -208,6 +208,7 @@ struct Scene {
     Shading shading = Shading::Emission;
     std::vector<Light> lights;        // BlinnPhong: empty -> one headlight along the view
     double ka = 0.25, kd = 0.75, ks = 0.35, shininess = 32;
+    bool voxelGradient = false;       // BlinnPhong: the gradient at the level's voxels, interpolated
     glm::dvec3 ambient{1, 1, 1};
     double phaseG = 0;                // Shadowed: Henyey-Greenstein g
     double scatter = 0;               // Shadowed: the in-scattering's weight W
@@ -220,6 +221,14 @@ struct Scene {
     double stepDeltaRef = 0.5;        // Segments: step in units of Δref
     uint32_t substepsPerDeltaRef = 64;  // Converged
 };
+
+/// The central differences of the opacity at level-0 index position p over
+/// h level-0 voxels, α(p + h e_a) − α(p − h e_a) per index axis a, sampling
+/// the field of `level` (tf sorted by value): BlinnPhong's gradient is
+/// these / 2h; with voxelGradient, these at the level's voxel centres,
+/// interpolated.
+glm::dvec3 opacityDifferences(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
+                              const glm::dvec3& p, double h);
 
 /// A on every voxel of `level` (x fastest), the cache the AmbientOcclusion
 /// shading interpolates.

@@ -118,7 +118,10 @@ TEST_P(ReferenceAgreement, PerChannel) {
                                                store->info().valueRange);
 
     render::FrameSettings fs;
-    fs.technique = &illumination::findTechnique(c.technique);
+    // "phong-voxel": phong with its gradient from the voxels (--phong-gradient voxel).
+    const bool voxelGradient = std::string(c.technique) == "phong-voxel";
+    fs.technique = &illumination::findTechnique(voxelGradient ? "phong" : c.technique);
+    fs.params.phong.voxelGradient = voxelGradient;
     fs.width = 80;
     fs.height = 72;
     auto g = render::geometryOf(store->info());
@@ -149,6 +152,14 @@ TEST_P(ReferenceAgreement, PerChannel) {
     std::printf("[ figures ] | %s | %s | %g,%g,%g | %u | matched %s | converged %s |\n", c.technique, c.scene,
                 store->info().spacing[0], store->info().spacing[1], store->info().spacing[2], c.level,
                 matched.describe().c_str(), converged.describe().c_str());
+    if (voxelGradient) {
+        // The distance to the model it stands in for: phong with the gradient at every sample.
+        auto unchanged = reference::sceneOf(tf, fs, c.level, Integration::Converged);
+        unchanged.voxelGradient = false;
+        const auto e = reference::compare(frame.rgba, reference::render(dense, unchanged));
+        std::printf("[ figures ] | %s | %s | %u | against phong's integral with the gradient at every sample %s |\n",
+                    c.technique, c.scene, c.level, e.describe().c_str());
+    }
     EXPECT_TRUE(matched.finite);
     EXPECT_LE(matched.worstRelativeRmse(), kMatchedTolerance) << matched.describe();
     EXPECT_LE(converged.worstRelativeRmse(), c.convergedTolerance) << converged.describe();
@@ -168,12 +179,19 @@ INSTANTIATE_TEST_SUITE_P(Table, ReferenceAgreement,
                                            Case{"lobb-rotated", "ea", 0, 0.0054}, Case{"lobb-rotated", "phong", 0, 0.025},
                                            Case{"lobb-rotated", "phong", 1, 0.014}, Case{"lobb-flipped", "ea", 0, 0.0065},
                                            Case{"lobb-flipped", "phong", 0, 0.050}, Case{"sparse", "ea", 0, 0.0025},
-                                           Case{"sparse", "phong", 0, 0.046}),
+                                           Case{"sparse", "phong", 0, 0.046}, Case{"phantom", "phong-voxel", 0, 0.037},
+                                           Case{"phantom", "phong-voxel", 1, 0.019}, Case{"lobb-aniso", "phong-voxel", 0, 0.023},
+                                           Case{"lobb-rotated", "phong-voxel", 0, 0.018},
+                                           Case{"lobb-flipped", "phong-voxel", 0, 0.047},
+                                           Case{"sparse", "phong-voxel", 0, 0.044}),
                          caseName);
 
 // The renderer's distance to the integral is discretisation: a quarter of
 // the step cuts it by more than half (jittered segments converge at first
 // order in the step), on the scene and technique where it is largest.
+// With the gradient from the voxels (--phong-gradient voxel) the same holds
+// for the integral of its own model; its distance to the unchanged model's
+// integral (the gradient at every sample) is reported beside it.
 TEST_F(ReferenceAgreement, SmallerStepsTendToTheIntegral) {
     auto store = storeFor("lobb-aniso");
     auto tf = render::TransferFunction::preset("ct-bone", store->info().valueRange);
@@ -187,13 +205,23 @@ TEST_F(ReferenceAgreement, SmallerStepsTendToTheIntegral) {
     r.setVolume(*store, tf);
     const reference::DenseLevels dense(*store);
     const auto integral = reference::render(dense, reference::sceneOf(tf, fs, 0, Integration::Converged));
-    double previous = 1e300;
-    for (double step : {0.5, 0.125}) {
-        fs.stepVoxels = step;
-        const auto e = reference::compare(r.render(fs).rgba, integral);
-        std::printf("[ figures ] phong on lobb-aniso at step %g: against the integral %s\n", step, e.describe().c_str());
-        EXPECT_LT(e.worstRelativeRmse(), previous / 2);
-        previous = e.worstRelativeRmse();
+    for (bool voxel : {false, true}) {
+        fs.params.phong.voxelGradient = voxel;
+        const auto own = voxel ? reference::render(dense, reference::sceneOf(tf, fs, 0, Integration::Converged)) : integral;
+        double previous = 1e300;
+        for (double step : {0.5, 0.125}) {
+            fs.stepVoxels = step;
+            const auto frame = r.render(fs);
+            const auto e = reference::compare(frame.rgba, own);
+            std::printf("[ figures ] phong%s on lobb-aniso at step %g: against the integral %s\n", voxel ? " (voxel gradients)" : "",
+                        step, e.describe().c_str());
+            if (voxel)
+                std::printf("[ figures ] phong (voxel gradients) on lobb-aniso at step %g: against the sample-gradient "
+                            "integral %s\n",
+                            step, reference::compare(frame.rgba, integral).describe().c_str());
+            EXPECT_LT(e.worstRelativeRmse(), previous / 2);
+            previous = e.worstRelativeRmse();
+        }
     }
 }
 

@@ -392,7 +392,8 @@ TEST_F(Stability, EmptyAndOpaqueTransferFunctions) {
         const size_t c = 4 * (8 * 16 + 8);
         EXPECT_GT(img.rgba[c + 3], 0.999) << t;
         for (size_t i = 3; i < img.rgba.size(); i += 4) EXPECT_LE(img.rgba[i], 1.0f) << t;
-        if (const auto* cache = r.cache(*fs.technique); cache && std::string(t) != "sh" && std::string(t) != "path")
+        // (phong renders with its gradient at the sample here: its cache is empty.)
+        if (const auto* cache = r.cache(*fs.technique); cache && cache->bricks() > 0 && std::string(t) != "sh" && std::string(t) != "path")
             forEachCacheTexel(r, *fs.technique, store->info(), 1, 1, 7,
                               [&](const glm::dvec3&, const std::array<int64_t, 3>&, uint32_t, const float* v) {
                                   EXPECT_GE(v[0], 0.0f) << t;

@@ -202,26 +202,43 @@ TEST_F(Budget, SmallAtlasEvictsAndStaysWithinBoth) {
 
 // Must show 2 through the command: a budget holding the working set gives
 // the image of the fully resident pool (no --memory), bit for bit.
+// The same for phong with its gradients from the voxels and for lao: their
+// caches follow the streamed pool's arrivals, and a slot is computed again
+// when a neighbour its values read arrives. The gradient cache's 8 bytes per
+// slot voxel beside the atlas's 2 make phong's working set 389 MiB, lao's
+// is 183 MiB (96M gives them a coarser pool: another image).
 TEST_F(Budget, StreamedEqualsResidentWhenTheBudgetHoldsIt) {
-    std::vector<std::string> common = {"--size", "64x64", "--tf", "ct-soft", "--technique", "ea", "--eye", "700,500,900"};
-    auto run = [&](const std::string& out, std::vector<std::string> extra) {
-        std::vector<std::string> args = {"render", dir_->file("big.vdb"), "-o", dir_->file(out)};
-        args.insert(args.end(), common.begin(), common.end());
-        args.insert(args.end(), extra.begin(), extra.end());
-        auto r = runSvi(args);
-        EXPECT_EQ(r.exitCode, 0) << r.output;
-        return r;
-    };
-    run("resident.exr", {});
-    auto s = run("streamed.exr", {"--memory", "96M"});
-    EXPECT_NE(s.output.find("converged"), std::string::npos) << s.output;
-    // Same pixels: compare the decoded images (headers differ in timings).
-    uint32_t w1 = 0, h1 = 0, w2 = 0, h2 = 0;
-    auto a = render::readExr(dir_->file("resident.exr"), w1, h1);
-    auto b = render::readExr(dir_->file("streamed.exr"), w2, h2);
-    ASSERT_EQ(w1, w2);
-    ASSERT_EQ(h1, h2);
-    EXPECT_EQ(a, b) << "streamed and resident images differ";
+    for (const std::vector<std::string>& technique :
+         {std::vector<std::string>{"--technique", "ea", "--memory", "96M"},
+          {"--technique", "phong", "--phong-gradient", "voxel", "--memory", "400M"},
+          {"--technique", "lao", "--ao-directions", "4", "--memory", "400M"}}) {
+        std::vector<std::string> common = {"--size", "64x64", "--tf", "ct-soft", "--eye", "700,500,900"};
+        common.insert(common.end(), technique.begin(), technique.end() - 2);
+        auto run = [&](const std::string& out, std::vector<std::string> extra) {
+            std::vector<std::string> args = {"render", dir_->file("big.vdb"), "-o", dir_->file(out)};
+            args.insert(args.end(), common.begin(), common.end());
+            args.insert(args.end(), extra.begin(), extra.end());
+            auto r = runSvi(args);
+            EXPECT_EQ(r.exitCode, 0) << r.output;
+            return r;
+        };
+        run("resident.exr", {});
+        auto s = run("streamed.exr", {technique.end() - 2, technique.end()});
+        EXPECT_NE(s.output.find("converged"), std::string::npos) << s.output;
+        // Same pixels: compare the decoded images (headers differ in timings).
+        uint32_t w1 = 0, h1 = 0, w2 = 0, h2 = 0;
+        auto a = render::readExr(dir_->file("resident.exr"), w1, h1);
+        auto b = render::readExr(dir_->file("streamed.exr"), w2, h2);
+        ASSERT_EQ(w1, w2);
+        ASSERT_EQ(h1, h2);
+        ASSERT_EQ(a.size(), b.size());
+        size_t differ = 0;
+        double largest = 0;
+        for (size_t i = 0; i < a.size(); ++i)
+            if (a[i] != b[i]) ++differ, largest = std::max(largest, double(std::abs(a[i] - b[i])));
+        EXPECT_EQ(differ, 0u) << technique[1] << ": streamed and resident images differ in " << differ
+                              << " values, by up to " << largest;
+    }
 }
 
 // sh streams like every technique: a 512^3 store (128 MiB at level 0) under

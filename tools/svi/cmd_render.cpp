@@ -51,6 +51,7 @@ struct RenderArgs {
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
+    std::string phongGradient = "sample";
     bool aoProgressive = false, shProgressive = false;
     // pwi (illumination::PwiParams)
     std::string pwiSegment = "8", pwiStep = "0.5", pwiScatter = "0";
@@ -186,6 +187,9 @@ RenderPlan planRender(const RenderArgs& a) {
     if (!(fs.lodTolerance >= 0 && fs.lodTolerance <= 1))
         throw InputError("", "--lod-tolerance", a.lodTolerance + " is outside [0, 1]");
 
+    if (a.phongGradient != "sample" && a.phongGradient != "voxel")
+        throw InputError("", "--phong-gradient", "'" + a.phongGradient + "' (valid: sample, voxel)");
+    fs.params.phong.voxelGradient = a.phongGradient == "voxel";
     illumination::AoParams& ao = fs.params.ao;
     ao.radius = sparse::parseNumber(a.aoRadius, "--ao-radius");
     ao.offset = sparse::parseNumber(a.aoOffset, "--ao-offset");
@@ -857,6 +861,10 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--dump-cache", args->dumpCache, "write the brick pool, page table, host cache and ledger state as JSON");
     c->add_option("--background", args->background, "background colour R,G,B (linear) for PNG output")->capture_default_str();
     c->add_option("--material", args->material, "phong: ka,kd,ks,shininess (default 0.25,0.75,0.35,32)");
+    c->add_option("--phong-gradient", args->phongGradient,
+                  "phong: where the opacity gradient is taken: sample (central differences at every sample) or voxel "
+                  "(at the voxel centres, cached per brick, interpolated: faster)")
+        ->capture_default_str();
     c->add_option("--ao-radius", args->aoRadius, "lao: neighbourhood radius R in units of the smallest voxel spacing")->capture_default_str();
     c->add_option("--ao-offset", args->aoOffset, "lao: start offset a of each ray (self-occlusion), same units, < R")->capture_default_str();
     c->add_option("--ao-step", args->aoStep, "lao: step along each ray, same units, 1/64 to 1e4")->capture_default_str();
