@@ -96,6 +96,20 @@ Setting stepSetting(double step, uint32_t level = 0) {
     return {label, {{"step", step}}, level, [step](render::FrameSettings& fs) { fs.stepVoxels = step; }};
 }
 
+// phong with its gradient from the voxels (--phong-gradient voxel): another
+// model, so its distance to phong's own reference (the gradient at every
+// sample) keeps the model's part.
+Setting voxelGradientSetting(double step) {
+    Setting s = stepSetting(step);
+    s.label += ", voxel gradients";
+    s.params["phong_gradient"] = "voxel";
+    s.apply = [step](render::FrameSettings& fs) {
+        fs.stepVoxels = step;
+        fs.params.phong.voxelGradient = true;
+    };
+    return s;
+}
+
 Setting laoSetting(uint32_t directions, double aoStep, uint32_t level = 0) {
     char label[64];
     std::snprintf(label, sizeof label, "%u dirs, ao step %g%s", directions, aoStep, levelSuffix(level).c_str());
@@ -145,6 +159,7 @@ std::vector<Sweep> sweeps(bool quick) {
     };
     s.push_back(steps("ea"));
     s.push_back(steps("phong"));
+    for (double st : {1.0, 0.5, 0.25}) s.back().settings.push_back(voxelGradientSetting(st));
 
     Sweep lao{"lao", {}, laoSetting(quick ? 32 : 256, 0.25)};
     for (uint32_t d : {4u, 8u, 16u, 32u}) lao.settings.push_back(laoSetting(d, 1));
