@@ -386,6 +386,7 @@ public:
     }
     std::string shaderName() const override { return "path_trace"; }
     bool usesLights() const override { return true; }
+    bool takesAreaLights() const override { return true; }
     // ka La, the ambient light of pwi, lao and phong: path is their ground truth.
     std::string_view defaultEnvironment() const override { return "uniform"; }
     std::vector<gpu::BindingSpec> extraBindings() const override {

@@ -27,6 +27,19 @@ std::vector<Light> Technique::defaultLights(const glm::dvec3& view) const {
     return {head};
 }
 
+void checkLights(const Technique& technique, const std::vector<Light>& lights) {
+    if (technique.takesAreaLights()) return;
+    for (const Light& l : lights)
+        if (l.spread > 0) {
+            std::string takers;
+            for (const Technique* t : techniques())
+                if (t->takesAreaLights()) takers += (takers.empty() ? "" : ", ") + std::string(t->name());
+            throw InputError("", "--light",
+                             "'" + describe(l) + "': " + std::string(technique.name()) +
+                                 " takes dir and point lights; cone and sphere lights are taken by " + takers);
+        }
+}
+
 std::string techniqueNames() {
     std::string s;
     for (const Technique* t : techniques()) s += (s.empty() ? "" : ", ") + std::string(t->name());

@@ -173,8 +173,9 @@ public:
 
 private:
     // L_k / 4π per channel: the environment (ka E) and every directional light
-    // (a delta of irradiance 4π Ll towards w_l, as path's lights). Point lights
-    // are evaluated per sample in the shader.
+    // (a delta of irradiance 4π Ll towards w_l, as path's lights; a cone
+    // light spreads it evenly over its cone, which scales band l by
+    // capBandFactors). Point and sphere lights are evaluated per sample in the shader.
     void projectLights(const VolumeOnDevice& v, const ShParams& p, const std::shared_ptr<const sh::Environment>& environment) {
         if (environment && environment != projected_) {  // once per map
             projected_ = environment;
@@ -192,7 +193,9 @@ private:
         for (const Light& l : *v.lights) {
             if (l.kind != Light::Kind::Directional) continue;
             const sh::Coefficients y = sh::basis(-glm::normalize(l.vector));
-            for (uint32_t k = 0; k < sh::kMaxCoefficients; ++k) L[k] += 4 * std::numbers::pi * l.color * y[k];
+            const auto f = sh::capBandFactors(std::cos(l.spread));  // 1 for a delta
+            for (uint32_t k = 0; k < sh::kMaxCoefficients; ++k)
+                L[k] += 4 * std::numbers::pi * l.color * (f[sh::bandOf(k)] * y[k]);
         }
         for (uint32_t k = 0; k < sh::kMaxCoefficients; ++k) {
             const glm::dvec3 c = k < p.bands * p.bands ? L[k] / (4 * std::numbers::pi) : glm::dvec3(0.0);
@@ -222,6 +225,7 @@ public:
                "lit by an environment and directional or point lights without a visibility update";
     }
     bool usesLights() const override { return true; }
+    bool takesAreaLights() const override { return true; }
     std::string_view defaultEnvironment() const override { return "sky"; }  // the paper's setting
     std::vector<gpu::BindingSpec> extraBindings() const override {
         std::vector<gpu::BindingSpec> b;

@@ -6,6 +6,10 @@
 
 namespace svi::illumination::sh {
 
+std::array<double, kMaxBands> capBandFactors(double c) {
+    return {1, (1 + c) / 2, c * (1 + c) / 2, (5 * c * c - 1) * (1 + c) / 8};
+}
+
 Coefficients basis(const glm::dvec3& w) {
     const double x = w.x, y = w.y, z = w.z;
     return {0.28209479177387814,

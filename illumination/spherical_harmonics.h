@@ -24,6 +24,17 @@ using Coefficients = std::array<double, kMaxCoefficients>;
 /// Y_k(w) for the unit vector w, all 16 (the first bands² count).
 Coefficients basis(const glm::dvec3& w);
 
+/// The band of coefficient k: l with l(l + 1) - l <= k <= l(l + 1) + l.
+constexpr uint32_t bandOf(uint32_t k) { return k < 1 ? 0 : k < 4 ? 1 : k < 9 ? 2 : 3; }
+
+/// A light spread evenly over the cone of directions within angle θ of d,
+/// cos θ = c, has the coefficients f_l(c) Y_k(d) per unit intensity (Funk
+/// and Hecke: band l scales by the cap's mean of the Legendre polynomial
+/// P_l, f_l = ∫_c^1 P_l(t) dt / (1 - c)): 1, (1 + c)/2, c (1 + c)/2,
+/// (5c² - 1)(1 + c)/8. At c = 1 (a delta) all are 1; at c = -1 (the whole
+/// sphere) all but f_0 are 0. shaders/techniques/sh.glsl has the same.
+std::array<double, kMaxBands> capBandFactors(double c);
+
 /// Radiance arriving from every direction, as a lat-long map with +y up:
 /// texel (i, j), row j = 0 at the top, is the direction of polar angle
 /// θ = π (j + 1/2) / H from +y and azimuth φ = 2π (i + 1/2) / W from +x

@@ -181,6 +181,9 @@ public:
     /// this technique's shade(), unless the technique has its own.
     virtual std::string shaderName() const { return "raycast_" + std::string(name()); }
     virtual bool usesLights() const = 0;
+    /// Whether the technique shades with area lights (Light::spread > 0:
+    /// cone and sphere lights); the others refuse them (checkLights).
+    virtual bool takesAreaLights() const { return false; }
     /// The environment (--env) a frame takes when none is given: "sky" or
     /// "uniform"; empty for techniques that take no environment.
     virtual std::string_view defaultEnvironment() const { return {}; }
@@ -206,6 +209,9 @@ public:
     /// loop longer than that splits its work into passes.
     virtual uint32_t framePasses(const TechniqueParams&) const { return 1; }
 };
+
+/// Throws InputError naming --light when `technique` cannot shade one of `lights`.
+void checkLights(const Technique& technique, const std::vector<Light>& lights);
 
 /// All techniques, in registry order.
 const std::vector<const Technique*>& techniques();

@@ -497,7 +497,7 @@ the CLI's defaults). tf: a preset name or a transfer-function JSON file
 (default "grayscale", the CLI's default for a store). The camera is the
 CLI's: framed from view (default 0.55, 0.4, 1) with fov degrees, zoom
 times closer; camera="orthographic" frames the same box. lights: the CLI's
---light texts ("dir:X,Y,Z", "point:X,Y,Z:I"). memory: bound on everything
+--light texts ("dir:X,Y,Z", "point:X,Y,Z:I", "cone:X,Y,Z:DEGREES", "sphere:X,Y,Z:R"). memory: bound on everything
 the render holds (int or "512M"); given, bricks stream and refine over up
 to max_frames frames. device: Vulkan device index (default: the best).)doc");
 

@@ -173,6 +173,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     }
     const CameraBasis cb = basis(s.camera, s.width, s.height);
     const auto lights = effectiveLights(s);
+    illumination::checkLights(*s.technique, lights);
 
     gpu::FrameParams fp{};
     fp.eye = v4(cb.eye);
@@ -203,7 +204,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
 
     std::vector<gpu::Light> lp;
     for (const auto& l : lights)
-        lp.push_back({v4(l.vector, l.kind == illumination::Light::Kind::Point ? 1.0f : 0.0f), v4(l.color)});
+        lp.push_back({v4(l.vector, l.kind == illumination::Light::Kind::Point ? 1.0f : 0.0f), v4(l.color, float(l.spread))});
     if (lp.empty()) lp.push_back({});  // a binding must not be empty
 
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;

@@ -292,12 +292,30 @@ void main() {
             // Next-event estimation of every light (irradiance 4 pi Ll).
             for (uint i = 0u; i < frame.image.w; ++i) {
                 vec3 wl = -lights[i].position.xyz;  // directional: towards the light, unit (host)
-                float reach = 3.0e38;
+                float reach = 3.0e38, spread = lights[i].color.w;
                 if (lights[i].position.w != 0.0) {
                     vec3 toLight = lights[i].position.xyz - xW;
                     reach = length(toLight);
-                    if (reach < 1e-6) continue;  // a point light at the collision
-                    wl = toLight / reach;
+                    if (reach < 1e-6 && spread == 0.0) continue;  // a point light at the collision
+                    wl = toLight / max(reach, 1e-30);
+                }
+                if (spread > 0.0) {
+                    // An area light (illumination::Light::spread): a direction
+                    // drawn uniformly from the cone it subtends, its intensity
+                    // spread evenly over it. A sphere: the cone from here (from
+                    // inside, every direction, unoccluded), the shadow ray to
+                    // its near surface.
+                    bool sphere = lights[i].position.w != 0.0;
+                    float c = !sphere ? cos(spread) : reach > spread ? sqrt(1.0 - (spread / reach) * (spread / reach)) : -1.0;
+                    float cosTheta = 1.0 - rand(rng) * (1.0 - c), phi = 2.0 * kPi * rand(rng);
+                    float sinTheta = sqrt(max(1.0 - cosTheta * cosTheta, 0.0));
+                    vec3 t1 = normalize(abs(wl.x) > 0.9 ? cross(wl, vec3(0.0, 1.0, 0.0)) : cross(wl, vec3(1.0, 0.0, 0.0)));
+                    vec3 axis = wl;
+                    wl = normalize(sinTheta * cos(phi) * t1 + sinTheta * sin(phi) * cross(axis, t1) + cosTheta * axis);
+                    if (sphere) {
+                        float b = dot(wl, lights[i].position.xyz - xW);
+                        reach = reach > spread ? b - sqrt(max(b * b - reach * reach + spread * spread, 0.0)) : 0.0;
+                    }
                 }
                 vec3 dl = indexVector(wl);
                 float tn, tf;

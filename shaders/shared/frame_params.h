@@ -96,7 +96,7 @@ struct FrameParams {
 
 struct Light {
     vec4 position;  // w = 0: xyz the direction light travels; w = 1: xyz a world position
-    vec4 color;     // rgb: intensity L_l
+    vec4 color;     // rgb: intensity L_l; w: an area light's spread (illumination::Light::spread)
 };
 
 #ifdef __cplusplus

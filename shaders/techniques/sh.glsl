@@ -7,7 +7,8 @@
 // the directional lights' coefficients, projected on the host every frame:
 // a light change costs no visibility update. A point light's direction
 // changes along the ray, so its term Ll V(w_p) evaluates the visibility's
-// expansion at the sample's direction to it. Reference: tests/reference/.
+// expansion at the sample's direction to it; a sphere light's, the mean of
+// that expansion over the cone the sphere subtends. Reference: tests/reference/.
 #include "sh_common.glsl"
 
 layout(binding = 9) uniform sampler3D shLayer0;
@@ -22,11 +23,24 @@ vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
                          shDot(v, Sh16(shLight.green[0], shLight.green[1], shLight.green[2], shLight.green[3])),
                          shDot(v, Sh16(shLight.blue[0], shLight.blue[1], shLight.blue[2], shLight.blue[3])));
     for (uint i = 0u; i < frame.image.w; ++i) {
-        if (lights[i].position.w == 0.0) continue;  // directional: in shLight
+        if (lights[i].position.w == 0.0) continue;  // directional (and cones): in shLight
         vec3 toLight = lights[i].position.xyz - xWorld;
         float dist = length(toLight);
-        if (dist < 1e-6) continue;
-        radiance += lights[i].color.rgb * clamp(shDot(v, shBasis(toLight / dist)), 0.0, 1.0);
+        float r = lights[i].color.w;  // a sphere light's radius (0: a point)
+        if (dist < 1e-6 && r == 0.0) continue;
+        Sh16 y = shBasis(toLight / max(dist, 1e-30));
+        if (r > 0.0) {
+            // The sphere subtends the cone cos(theta) = c from x (inside
+            // it, every direction: c = -1); the light spread over it scales
+            // band l by capBandFactors (illumination/spherical_harmonics.h).
+            float c = dist > r ? sqrt(1.0 - (r / dist) * (r / dist)) : -1.0;
+            float f1 = 0.5 * (1.0 + c), f2 = c * f1, f3 = (5.0 * c * c - 1.0) * (1.0 + c) / 8.0;
+            y.g0 *= vec4(1.0, f1, f1, f1);
+            y.g1 *= f2;
+            y.g2 *= vec4(f2, f3, f3, f3);
+            y.g3 *= f3;
+        }
+        radiance += lights[i].color.rgb * clamp(shDot(v, y), 0.0, 1.0);
     }
     return color * max(radiance, vec3(0.0));
 }

@@ -193,7 +193,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     if (technique == "sh" && fs.params.sh.global) std::fprintf(stderr, "reference: the sh image model is local visibility\n");
     s.sh = shModelOf(fs.params);
     for (const auto& l : fs.lights)
-        s.lights.push_back({l.kind == illumination::Light::Kind::Directional, l.vector, l.color});
+        s.lights.push_back({l.kind == illumination::Light::Kind::Directional, l.vector, l.color, l.spread});
     s.ka = fs.material.ka;
     s.kd = fs.material.kd;
     s.ks = fs.material.ks;
@@ -340,6 +340,25 @@ glm::dvec3 envDirection(const ShModel& sh, uint32_t i, uint32_t j, double& dOmeg
 }
 }  // namespace
 
+double capBandFactor(uint32_t l, double c) {
+    auto legendre = [l](double t) {
+        double p0 = 1, p1 = t;  // (n + 1) P_{n+1} = (2n + 1) t P_n - n P_{n-1}
+        if (l == 0) return p0;
+        for (uint32_t n = 1; n < l; ++n) {
+            const double p2 = ((2.0 * n + 1) * t * p1 - n * p0) / (n + 1);
+            p0 = p1;
+            p1 = p2;
+        }
+        return p1;
+    };
+    if (c >= 1) return 1;
+    const int n = 256;  // even: Simpson's rule, exact for these polynomials but for rounding
+    const double h = (1 - c) / n;
+    double sum = legendre(c) + legendre(1.0);
+    for (int i = 1; i < n; ++i) sum += (i % 2 ? 4 : 2) * legendre(c + i * h);
+    return sum * h / 3 / (1 - c);
+}
+
 std::vector<glm::dvec3> shLight(const ShModel& sh, const std::vector<Light>& lights, double ka, const glm::dvec3& La) {
     std::vector<glm::dvec3> L(sh.bands * sh.bands, glm::dvec3(0.0));
     if (sh.environment.empty()) {
@@ -355,7 +374,10 @@ std::vector<glm::dvec3> shLight(const ShModel& sh, const std::vector<Light>& lig
     for (const auto& l : lights) {
         if (!l.directional) continue;
         const auto y = shBasis(sh.bands, -glm::normalize(l.vector));
-        for (size_t k = 0; k < L.size(); ++k) L[k] += 4 * std::numbers::pi * l.color * y[k];
+        for (size_t k = 0; k < L.size(); ++k) {
+            const uint32_t band = uint32_t(std::sqrt(double(k)));
+            L[k] += 4 * std::numbers::pi * l.color * (y[k] * capBandFactor(band, std::cos(l.spread)));
+        }
     }
     return L;
 }
@@ -385,13 +407,41 @@ glm::dvec3 shTruth(const DenseLevels& volume, const std::vector<ControlPoint>& t
             }
     }
     const glm::dvec3 x = IndexToWorld::of(volume.info()).world(p);
+    // An area light: the mean of T over 64 directions spread evenly over its
+    // cone (a spherical Fibonacci set on the cap), each to the light.
+    auto overCone = [&](const glm::dvec3& axis, double c, const auto& along) {
+        const glm::dvec3 u = glm::normalize(std::abs(axis.x) < 0.9 ? glm::cross(axis, glm::dvec3(1, 0, 0))
+                                                                   : glm::cross(axis, glm::dvec3(0, 1, 0)));
+        const glm::dvec3 v = glm::cross(axis, u);
+        const int n = 64;
+        const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+        double t = 0;
+        for (int i = 0; i < n; ++i) {
+            const double z = 1 - (1 - c) * (i + 0.5) / n, r = std::sqrt(std::max(0.0, 1 - z * z));
+            t += along(z * axis + r * std::cos(golden * i) * u + r * std::sin(golden * i) * v);
+        }
+        return t / n;
+    };
     for (const auto& l : lights) {
         if (l.directional) {
-            sum += l.color * V(-glm::normalize(l.vector));
+            const glm::dvec3 towards = -glm::normalize(l.vector);
+            sum += l.color * (l.spread > 0 ? overCone(towards, std::cos(l.spread), V) : V(towards));
             continue;
         }
         const glm::dvec3 d = l.vector - x;
         const double dist = glm::length(d);
+        if (l.spread > 0 && dist > l.spread) {
+            // To the sphere's near surface along each direction of its cone.
+            sum += l.color * overCone(d / dist, std::sqrt(1 - (l.spread / dist) * (l.spread / dist)), [&](const glm::dvec3& w) {
+                       const double b = glm::dot(w, d), hit = b - std::sqrt(std::max(0.0, b * b - dist * dist + l.spread * l.spread));
+                       return transmittanceToLight(volume, tf, level, p, w, stepDeltaRef, std::min(reach, hit));
+                   });
+            continue;
+        }
+        if (l.spread > 0) {  // inside the sphere: lit from every side, nothing between
+            sum += l.color;
+            continue;
+        }
         if (dist < 1e-6) continue;  // a light at the point itself
         sum += l.color * transmittanceToLight(volume, tf, level, p, d / dist, stepDeltaRef, std::min(reach, dist));
     }
@@ -622,10 +672,16 @@ private:
             for (const auto& l : lights_) {
                 if (l.directional) continue;
                 const glm::dvec3 d = l.vector - x;
-                if (glm::length(d) < 1e-6) continue;
-                const auto y = shBasis(s_.sh.bands, glm::normalize(d));
+                const double dist = glm::length(d);
+                if (dist < 1e-6 && l.spread == 0) continue;
+                // A sphere light: the mean over the cone it subtends (all
+                // directions from inside it).
+                const double c = l.spread == 0 ? 1 : dist > l.spread ? std::sqrt(1 - (l.spread / dist) * (l.spread / dist)) : -1;
+                const auto y = shBasis(s_.sh.bands, dist > 0 ? d / dist : glm::dvec3(0, 1, 0));
+                double f[4];
+                for (uint32_t band = 0; band < 4; ++band) f[band] = capBandFactor(band, c);
                 double vis = 0;
-                for (size_t k = 0; k < v.size(); ++k) vis += v[k] * y[k];
+                for (size_t k = 0; k < v.size(); ++k) vis += v[k] * y[k] * f[uint32_t(std::sqrt(double(k)))];
                 radiance += l.color * std::clamp(vis, 0.0, 1.0);
             }
             return colour * glm::max(radiance, glm::dvec3(0.0));

@@ -78,7 +78,16 @@ struct Light {
     bool directional = true;
     glm::dvec3 vector{0, -1, 0};  // direction light travels / world position
     glm::dvec3 color{1, 1, 1};
+    /// ShVisibility's area lights (docs/rendering.md, "sh"): directional, the
+    /// half-angle of the cone it arrives from; point, the radius of the
+    /// sphere it is; its intensity spread evenly over the directions it subtends.
+    double spread = 0;
 };
+
+/// The mean over the cap of directions within angle acos(c) of a direction d
+/// of the band-l part of Y_k, relative to Y_k(d): ∫_c^1 P_l(t) dt / (1 − c),
+/// here by Simpson's rule on the Legendre recurrence.
+double capBandFactor(uint32_t l, double c);
 
 /// AmbientOcclusion: lao's model, s = c (La A + the BlinnPhong lights'
 /// diffuse and specular terms), A interpolated from ambientGrid; no default light.
@@ -90,7 +99,8 @@ struct Light {
 /// event and the isotropic phase, s = c (1/4π) ∫ T(w) L_in(w) dw with T
 /// marched from the sample point itself to the volume box's exit (shTruth,
 /// global, on steps of shadowStep Δref): every directional and point light
-/// (each Ll T towards it), and the environment: the model's map (sh's
+/// (each Ll T towards it; an area light, T averaged over 64 directions spread
+/// evenly over its cone), and the environment: the model's map (sh's
 /// fields), or else the uniform ka La.
 /// ShVisibility: sh's model, s = c (1/4π) Σ_k V_k L_k with V_k the local
 /// visibility's coefficients on the texel lattice of the model's spacing

@@ -169,6 +169,39 @@ TEST_F(Path, SingleScatteringConvergesToTheShadowRayIntegral) {
     }
 }
 
+// The same with area lights: a 60-degree cone light and a sphere light
+// (radius 8, at the phantom's corner), each direction drawn uniformly from
+// the cone the light subtends. The reference averages its shadow rays over
+// 64 directions spread evenly over each cone.
+TEST_F(Path, AreaLightsConvergeToTheShadowRayIntegral) {
+    auto [store, tf] = phantom();
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = frame(*store, 40, 36);
+    fs.params.path.spp = 64;
+    fs.params.path.bounces = 1;
+    fs.material.ka = 0;  // no environment
+    fs.lights = {illumination::parseLight("cone:-0.3,-1,-0.5:60"), illumination::parseLight("sphere:40,44,36:8:0.6")};
+    const auto est = estimate(r, fs, 8);
+    auto sfs = fs;
+    sfs.technique = &illumination::eaTechnique();
+    auto scene = reference::sceneOf(tf, sfs, 0, reference::Integration::Converged);
+    scene.shading = reference::Shading::SingleScattering;
+    scene.substepsPerDeltaRef = 8;
+    scene.shadowStep = 0.25;
+    const reference::DenseLevels dense(*store);
+    const auto want = reference::render(dense, scene);
+    for (int c : {0, 3}) {
+        const auto a = agree(est, want, c);
+        std::printf("[ figures ] path, single scattering under a cone and a sphere light, channel %d over %zu pixels: "
+                    "pooled z %.2f, |t| > 4 in %.2f%%, relative RMSE %.3g\n",
+                    c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
+        ASSERT_GT(a.tested, 200u);
+        EXPECT_LT(std::abs(a.pooledZ), 4.0) << "channel " << c;
+        EXPECT_LT(a.fractionOver4, 0.03) << "channel " << c;
+    }
+}
+
 // White furnace: albedo 1, a uniform environment of radiance 1 and no other
 // light. Every path whose camera ray scatters leaves with weight 1 and
 // brings the environment back, so each pixel's colour equals its alpha

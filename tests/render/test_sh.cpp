@@ -21,6 +21,7 @@
 #include "reference/model_reference.h"
 #include "sparse/errors.h"
 #include "test_util.h"
+#include "render/image_compare.h"
 #include "render/image_io.h"
 #include "render/renderer.h"
 #include "sparse/slab_source.h"
@@ -409,6 +410,88 @@ TEST_F(Sh, ErrorAgainstTheExactIntegral) {
     EXPECT_LT(at(true, false, 1, 3), at(true, false, 1, 2));
     // The global chain reads the local expansion in each direction: 2 bands blur it.
     EXPECT_LT(at(false, true, 1, 3), at(false, true, 1, 2));
+}
+
+// Area lights (docs/rendering.md, "sh"): a cone light (a distant disc) and a
+// sphere light spread their intensity over the directions they subtend,
+// which scales each band of the light's coefficients (Funk-Hecke). The image
+// matches the reference's, which integrates the Legendre polynomials
+// numerically; small ones give the directional and point light's image; a
+// 30-degree cone's differs from it.
+TEST_F(Sh, AreaLightsMatchTheReference) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = shFrame(*store, 48, 40);
+    fs.params.environment = testEnvironment(false);
+    auto withLights = [&](double coneDegrees, double sphereRadius) {
+        fs.lights = {illumination::parseLight("dir:-0.3,-1,-0.5:0.8"), illumination::parseLight("point:40,10,16:0.4")};
+        fs.lights[0].spread = coneDegrees * std::numbers::pi / 180;
+        fs.lights[1].spread = sphereRadius;
+        return r.render(fs);
+    };
+    const auto area = withLights(30, 12);
+    const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+    const auto e = reference::compare(area.rgba, ref);
+    std::printf("[ figures ] sh with a 30-degree cone light and a sphere light of radius 12, image vs matched reference: %s\n",
+                e.describe().c_str());
+    EXPECT_LE(e.worstRelativeRmse(), 1e-3) << e.describe();
+    const auto delta = withLights(0, 0), small = withLights(0.5, 0.05);
+    const double toSmall = render::relativeRmse(small.rgba, delta.rgba), toArea = render::relativeRmse(area.rgba, delta.rgba);
+    std::printf("[ figures ] sh: a 0.5-degree cone and a sphere of radius 0.05 against the directional and point lights: "
+                "%.2e; the 30-degree cone and radius 12: %.2e\n",
+                toSmall, toArea);
+    EXPECT_LT(toSmall, 1e-4);
+    EXPECT_GT(toArea, 1e-2);
+}
+
+// Against the exact integral of the visibility over the cone (the
+// reference's T to the light along 64 directions spread over it), per cache
+// texel: a wider light is smoother, so fewer bands represent it, and its
+// truncation error at 2 bands is below the directional light's.
+TEST_F(Sh, AreaLightsRingLessThanDirectionalOnes) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    const auto points = reference::controlPoints(tf);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    std::map<std::pair<uint32_t, int>, double> err;  // (bands, degrees) -> relative rms
+    for (uint32_t bands : {2u, 4u}) {
+        auto fs = shFrame(*store, 8, 8);
+        fs.params.sh.bands = bands;
+        r.render(fs);
+        const auto model = reference::shModelOf(fs.params);
+        for (int degrees : {0, 30, 60}) {
+            reference::Light l;
+            l.vector = glm::normalize(glm::dvec3(-0.3, -1, -0.5));
+            l.spread = degrees * std::numbers::pi / 180;
+            const auto L = reference::shLight(model, {l}, 0, {1, 1, 1});
+            double e2 = 0, t2 = 0;
+            size_t n = 0;
+            forEachCacheTexel(r, illumination::shTechnique(), dense.info(), 1, 4 * ((bands * bands + 3) / 4), 211,
+                              [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t, const float* v) {
+                                  double got = 0;
+                                  for (size_t k = 0; k < L.size(); ++k) got += double(v[k]) * L[k].x / (4 * std::numbers::pi);
+                                  const double want =
+                                      reference::shTruth(dense, points, r.pool().level(), p, model, false, {l}, 0, {1, 1, 1}).x;
+                                  e2 += (got - want) * (got - want);
+                                  t2 += want * want;
+                                  ++n;
+                              });
+            err[{bands, degrees}] = std::sqrt(e2 / t2);
+            std::printf("[ figures ] sh local visibility, %u bands, a %d-degree cone light: relative rms %.4f against the "
+                        "exact integral over the cone (%zu texels)\n",
+                        bands, degrees, err[{bands, degrees}], n);
+            EXPECT_GT(n, 50u);
+        }
+    }
+    auto at = [&](uint32_t bands, int degrees) { return err[{bands, degrees}]; };
+    EXPECT_LT(at(2, 60), at(2, 0));
+    EXPECT_LT(at(2, 30), at(2, 0));
+    EXPECT_LT(at(4, 30), at(2, 30));
 }
 
 // Known failure (light leaking through thin occluders): a one-voxel plate

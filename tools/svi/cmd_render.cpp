@@ -170,6 +170,7 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.technique = &illumination::findTechnique(a.technique);
     parseSize(a.size, fs.width, fs.height);
     for (const auto& l : a.lights) fs.lights.push_back(illumination::parseLight(l));
+    illumination::checkLights(*fs.technique, fs.lights);
 
     if (a.cache == "on") {
         if (a.store.empty())
@@ -817,7 +818,7 @@ void addRender(CLI::App& app, Commands& commands) {
                 "default phantom for the built-in scene, else grayscale");
     c->add_option("--technique", args->technique, "illumination technique: " + illumination::techniqueNames())
         ->capture_default_str();
-    c->add_option("--light", args->lights, "dir:X,Y,Z (direction light travels) or point:X,Y,Z [:INTENSITY]; repeatable");
+    c->add_option("--light", args->lights, "dir:X,Y,Z (direction light travels) or point:X,Y,Z, or area lights (sh, path) cone:X,Y,Z:DEGREES and sphere:X,Y,Z:RADIUS; then [:INTENSITY]; repeatable");
     c->add_option("--size", args->size, "image size WxH, 1 to 16384 pixels per side")->capture_default_str();
     c->add_option("--camera", args->camera, "perspective or orthographic")->capture_default_str();
     c->add_option("--eye", args->eye, "eye position X,Y,Z (world); default frames the volume");
