@@ -94,6 +94,9 @@ protected:
 
         return a;
     }
+
+    void expectSingleScatteringAgrees(const sparse::Store& store, const render::TransferFunction& tf, uint32_t level,
+                                      const std::vector<std::string>& lights);
 };
 
 // alpha estimates 1 − T, T = exp(−σt L) with L the chord of the pixel's ray
@@ -128,45 +131,53 @@ TEST_F(Path, HomogeneousBoxTransmittance) {
     EXPECT_LT(a.fractionOver4, 0.03);
 }
 
-// One scattering event, no environment, one directional light: the estimate
-// converges to ∫ T σt c Ll T_l dx, the independent reference's
-// SingleScattering shading with ka = 0 (shadow rays marched to the exit at
-// Δref/4), on the phantom, whose bricks and cells differ in majorant, at
-// levels 0 and 1. A wrong phase normalisation, irradiance, albedo weight or
-// shadow-ray estimate moves the pooled z far beyond its bound.
+// path with one scattering event and no environment (ka = 0) under
+// `lights`, against the independent reference's SingleScattering shading
+// (shadow rays marched to the exit at Δref/4): the pooled z of colour and
+// alpha within 4, |t| > 4 in at most 3 % of the pixels.
+void Path::expectSingleScatteringAgrees(const sparse::Store& store, const render::TransferFunction& tf, uint32_t level,
+                                        const std::vector<std::string>& lights) {
+    render::Renderer r(ctx());
+    render::PoolOptions po;
+    po.level = level;
+    r.setVolume(store, tf, po);
+    auto fs = frame(store, 40, 36);
+    fs.params.path.spp = 64;
+    fs.params.path.bounces = 1;
+    fs.material.ka = 0;
+    std::string named;
+    for (const auto& l : lights) {
+        fs.lights.push_back(illumination::parseLight(l));
+        named += (named.empty() ? "" : " ") + l;
+    }
+    const auto est = estimate(r, fs, 8);
+    auto sfs = fs;
+    sfs.technique = &illumination::eaTechnique();
+    auto scene = reference::sceneOf(tf, sfs, level, reference::Integration::Converged);
+    scene.shading = reference::Shading::SingleScattering;
+    scene.substepsPerDeltaRef = 8;
+    scene.shadowStep = 0.25;
+    const reference::DenseLevels dense(store);
+    const auto want = reference::render(dense, scene);
+    for (int c : {0, 3}) {
+        const auto a = agree(est, want, c);
+        std::printf("[ figures ] path, single scattering under %s, level %u, channel %d over %zu pixels: pooled z %.2f, "
+                    "|t| > 4 in %.2f%%, relative RMSE %.3g\n",
+                    named.c_str(), level, c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
+        ASSERT_GT(a.tested, 200u);
+        EXPECT_LT(std::abs(a.pooledZ), 4.0) << named << ", level " << level << ", channel " << c;
+        EXPECT_LT(a.fractionOver4, 0.03) << named << ", level " << level << ", channel " << c;
+    }
+}
+
+// One directional light, on the phantom, whose bricks and cells differ in
+// majorant, at levels 0 and 1 (the pool's bricks a level up, each standing
+// for 8 level-0 bricks: the majorant cells bound a coarser level's voxels).
+// A wrong phase normalisation, irradiance, albedo weight or shadow-ray
+// estimate moves the pooled z far beyond its bound.
 TEST_F(Path, SingleScatteringConvergesToTheShadowRayIntegral) {
     auto [store, tf] = phantom();
-    // Level 0, and level 1 (the pool's bricks a level up, each standing for
-    // 8 level-0 bricks: the majorant cells bound a coarser level's voxels).
-    for (uint32_t level : {0u, 1u}) {
-        render::Renderer r(ctx());
-        render::PoolOptions po;
-        po.level = level;
-        r.setVolume(*store, tf, po);
-        auto fs = frame(*store, 40, 36);
-        fs.params.path.spp = 64;
-        fs.params.path.bounces = 1;
-        fs.material.ka = 0;  // no environment
-        fs.lights = {illumination::parseLight("dir:-0.3,-1,-0.5")};
-        const auto est = estimate(r, fs, 8);
-        auto sfs = fs;
-        sfs.technique = &illumination::eaTechnique();
-        auto scene = reference::sceneOf(tf, sfs, level, reference::Integration::Converged);
-        scene.shading = reference::Shading::SingleScattering;
-        scene.substepsPerDeltaRef = 8;
-        scene.shadowStep = 0.25;
-        const reference::DenseLevels dense(*store);
-        const auto want = reference::render(dense, scene);
-        for (int c : {0, 3}) {
-            const auto a = agree(est, want, c);
-            std::printf("[ figures ] path, single scattering, level %u, channel %d over %zu pixels: pooled z %.2f, "
-                        "|t| > 4 in %.2f%%, relative RMSE %.3g\n",
-                        level, c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
-            ASSERT_GT(a.tested, 200u);
-            EXPECT_LT(std::abs(a.pooledZ), 4.0) << "level " << level << ", channel " << c;
-            EXPECT_LT(a.fractionOver4, 0.03) << "level " << level << ", channel " << c;
-        }
-    }
+    for (uint32_t level : {0u, 1u}) expectSingleScatteringAgrees(*store, tf, level, {"dir:-0.3,-1,-0.5"});
 }
 
 // The same with area lights: a 60-degree cone light and a sphere light
@@ -175,31 +186,7 @@ TEST_F(Path, SingleScatteringConvergesToTheShadowRayIntegral) {
 // 64 directions spread evenly over each cone.
 TEST_F(Path, AreaLightsConvergeToTheShadowRayIntegral) {
     auto [store, tf] = phantom();
-    render::Renderer r(ctx());
-    r.setVolume(*store, tf);
-    auto fs = frame(*store, 40, 36);
-    fs.params.path.spp = 64;
-    fs.params.path.bounces = 1;
-    fs.material.ka = 0;  // no environment
-    fs.lights = {illumination::parseLight("cone:-0.3,-1,-0.5:60"), illumination::parseLight("sphere:40,44,36:8:0.6")};
-    const auto est = estimate(r, fs, 8);
-    auto sfs = fs;
-    sfs.technique = &illumination::eaTechnique();
-    auto scene = reference::sceneOf(tf, sfs, 0, reference::Integration::Converged);
-    scene.shading = reference::Shading::SingleScattering;
-    scene.substepsPerDeltaRef = 8;
-    scene.shadowStep = 0.25;
-    const reference::DenseLevels dense(*store);
-    const auto want = reference::render(dense, scene);
-    for (int c : {0, 3}) {
-        const auto a = agree(est, want, c);
-        std::printf("[ figures ] path, single scattering under a cone and a sphere light, channel %d over %zu pixels: "
-                    "pooled z %.2f, |t| > 4 in %.2f%%, relative RMSE %.3g\n",
-                    c, a.tested, a.pooledZ, 100 * a.fractionOver4, a.relativeRmse);
-        ASSERT_GT(a.tested, 200u);
-        EXPECT_LT(std::abs(a.pooledZ), 4.0) << "channel " << c;
-        EXPECT_LT(a.fractionOver4, 0.03) << "channel " << c;
-    }
+    expectSingleScatteringAgrees(*store, tf, 0, {"cone:-0.3,-1,-0.5:60", "sphere:40,44,36:8:0.6"});
 }
 
 // White furnace: albedo 1, a uniform environment of radiance 1 and no other
