@@ -18,7 +18,8 @@
 // as snorm16 (R16G16B16A16_SNORM, 8 bytes per slot voxel); only the texels a
 // visible sample reads are computed. It follows the pool like lao's (a new
 // transfer function or level is a new pool). It is not kept in the cache
-// file: computing it takes about as long as reading it back would.
+// file: the pass is short, and at 8 bytes a voxel it would be the file's
+// largest section.
 //
 // Parameters: --light (any number; default one headlight), --material
 // ka,kd,ks,shininess, --phong-gradient sample|voxel.

@@ -128,7 +128,7 @@ public:
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::ShDirection), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                            gpu::MemoryUse::Device, gpu::kPassParameters);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
-        const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
+        const uint32_t blend = v.streaming || v.pool->blendEntries() > 0;
         const std::vector<uint32_t> spec = {blend, fmt.layers};
         if (!pass_ || pass_->specialization() != spec) {
             std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};

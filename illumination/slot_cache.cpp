@@ -58,8 +58,9 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p) {
 }
 
 std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly) {
-    // The pass samples like the ray caster: with the blend code where the pool has level seams.
-    const uint32_t blend = v.pool->streaming() || v.pool->blendEntries() > 0;
+    // The pass samples like the ray caster: with the blend code where the
+    // pool streams or has level seams (render/renderer.cpp, the same test).
+    const uint32_t blend = v.streaming || v.pool->blendEntries() > 0;
     return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u};
 }
 

@@ -134,6 +134,9 @@ struct VolumeOnDevice {
     const gpu::Buffer* occupancy = nullptr;  // per slot, its sub-blocks' visibility (render::DevicePool::occupancy)
     const gpu::FrameParams* volume = nullptr;
     const streaming::BrickPool* pool = nullptr;
+    /// Whether the pool streams (its page table changes between frames).
+    /// Not pool->streaming(): every pool, resident ones too, has targets.
+    bool streaming = false;
     streaming::MemoryBudget* memory = nullptr;
     const std::vector<Light>* lights = nullptr;  // the frame's lights (after defaults)
     const sparse::Store* store = nullptr;

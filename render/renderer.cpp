@@ -253,6 +253,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.occupancy = &pool_->occupancy();
         vod.volume = &fp;
         vod.pool = &pool_->pool();
+        vod.streaming = pool_->streaming();
         vod.memory = &pool_->deviceMemory();
         vod.lights = &lights;
         vod.store = store_;
