@@ -13,10 +13,12 @@
 // sample (six opacity lookups per sample), or at the voxel centres, once per
 // resident brick, into a cache the frame interpolates trilinearly (one
 // cell's fetch per sample; VTK's fixed-point mapper keeps its normals per
-// voxel the same way). The cache holds the central differences, not yet
-// divided by 2h nor mapped to world space, so each lies in [-1, 1] and packs
-// as snorm16 (R16G16B16A16_SNORM, 8 bytes per slot voxel); only the texels a
-// visible sample reads are computed. It follows the pool like lao's (a new
+// voxel the same way). The cache holds the central differences d, not yet
+// divided by 2h nor mapped to world space, so each lies in [-1, 1], packed
+// as the code 32767 (1 + d), and the voxel's atlas code beside them (R16G16B16A16_UNORM,
+// 8 bytes per slot voxel): the frame reads the data value from the same
+// fetch, not from the atlas. Only the texels a visible sample reads are
+// computed. It follows the pool like lao's (a new
 // transfer function or level is a new pool). It is not kept in the cache
 // file: the pass is short, and at 8 bytes a voxel it would be the file's
 // largest section.
@@ -50,7 +52,7 @@ public:
         cache_.fit(v);
         const auto todo = cache_.stale(*v.pool);
         if (todo.empty()) return 0;
-        const auto spec = slotPassSpecialization(v, true, true);
+        const auto spec = slotPassSpecialization(v, true, true, true);
         if (!pipeline_ || pipeline_->specialization() != spec)
             pipeline_ = std::make_unique<gpu::ComputePipeline>(*v.ctx, "gradient_update", slotPassBindings({}), spec);
         cache_.compute(v, *pipeline_, todo, tp.keepCacheValues);
@@ -66,7 +68,7 @@ public:
 
 private:
     static constexpr const char* kOwner = "phong gradient cache";
-    static constexpr SlotCacheFormat kFormat{VK_FORMAT_R16G16B16A16_SNORM};
+    static constexpr SlotCacheFormat kFormat{VK_FORMAT_R16G16B16A16_UNORM};
     SlotCache cache_{kOwner, kFormat};
     std::unique_ptr<gpu::ComputePipeline> pipeline_;
     const gpu::Image* placeholder_ = nullptr;

@@ -24,7 +24,7 @@ uint32_t SlotCacheFormat::texelBytes() const {
     switch (format) {
     case VK_FORMAT_R16_UNORM: return 2;
     case VK_FORMAT_R8G8B8A8_SNORM: return 4;
-    default: return 8;  // R16G16B16A16_SNORM
+    default: return 8;  // R16G16B16A16_SNORM or _UNORM
     }
 }
 
@@ -57,11 +57,11 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p) {
     return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 1};
 }
 
-std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly) {
+std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly, bool unorm) {
     // The pass samples like the ray caster: with the blend code where the
     // pool streams or has level seams (render/renderer.cpp, the same test).
     const uint32_t blend = v.streaming || v.pool->blendEntries() > 0;
-    return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u};
+    return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u};
 }
 
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe, bool rgba,
@@ -154,9 +154,10 @@ void SlotCache::markComputed(const streaming::BrickPool& pool, uint32_t slot) {
 }
 
 std::string SlotCache::fileKey(const VolumeOnDevice& v, const std::string& key) const {
-    static const char* names[] = {"R16_UNORM", "R8G8B8A8_SNORM", "R16G16B16A16_SNORM"};
-    const char* format = format_.format == VK_FORMAT_R16_UNORM       ? names[0]
-                         : format_.format == VK_FORMAT_R8G8B8A8_SNORM ? names[1]
+    static const char* names[] = {"R16_UNORM", "R8G8B8A8_SNORM", "R16G16B16A16_SNORM", "R16G16B16A16_UNORM"};
+    const char* format = format_.format == VK_FORMAT_R16_UNORM           ? names[0]
+                         : format_.format == VK_FORMAT_R8G8B8A8_SNORM     ? names[1]
+                         : format_.format == VK_FORMAT_R16G16B16A16_UNORM ? names[3]
                                                                       : names[2];
     return key + "; " + v.volumeKey + "; texels " + format + " x" + std::to_string(format_.layers) + ", spacing " +
            std::to_string(format_.spacing) + ", edge " + std::to_string(texelEdge(*v.pool));
@@ -324,6 +325,8 @@ std::vector<float> SlotCache::values(uint32_t slot) const {
                     x = float((layer[t / 2] >> (16 * (t % 2))) & 0xFFFFu) / 65535.0f;  // one channel
                 } else if (format_.format == VK_FORMAT_R8G8B8A8_SNORM) {
                     x = std::max(float(int8_t(layer[t] >> (8 * c))) / 127.0f, -1.0f);
+                } else if (format_.format == VK_FORMAT_R16G16B16A16_UNORM) {
+                    x = float((layer[t * 2 + c / 2] >> (16 * (c % 2))) & 0xFFFFu) / 65535.0f;
                 } else {
                     x = std::max(float(int16_t(layer[t * 2 + c / 2] >> (16 * (c % 2)))) / 32767.0f, -1.0f);
                 }

@@ -46,11 +46,13 @@ gpu::vec4 toIndex(const gpu::FrameParams& f, const glm::dvec3& w);
 gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p);
 
 /// A slot pass's specialisation constants (shaders/slot_pass.glsl): 0 the
-/// level blend where the pool needs it, 1 the R16G16B16A16_SNORM output,
-/// 2 readOnly: only the texels a visible sample of the ray caster reads are
-/// computed (for an R16 cache that only the frame reads, as lao's; a cache
-/// that another pass reads anywhere, as pwi's segments, needs them all).
-std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly = false);
+/// level blend where the pool needs it, 1 the R16G16B16A16 output, 2
+/// readOnly: only the texels a visible sample of the ray caster reads are
+/// computed (for a cache that only the frame reads, as lao's; a cache that
+/// another pass reads anywhere, as pwi's segments, needs them all), 3 the
+/// RGBA output UNORM rather than SNORM.
+std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly = false,
+                                             bool unorm = false);
 
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
 /// directions: lao, and pwi's segments; rgba: with the rays' emission, for
@@ -60,7 +62,7 @@ gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu:
 
 /// What a cache texel holds and how densely texels sit in a slot.
 struct SlotCacheFormat {
-    VkFormat format = VK_FORMAT_R16_UNORM;  // R16_UNORM, R8G8B8A8_SNORM or R16G16B16A16_SNORM
+    VkFormat format = VK_FORMAT_R16_UNORM;  // R16_UNORM, R8G8B8A8_SNORM, R16G16B16A16_SNORM or _UNORM
     uint32_t layers = 1;                    // images, each the whole slot grid
     uint32_t spacing = 1;                   // slot voxels per texel along an axis: 1, 2, 4, ... < B
     bool operator==(const SlotCacheFormat&) const = default;

@@ -94,7 +94,13 @@ void main() {
                 continue;
             }
         }
+        // A technique may keep the data beside its own values and define
+        // SVI_CELL_VALUE to read them with one fetch (phong's voxel gradients).
+#ifdef SVI_CELL_VALUE
+        float f = frame.decode.x + frame.decode.y * SVI_CELL_VALUE(cell);
+#else
         float f = frame.decode.x + frame.decode.y * fetchTrilinear(atlas, cell.i0, cell.t);
+#endif
         vec4 rgba = transfer(blendAcrossLevels(f, e, pc, b0));
         ++samples;
         if (rgba.a > 0.0) {

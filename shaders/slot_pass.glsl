@@ -2,7 +2,7 @@
 // output bindings, and the voxel an invocation computes. One invocation
 // writes two neighbouring voxels of a slot (one packed unorm16 pair of the
 // values' x), or with kSlotRgba one voxel's four values (two snorm16
-// pairs); a slot voxel u is brick voxel u - 1 (the apron), clamped at the
+// pairs, or unorm16 with kSlotUnorm); a slot voxel u is brick voxel u - 1 (the apron), clamped at the
 // border like the atlas's aprons, so an apron value equals the neighbour's
 // interior one.
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -12,6 +12,13 @@ layout(constant_id = 1) const uint kSlotRgba = 0u;  // 1: R16G16B16A16_SNORM out
 // the others written as 1 (R16) or 0 (RGBA): a cache read by the frame
 // alone, lao's and phong's gradients.
 layout(constant_id = 2) const uint kSlotReadOnly = 0u;
+layout(constant_id = 3) const uint kSlotUnorm = 0u;  // 1: the RGBA output R16G16B16A16_UNORM
+
+// The slot and the texel of it (apron at 0) that slotValue is computing:
+// a pass that keeps the slot's own data beside its values reads them there
+// (gradient_update.comp).
+uint passSlot;
+ivec3 passTexel;
 
 layout(std430, binding = 11) readonly buffer SlotBlock { uvec4 batch[]; };
 layout(std430, binding = 13) writeonly buffer SlotOutBlock { uint slotOut[]; };
@@ -24,6 +31,7 @@ vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
     ivec3 dims = ivec3(frame.levelDims[level].xyz);
     float scale = float(1u << level);
     ivec3 u = ivec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
+    passTexel = u;
     ivec3 v = clamp(ivec3(brick * frame.volumeDims.w) + u - 1, ivec3(0), dims - 1);
     return slotValue(scale * vec3(v) + 0.5 * (scale - 1.0), v, level);
 }
@@ -51,11 +59,12 @@ void main() {
     uint i = gl_GlobalInvocationID.x, b = gl_GlobalInvocationID.y;
     uvec4 s = batch[b];
     uvec3 brick = uvec3(s.z, s.w & 0xFFFFu, s.w >> 16u);
+    passSlot = s.x;
     if (kSlotRgba != 0u) {
         if (i >= texels) return;
         vec4 c = kSlotReadOnly != 0u && !texelRead(s.x, i, edge) ? vec4(0.0) : slotVoxelValue(i, brick, s.y, edge);
-        slotOut[b * 2u * texels + 2u * i] = packSnorm2x16(c.xy);
-        slotOut[b * 2u * texels + 2u * i + 1u] = packSnorm2x16(c.zw);
+        slotOut[b * 2u * texels + 2u * i] = kSlotUnorm != 0u ? packUnorm2x16(c.xy) : packSnorm2x16(c.xy);
+        slotOut[b * 2u * texels + 2u * i + 1u] = kSlotUnorm != 0u ? packUnorm2x16(c.zw) : packSnorm2x16(c.zw);
         return;
     }
     uint pairs = texels / 2u;

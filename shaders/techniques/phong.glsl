@@ -10,12 +10,28 @@
 //           and interpolated trilinearly like the volume (one cell's fetch).
 // Reference: tests/reference/ (written from docs/rendering.md).
 layout(constant_id = 1) const uint kPhongVoxelGradient = 0u;
-layout(binding = 9) uniform sampler3D gradientCache;  // voxel: alpha differences, R16G16B16A16_SNORM
+// voxel: the alpha differences d as codes 32767 (1 + d), and the atlas texel;
+// R16G16B16A16_UNORM (gradient_update.comp)
+layout(binding = 9) uniform sampler3D gradientCache;
+
+// voxel: the cell's interpolated differences, fetched with the data value.
+vec3 cellDifferences;
+
+// The data value of a resident cell (raycast.glsl, SVI_CELL_VALUE): in voxel
+// mode from the gradient cache, which keeps each voxel's atlas code beside
+// its differences, so that one fetch of eight texels serves both (two
+// fetches were 20 % of the frame).
+float phongCellValue(SlotCell cell) {
+    if (kPhongVoxelGradient == 0u) return fetchTrilinear(atlas, cell.i0, cell.t);
+    vec4 c = fetchTrilinear4(gradientCache, cell.i0, cell.t);
+    cellDifferences = (c.xyz * 65535.0 - 32767.0) / 32767.0;
+    return c.w;
+}
+#define SVI_CELL_VALUE phongCellValue
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
     vec3 radiance = frame.ambient.rgb * frame.material.x;
     if (frame.image.w == 0u) return color * radiance;
-    vec3 g = kPhongVoxelGradient != 0u ? worldGradient(fetchTrilinear4(gradientCache, cell.i0, cell.t).xyz)
-                                       : opacityGradient(pIndex);
+    vec3 g = kPhongVoxelGradient != 0u ? worldGradient(cellDifferences) : opacityGradient(pIndex);
     return color * (radiance + lightsOnGradient(g, xWorld, toEye));
 }

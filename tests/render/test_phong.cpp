@@ -36,7 +36,7 @@ protected:
 // Every texel a visible sample reads, apron included, holds the opacity's
 // central differences at its voxel centre (over h = 2^level level-0 voxels of
 // the pool's level, through the neighbours at the brick's faces), as the
-// reference takes them; the fourth channel is 0. At both levels.
+// reference takes them, and beside them the voxel's data value. At both levels.
 TEST_F(Phong, GradientCacheHoldsTheReferenceDifferences) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
@@ -52,27 +52,31 @@ TEST_F(Phong, GradientCacheHoldsTheReferenceDifferences) {
         EXPECT_GT(frame.updateSeconds, 0);
         EXPECT_EQ(frame.cacheBricks, frame.bricksResident);
         const double h = std::ldexp(1.0, int(level));
+        // The fourth channel is the voxel's atlas code: data = offset + scale q.
+        const auto range = store->info().valueRange;
+        const auto& enc = r.pool().encoding();
         double max = 0, largest = 0, w = 0;
         const uint64_t texels = forEachCacheTexel(
             r, illumination::phongTechnique(), store->info(), 1, 4, 1,
-            [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t, const float* v) {
+            [&](const glm::dvec3& p, const std::array<int64_t, 3>& voxel, uint32_t m, const float* v) {
                 const glm::dvec3 want = reference::opacityDifferences(dense, points, level, p, h);
                 for (int a = 0; a < 3; ++a) {
-                    max = std::max(max, std::abs(double(v[a]) - want[a]));
+                    max = std::max(max, std::abs((double(v[a]) * 65535 - 32767) / 32767 - want[a]));
                     largest = std::max(largest, std::abs(want[a]));
                 }
-                w = std::max(w, std::abs(double(v[3])));
+                const double value = enc.decode(uint32_t(std::lround(double(v[3]) * enc.maxCode())));
+                w = std::max(w, std::abs(value - dense.at(m, voxel[0], voxel[1], voxel[2])) / (range[1] - range[0]));
             },
             true);
         std::printf("[ figures ] phong gradient cache at level %u: %llu texels, max %.3g from the reference's "
-                    "differences (largest %.3g)\n",
-                    level, (unsigned long long)texels, max, largest);
+                    "differences (largest %.3g); data value off by %.3g of the range\n",
+                    level, (unsigned long long)texels, max, largest, w);
         EXPECT_GT(texels, level == 0 ? 10000u : 1000u);
         EXPECT_GT(largest, 0.1) << "the scene must have gradients";
-        // snorm16 rounding (1.5e-5) and the transfer-function table's
-        // interpolation (lao's cache, through the same table: 1.4e-5).
+        // unorm16 rounding of 32767 (1 + d) (1.5e-5 in d) and the transfer-function
+        // table's interpolation (lao's cache, through the same table: 1.4e-5).
         EXPECT_LT(max, 1e-4);
-        EXPECT_EQ(w, 0);
+        EXPECT_LT(w, 1e-6) << "the atlas code, exactly";
     }
 }
 
