@@ -134,6 +134,13 @@ struct BrickSlot {
     ivec3 cell;     // the slot's cell in the slot grid (origin = cell * slot edge)
 };
 
+// Slot `slot`'s cell in the atlas's slot grid (its apron corner is the cell
+// times the slot edge): the slot index's bit fields (streaming/brick_pool.h).
+ivec3 slotGridCell(uint slot) {
+    return ivec3(slot & ((1u << frame.atlasLayout.x) - 1u), (slot >> frame.atlasLayout.x) & ((1u << frame.atlasLayout.y) - 1u),
+                 slot >> (frame.atlasLayout.x + frame.atlasLayout.y));
+}
+
 BrickSlot brickSlot(uint entry, uvec3 b0) {
     BrickSlot bs;
     uint slot = (entry & kPageSlotMask) - 1u;
@@ -148,10 +155,8 @@ BrickSlot brickSlot(uint entry, uvec3 b0) {
     vec3 hi = clamp((vec3(frame.volumeDims.xyz) - 1.0 - bs.c) * bs.invS, vec3(0.0), levelHi);
     bs.lo = clamp(lo - bs.blB + 1.0, vec3(0.0), vec3(edge - 1.0));
     bs.hi = clamp(hi - bs.blB + 1.0, vec3(0.0), vec3(edge - 1.0));
-    uvec3 cell = uvec3(slot & ((1u << frame.atlasLayout.x) - 1u), (slot >> frame.atlasLayout.x) & ((1u << frame.atlasLayout.y) - 1u),
-                       slot >> (frame.atlasLayout.x + frame.atlasLayout.y));
-    bs.cell = ivec3(cell);
-    bs.origin = ivec3(cell * frame.atlasLayout.z);
+    bs.cell = slotGridCell(slot);
+    bs.origin = bs.cell * int(frame.atlasLayout.z);
     return bs;
 }
 
@@ -277,8 +282,8 @@ float opacityAt(vec3 p) { return rgbaAt(p).a; }
 
 // Index-space central differences of alpha(f) over h level-0 voxels,
 // alpha(p + h e_a) - alpha(p - h e_a) per axis a: the numerator of the
-// gradient, each in [-1, 1] (phong's gradient cache keeps these, packed
-// snorm16: shaders/gradient_update.comp).
+// gradient, each in [-1, 1] (phong's gradient cache keeps these as 16-bit
+// codes: shaders/gradient_update.comp).
 vec3 opacityDifferences(vec3 p) {
     float h = frame.march.z;
     vec3 g = vec3(0.0);

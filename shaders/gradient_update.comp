@@ -18,9 +18,6 @@
 #include "slot_pass.glsl"
 
 vec4 slotValue(vec3 p0, ivec3 v, uint m) {
-    uint edge = frame.atlasLayout.z;
-    ivec3 cell = ivec3(passSlot & ((1u << frame.atlasLayout.x) - 1u), (passSlot >> frame.atlasLayout.x) & ((1u << frame.atlasLayout.y) - 1u),
-                       passSlot >> (frame.atlasLayout.x + frame.atlasLayout.y));
-    float texel = texelFetch(atlas, cell * int(edge) + passTexel, 0).r;
+    float texel = texelFetch(atlas, slotGridCell(passSlot) * int(frame.atlasLayout.z) + passTexel, 0).r;
     return vec4((32767.0 + 32767.0 * opacityDifferences(p0)) / 65535.0, texel);
 }

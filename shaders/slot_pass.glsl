@@ -1,13 +1,13 @@
 // What every slot pass (illumination/slot_cache.h) shares: its batch and
 // output bindings, and the voxel an invocation computes. One invocation
 // writes two neighbouring voxels of a slot (one packed unorm16 pair of the
-// values' x), or with kSlotRgba one voxel's four values (two snorm16
-// pairs, or unorm16 with kSlotUnorm); a slot voxel u is brick voxel u - 1 (the apron), clamped at the
-// border like the atlas's aprons, so an apron value equals the neighbour's
-// interior one.
+// values' x), or with kSlotRgba one voxel's four values (two snorm16 pairs,
+// or unorm16 with kSlotUnorm); a slot voxel u is brick voxel u - 1 (the
+// apron), clamped at the border like the atlas's aprons, so an apron value
+// equals the neighbour's interior one.
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
-layout(constant_id = 1) const uint kSlotRgba = 0u;  // 1: R16G16B16A16_SNORM output, else R16_UNORM
+layout(constant_id = 1) const uint kSlotRgba = 0u;  // 1: R16G16B16A16 output (SNORM, or UNORM: kSlotUnorm), else R16_UNORM
 // 1: only the texels a visible sample of the ray caster reads are computed,
 // the others written as 1 (R16) or 0 (RGBA): a cache read by the frame
 // alone, lao's and phong's gradients.
