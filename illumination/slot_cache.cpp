@@ -88,6 +88,7 @@ uint32_t SlotCache::texelEdge(const streaming::BrickPool& pool) const {
 }
 
 void SlotCache::fit(const VolumeOnDevice& v) {
+    streaming_ = v.streaming;
     const uint32_t slotEdge = v.pool->layout().slotEdge, edge = texelEdge(*v.pool);
     const auto atlas = v.atlas->extent();
     const std::array<uint32_t, 3> extent{atlas[0] / slotEdge * edge, atlas[1] / slotEdge * edge, atlas[2] / slotEdge * edge};
@@ -127,7 +128,10 @@ std::vector<uint32_t> SlotCache::stale(const streaming::BrickPool& pool) const {
 }
 
 uint64_t SlotCache::neighbourhood(const streaming::BrickPool& pool, const sparse::BrickKey& key) const {
-    if (reach_[0] == 0 && reach_[1] == 0) return 0;
+    // A resident pool's page table is fixed once built (a new one is a new
+    // fit): only a streaming pool's neighbours change, so only there is
+    // the hash worth its cost in every frame's stale().
+    if (!streaming_ || (reach_[0] == 0 && reach_[1] == 0)) return 0;
     const auto& dims = pool.pageDims();
     const int64_t B = pool.layout().brickSize, span = int64_t(1) << key.level;
     const int64_t k = (int64_t(reach_[0]) + int64_t(reach_[1]) * span + B - 1) / B;  // pages

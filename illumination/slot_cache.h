@@ -134,13 +134,15 @@ private:
                                                         uint64_t slotWords) const;
 
     // What a slot's values read around it: the page entries of the level-0
-    // bricks within the reach of the brick's footprint, hashed (0 without a reach).
+    // bricks within the reach of the brick's footprint, hashed (0 without a
+    // reach, or in a resident pool).
     uint64_t neighbourhood(const streaming::BrickPool& pool, const sparse::BrickKey& key) const;
     void markComputed(const streaming::BrickPool& pool, uint32_t slot);
 
     std::string owner_;
     SlotCacheFormat format_;
     std::array<uint32_t, 2> reach_{0, 0};  // setReach: level-0 voxels, voxels of the slot's level
+    bool streaming_ = false;                // the pool of the last fit streams (VolumeOnDevice::streaming)
     std::vector<uint64_t> neighbours_;  // per slot, neighbourhood() when computed
     std::vector<gpu::Image> images_;
     std::optional<streaming::Reservation> reservation_;
