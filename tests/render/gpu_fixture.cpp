@@ -57,6 +57,17 @@ void GpuTest::TearDown() {
     for (size_t i = messagesBefore_; i < m.size(); ++i) ADD_FAILURE() << "validation layer: " << m[i];
 }
 
+render::FrameSettings GpuTest::framed(const sparse::Store& store, const illumination::Technique& technique, uint32_t w,
+                                      uint32_t h, render::Projection projection) {
+    render::FrameSettings fs;
+    fs.technique = &technique;
+    fs.width = w;
+    fs.height = h;
+    const auto g = render::geometryOf(store.info());
+    fs.camera = render::frameBox(g.boxMin, g.boxMax, projection);
+    return fs;
+}
+
 std::unique_ptr<sparse::Store> GpuTest::sceneStore(const std::string& scene, uint64_t size, uint32_t brickSize) {
     auto src = sparse::makeScene(scene, size);
     std::string path = scratch_.file(scene + "-" + std::to_string(size) + "-b" + std::to_string(brickSize) + ".vdb");

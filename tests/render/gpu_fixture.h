@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "gpu/context.h"
+#include "render/renderer.h"
 #include "sparse/scenes.h"
 #include "sparse/store.h"
 #include "test_util.h"
@@ -40,6 +41,9 @@ protected:
     std::unique_ptr<sparse::Store> sceneStore(const std::string& scene, uint64_t size, uint32_t brickSize = 32);
     /// A cube of n^3 f32 voxels, all 1, with the given spacing, in 16^3 bricks.
     std::unique_ptr<sparse::Store> homogeneousStore(uint64_t n, double spacing);
+    /// A w x h frame of `technique` whose camera frames the store's box.
+    static render::FrameSettings framed(const sparse::Store& store, const illumination::Technique& technique, uint32_t w,
+                                        uint32_t h, render::Projection projection = render::Projection::Perspective);
 
     gpu::Context* ctx_ = nullptr;
     size_t messagesBefore_ = 0;

@@ -40,12 +40,7 @@ protected:
     }
 
     render::FrameSettings laoFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
-        render::FrameSettings fs;
-        fs.technique = &illumination::laoTechnique();
-        fs.width = w;
-        fs.height = h;
-        auto g = render::geometryOf(store.info());
-        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        auto fs = framed(store, illumination::laoTechnique(), w, h);
         fs.params.keepCacheValues = true;
         fs.params.ao = {4, 0.5, 0.5, 16, false};
         return fs;

@@ -36,12 +36,7 @@ protected:
     }
 
     render::FrameSettings frame(const sparse::Store& store, uint32_t w, uint32_t h) {
-        render::FrameSettings fs;
-        fs.technique = &illumination::pathTechnique();
-        fs.width = w;
-        fs.height = h;
-        auto g = render::geometryOf(store.info());
-        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        auto fs = framed(store, illumination::pathTechnique(), w, h);
         return fs;
     }
 

@@ -21,12 +21,7 @@ namespace {
 class Phong : public GpuTest {
 protected:
     render::FrameSettings phongFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
-        render::FrameSettings fs;
-        fs.technique = &illumination::phongTechnique();
-        fs.width = w;
-        fs.height = h;
-        auto g = render::geometryOf(store.info());
-        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        auto fs = framed(store, illumination::phongTechnique(), w, h);
         fs.params.keepCacheValues = true;
         fs.params.phong.voxelGradient = true;
         return fs;

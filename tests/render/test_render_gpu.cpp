@@ -18,17 +18,6 @@ namespace {
 using render::FrameSettings;
 using render::TransferFunction;
 
-FrameSettings framed(const sparse::Store& store, const illumination::Technique& t, uint32_t w, uint32_t h,
-                     render::Projection p = render::Projection::Perspective) {
-    FrameSettings fs;
-    fs.technique = &t;
-    fs.width = w;
-    fs.height = h;
-    auto g = render::geometryOf(store.info());
-    fs.camera = render::frameBox(g.boxMin, g.boxMax, p);
-    return fs;
-}
-
 class RenderGpu : public GpuTest {};
 
 // The count the budget tests check the ledger with: every byte of device

@@ -56,12 +56,7 @@ std::shared_ptr<const illumination::sh::Environment> testEnvironment(bool sun, g
 class Sh : public GpuTest {
 protected:
     render::FrameSettings shFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
-        render::FrameSettings fs;
-        fs.technique = &illumination::shTechnique();
-        fs.width = w;
-        fs.height = h;
-        auto g = render::geometryOf(store.info());
-        fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+        auto fs = framed(store, illumination::shTechnique(), w, h);
         fs.params.keepCacheValues = true;
         auto& sh = fs.params.sh;
         sh.bands = 4;
