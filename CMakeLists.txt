@@ -24,8 +24,11 @@ find_package(PkgConfig REQUIRED)
 # (the store checksums every brick it writes and reads).
 pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 # LZ4: the store writer encodes leaf buffers itself, in OpenVDB's Blosc/LZ4
-# layout (sparse/blosc_leaf.h).
-pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+# layout (sparse/blosc_leaf.h). The static library, because only it exports
+# LZ4_compress_fast_extState_fastReset (LZ4_STATIC_LINKING_ONLY): the shared
+# one clears a 16 KiB table for every 512-byte stream. liblz4-dev ships both.
+pkg_check_modules(LZ4 REQUIRED liblz4)
+find_library(LZ4_STATIC_LIBRARY NAMES liblz4.a HINTS ${LZ4_LIBRARY_DIRS} REQUIRED)
 find_package(TIFF REQUIRED)
 find_package(GDCM REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)

@@ -7,6 +7,7 @@
 // gives it, it holds the values as they are, flagged "memcpyed".
 #include "sparse/blosc_leaf.h"
 
+#define LZ4_STATIC_LINKING_ONLY  // LZ4_compress_fast_extState_fastReset
 #include <lz4.h>
 
 #include <cstring>
@@ -44,7 +45,14 @@ bool constant(const uint8_t* p, size_t n) {
 
 }  // namespace
 
-BloscLeafEncoder::BloscLeafEncoder() : lz4State_(::operator new(size_t(LZ4_sizeofState()))) {}
+BloscLeafEncoder::BloscLeafEncoder() : lz4State_(::operator new(size_t(LZ4_sizeofState()))) {
+    // Cleared once here; fastReset then clears it only when its offsets run
+    // out (every ~128 leaves), where LZ4_compress_fast_extState clears all
+    // 16 KiB for every stream. Both compress a stream to the same bytes:
+    // entries left from earlier streams lie below the current offset, which
+    // LZ4 treats as no match, as it does an empty entry.
+    LZ4_initStream(lz4State_, size_t(LZ4_sizeofState()));
+}
 
 BloscLeafEncoder::~BloscLeafEncoder() { ::operator delete(lz4State_); }
 
@@ -55,9 +63,10 @@ void BloscLeafEncoder::append(std::string& out, const uint8_t* planes, size_t ty
     if (typesize < 2 || typesize > kMaxSplits || count < kMinimumValues || nbytes > size_t(INT32_MAX) - kHeader)
         throw std::logic_error("BloscLeafEncoder: " + std::to_string(count) + " values of " + std::to_string(typesize) +
                                " bytes are outside the split frames it encodes");
-    const size_t start = out.size();
-    out.resize(start + bound(nbytes));
-    char* p = out.data() + start;
+    // Built in scratch space and appended: growing `out` by the bound first
+    // would zero-fill it, bytes that are overwritten or dropped.
+    if (frame_.size() < bound(nbytes)) frame_.resize(bound(nbytes));
+    char* p = frame_.data();
     p[0] = char(kAllValues);
     char* frame = p + 1 + 8;
 
@@ -77,14 +86,14 @@ void BloscLeafEncoder::append(std::string& out, const uint8_t* planes, size_t ty
             std::string& cached = constantStreams_[stream[0]];
             if (cached.empty()) {
                 cached.resize(count);
-                const int c = LZ4_compress_fast_extState(lz4State_, reinterpret_cast<const char*>(stream), cached.data(),
+                const int c = LZ4_compress_fast_extState_fastReset(lz4State_, reinterpret_cast<const char*>(stream), cached.data(),
                                                          int(count), int(count), kAcceleration);
                 cached.resize(c > 0 && size_t(c) < count ? size_t(c) : 0);
             }
             n = !cached.empty() && cached.size() <= maxout ? int(cached.size()) : 0;
             if (n) std::memcpy(frame + used, cached.data(), cached.size());
         } else {
-            n = LZ4_compress_fast_extState(lz4State_, reinterpret_cast<const char*>(stream), frame + used, int(count),
+            n = LZ4_compress_fast_extState_fastReset(lz4State_, reinterpret_cast<const char*>(stream), frame + used, int(count),
                                            int(maxout), kAcceleration);
         }
         if (n == 0 || size_t(n) == count) {  // LZ4 did not help: the stream's bytes as they are
@@ -114,7 +123,7 @@ void BloscLeafEncoder::append(std::string& out, const uint8_t* planes, size_t ty
     put32(frame + 12, uint32_t(used));
     const int64_t size = int64_t(used);
     std::memcpy(p + 1, &size, 8);
-    out.resize(start + 1 + 8 + used);
+    out.append(p, 1 + 8 + used);
 }
 
 }  // namespace svi::sparse::format

@@ -38,6 +38,7 @@ public:
 
 private:
     void* lz4State_;
+    std::string frame_;                 // the encoded leaf, before it is appended
     std::string values_;                // unshuffled, for Blosc's memcpy frame
     std::string constantStreams_[256];  // LZ4 output for a stream of one repeated byte, as met
 };
