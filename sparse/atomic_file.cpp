@@ -74,6 +74,7 @@ struct AtomicFile::Impl {
     bool named = false;     // the partial name exists (fallback, or linked in commit)
     bool committed = false;
     bool fallback = false;  // created under the partial name
+    off_t writtenBack = 0;  // writeBack() has started the disk on [0, writtenBack)
     std::unique_ptr<__gnu_cxx::stdio_filebuf<char>> buf;
     std::unique_ptr<std::ostream> os;
 
@@ -128,6 +129,17 @@ std::ostream& AtomicFile::stream() { return *impl_->os; }
 int AtomicFile::descriptor() const { return impl_->fd; }
 
 bool AtomicFile::unnamed() const { return !impl_->fallback; }
+
+void AtomicFile::writeBack() {
+    Impl& m = *impl_;
+    m.os->flush();
+    const off_t end = ::lseek(m.fd, 0, SEEK_CUR);
+    if (end <= m.writtenBack) return;
+    // Advice only: where it fails (a file system without it), commit()'s
+    // fsync still writes everything.
+    ::sync_file_range(m.fd, m.writtenBack, end - m.writtenBack, SYNC_FILE_RANGE_WRITE);
+    m.writtenBack = end;
+}
 
 void AtomicFile::commit() {
     Impl& m = *impl_;

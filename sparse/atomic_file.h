@@ -35,6 +35,11 @@ public:
     std::ostream& stream();
     /// The file's descriptor, open for reading too (to check what was written).
     int descriptor() const;
+    /// Flushes the stream and starts the disk writing everything written so
+    /// far, without waiting for it (sync_file_range), so that commit()'s
+    /// fsync has only the rest to wait for. Writers of large files call it
+    /// as they go; it changes nothing about what the file holds.
+    void writeBack();
     /// Flushes and syncs the file, then puts it in place of the target.
     /// Throws IoError (the target unchanged) when that fails.
     void commit();

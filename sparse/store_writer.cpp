@@ -238,33 +238,43 @@ private:
     std::array<uint64_t, kHistogramBins + 1> edge_{};
 };
 
-/// Strings handed back and forth between tiles, so that their memory is
+/// Buffers handed back and forth between tiles, so that their memory is
 /// reused: a fresh tile-sized buffer is a fresh mapping, and the kernel's
 /// zeroing of its pages cost a fifth of a conversion's time. At most as many
-/// strings as tiles in flight use at once are kept.
-class StringPool {
+/// buffers as tiles in flight use at once are kept. take(n) gives a string
+/// cleared with room for n bytes, or a vector of n elements (their values
+/// left from the last use).
+template <class Buffer> class BufferPool {
 public:
-    std::string take(size_t reserve) {
-        std::string s;
+    Buffer take(size_t n) {
+        Buffer s;
         {
+            // One that is large enough if there is one: growing a buffer is
+            // a fresh mapping again (strings of two sizes share this pool).
             std::lock_guard lock(mutex_);
-            if (!free_.empty()) {
-                s = std::move(free_.back());
-                free_.pop_back();
+            auto it = std::find_if(free_.begin(), free_.end(), [n](const Buffer& b) { return b.capacity() >= n; });
+            if (it == free_.end() && !free_.empty()) it = free_.end() - 1;
+            if (it != free_.end()) {
+                s = std::move(*it);
+                free_.erase(it);
             }
         }
-        s.clear();
-        s.reserve(reserve);
+        if constexpr (std::is_same_v<Buffer, std::string>) {
+            s.clear();
+            s.reserve(n);
+        } else {
+            s.resize(n);
+        }
         return s;
     }
-    void give(std::string&& s) {
+    void give(Buffer&& s) {
         std::lock_guard lock(mutex_);
         free_.push_back(std::move(s));
     }
 
 private:
     std::mutex mutex_;
-    std::vector<std::string> free_;
+    std::vector<Buffer> free_;
 };
 
 template <class T>
@@ -274,8 +284,9 @@ public:
     using GridValue = typename GridT::ValueType;
     using LeafT = typename GridT::TreeType::LeafNodeType;
 
-    Writer(SlabSource& src, StoreArchive& archive, const WriteOptions& opt, StoreInfo& out, size_t tilesInFlight)
-        : src_(src), info_(src.info()), archive_(archive), opt_(opt), out_(out), tilesInFlight_(tilesInFlight) {
+    Writer(SlabSource& src, AtomicFile& file, StoreArchive& archive, const WriteOptions& opt, StoreInfo& out,
+           size_t tilesInFlight)
+        : src_(src), info_(src.info()), file_(file), archive_(archive), opt_(opt), out_(out), tilesInFlight_(tilesInFlight) {
         B_ = opt.brickSize;
         chunkBricks_ = std::max<uint32_t>(1, kChunkVoxels / B_);
         background_ = T(opt.background);
@@ -486,7 +497,7 @@ private:
         const LevelInfo& li = out_.levels[t.level];
         const uint32_t bx0 = t.cx * chunkBricks_, bx1 = std::min(li.bricks[0], (t.cx + 1) * chunkBricks_);
         const uint32_t by0 = t.cy * chunkBricks_, by1 = std::min(li.bricks[1], (t.cy + 1) * chunkBricks_);
-        std::vector<T> bricks(size_t(bx1 - bx0) * brickVoxels());
+        std::vector<T> bricks = brickRows_.take(size_t(bx1 - bx0) * brickVoxels());  // every voxel written by the gather
         const uint32_t leavesPerBrick = (B_ / LeafT::DIM) * (B_ / LeafT::DIM) * (B_ / LeafT::DIM);
         LeafBytes leaves;
         leaves.offset.assign(size_t(bx1 - bx0) * (by1 - by0) * leavesPerBrick, LeafBytes::kNone);
@@ -509,7 +520,11 @@ private:
             }
         }
         t.layer.reset();
-        if (!grid) return;
+        brickRows_.give(std::move(bricks));
+        if (!grid) {
+            buffers_.give(std::move(leaves.bytes));
+            return;
+        }
         // Leaf slots by origin: brick within the tile, then leaf within the brick.
         auto slotOf = [&](const openvdb::Coord& o) {
             const uint32_t x = uint32_t(o.x()), y = uint32_t(o.y()), z = uint32_t(o.z());
@@ -584,9 +599,12 @@ private:
         }
     }
 
-    /// Calls f(row, length) for each row of the brick's voxels inside the volume.
+    /// Calls f(row, length) for each row of the brick's voxels inside the
+    /// volume; once, for the whole brick, when it lies wholly inside (most
+    /// do), so that f's loop runs long and its set-up is paid once.
     template <class F> void forEachInsideRow(const BrickKey& key, const T* brick, F&& f) const {
         const auto n = insideExtent(key);
+        if (n[0] == B_ && n[1] == B_ && n[2] == B_) return f(brick, uint32_t(brickVoxels()));
         for (uint32_t k = 0; k < n[2]; ++k)
             for (uint32_t j = 0; j < n[1]; ++j) f(brick + (size_t(k) * B_ + j) * B_, n[0]);
     }
@@ -673,7 +691,6 @@ private:
         const auto n = insideExtent(key);
         auto& tree = grid.tree();
         T v[LeafT::SIZE];
-        GridValue wide[LeafT::SIZE];
         uint8_t planes[LeafT::SIZE * sizeof(GridValue)];
         for (uint32_t lz = 0; lz < n[2]; lz += D)
             for (uint32_t ly = 0; ly < n[1]; ly += D)
@@ -699,22 +716,36 @@ private:
                                     leaf->setValueOn(offset);
                                 }
                     }
-                    // The leaf's values at the grid's width, byte-shuffled as
-                    // Blosc stores them; for widened integers the high planes
-                    // come out constant, which the encoder does not compress
-                    // again. Bytes are picked from the widened values, not
-                    // shifted out: GCC 12 at -O3 vectorizes
-                    // uint8_t(uint32_t(u8) >> 8 * b) wrongly (it yields the low
-                    // byte again), which Store.ChunkGridsHoldTheSourceValuesForOpenVDB catches.
-                    for (uint32_t e = 0; e < LeafT::SIZE; ++e) wide[e] = GridValue(v[e]);
-                    const auto* bytes = reinterpret_cast<const uint8_t*>(wide);
-                    for (size_t b = 0; b < sizeof(GridValue); ++b)
-                        for (uint32_t e = 0; e < LeafT::SIZE; ++e)
-                            planes[b * LeafT::SIZE + e] = bytes[e * sizeof(GridValue) + b];  // little-endian, as Blosc
+                    shuffle(v, planes);
                     const size_t slot = firstSlot + ((lz / D) * L + ly / D) * L + lx / D;
                     leaves.offset[slot] = leaves.bytes.size();
                     encoder.append(leaves.bytes, planes, sizeof(GridValue), LeafT::SIZE);
                 }
+    }
+
+    /// A leaf's values at the grid's width, byte-shuffled as Blosc stores
+    /// them (byte b of value e at b * SIZE + e, little-endian). A value
+    /// narrower than the grid's contributes its own bytes, and the widened
+    /// high bytes are its sign: zero for unsigned types, a constant plane the
+    /// encoder does not compress again. Bytes are picked out of the values,
+    /// not shifted out: GCC 12 at -O3 vectorizes uint8_t(uint32_t(u8) >> 8 * b)
+    /// wrongly (it yields the low byte again), which
+    /// Store.ChunkGridsHoldTheSourceValuesForOpenVDB catches.
+    static void shuffle(const T* v, uint8_t* planes) {
+        constexpr size_t n = LeafT::SIZE;
+        const auto* bytes = reinterpret_cast<const uint8_t*>(v);
+        for (size_t b = 0; b < sizeof(T); ++b)
+            for (size_t e = 0; e < n; ++e) planes[b * n + e] = bytes[e * sizeof(T) + b];
+        if constexpr (sizeof(T) < sizeof(GridValue)) {
+            static_assert(std::is_integral_v<T>);
+            uint8_t* high = planes + sizeof(T) * n;
+            if constexpr (std::is_signed_v<T>) {
+                for (size_t e = 0; e < n; ++e) high[e] = v[e] < 0 ? 0xFF : 0;
+                for (size_t b = sizeof(T) + 1; b < sizeof(GridValue); ++b) std::memcpy(planes + b * n, high, n);
+            } else {
+                std::memset(high, 0, (sizeof(GridValue) - sizeof(T)) * n);
+            }
+        }
     }
 
     /// Most bytes a chunk grid of `bricks` stored bricks serializes to: per
@@ -739,12 +770,20 @@ private:
         li.storedBricks += t.records.size();
         li.storedBytes += t.records.size() * brickVoxels() * sizeof(T);
         records_.insert(records_.end(), t.records.begin(), t.records.end());
+        // The disk starts on the file while tiles are still being built,
+        // rather than all of it in commit()'s fsync, after the last tile.
+        unsyncedBytes_ += t.grid->body.size();
+        if (unsyncedBytes_ >= kWriteBackBytes) {
+            file_.writeBack();
+            unsyncedBytes_ = 0;
+        }
         buffers_.give(std::move(t.grid->body));
         t = Tile{};
     }
 
     SlabSource& src_;
     const VolumeInfo& info_;
+    AtomicFile& file_;
     StoreArchive& archive_;
     const WriteOptions& opt_;
     StoreInfo& out_;
@@ -752,7 +791,8 @@ private:
     uint32_t B_ = 32, chunkBricks_ = 16;
     T background_{};
     std::mutex poolMutex_;
-    mutable StringPool buffers_;
+    mutable BufferPool<std::string> buffers_;
+    mutable BufferPool<std::vector<T>> brickRows_;
     std::vector<Level> levels_;
     std::deque<std::shared_ptr<Tile>> pending_;
     uint64_t nextSlice_ = 0;
@@ -760,6 +800,8 @@ private:
     std::vector<format::ChunkRecord> chunks_;
     bool haveRange_ = false;
     double rangeMin_ = 0, rangeMax_ = 0;
+    static constexpr uint64_t kWriteBackBytes = uint64_t(32) << 20;
+    uint64_t unsyncedBytes_ = 0;  // appended since the last writeBack()
 };
 
 /// Working memory of the writer. Each level fills one layer while the
@@ -819,8 +861,9 @@ openvdb::MetaMap fileMetadata(const VolumeInfo& info, const WriteOptions& opt, u
 }
 
 template <class T>
-void writeAll(SlabSource& src, StoreArchive& archive, const WriteOptions& opt, StoreInfo& out, size_t tiles) {
-    Writer<T> w(src, archive, opt, out, tiles);
+void writeAll(SlabSource& src, AtomicFile& file, StoreArchive& archive, const WriteOptions& opt, StoreInfo& out,
+              size_t tiles) {
+    Writer<T> w(src, file, archive, opt, out, tiles);
     archive.begin(fileMetadata(src.info(), opt, uint32_t(out.levels.size()), w.chunkBricks()));
     w.run();
 
@@ -895,7 +938,7 @@ WriteSummary writeStore(SlabSource& source, const std::string& path, const Write
         AtomicFile file(path);
         StoreArchive archive(file.stream());
         withValueType(info.type, [&](auto tag) {
-            writeAll<decltype(tag)>(source, archive, opt, out, working.tiles);
+            writeAll<decltype(tag)>(source, file, archive, opt, out, working.tiles);
         });
         file.commit();
     } catch (const std::ios_base::failure& e) {
