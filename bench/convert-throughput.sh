@@ -28,7 +28,12 @@ now() { date +%s.%N; }
 # run TOOL FILE DIMS: one timed run; prints "seconds output_bytes peak_kib"
 run() {
   local tool=$1 file=$2 dims=$3 out="$work/out" t0 t1
+  # The last run's output is deleted and synced before the clock starts: on
+  # a file system mounted with discard, freeing its blocks otherwise lands
+  # in the next journal commit, which svi's fsync waits for (and no other
+  # tool here syncs).
   rm -f "$out"
+  sync
   t0=$(now)
   case $tool in
     cat)  /usr/bin/time -f "%M" -o "$work/rss" cat "$file" > /dev/null; : > "$out" ;;

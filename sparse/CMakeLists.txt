@@ -25,9 +25,10 @@ add_library(svi_sparse
 add_library(svi::sparse ALIAS svi_sparse)
 target_include_directories(svi_sparse PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_include_directories(svi_sparse PRIVATE ${LZ4_INCLUDE_DIRS})
-# The static LZ4's symbols stay private to whatever links it: Blosc, under
-# OpenVDB, keeps binding to the shared liblz4.
-target_link_options(svi_sparse INTERFACE "LINKER:--exclude-libs,liblz4.a")
+# The static LZ4's symbols stay private to this library (shared, see the
+# top-level CMakeLists.txt): Blosc, under OpenVDB, keeps binding to the
+# shared liblz4.
+target_link_options(svi_sparse PRIVATE "LINKER:--exclude-libs,liblz4.a")
 target_link_libraries(svi_sparse
   PUBLIC OpenVDB::openvdb
   PRIVATE svi::warnings ZLIB::ZLIB PkgConfig::DEFLATE ${LZ4_STATIC_LIBRARY} TIFF::TIFF gdcmMSFF Threads::Threads)

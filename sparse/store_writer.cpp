@@ -21,6 +21,7 @@
 #include <tbb/info.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -238,6 +239,19 @@ private:
     std::array<uint64_t, kHistogramBins + 1> edge_{};
 };
 
+/// Asks for [p, p + bytes) to be backed by transparent huge pages; called on
+/// a fresh buffer before it is first touched. Each first touch of a 4 KiB
+/// page is a fault, and in a virtual machine a fault costs microseconds:
+/// the writer's working set (hundreds of MiB, filled once) spent a tenth of
+/// a large conversion in them. With 2 MiB pages they are 512 times fewer.
+/// Advice only: without THP (or with it set to "never") nothing changes.
+void adviseHugePages(const void* p, size_t bytes) {
+    constexpr uintptr_t kHuge = uintptr_t(2) << 20;
+    const uintptr_t page = uintptr_t(::sysconf(_SC_PAGESIZE));
+    const uintptr_t begin = (uintptr_t(p) + page - 1) & ~(page - 1), end = (uintptr_t(p) + bytes) & ~(page - 1);
+    if (end >= begin + kHuge) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+}
+
 /// Buffers handed back and forth between tiles, so that their memory is
 /// reused: a fresh tile-sized buffer is a fresh mapping, and the kernel's
 /// zeroing of its pages cost a fifth of a conversion's time. At most as many
@@ -259,12 +273,12 @@ public:
                 free_.erase(it);
             }
         }
-        if constexpr (std::is_same_v<Buffer, std::string>) {
-            s.clear();
+        if constexpr (std::is_same_v<Buffer, std::string>) s.clear();
+        if (s.capacity() < n) {
             s.reserve(n);
-        } else {
-            s.resize(n);
+            adviseHugePages(s.data(), s.capacity() * sizeof(s[0]));
         }
+        if constexpr (!std::is_same_v<Buffer, std::string>) s.resize(n);
         return s;
     }
     void give(Buffer&& s) {
@@ -346,7 +360,10 @@ private:
         }
         if (!buffer) {
             const Dims& d = levels_[l].dims;
-            buffer = std::make_unique<std::vector<T>>(d[0] * d[1] * B_, background_);
+            buffer = std::make_unique<std::vector<T>>();
+            buffer->reserve(d[0] * d[1] * B_);
+            adviseHugePages(buffer->data(), buffer->capacity() * sizeof(T));
+            buffer->assign(d[0] * d[1] * B_, background_);
         }
         return Layer(buffer.release(), [this, l](std::vector<T>* v) {
             std::lock_guard lock(poolMutex_);
