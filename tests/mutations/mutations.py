@@ -135,8 +135,17 @@ MUTATIONS = [
      "svi_sparse_tests", "AtomicFile.ALiveWritersPartialIsKept"),
     # The writer's own leaf encoding (sparse/blosc_leaf.cpp, store_writer.cpp).
     ("leaf-planes", "chunk grids hold each voxel's value at the grid's width, as OpenVDB reads it", "sparse/store_writer.cpp",
-     "planes[b * LeafT::SIZE + e] = bytes[e * sizeof(GridValue) + b];", "planes[b * LeafT::SIZE + e] = bytes[e * sizeof(GridValue)];",
+     "planes[b * n + e] = bytes[e * sizeof(T) + b];", "planes[b * n + e] = bytes[e * sizeof(T)];",
      "svi_sparse_tests", "Store.ChunkGridsHoldTheSourceValuesForOpenVDB"),
+    ("leaf-sign", "chunk grids hold negative narrow integers widened with their sign", "sparse/store_writer.cpp",
+     "high[e] = v[e] < 0 ? 0xFF : 0;", "high[e] = 0;",
+     "svi_sparse_tests", "Store.ChunkGridsHoldTheSourceValuesForOpenVDB"),
+    # What the shared liblz4 offers instead of the fast reset: a streaming
+    # state (its byU32 table hashes otherwise).
+    ("lz4-fast-reset", "one encoder for many leaves writes what blosc_compress_ctx writes for each", "sparse/blosc_leaf.cpp",
+     "n = LZ4_compress_fast_extState_fastReset(lz4State_,",
+     "n = LZ4_compress_fast_continue((LZ4_resetStream_fast(static_cast<LZ4_stream_t*>(lz4State_)), static_cast<LZ4_stream_t*>(lz4State_)),",
+     "svi_sparse_tests", "BloscLeaf.OneEncoderForManyLeavesEqualsTheLibrary"),
     ("blosc-accel", "leaf frames are byte for byte what blosc_compress_ctx writes", "sparse/blosc_leaf.cpp",
      "constexpr int kAcceleration = 1;", "constexpr int kAcceleration = 2;",
      "svi_sparse_tests", "BloscLeaf.EqualsTheLibrarysFramesForEveryKindOfLeaf"),
