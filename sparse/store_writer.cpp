@@ -192,8 +192,10 @@ public:
         return rec;
     }
 
-    format::ChunkRecord add(const openvdb::GridBase::ConstPtr& grid) {
-        SerializedGrid g = serialize(grid);
+    /// `reserve`: as for serialize (a grid with a large metadata value, the
+    /// index table, otherwise grows its body by doubling).
+    format::ChunkRecord add(const openvdb::GridBase::ConstPtr& grid, size_t reserve = 0) {
+        SerializedGrid g = serialize(grid, reserve);
         return append(g);
     }
 
@@ -899,7 +901,7 @@ void writeAll(SlabSource& src, AtomicFile& file, StoreArchive& archive, const Wr
     index->insertMeta(format::kIndexTable, table);
     index->insertMeta(format::kValueRange, openvdb::Vec2DMetadata(openvdb::Vec2d(out.valueRange[0], out.valueRange[1])));
     index->insertMeta(format::kNonFinite, openvdb::Int64Metadata(int64_t(out.nonFiniteVoxels)));
-    archive.add(index);
+    archive.add(index, size_t(table.size()) + (size_t(1) << 20));  // the table, plus the grid's own bytes
     archive.end();
 }
 
