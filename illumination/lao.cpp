@@ -21,7 +21,11 @@
 // again when a parameter changes; a new transfer function rebuilds the pool
 // and with it the cache. Directions: a spherical Fibonacci set (evenly spread
 // for any N). Parameters: --ao-radius, --ao-offset, --ao-directions,
-// --ao-step, --ao-form (AoParams in technique.h).
+// --ao-step, --ao-form, --ao-spacing (AoParams in technique.h). With a
+// spacing s > 1 the cache is a coarser grid on the same slots (as sh's):
+// B/s + 2 texels per slot edge, each A at the centre of its s^3 voxels,
+// about s^3 times fewer rays; the frame interpolates it (latticeCell).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cmath>
@@ -51,6 +55,8 @@ void validate(const AoParams& p) {
     if (!(p.step >= 1.0 / 64 && p.step <= 1e4)) throw InputError("", "--ao-step", "must be in [1/64, 10000] delta_ref");
     if (p.directions < 1 || p.directions > 4096) throw InputError("", "--ao-directions", "must be 1 to 4096");
     if ((p.radius - p.offset) / p.step > 1e5) throw InputError("", "--ao-step", "more than 100000 segments per ray");
+    if (p.spacing != 1 && p.spacing != 2 && p.spacing != 4 && p.spacing != 8)
+        throw InputError("", "--ao-spacing", "must be 1, 2, 4 or 8 voxels");
 }
 
 namespace {
@@ -64,7 +70,12 @@ public:
         // the smallest spacing), and the slot's apron and trilinear cell
         // one voxel of its level each: a streamed neighbour's arrival makes
         // the slots around it stale.
-        cache_.setReach(uint32_t(std::ceil(tp.ao.radius)) + 1, 2);
+        // A coarser texel's rays start up to its spacing beyond the brick.
+        const uint32_t B = v.pool->layout().brickSize;
+        if (tp.ao.spacing >= B)
+            throw InputError("", "--ao-spacing", "must be less than the brick size (" + std::to_string(B) + ")");
+        cache_.setReach(uint32_t(std::ceil(tp.ao.radius)) + 1, tp.ao.spacing + 1);
+        cache_.setFormat({VK_FORMAT_R16_UNORM, 1, tp.ao.spacing});
         cache_.fit(v);
         AoParams key = tp.ao;
         key.progressive = false;  // how the cache gets there, not what it holds
@@ -107,8 +118,10 @@ public:
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                            gpu::MemoryUse::Device, gpu::kPassParameters);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
-        // A is read by the frame alone: texels no visible sample reads are not computed.
-        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, false, true);
+        // A is read by the frame alone: texels no visible sample reads are
+        // not computed (at spacing 1, where a texel is a slot voxel; on a
+        // coarser grid every texel, 8x fewer per step of the spacing).
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, false, params_.spacing == 1, params_.spacing);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The quarter-direction first version is not kept: the file holds what the parameters say.
@@ -129,6 +142,7 @@ private:
     // The parameters a brick's values depend on, as the cache file's key.
     std::string fileKey() const {
         char k[160];
+        // The texel spacing is in the cache file's own key (SlotCache::fileKey).
         std::snprintf(k, sizeof k, "lao radius %.17g offset %.17g step %.17g directions %u %s", params_.radius,
                       params_.offset, params_.step, params_.directions, params_.dirac ? "dirac" : "volumetric");
         return k;
@@ -152,14 +166,18 @@ public:
     // Constant 1: whether the frame has lights. Without, the gradient code
     // is compiled out: merely present, it slowed lavapipe's unlit frames
     // 1.8x (0.37 s to 0.66 s, the default scene at 512^2).
-    std::vector<uint32_t> specialization(const TechniqueParams&, size_t lights) const override {
-        return {lights > 0 ? 1u : 0u};
+    // Constant 2: the cache's texel spacing.
+    std::vector<uint32_t> specialization(const TechniqueParams& tp, size_t lights) const override {
+        return {lights > 0 ? 1u : 0u, tp.ao.spacing};
     }
     std::vector<gpu::BindingSpec> extraBindings() const override {
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<LaoCache>(); }
-    double cacheBytesPerVoxel(const TechniqueParams&, uint32_t) const override { return 2; }
+    double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
+        const double ratio = double(brickSize / std::max(tp.ao.spacing, 1u) + 2) / (brickSize + 2);
+        return 2 * ratio * ratio * ratio;
+    }
 };
 
 }  // namespace

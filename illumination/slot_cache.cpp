@@ -57,16 +57,17 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p) {
     return {row(f.worldToIndex[0]), row(f.worldToIndex[1]), row(f.worldToIndex[2]), 1};
 }
 
-std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly, bool unorm) {
+std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly, bool unorm,
+                                             uint32_t spacing) {
     // The pass samples like the ray caster: with the blend code where the
     // pool streams or has level seams (render/renderer.cpp, the same test).
     const uint32_t blend = v.streaming || v.pool->blendEntries() > 0;
-    return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u};
+    return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u, spacing};
 }
 
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe, bool rgba,
-                                   bool readOnly) {
-    const auto spec = slotPassSpecialization(v, rgba, readOnly);
+                                   bool readOnly, uint32_t spacing) {
+    const auto spec = slotPassSpecialization(v, rgba, readOnly, false, spacing);
     if (!pipe || pipe->specialization() != spec)
         pipe = std::make_unique<gpu::ComputePipeline>(
             *v.ctx, "ao_update",

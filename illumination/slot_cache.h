@@ -50,15 +50,16 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p);
 /// readOnly: only the texels a visible sample of the ray caster reads are
 /// computed (for a cache that only the frame reads, as lao's; a cache that
 /// another pass reads anywhere, as pwi's segments, needs them all), 3 the
-/// RGBA output UNORM rather than SNORM.
+/// RGBA output UNORM rather than SNORM, 4 the texel spacing of an R16 cache
+/// (SlotCacheFormat::spacing).
 std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly = false,
-                                             bool unorm = false);
+                                             bool unorm = false, uint32_t spacing = 1);
 
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
 /// directions: lao, and pwi's segments; rgba: with the rays' emission, for
 /// a cache of that format), made again when its specialisation changes.
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
-                                   bool rgba = false, bool readOnly = false);
+                                   bool rgba = false, bool readOnly = false, uint32_t spacing = 1);
 
 /// What a cache texel holds and how densely texels sit in a slot.
 struct SlotCacheFormat {

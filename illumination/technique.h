@@ -50,6 +50,7 @@ struct AoParams {
     uint32_t directions = 16;
     bool dirac = false;  // false: volumetric g_A = 1 / (R - a)
     bool progressive = false;
+    uint32_t spacing = 1;  // cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8, below the brick size
     bool operator==(const AoParams&) const = default;
 };
 

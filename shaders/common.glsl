@@ -192,6 +192,22 @@ void slotCell(uint entry, vec3 pc, uvec3 b0, out ivec3 i0, out vec3 t) {
 // (streamed equals resident, bricked equals dense), and on lavapipe it costs
 // the same as textureLod (measured; llvmpipe's 8-bit filter path would also
 // round u8 results to whole codes).
+// The cell of a cache on a coarser texel grid of the same slots (sh, lao
+// with --ao-spacing): s slot voxels per texel, E = B / s + 2 texels per
+// slot edge. Slot coordinate u (apron at 0) maps to texel coordinate
+// c = (u - 1 - (s - 1)/2) / s + 1, texel j sitting at the centre of the s^3
+// slot voxels from 1 + s (j - 1). At s = 1 it is the atlas cell itself.
+SlotCell latticeCell(SlotCell cell, float s, int E) {
+    vec3 u = vec3(cell.i0 - cell.slot * int(frame.atlasLayout.z)) + cell.t;
+    vec3 c = (u - 1.0 - 0.5 * (s - 1.0)) / s + 1.0;
+    vec3 fl = clamp(floor(c), vec3(0.0), vec3(float(E - 2)));
+    SlotCell r;
+    r.t = clamp(c - fl, 0.0, 1.0);
+    r.i0 = cell.slot * E + ivec3(fl);
+    r.slot = cell.slot;
+    return r;
+}
+
 float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) {
     float c000 = texelFetch(img, i0, 0).r, c100 = texelFetch(img, i0 + ivec3(1,0,0), 0).r;
     float c010 = texelFetch(img, i0 + ivec3(0,1,0), 0).r, c110 = texelFetch(img, i0 + ivec3(1,1,0), 0).r;

@@ -29,22 +29,9 @@ Sh16 shBasis(vec3 w) {
     return r;
 }
 
-// The cache's cell for an atlas cell: slot coordinate u (apron at 0) maps
-// to texel coordinate c = (u - 1 - (s - 1)/2) / s + 1, texel j sitting at
-// the centre of the s^3 slot voxels from 1 + s (j - 1). At s = 1 it is the
-// atlas cell itself.
-SlotCell shCell(ShGrid g, SlotCell cell) {
-    float s = float(g.grid.x);
-    int E = int(g.grid.y);
-    vec3 u = vec3(cell.i0 - cell.slot * int(frame.atlasLayout.z)) + cell.t;
-    vec3 c = (u - 1.0 - 0.5 * (s - 1.0)) / s + 1.0;
-    vec3 fl = clamp(floor(c), vec3(0.0), vec3(float(E - 2)));
-    SlotCell r;
-    r.t = clamp(c - fl, 0.0, 1.0);
-    r.i0 = cell.slot * E + ivec3(fl);
-    r.slot = cell.slot;
-    return r;
-}
+// The cache's cell for an atlas cell: latticeCell (shaders/common.glsl) at
+// the cache's texel spacing.
+SlotCell shCell(ShGrid g, SlotCell cell) { return latticeCell(cell, float(g.grid.x), int(g.grid.y)); }
 
 // The same at the cell's nearest texel: one fetch per layer instead of eight.
 Sh16 shCoefficientsNearest(ShGrid g, sampler3D l0, sampler3D l1, sampler3D l2, sampler3D l3, SlotCell c) {

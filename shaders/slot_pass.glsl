@@ -13,6 +13,10 @@ layout(constant_id = 1) const uint kSlotRgba = 0u;  // 1: R16G16B16A16 output (S
 // alone, lao's and phong's gradients.
 layout(constant_id = 2) const uint kSlotReadOnly = 0u;
 layout(constant_id = 3) const uint kSlotUnorm = 0u;  // 1: the RGBA output R16G16B16A16_UNORM
+// Slot voxels per texel along an axis (a coarser cache, lao's --ao-spacing):
+// B / s + 2 texels per slot edge, texel j at the centre of the s^3 voxels
+// from brick voxel s (j - 1) (latticeCell in common.glsl). R16 output only.
+layout(constant_id = 4) const uint kSlotSpacing = 1u;
 
 // The slot and the texel of it (apron at 0) that slotValue is computing:
 // a pass that keeps the slot's own data beside its values reads them there
@@ -32,6 +36,12 @@ vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
     float scale = float(1u << level);
     ivec3 u = ivec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
     passTexel = u;
+    if (kSlotSpacing != 1u) {
+        float sp = float(kSlotSpacing);
+        vec3 c = clamp(vec3(brick * frame.volumeDims.w) + sp * (vec3(u) - 1.0) + 0.5 * (sp - 1.0), vec3(0.0),
+                       vec3(dims - 1));
+        return slotValue(scale * c + 0.5 * (scale - 1.0), ivec3(floor(c)), level);
+    }
     ivec3 v = clamp(ivec3(brick * frame.volumeDims.w) + u - 1, ivec3(0), dims - 1);
     return slotValue(scale * vec3(v) + 0.5 * (scale - 1.0), v, level);
 }
@@ -54,7 +64,7 @@ bool texelRead(uint slot, uint lin, uint edge) {
 }
 
 void main() {
-    uint edge = frame.atlasLayout.z;
+    uint edge = kSlotSpacing == 1u ? frame.atlasLayout.z : frame.volumeDims.w / kSlotSpacing + 2u;
     uint texels = edge * edge * edge;
     uint i = gl_GlobalInvocationID.x, b = gl_GlobalInvocationID.y;
     uvec4 s = batch[b];

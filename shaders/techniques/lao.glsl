@@ -10,9 +10,13 @@
 // (gradientLights, shaders/common.glsl). Reference: tests/reference/.
 layout(binding = 9) uniform sampler3D aoCache;
 layout(constant_id = 1) const uint kLaoLights = 0u;  // the frame has lights (illumination/lao.cpp)
+// The cache's texel spacing (--ao-spacing): slot voxels per texel along an
+// axis; at 1 the cache shares the atlas's cells.
+layout(constant_id = 2) const uint kLaoSpacing = 1u;
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
-    vec3 radiance = frame.ambient.rgb * fetchTrilinear(aoCache, cell.i0, cell.t);
+    SlotCell c = kLaoSpacing == 1u ? cell : latticeCell(cell, float(kLaoSpacing), int(frame.volumeDims.w / kLaoSpacing + 2u));
+    vec3 radiance = frame.ambient.rgb * fetchTrilinear(aoCache, c.i0, c.t);
     if (kLaoLights != 0u) radiance += gradientLights(pIndex, xWorld, toEye);
     return color * radiance;
 }

@@ -215,7 +215,7 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--device-memory", "0.5"}, "--device-memory"},
         {{"--device-memory", "lots"}, "--device-memory"},
         // lao: --ao-radius (0, 1e4], --ao-offset [0, R), --ao-step [1/64, 1e4],
-        // --ao-directions 1..4096 whole, --ao-form volumetric | dirac
+        // --ao-directions 1..4096 whole, --ao-form volumetric | dirac, --ao-spacing 1|2|4|8 (and below the brick)
         {{"--ao-radius", "0"}, "--ao-radius"},
         {{"--ao-radius", "nan"}, "--ao-radius"},
         {{"--ao-radius", "1e5"}, "--ao-radius"},
@@ -230,6 +230,8 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--ao-directions", "4097"}, "--ao-directions"},
         {{"--ao-directions", "1.5"}, "--ao-directions"},
         {{"--ao-directions", "many"}, "--ao-directions"},
+        {{"--ao-spacing", "3"}, "--ao-spacing"},
+        {{"--ao-spacing", "16"}, "--ao-spacing"},
         {{"--ao-form", "box"}, "--ao-form"},
         {{"--phong-gradient", "cell"}, "--phong-gradient"},
         // pwi: --pwi-segment and --pwi-step in [1/64, 1e4], the segment at most a brick; one light

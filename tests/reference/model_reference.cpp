@@ -189,7 +189,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     if (technique != "phong" && technique != "ea" && technique != "lao" && technique != "pwi" && technique != "sh")
         std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
     const auto& ao = fs.params.ao;
-    s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac};
+    s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac, ao.spacing};
     if (technique == "sh" && fs.params.sh.global) std::fprintf(stderr, "reference: the sh image model is local visibility\n");
     s.sh = shModelOf(fs.params);
     for (const auto& l : fs.lights)
@@ -553,25 +553,21 @@ public:
                         for (int a = 0; a < 3; ++a) voxelGradient_[a][x + lv[0] * (y + lv[1] * z)] = g[a];
                     }
         }
-        if (s.shading == Shading::AmbientOcclusion) ambient_ = ambientGrid(v, s);
+        if (s.shading == Shading::AmbientOcclusion && s.ao.spacing == 1) ambient_ = ambientGrid(v, s);
+        if (s.shading == Shading::AmbientOcclusion && s.ao.spacing > 1) {
+            const double m = std::ldexp(1.0, int(s.level));
+            forLatticePoints(s.ao.spacing, aoDims_, [&](const glm::dvec3& at, size_t) {
+                const glm::dvec3 p = m * at + (m - 1) / 2;
+                aoLattice_.push_back(ambientOcclusion(v, s.tf, s.level, p, s.ao,
+                                                      voxelJitter(int64_t(at.x), int64_t(at.y), int64_t(at.z), s.level)));
+            });
+        }
         if (s.shading == Shading::ShVisibility) {
-            // The lattice j = -1, 0, 1, ... per axis at level voxel
-            // clamp(sp j + (sp - 1)/2, 0, d - 1): every texel of the cache,
-            // the aprons' included, is one of its points.
-            const auto& lv = v.info().levels[s.level].dims;
-            const uint32_t sp = s.sh.spacing;
-            for (int a = 0; a < 3; ++a) shDims_[a] = (lv[a] + sp - 1) / sp + 2;
-            shGrid_.assign(s.sh.bands * s.sh.bands, std::vector<double>(shDims_[0] * shDims_[1] * shDims_[2]));
-            for (uint64_t z = 0; z < shDims_[2]; ++z)
-                for (uint64_t y = 0; y < shDims_[1]; ++y)
-                    for (uint64_t x = 0; x < shDims_[0]; ++x) {
-                        const glm::dvec3 j(x, y, z);
-                        glm::dvec3 at;
-                        for (int a = 0; a < 3; ++a)
-                            at[a] = std::clamp(double(sp) * (j[a] - 1) + (sp - 1) / 2.0, 0.0, double(lv[a]) - 1);
-                        const auto c = shTexelCoefficients(v, s.tf, s.level, s.level, at, s.sh);
-                        for (size_t k = 0; k < c.size(); ++k) shGrid_[k][x + shDims_[0] * (y + shDims_[1] * z)] = c[k];
-                    }
+            forLatticePoints(s.sh.spacing, shDims_, [&](const glm::dvec3& at, size_t i) {
+                const auto c = shTexelCoefficients(v, s.tf, s.level, s.level, at, s.sh);
+                if (shGrid_.empty()) shGrid_.assign(c.size(), std::vector<double>(shDims_[0] * shDims_[1] * shDims_[2]));
+                for (size_t k = 0; k < c.size(); ++k) shGrid_[k][i] = c[k];
+            });
             shLight_ = shLight(s.sh, lights_, s.ka, s.ambient);
         }
         if (s.shading == Shading::Shadowed) {
@@ -636,37 +632,67 @@ public:
 private:
     double opacity(const glm::dvec3& q) const { return transfer(s_.tf, vol_.field(s_.level, q)).a; }
 
+    // A cache's texel lattice of spacing sp on the scene's level: index j =
+    // 0, 1, 2, ... per axis at level voxel clamp(sp (j - 1) + (sp - 1)/2, 0,
+    // d - 1), so that every texel of the cache, the aprons' included, is one
+    // of its points. Sets dims and calls f(position, linear index) for each
+    // point, x fastest.
+    template <class F> void forLatticePoints(uint32_t sp, uint64_t (&dims)[3], F f) const {
+        const auto& lv = vol_.info().levels[s_.level].dims;
+        for (int a = 0; a < 3; ++a) dims[a] = (lv[a] + sp - 1) / sp + 2;
+        size_t i = 0;
+        for (uint64_t z = 0; z < dims[2]; ++z)
+            for (uint64_t y = 0; y < dims[1]; ++y)
+                for (uint64_t x = 0; x < dims[0]; ++x, ++i) {
+                    const glm::dvec3 j(x, y, z);
+                    glm::dvec3 at;
+                    for (int a = 0; a < 3; ++a)
+                        at[a] = std::clamp(double(sp) * (j[a] - 1) + (sp - 1) / 2.0, 0.0, double(lv[a]) - 1);
+                    f(at, i);
+                }
+    }
+
+    // Trilinear on that lattice at j = (x - (sp - 1)/2) / sp + 1, x the level
+    // position of q clamped to the level's voxel centres: f(index, weight)
+    // for each of the 8 corners with a weight.
+    template <class F> void forLatticeCorners(const glm::dvec3& q, uint32_t spacing, const uint64_t (&dims)[3], F f) const {
+        const auto& lv = vol_.info().levels[s_.level].dims;
+        const double m = std::ldexp(1.0, int(s_.level)), sp = spacing;
+        glm::dvec3 jf;
+        for (int a = 0; a < 3; ++a) {
+            const double p0 = std::clamp(q[a], 0.0, double(vol_.info().dims[a]) - 1);
+            const double x = std::clamp((p0 - (m - 1) / 2) / m, 0.0, double(lv[a]) - 1);
+            jf[a] = (x - (sp - 1) / 2) / sp + 1;
+        }
+        const glm::dvec3 fl = glm::floor(jf), t = jf - fl;
+        for (int c = 0; c < 8; ++c) {
+            const int d[3] = {c & 1, (c >> 1) & 1, c >> 2};
+            double w = 1;
+            size_t idx = 0, stride = 1;
+            for (int a = 0; a < 3; ++a) {
+                w *= d[a] ? t[a] : 1 - t[a];
+                idx += size_t(std::min<int64_t>(int64_t(fl[a]) + d[a], int64_t(dims[a]) - 1)) * stride;
+                stride *= dims[a];
+            }
+            if (w != 0) f(idx, w);
+        }
+    }
+
     glm::dvec3 shade(const glm::dvec3& colour, const glm::dvec3& q, const glm::dvec3& x, const glm::dvec3& toEye) const {
         if (s_.shading == Shading::Emission) return colour;
-        if (s_.shading == Shading::AmbientOcclusion)
-            return colour * (s_.ambient * interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims,
-                                                      s_.level, q) +
-                             gradientLights(q, x, toEye));
+        if (s_.shading == Shading::AmbientOcclusion) {
+            double A = 0;
+            if (s_.ao.spacing == 1)
+                A = interpolate(ambient_, vol_.info().levels[s_.level].dims, vol_.info().dims, s_.level, q);
+            else
+                forLatticeCorners(q, s_.ao.spacing, aoDims_, [&](size_t i, double w) { A += w * aoLattice_[i]; });
+            return colour * (s_.ambient * A + gradientLights(q, x, toEye));
+        }
         if (s_.shading == Shading::ShVisibility) {
-            // Trilinear on the lattice at j = (x - (sp - 1)/2) / sp, x the level
-            // position of q clamped to the level's voxel centres.
-            const auto& lv = vol_.info().levels[s_.level].dims;
-            const double m = std::ldexp(1.0, int(s_.level)), sp = s_.sh.spacing;
-            glm::dvec3 jf;
-            for (int a = 0; a < 3; ++a) {
-                const double p0 = std::clamp(q[a], 0.0, double(vol_.info().dims[a]) - 1);
-                const double x = std::clamp((p0 - (m - 1) / 2) / m, 0.0, double(lv[a]) - 1);
-                jf[a] = (x - (sp - 1) / 2) / sp + 1;  // + 1: lattice index of j
-            }
-            const glm::dvec3 f = glm::floor(jf), t = jf - f;
             std::vector<double> v(shGrid_.size(), 0.0);
-            for (int c = 0; c < 8; ++c) {
-                const int d[3] = {c & 1, (c >> 1) & 1, c >> 2};
-                double w = 1;
-                size_t idx = 0, stride = 1;
-                for (int a = 0; a < 3; ++a) {
-                    w *= d[a] ? t[a] : 1 - t[a];
-                    idx += size_t(std::min<int64_t>(int64_t(f[a]) + d[a], int64_t(shDims_[a]) - 1)) * stride;
-                    stride *= shDims_[a];
-                }
-                if (w != 0)
-                    for (size_t k = 0; k < v.size(); ++k) v[k] += w * shGrid_[k][idx];
-            }
+            forLatticeCorners(q, s_.sh.spacing, shDims_, [&](size_t i, double w) {
+                for (size_t k = 0; k < v.size(); ++k) v[k] += w * shGrid_[k][i];
+            });
             glm::dvec3 radiance(0.0);
             for (size_t k = 0; k < v.size(); ++k) radiance += v[k] * shLight_[k] / (4 * std::numbers::pi);
             for (const auto& l : lights_) {
@@ -770,6 +796,8 @@ private:
     std::array<std::vector<double>, 3> scattered_;  // pwi: the shadow ray's emission S (R, G, B) on the level's voxels
     std::vector<std::vector<double>> shGrid_;  // sh: V_k on the texel lattice, one grid per k
     uint64_t shDims_[3] = {0, 0, 0};
+    std::vector<double> aoLattice_;  // lao with --ao-spacing above 1: A on the texel lattice
+    uint64_t aoDims_[3] = {0, 0, 0};
     std::vector<glm::dvec3> shLight_;          // sh: L_k
 };
 

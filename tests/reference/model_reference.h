@@ -113,6 +113,7 @@ struct AoModel {
     double radius = 4, offset = 0.5, step = 1;
     uint32_t directions = 16;
     bool dirac = false;
+    uint32_t spacing = 1;  // A on the texel lattice of that spacing (--ao-spacing), interpolated between its points
 };
 
 /// N unit directions by the spherical Fibonacci rule of docs/rendering.md.

@@ -71,10 +71,10 @@ uint64_t forEachCacheTexel(render::Renderer& r, const illumination::Technique& t
 /// clamped to the level, like the atlas's aprons).
 template <class Want>
 VoxelErrors cacheErrors(render::Renderer& r, const illumination::Technique& technique, const sparse::StoreInfo& info,
-                        uint32_t stride, const Want& want, bool readOnly = false) {
+                        uint32_t stride, const Want& want, bool readOnly = false, uint32_t spacing = 1) {
     VoxelErrors e;
     double sum = 0;
-    e.voxels = forEachCacheTexel(r, technique, info, 1, 1, stride,
+    e.voxels = forEachCacheTexel(r, technique, info, spacing, 1, stride,
                                  [&](const glm::dvec3& p, const std::array<int64_t, 3>& voxel, uint32_t level, const float* v) {
                                      const double d = v[0] - want(p, voxel, level);
                                      sum += d * d;

@@ -27,16 +27,18 @@ protected:
     // Every voxel of every cache slot that a visible sample reads (lao
     // computes no others) against the reference A at the same point,
     // sampling the field the page table shows (the pool's level).
+    // With a texel spacing above 1 every texel of the coarser grid (all
+    // are computed), at the centre of its spacing^3 voxels.
     VoxelErrors cacheAgainst(render::Renderer& r, const reference::DenseLevels& dense,
                              const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1,
-                             bool midpoints = false) {
+                             bool midpoints = false, uint32_t spacing = 1) {
         const auto points = reference::controlPoints(tf);
         return cacheErrors(r, illumination::laoTechnique(), dense.info(), stride,
                            [&](const glm::dvec3& p, const std::array<int64_t, 3>& v, uint32_t level) {
                                const double j = midpoints ? 0.5 : reference::voxelJitter(v[0], v[1], v[2], level);
                                return reference::ambientOcclusion(dense, points, r.pool().level(), p, model, j);
                            },
-                           true);
+                           spacing == 1, spacing);
     }
 
     render::FrameSettings laoFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
@@ -76,6 +78,45 @@ TEST_F(Lao, CacheAndImageMatchTheReference) {
         EXPECT_LE(ie.worstRelativeRmse(), 1e-3) << ie.describe();
         if (!(ie.worstRelativeRmse() <= 1e-3))
             ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, frame.rgba, ref);
+    }
+}
+
+// --ao-spacing: a cache on a coarser texel grid holds, texel for texel, the
+// reference's A at the centre of the texel's voxels (the same rays, a
+// texel's jitter that of the voxel holding its centre), in about 1/s^3 of
+// the bytes, and the image equals the reference's, which interpolates A on
+// the same lattice. How far that image moves from the spacing-1 one is a
+// property of the scene (thin shells alias on a coarse grid): printed, not
+// bounded.
+TEST_F(Lao, CoarserTexelGridsMatchTheReferenceAtTheirTexels) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    auto fs = laoFrame(*store, 64, 56);
+    const auto fine = r.render(fs);
+    for (uint32_t spacing : {2u, 4u}) {
+        fs.params.ao.spacing = spacing;
+        const auto frame = r.render(fs);
+        EXPECT_GT(frame.updateSeconds, 0);
+        const double ratio = double(16 / spacing + 2) / 18;
+        // The texels per slot shrink by ratio^3; the image's extent, on the
+        // slot grid, rounds up (measured 1.08x and 1.2x of it).
+        EXPECT_LE(double(frame.cacheBytes), 1.3 * double(fine.cacheBytes) * ratio * ratio * ratio);
+        const auto e = cacheAgainst(r, dense, tf, modelOf(fs.params.ao), 1, false, spacing);
+        const uint32_t edge = 16 / spacing + 2;
+        std::printf("[ figures ] lao cache at spacing %u vs matched reference: %llu texels, rms %.3g, max %.3g\n", spacing,
+                    (unsigned long long)e.voxels, e.rms, e.max);
+        EXPECT_EQ(e.voxels, uint64_t(frame.cacheBricks) * edge * edge * edge);
+        EXPECT_LT(e.max, 5e-5);
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+        const auto re = reference::compare(frame.rgba, ref);
+        std::printf("[ figures ] lao image at spacing %u vs matched reference: %s\n", spacing, re.describe().c_str());
+        EXPECT_LE(re.worstRelativeRmse(), 1e-3) << re.describe();
+        const auto ie = reference::compare(frame.rgba, std::vector<double>(fine.rgba.begin(), fine.rgba.end()));
+        std::printf("[ figures ] lao image at spacing %u vs spacing 1: %s\n", spacing, ie.describe().c_str());
+        EXPECT_NE(frame.rgba, fine.rgba);
     }
 }
 

@@ -50,7 +50,7 @@ struct RenderArgs {
     std::string fov = "30", orthoHeight, step = "0.5", zoom = "1", lodTolerance = "0";
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
-    std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric";
+    std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric", aoSpacing = "1";
     std::string phongGradient = "sample";
     bool aoProgressive = false, shProgressive = false;
     // pwi (illumination::PwiParams)
@@ -196,6 +196,7 @@ RenderPlan planRender(const RenderArgs& a) {
     ao.offset = sparse::parseNumber(a.aoOffset, "--ao-offset");
     ao.step = sparse::parseNumber(a.aoStep, "--ao-step");
     ao.directions = whole(a.aoDirections, "--ao-directions", 1, 4096);
+    ao.spacing = whole(a.aoSpacing, "--ao-spacing", 1, 8);
     if (a.aoForm != "volumetric" && a.aoForm != "dirac")
         throw InputError("", "--ao-form", "'" + a.aoForm + "' (valid: volumetric, dirac)");
     ao.dirac = a.aoForm == "dirac";
@@ -870,6 +871,7 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--ao-offset", args->aoOffset, "lao: start offset a of each ray (self-occlusion), same units, < R")->capture_default_str();
     c->add_option("--ao-step", args->aoStep, "lao: step along each ray, same units, 1/64 to 1e4")->capture_default_str();
     c->add_option("--ao-directions", args->aoDirections, "lao: rays per voxel, 1 to 4096")->capture_default_str();
+    c->add_option("--ao-spacing", args->aoSpacing, "lao: cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8")->capture_default_str();
     c->add_option("--pwi-segment", args->pwiSegment, "pwi: segment length L in units of the smallest voxel spacing, at most the brick size")->capture_default_str();
     c->add_option("--pwi-step", args->pwiStep, "pwi: step along each segment, same units")->capture_default_str();
     c->add_option("--pwi-scatter", args->pwiScatter,
