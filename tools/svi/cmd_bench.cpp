@@ -110,12 +110,15 @@ Setting voxelGradientSetting(double step) {
     return s;
 }
 
-Setting laoSetting(uint32_t directions, double aoStep, uint32_t level = 0) {
+Setting laoSetting(uint32_t directions, double aoStep, uint32_t level = 0, uint32_t spacing = 1) {
     char label[64];
-    std::snprintf(label, sizeof label, "%u dirs, ao step %g%s", directions, aoStep, levelSuffix(level).c_str());
-    return {label, {{"ao_directions", directions}, {"ao_step", aoStep}}, level, [=](render::FrameSettings& fs) {
+    std::snprintf(label, sizeof label, "%u dirs, ao step %g%s%s", directions, aoStep,
+                  spacing > 1 ? (", spacing " + std::to_string(spacing)).c_str() : "", levelSuffix(level).c_str());
+    return {label, {{"ao_directions", directions}, {"ao_step", aoStep}, {"ao_spacing", spacing}}, level,
+            [=](render::FrameSettings& fs) {
                 fs.params.ao.directions = directions;
                 fs.params.ao.step = aoStep;
+                fs.params.ao.spacing = spacing;
             }};
 }
 
@@ -166,6 +169,9 @@ std::vector<Sweep> sweeps(bool quick) {
     lao.settings.push_back(laoSetting(16, 0.5));
     if (!quick) lao.settings.push_back(laoSetting(64, 0.5));
     lao.settings.push_back(laoSetting(16, 1, 1));
+    // A coarser cache: about spacing^3 fewer rays (docs/rendering.md, lao).
+    lao.settings.push_back(laoSetting(16, 1, 0, 2));
+    if (!quick) lao.settings.push_back(laoSetting(16, 1, 0, 4));
     s.push_back(std::move(lao));
 
     Sweep pwi{"pwi", {}, pwiSetting(1.0 / 16, 8)};  // as --quality auto
