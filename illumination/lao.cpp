@@ -61,6 +61,9 @@ void validate(const AoParams& p) {
 
 namespace {
 
+// One R16 UNORM value per texel, at the parameters' spacing.
+SlotCacheFormat cacheFormat(const AoParams& p) { return {VK_FORMAT_R16_UNORM, 1, std::max(p.spacing, 1u)}; }
+
 class LaoCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
@@ -75,7 +78,7 @@ public:
         if (tp.ao.spacing >= B)
             throw InputError("", "--ao-spacing", "must be less than the brick size (" + std::to_string(B) + ")");
         cache_.setReach(uint32_t(std::ceil(tp.ao.radius)) + 1, tp.ao.spacing + 1);
-        cache_.setFormat({VK_FORMAT_R16_UNORM, 1, tp.ao.spacing});
+        cache_.setFormat(cacheFormat(tp.ao));
         cache_.fit(v);
         AoParams key = tp.ao;
         key.progressive = false;  // how the cache gets there, not what it holds
@@ -175,8 +178,7 @@ public:
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<LaoCache>(); }
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
-        const double ratio = double(brickSize / std::max(tp.ao.spacing, 1u) + 2) / (brickSize + 2);
-        return 2 * ratio * ratio * ratio;
+        return cacheFormat(tp.ao).bytesPerSlotVoxel(brickSize);
     }
 };
 

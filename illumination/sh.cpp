@@ -238,9 +238,7 @@ public:
         return {cacheFormat(tp.sh).layers};
     }
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
-        const SlotCacheFormat f = cacheFormat(tp.sh);
-        const double ratio = double(brickSize / f.spacing + 2) / (brickSize + 2);
-        return 2.0 * f.layers * f.texelBytes() * ratio * ratio * ratio;  // local and global
+        return 2 * cacheFormat(tp.sh).bytesPerSlotVoxel(brickSize);  // local and global
     }
     /// No directional light unless given: the environment lights the volume.
     std::vector<Light> defaultLights(const glm::dvec3&) const override { return {}; }

@@ -28,6 +28,11 @@ uint32_t SlotCacheFormat::texelBytes() const {
     }
 }
 
+double SlotCacheFormat::bytesPerSlotVoxel(uint32_t brickSize) const {
+    const double ratio = double(brickSize / spacing + 2) / (brickSize + 2);  // texels per slot voxel, along an axis
+    return double(layers) * texelBytes() * ratio * ratio * ratio;
+}
+
 std::vector<glm::dvec3> fibonacciDirections(uint32_t n) {
     std::vector<glm::dvec3> d(n);
     const double golden = std::numbers::pi * (3 - std::sqrt(5.0));

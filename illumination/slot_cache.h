@@ -69,6 +69,9 @@ struct SlotCacheFormat {
     bool operator==(const SlotCacheFormat&) const = default;
     uint32_t channels() const;   // per texel, all layers together
     uint32_t texelBytes() const; // of one layer
+    /// Bytes of all layers per voxel of a slot of (B + 2)^3: what a cache in
+    /// this format adds to each atlas voxel (Technique::cacheBytesPerVoxel).
+    double bytesPerSlotVoxel(uint32_t brickSize) const;
 };
 
 /// N unit directions spread evenly over the sphere (spherical Fibonacci,

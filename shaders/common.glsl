@@ -186,12 +186,6 @@ void slotCell(uint entry, vec3 pc, uvec3 b0, out ivec3 i0, out vec3 t) {
     t = cell.t;
 }
 
-// Trilinear by hand from eight texel fetches at integer coordinates, not
-// the sampler's filter: the weights then do not depend on where in the
-// atlas the slot sits, so a brick samples bit for bit the same in any slot
-// (streamed equals resident, bricked equals dense), and on lavapipe it costs
-// the same as textureLod (measured; llvmpipe's 8-bit filter path would also
-// round u8 results to whole codes).
 // The cell of a cache on a coarser texel grid of the same slots (sh, lao
 // with --ao-spacing): s slot voxels per texel, E = B / s + 2 texels per
 // slot edge. Slot coordinate u (apron at 0) maps to texel coordinate
@@ -208,6 +202,12 @@ SlotCell latticeCell(SlotCell cell, float s, int E) {
     return r;
 }
 
+// Trilinear by hand from eight texel fetches at integer coordinates, not
+// the sampler's filter: the weights then do not depend on where in the
+// atlas the slot sits, so a brick samples bit for bit the same in any slot
+// (streamed equals resident, bricked equals dense), and on lavapipe it costs
+// the same as textureLod (measured; llvmpipe's 8-bit filter path would also
+// round u8 results to whole codes).
 float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) {
     float c000 = texelFetch(img, i0, 0).r, c100 = texelFetch(img, i0 + ivec3(1,0,0), 0).r;
     float c010 = texelFetch(img, i0 + ivec3(0,1,0), 0).r, c110 = texelFetch(img, i0 + ivec3(1,1,0), 0).r;
