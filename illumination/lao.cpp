@@ -25,6 +25,9 @@
 // spacing s > 1 the cache is a coarser grid on the same slots (as sh's):
 // B/s + 2 texels per slot edge, each A at the centre of its s^3 voxels,
 // about s^3 times fewer rays; the frame interpolates it (latticeCell).
+// With a far distance D (--ao-far, --ao-far-level L) the rays sample, beyond
+// D, a whole coarser level L of the store (FarField) in steps 2^L times
+// longer: the papers' multiresolution sampling farther from x.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -42,6 +45,7 @@
 #include "shaders/shared/ao_params.h"
 #include "sparse/errors.h"
 #include "sparse/types.h"
+#include "streaming/atlas_format.h"
 #include "streaming/brick_pool.h"
 #include "streaming/host_cache.h"
 #include "streaming/memory_budget.h"
@@ -57,6 +61,9 @@ void validate(const AoParams& p) {
     if ((p.radius - p.offset) / p.step > 1e5) throw InputError("", "--ao-step", "more than 100000 segments per ray");
     if (p.spacing != 1 && p.spacing != 2 && p.spacing != 4 && p.spacing != 8)
         throw InputError("", "--ao-spacing", "must be 1, 2, 4 or 8 voxels");
+    if (p.far != 0 && !(p.far > p.offset && p.far < p.radius))
+        throw InputError("", "--ao-far", "must be 0 (none) or in (--ao-offset, --ao-radius)");
+    if (p.farLevel < 1 || p.farLevel >= gpu::kMaxLevels) throw InputError("", "--ao-far-level", "must be 1 to 15");
 }
 
 namespace {
@@ -78,6 +85,9 @@ public:
         if (tp.ao.spacing >= B)
             throw InputError("", "--ao-spacing", "must be less than the brick size (" + std::to_string(B) + ")");
         cache_.setReach(uint32_t(std::ceil(tp.ao.radius)) + 1, tp.ao.spacing + 1);
+        const uint32_t levels = uint32_t(v.store->info().levels.size());
+        if (tp.ao.far > 0 && tp.ao.farLevel >= levels)
+            throw InputError("", "--ao-far-level", "the store has levels 0 to " + std::to_string(levels - 1));
         cache_.setFormat(cacheFormat(tp.ao));
         cache_.fit(v);
         AoParams key = tp.ao;
@@ -113,6 +123,14 @@ public:
         ap.ray = {float(a), float(R), float(dt), float(deltaRef)};
         ap.count = {directions, uint32_t(std::ceil((R - a) / dt - 1e-9)),
                     params_.dirac ? gpu::kAoDirac : gpu::kAoVolumetric, 0};
+        // The far zone: segments of the step up to D, then of 2^L steps through level L.
+        far_.fit(v, params_.far > 0 ? params_.farLevel : 0);
+        if (params_.far > 0) {
+            const double D = params_.far * deltaRef, scale = double(1u << params_.farLevel), farStep = dt * scale;
+            ap.count.y = uint32_t(std::ceil((D - a) / dt - 1e-9));
+            ap.count.w = uint32_t(std::ceil((R - D) / farStep - 1e-9));
+            ap.far = {float(D), float(farStep), float(scale), 0};
+        }
         // Each direction as the level-0 index displacement per world unit: A^-1 w.
         std::vector<gpu::vec4> dirs;
         for (const auto& w : fibonacciDirections(directions)) dirs.push_back(toIndex(*v.volume, w));
@@ -124,7 +142,7 @@ public:
         // A is read by the frame alone: texels no visible sample reads are
         // not computed (at spacing 1, where a texel is a slot voxel; on a
         // coarser grid every texel, 8x fewer per step of the spacing).
-        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, false, params_.spacing == 1, params_.spacing);
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, far_, false, params_.spacing == 1, params_.spacing);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The quarter-direction first version is not kept: the file holds what the parameters say.
@@ -133,7 +151,7 @@ public:
     }
 
     void bind(gpu::ComputePipeline& pipe) const override { pipe.bind(9, cache_.image()); }
-    uint64_t bytes() const override { return cache_.bytes(); }
+    uint64_t bytes() const override { return cache_.bytes() + far_.bytes(); }
     uint64_t bricks() const override { return cache_.bricks(); }
     std::vector<float> values(uint32_t slot) const override { return cache_.values(slot); }
     bool refining() const override { return coarse_; }
@@ -148,10 +166,17 @@ private:
         // The texel spacing is in the cache file's own key (SlotCache::fileKey).
         std::snprintf(k, sizeof k, "lao radius %.17g offset %.17g step %.17g directions %u %s", params_.radius,
                       params_.offset, params_.step, params_.directions, params_.dirac ? "dirac" : "volumetric");
-        return k;
+        std::string key = k;
+        // Without a far zone the key is what it was, so existing cache files stay valid.
+        if (params_.far > 0) {
+            std::snprintf(k, sizeof k, " far %.17g level %u", params_.far, params_.farLevel);
+            key += k;
+        }
+        return key;
     }
 
     SlotCache cache_{"lao cache"};
+    FarField far_;
     AoParams params_;
     bool coarse_ = false;  // the cache holds the quarter-direction first version
     std::unique_ptr<gpu::ComputePipeline> pipeline_;
@@ -179,6 +204,15 @@ public:
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<LaoCache>(); }
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
         return cacheFormat(tp.ao).bytesPerSlotVoxel(brickSize);
+    }
+    // The far field's image and its build (FarField::fit): the codes twice
+    // (image, staging), one source slab and row, and 1/8 for the image's padding.
+    uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info) const override {
+        if (tp.ao.far == 0 || tp.ao.farLevel >= info.levels.size()) return 0;
+        const auto& d = info.levels[tp.ao.farLevel].dims;
+        const uint64_t codes = (d[0] + 1) * (d[1] + 1) * (d[2] + 1) * streaming::chooseEncoding(info).bytesPerVoxel();
+        return codes / 8 * 17 + d[0] * d[1] * std::min<uint64_t>(d[2], info.brickSize) * sparse::bytesOf(info.type) +
+               (d[0] + 1) * 2;
     }
 };
 

@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "gpu/buffer.h"
 #include "gpu/context.h"
 #include "illumination/cache_file.h"
 #include "shaders/shared/frame_params.h"
+#include "sparse/store.h"
 #include "sparse/types.h"
+#include "streaming/atlas_format.h"
 #include "streaming/brick_pool.h"
 #include "streaming/host_cache.h"
 
@@ -70,14 +73,79 @@ std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba,
     return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u, spacing};
 }
 
-gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe, bool rgba,
-                                   bool readOnly, uint32_t spacing) {
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
+                                   const FarField& far, bool rgba, bool readOnly, uint32_t spacing) {
     const auto spec = slotPassSpecialization(v, rgba, readOnly, false, spacing);
     if (!pipe || pipe->specialization() != spec)
         pipe = std::make_unique<gpu::ComputePipeline>(
             *v.ctx, "ao_update",
-            slotPassBindings({{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}}), spec);
+            slotPassBindings({{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                              {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                              {14, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}}),
+            spec);
+    pipe->bind(14, far.image());
     return *pipe;
+}
+
+void FarField::fit(const VolumeOnDevice& v, uint32_t level) {
+    if (image_.view() != VK_NULL_HANDLE && store_ == v.store && level_ == level) return;
+    const auto& info = v.store->info();
+    const auto encoding = streaming::chooseEncoding(info);
+    const VkFormat format = encoding.format == streaming::AtlasFormat::U8 ? VK_FORMAT_R8_UNORM : VK_FORMAT_R16_UNORM;
+    image_ = gpu::Image();
+    reservation_.reset();
+    store_ = v.store;
+    level_ = level;
+    if (level == 0) {
+        const uint16_t zero = 0;
+        image_ = gpu::Image(*v.ctx, VK_IMAGE_TYPE_3D, format, {1, 1, 1}, gpu::kPassParameters);
+        image_.uploadAll(std::as_bytes(std::span(&zero, 1)).first(encoding.bytesPerVoxel()));
+        return;
+    }
+    const std::string owner = "lao far field";
+    const sparse::Dims d = info.levels.at(level).dims;
+    const std::array<uint32_t, 3> extent{uint32_t(d[0] + 1), uint32_t(d[1] + 1), uint32_t(d[2] + 1)};
+    const uint64_t imageBytes = gpu::Image::requiredBytes(*v.ctx, VK_IMAGE_TYPE_3D, format, extent);
+    const uint32_t codeBytes = encoding.bytesPerVoxel();
+    const uint64_t stagingBytes = uint64_t(extent[0]) * extent[1] * extent[2] * codeBytes;
+    // One z-slab of source voxels and one output row at a time on the host.
+    const uint64_t slab = std::min<uint64_t>(d[2], info.brickSize);
+    const uint64_t hostBytes = d[0] * d[1] * slab * sparse::bytesOf(info.type) + extent[0] * codeBytes;
+    const auto refuse = [&](uint64_t bytes, const char* what) {
+        return streaming::BudgetError("the " + owner + " (level " + std::to_string(level) + ") needs " +
+                                      sparse::formatBytes(bytes) + what + ", the budget has " +
+                                      sparse::formatBytes(v.memory->available()) + " left: use a coarser --ao-far-level");
+    };
+    reservation_ = v.memory->reserve(imageBytes, owner);
+    if (!reservation_) throw refuse(imageBytes, "");
+    {
+        auto build = v.memory->reserve(stagingBytes + hostBytes, owner);
+        if (!build) throw refuse(stagingBytes + hostBytes, " more to build it");
+        gpu::Buffer staging(*v.ctx, stagingBytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Readback, owner);
+        std::vector<std::byte> voxels, row(extent[0] * codeBytes);
+        for (uint64_t z0 = 0; z0 < d[2]; z0 += slab) {
+            const sparse::Region region{level, {0, 0, z0}, {d[0], d[1], std::min(slab, d[2] - z0)}};
+            voxels.resize(sparse::voxelCount(region.size) * sparse::bytesOf(info.type));
+            sparse::readRegion(*v.store, region, voxels);
+            // Output slice z holds source slice min(z, last): the last slab also writes the repeated one.
+            const uint64_t zEnd = z0 + region.size[2] == d[2] ? d[2] + 1 : z0 + region.size[2];
+            for (uint64_t z = z0; z < zEnd; ++z)
+                for (uint64_t y = 0; y <= d[1]; ++y) {
+                    const uint64_t first = ((std::min(z, d[2] - 1) - z0) * d[1] + std::min(y, d[1] - 1)) * d[0];
+                    for (uint64_t x = 0; x <= d[0]; ++x) {
+                        const uint32_t q = encoding.encode(sparse::valueAt(info.type, voxels.data(), first + std::min(x, d[0] - 1)));
+                        if (codeBytes == 1) row[x] = std::byte(q);
+                        else std::memcpy(&row[2 * x], &q, 2);  // little-endian (the atlas's words are too)
+                    }
+                    staging.upload(row, ((z * extent[1]) + y) * extent[0] * codeBytes);
+                }
+        }
+        image_ = gpu::Image(*v.ctx, VK_IMAGE_TYPE_3D, format, extent, owner);
+        VkBufferImageCopy copy{};
+        copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        copy.imageExtent = {extent[0], extent[1], extent[2]};
+        v.ctx->submitAndWait([&](VkCommandBuffer cb) { image_.copy(cb, staging, std::span(&copy, 1)); });
+    }
 }
 
 void SlotCache::setFormat(const SlotCacheFormat& f) {

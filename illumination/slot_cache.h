@@ -55,11 +55,35 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p);
 std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly = false,
                                              bool unorm = false, uint32_t spacing = 1);
 
+/// What ao_update.comp's rays sample beyond lao's far distance (--ao-far,
+/// the paper's coarser levels farther from x): one whole coarser level of
+/// the store, dense, in the atlas's codes, with one texel more per axis that
+/// repeats the border (so a trilinear cell never leaves the image). It is
+/// built from the store a z-slab at a time and kept while store and level
+/// stay; the image is in the ledger as "lao far field", the build's host and
+/// staging bytes too while it runs. Level 0 (none): a 1^3 stand-in, which
+/// the pass binds but does not read.
+class FarField {
+public:
+    /// Throws BudgetError when the level does not fit what the ledger has left.
+    void fit(const VolumeOnDevice& v, uint32_t level);
+    const gpu::Image& image() const { return image_; }
+    uint64_t bytes() const { return level_ ? image_.bytes() : 0; }
+
+private:
+    const sparse::Store* store_ = nullptr;
+    uint32_t level_ = 0;
+    gpu::Image image_;
+    std::optional<streaming::Reservation> reservation_;
+};
+
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
 /// directions: lao, and pwi's segments; rgba: with the rays' emission, for
-/// a cache of that format), made again when its specialisation changes.
+/// a cache of that format), made again when its specialisation changes,
+/// with `far` bound as its far field.
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
-                                   bool rgba = false, bool readOnly = false, uint32_t spacing = 1);
+                                   const FarField& far, bool rgba = false, bool readOnly = false,
+                                   uint32_t spacing = 1);
 
 /// What a cache texel holds and how densely texels sit in a slot.
 struct SlotCacheFormat {

@@ -28,6 +28,7 @@ struct FrameParams;
 }  // namespace svi::gpu
 namespace svi::sparse {
 class Store;
+struct StoreInfo;
 }
 namespace svi::streaming {
 class BrickPool;
@@ -51,6 +52,10 @@ struct AoParams {
     bool dirac = false;  // false: volumetric g_A = 1 / (R - a)
     bool progressive = false;
     uint32_t spacing = 1;  // cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8, below the brick size
+    /// The far zone (0: none): beyond `far` (in (offset, radius)) the rays
+    /// sample store level farLevel, whole, in steps 2^farLevel times longer.
+    double far = 0;
+    uint32_t farLevel = 1;
     bool operator==(const AoParams&) const = default;
 };
 
@@ -202,6 +207,9 @@ public:
     /// Bytes per atlas voxel the cache needs beside the atlas (for sizing the
     /// pool; fractional where the cache is coarser than the atlas).
     virtual double cacheBytesPerVoxel(const TechniqueParams&, uint32_t /*brickSize*/) const { return 0; }
+    /// Bytes the cache needs whatever the pool's size (lao's far field, while
+    /// it is built): held back from the pool like the frame's buffers.
+    virtual uint64_t cacheFixedBytes(const TechniqueParams&, const sparse::StoreInfo&) const { return 0; }
     /// The lights of a frame that gives none (usesLights() techniques):
     /// one headlight along `view` (the unit view direction).
     virtual std::vector<Light> defaultLights(const glm::dvec3& view) const;

@@ -8,6 +8,8 @@
 // per-voxel offset j in each segment through the page table (so rays cross
 // brick borders) and taken constant over it, which makes the segment's integral of T exact:
 // T0 (1 - exp(-sigma dt)) / sigma (T0 dt where sigma is 0). Outside the volume box the medium is empty.
+// With a far distance D (lao's --ao-far) the rays beyond D sample a whole
+// coarser level instead, in segments 2^L times longer.
 // With kSlotRgba (pwi's in-scattering) the emission of the ray's medium
 // towards x is written beside it (slotValue).
 #extension GL_GOOGLE_include_directive : require
@@ -19,23 +21,40 @@
 layout(std140, binding = 10) uniform AoBlock { AoParams ao; };
 layout(std430, binding = 12) readonly buffer DirectionBlock { vec4 directions[]; };
 
-// One ray from p0 along dq (index displacement per world unit) over [a, R]
-// in `segments` segments of the step, the last one shorter: its
-// transmittance T (the Dirac form), the integral of T over it, and the
-// light its medium emits towards p0, E = sum_k T_k (1 - e^(-sigma_k dt_k)) c_k
-// (the ray caster's compositing; pwi's in-scattering).
-float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, out float T, out vec3 E) {
-    float dt = ao.ray.z, deltaRef = ao.ray.w;
+layout(binding = 14) uniform sampler3D farField;
+
+// The opacity of the far field, a whole coarser level L (2^L = ao.far.z),
+// at level-0 index position q: the field every level shows (docs/rendering.md,
+// "Sampling"): q clamped to the level-0 voxel centres, at (q - (2^L - 1)/2) / 2^L
+// in level L, trilinear there, clamped to the level. 0 outside the volume box.
+float farOpacity(vec3 q) {
+    if (!insideVolume(q)) return 0.0;
+    float s = ao.far.z;
+    vec3 hi = vec3(textureSize(farField, 0)) - 2.0;  // the last texel per axis repeats the border
+    vec3 u = clamp((clamp(q, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0) - 0.5 * (s - 1.0)) / s, vec3(0.0), hi);
+    vec3 fl = floor(u);
+    return transfer(frame.decode.x + frame.decode.y * fetchTrilinear(farField, ivec3(fl), u - fl)).a;
+}
+
+// One stretch [s0, s1] of a ray from p0 along dq (index displacement per
+// world unit) in `segments` segments of dt, the last one shorter, with T the
+// transmittance from the ray's start carried in and out: the integral of T
+// over it, and in E the light its medium emits towards p0,
+// E += sum_k T_k (1 - e^(-sigma_k dt_k)) c_k (the ray caster's compositing;
+// pwi's in-scattering). `far`: the opacity from the far field, else through
+// the page table.
+float march(vec3 p0, vec3 dq, float s0, float s1, float dt, uint segments, float j, bool far, inout float T,
+            inout vec3 E) {
+    float deltaRef = ao.ray.w;
     float lit = 0.0;
-    T = 1.0;
-    E = vec3(0.0);
     [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
-        float s0 = a + float(k) * dt;
-        float seg = min(dt, R - s0);
+        float sk = s0 + float(k) * dt;
+        float seg = min(dt, s1 - sk);
         // The colour only where the cache keeps the emission (kSlotRgba,
         // folded at pipeline creation): lao's rays take the opacity alone.
-        vec3 q = p0 + (s0 + j * seg) * dq;
-        vec4 medium = kSlotRgba != 0u ? rgbaInside(q) : vec4(0.0, 0.0, 0.0, opacityInside(q));
+        vec3 q = p0 + (sk + j * seg) * dq;
+        vec4 medium = far ? vec4(0.0, 0.0, 0.0, farOpacity(q))
+                          : kSlotRgba != 0u ? rgbaInside(q) : vec4(0.0, 0.0, 0.0, opacityInside(q));
         float sigma = sigmaT(medium.a, deltaRef);
         float x = sigma * seg, tr = exp(-x);
         // 1 - e^-x, without its cancellation in 32-bit floats where x is
@@ -45,6 +64,20 @@ float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, ou
         if (kSlotRgba != 0u) E += T * absorbed * medium.rgb;
         T *= tr;
     }
+    return lit;
+}
+
+// One ray over [a, R]: its transmittance T (the Dirac form), the integral of
+// T over it, and its emission E. `segments` of the step reach R, or with a
+// far zone (lao's --ao-far, ao.count.w > 0) the far distance D = ao.far.x;
+// beyond D, ao.count.w segments of the far step sample the far field (the
+// paper's coarser levels farther from x).
+float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, out float T, out vec3 E) {
+    T = 1.0;
+    E = vec3(0.0);
+    bool far = ao.count.w > 0u;
+    float lit = march(p0, dq, a, far ? ao.far.x : R, ao.ray.z, segments, j, false, T, E);
+    if (far) lit += march(p0, dq, ao.far.x, R, ao.far.y, ao.count.w, j, true, T, E);
     return lit;
 }
 

@@ -215,7 +215,7 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--device-memory", "0.5"}, "--device-memory"},
         {{"--device-memory", "lots"}, "--device-memory"},
         // lao: --ao-radius (0, 1e4], --ao-offset [0, R), --ao-step [1/64, 1e4],
-        // --ao-directions 1..4096 whole, --ao-form volumetric | dirac, --ao-spacing 1|2|4|8 (and below the brick)
+        // --ao-directions 1..4096 whole, --ao-form volumetric | dirac, --ao-spacing 1|2|4|8 (and below the brick),
         {{"--ao-radius", "0"}, "--ao-radius"},
         {{"--ao-radius", "nan"}, "--ao-radius"},
         {{"--ao-radius", "1e5"}, "--ao-radius"},
@@ -232,6 +232,13 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--ao-directions", "many"}, "--ao-directions"},
         {{"--ao-spacing", "3"}, "--ao-spacing"},
         {{"--ao-spacing", "16"}, "--ao-spacing"},
+        // --ao-far 0 or in (offset, R), --ao-far-level 1..15 and a level of the store
+        {{"--ao-far", "4"}, "--ao-far"},
+        {{"--ao-far", "0.25"}, "--ao-far"},
+        {{"--ao-far", "-1"}, "--ao-far"},
+        {{"--ao-far-level", "0"}, "--ao-far-level"},
+        {{"--ao-far-level", "16"}, "--ao-far-level"},
+        {{"--technique", "lao", "--ao-far", "2", "--ao-far-level", "12"}, "--ao-far-level"},
         {{"--ao-form", "box"}, "--ao-form"},
         {{"--phong-gradient", "cell"}, "--phong-gradient"},
         // pwi: --pwi-segment and --pwi-step in [1/64, 1e4], the segment at most a brick; one light

@@ -189,7 +189,7 @@ Scene sceneOf(const render::TransferFunction& tf, const render::FrameSettings& f
     if (technique != "phong" && technique != "ea" && technique != "lao" && technique != "pwi" && technique != "sh")
         std::fprintf(stderr, "reference: no model for %s\n", technique.c_str());
     const auto& ao = fs.params.ao;
-    s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac, ao.spacing};
+    s.ao = {ao.radius, ao.offset, ao.step, ao.directions, ao.dirac, ao.spacing, ao.far, ao.farLevel};
     if (technique == "sh" && fs.params.sh.global) std::fprintf(stderr, "reference: the sh image model is local visibility\n");
     s.sh = shModelOf(fs.params);
     for (const auto& l : fs.lights)
@@ -224,21 +224,35 @@ double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoin
     const double deltaRef = *std::min_element(info.spacing.begin(), info.spacing.end());
     const glm::dmat3 toIndex = glm::inverse(IndexToWorld::of(info).A);
     const double a = ao.offset * deltaRef, R = ao.radius * deltaRef, dt = ao.step * deltaRef;
-    const uint64_t segments = uint64_t(std::ceil((R - a) / dt - 1e-9));
+    // The stretches of each ray: [a, D] through `level`, then [D, R] through the far level.
+    struct Stretch {
+        double from, to, step;
+        uint32_t level;
+    };
+    std::vector<Stretch> stretches;
+    if (ao.far > 0) {
+        const double D = ao.far * deltaRef;
+        stretches = {{a, D, dt, level}, {D, R, dt * std::ldexp(1.0, int(ao.farLevel)), ao.farLevel}};
+    } else {
+        stretches = {{a, R, dt, level}};
+    }
     double sum = 0;
     for (const auto& w : sphericalFibonacci(ao.directions)) {
         const glm::dvec3 dq = toIndex * w;
         double T = 1, lit = 0;
-        for (uint64_t k = 0; k < segments; ++k) {
-            const double s0 = a + double(k) * dt, seg = std::min(dt, R - s0);
-            const glm::dvec3 q = p + (s0 + j * seg) * dq;
-            bool inside = true;
-            for (int c = 0; c < 3; ++c) inside = inside && q[c] >= -0.5 && q[c] <= double(info.dims[c]) - 0.5;
-            const double alpha = inside ? transfer(tf, volume.field(level, q)).a : 0.0;
-            const double sigma = -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef;
-            const double tr = std::exp(-sigma * seg);
-            lit += sigma > 0 ? T * (1 - tr) / sigma : T * seg;
-            T *= tr;
+        for (const auto& st : stretches) {
+            const uint64_t segments = uint64_t(std::ceil((st.to - st.from) / st.step - 1e-9));
+            for (uint64_t k = 0; k < segments; ++k) {
+                const double s0 = st.from + double(k) * st.step, seg = std::min(st.step, st.to - s0);
+                const glm::dvec3 q = p + (s0 + j * seg) * dq;
+                bool inside = true;
+                for (int c = 0; c < 3; ++c) inside = inside && q[c] >= -0.5 && q[c] <= double(info.dims[c]) - 0.5;
+                const double alpha = inside ? transfer(tf, volume.field(st.level, q)).a : 0.0;
+                const double sigma = -std::log(1 - std::min(alpha, kAlphaMax)) / deltaRef;
+                const double tr = std::exp(-sigma * seg);
+                lit += sigma > 0 ? T * (1 - tr) / sigma : T * seg;
+                T *= tr;
+            }
         }
         sum += ao.dirac ? T : lit / (R - a);
     }

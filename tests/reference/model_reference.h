@@ -114,6 +114,10 @@ struct AoModel {
     uint32_t directions = 16;
     bool dirac = false;
     uint32_t spacing = 1;  // A on the texel lattice of that spacing (--ao-spacing), interpolated between its points
+    /// The far zone (--ao-far, 0: none): from `far` Δref on, the rays sample
+    /// level farLevel in steps 2^farLevel times longer.
+    double far = 0;
+    uint32_t farLevel = 1;
 };
 
 /// N unit directions by the spherical Fibonacci rule of docs/rendering.md.
@@ -122,7 +126,9 @@ std::vector<glm::dvec3> sphericalFibonacci(uint32_t n);
 /// A at level-0 index position p (eq. 11 with g_A = 1/(R − a), or the Dirac
 /// form), sampling the opacity of level `level`; the medium is empty outside
 /// the volume box. Each direction's ray is cut into segments of `step`, the
-/// last one shorter, with the opacity at offset j of each segment.
+/// last one shorter, with the opacity at offset j of each segment; with a
+/// far zone, [a, far] so and [far, R] in segments of 2^farLevel steps through
+/// level farLevel.
 double ambientOcclusion(const DenseLevels& volume, const std::vector<ControlPoint>& tf, uint32_t level,
                         const glm::dvec3& p, const AoModel& ao, double j = 0.5);
 

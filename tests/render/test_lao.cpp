@@ -12,6 +12,7 @@
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
 #include "render/renderer.h"
+#include "sparse/errors.h"
 #include "sparse/slab_source.h"
 #include "streaming/memory_budget.h"
 
@@ -19,7 +20,7 @@ namespace svi::test {
 namespace {
 
 reference::AoModel modelOf(const illumination::AoParams& p) {
-    return {p.radius, p.offset, p.step, p.directions, p.dirac};
+    return {p.radius, p.offset, p.step, p.directions, p.dirac, 1, p.far, p.farLevel};
 }
 
 class Lao : public GpuTest {
@@ -118,6 +119,49 @@ TEST_F(Lao, CoarserTexelGridsMatchTheReferenceAtTheirTexels) {
         std::printf("[ figures ] lao image at spacing %u vs spacing 1: %s\n", spacing, ie.describe().c_str());
         EXPECT_NE(frame.rgba, fine.rgba);
     }
+}
+
+// --ao-far: beyond the far distance the rays sample a whole coarser level
+// (the far field) in steps 2^L times longer. The cache equals the
+// reference's A under that model texel for texel, and the image the
+// reference's; the far field is counted in the ledger and in the cache's
+// bytes; and the far zone changes A (what it costs against the all-fine A is
+// a property of the scene: printed, not bounded).
+TEST_F(Lao, FarZoneSamplesTheCoarserLevel) {
+    auto store = sceneStore("phantom", 32, 8);  // levels 0 to 2
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    streaming::MemoryBudget ledger;
+    render::PoolOptions po;
+    po.memory = &ledger;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    auto fs = laoFrame(*store, 64, 56);
+    fs.params.ao.radius = 8;
+    const auto fine = r.render(fs);
+    for (uint32_t level : {1u, 2u}) {
+        fs.params.ao.far = 3;
+        fs.params.ao.farLevel = level;
+        const auto frame = r.render(fs);
+        EXPECT_GT(frame.updateSeconds, 0);
+        const auto& d = store->info().levels[level].dims;
+        EXPECT_GE(frame.cacheBytes, fine.cacheBytes + (d[0] + 1) * (d[1] + 1) * (d[2] + 1));
+        EXPECT_GE(ledger.peakByOwner().at("lao far field"), frame.cacheBytes - fine.cacheBytes);
+        const auto e = cacheAgainst(r, dense, tf, modelOf(fs.params.ao));
+        std::printf("[ figures ] lao with far level %u vs matched reference: %llu voxels, rms %.3g, max %.3g\n", level,
+                    (unsigned long long)e.voxels, e.rms, e.max);
+        EXPECT_GT(e.voxels, 10000u);
+        EXPECT_LT(e.max, 5e-5);
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+        const auto re = reference::compare(frame.rgba, ref);
+        std::printf("[ figures ] lao image with far level %u vs matched reference: %s\n", level, re.describe().c_str());
+        EXPECT_LE(re.worstRelativeRmse(), 1e-3) << re.describe();
+        const auto ie = reference::compare(frame.rgba, std::vector<double>(fine.rgba.begin(), fine.rgba.end()));
+        std::printf("[ figures ] lao image with far level %u vs no far zone: %s\n", level, ie.describe().c_str());
+        EXPECT_NE(frame.rgba, fine.rgba);
+    }
+    fs.params.ao.farLevel = 3;
+    EXPECT_THROW(r.render(fs), InputError) << "the store has no level 3";
 }
 
 // With lights, lao adds phong's gradient terms to La A (as in the papers):

@@ -51,6 +51,7 @@ struct RenderArgs {
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric", aoSpacing = "1";
+    std::string aoFar = "0", aoFarLevel = "1";
     std::string phongGradient = "sample";
     bool aoProgressive = false, shProgressive = false;
     // pwi (illumination::PwiParams)
@@ -197,6 +198,8 @@ RenderPlan planRender(const RenderArgs& a) {
     ao.step = sparse::parseNumber(a.aoStep, "--ao-step");
     ao.directions = whole(a.aoDirections, "--ao-directions", 1, 4096);
     ao.spacing = whole(a.aoSpacing, "--ao-spacing", 1, 8);
+    ao.far = sparse::parseNumber(a.aoFar, "--ao-far");
+    ao.farLevel = whole(a.aoFarLevel, "--ao-far-level", 1, 15);
     if (a.aoForm != "volumetric" && a.aoForm != "dirac")
         throw InputError("", "--ao-form", "'" + a.aoForm + "' (valid: volumetric, dirac)");
     ao.dirac = a.aoForm == "dirac";
@@ -738,6 +741,7 @@ int runRender(const RenderArgs& a) {
     // parameters come after the pool: hold their bytes back.
     po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
     po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, info.brickSize);
+    po.reserveBytes += fs.technique->cacheFixedBytes(fs.params, info);
     po.lodTolerance = fs.lodTolerance;  // resident: the pool holds the cut for this view
     po.lodView = render::lodViewOf(fs);
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
@@ -872,6 +876,12 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--ao-step", args->aoStep, "lao: step along each ray, same units, 1/64 to 1e4")->capture_default_str();
     c->add_option("--ao-directions", args->aoDirections, "lao: rays per voxel, 1 to 4096")->capture_default_str();
     c->add_option("--ao-spacing", args->aoSpacing, "lao: cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8")->capture_default_str();
+    c->add_option("--ao-far", args->aoFar,
+                  "lao: distance D (same units, in (a, R); 0 none) beyond which the rays sample the coarser store level "
+                  "--ao-far-level L, in steps 2^L times longer")
+        ->capture_default_str();
+    c->add_option("--ao-far-level", args->aoFarLevel, "lao: the store level sampled beyond --ao-far, 1 to 15")
+        ->capture_default_str();
     c->add_option("--pwi-segment", args->pwiSegment, "pwi: segment length L in units of the smallest voxel spacing, at most the brick size")->capture_default_str();
     c->add_option("--pwi-step", args->pwiStep, "pwi: step along each segment, same units")->capture_default_str();
     c->add_option("--pwi-scatter", args->pwiScatter,
