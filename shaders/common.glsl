@@ -117,8 +117,9 @@ uint pageEntry(vec3 p, out vec3 pc, out uvec3 b0) {
     return page[pageIndex(b0)];
 }
 
-// A resident brick's slot, resolved once for all the samples a ray takes in
-// the brick (raycast.glsl walks the brick grid). A level-0 index position p
+// A resident brick's slot, resolved from its page entry (the ray caster does
+// so per sample: a loop over each brick's samples measured 23 % slower on
+// lavapipe, docs/rendering.md "Performance"). A level-0 index position p
 // maps to slot coordinates u = ((p - c) / s - bl B) + 1 (s = 2^level,
 // c = (s - 1) / 2, bl the brick at its level, the apron at u = 0), clamped
 // to [lo, hi]: the images of the volume's and the level's borders, so the
@@ -247,9 +248,9 @@ float sampleResident(uint entry, vec3 pc, uvec3 b0) {
 // the visible ones. Neighbours of the same level hold the same field there
 // and cost no fetch; where all of them do, the entry's blend bit is clear and
 // the value is exactly the slot's sample (one level everywhere: no cost).
-// v is the resident slot's own sample at pc; the ray caster, which walks a
-// brick's samples with the slot resolved once, passes it in (its positions
-// may overshoot the face by rounding, hence the clamp of w).
+// v is the resident slot's own sample at pc, which the ray caster has
+// already fetched and passes in (w is clamped so that a position past the
+// face by rounding cannot weigh beyond the neighbour).
 float blendAcrossLevels(float v, uint e, vec3 pc, uvec3 b0) {
     // Decided per subgroup (lanes without the bit that go on find no
     // neighbour of another level and return v unchanged). Even so, on
