@@ -140,9 +140,9 @@ public:
                            gpu::MemoryUse::Device, gpu::kPassParameters);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
         // A is read by the frame alone: texels no visible sample reads are
-        // not computed (at spacing 1, where a texel is a slot voxel; on a
-        // coarser grid every texel, 8x fewer per step of the spacing).
-        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, far_, false, params_.spacing == 1, params_.spacing);
+        // not computed (on a coarser grid, those no visible sample's lattice
+        // cell holds).
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, far_, false, true, params_.spacing);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The quarter-direction first version is not kept: the file holds what the parameters say.

@@ -75,7 +75,8 @@ std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba,
 
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
                                    const FarField& far, bool rgba, bool readOnly, uint32_t spacing) {
-    const auto spec = slotPassSpecialization(v, rgba, readOnly, false, spacing);
+    auto spec = slotPassSpecialization(v, rgba, readOnly, false, spacing);
+    spec.push_back(far.active() ? 1u : 0u);  // constant 5: kAoFar
     if (!pipe || pipe->specialization() != spec)
         pipe = std::make_unique<gpu::ComputePipeline>(
             *v.ctx, "ao_update",

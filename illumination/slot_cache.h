@@ -69,6 +69,7 @@ public:
     void fit(const VolumeOnDevice& v, uint32_t level);
     const gpu::Image& image() const { return image_; }
     uint64_t bytes() const { return level_ ? image_.bytes() : 0; }
+    bool active() const { return level_ > 0; }
 
 private:
     const sparse::Store* store_ = nullptr;

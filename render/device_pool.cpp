@@ -377,13 +377,22 @@ void DevicePool::markOccupancy(uint32_t slot) {
             }
 }
 
-bool DevicePool::texelRead(uint32_t slot, const std::array<uint32_t, 3>& u) const {
+bool DevicePool::texelRead(uint32_t slot, const std::array<uint32_t, 3>& u, uint32_t spacing) const {
     constexpr uint32_t N = kSubBlocks;
-    const uint32_t S = pool_->layout().brickSize / N;
+    const uint32_t B = pool_->layout().brickSize, S = B / N;
     uint32_t lo[3], hi[3];
     for (int a = 0; a < 3; ++a) {
-        hi[a] = std::min(u[a] / S, N - 1);
-        lo[a] = hi[a] - (u[a] % S == 0 && u[a] > 0 && u[a] <= (N - 1) * S ? 1 : 0);
+        if (spacing == 1) {
+            hi[a] = std::min(u[a] / S, N - 1);
+            lo[a] = hi[a] - (u[a] % S == 0 && u[a] > 0 && u[a] <= (N - 1) * S ? 1 : 0);
+        } else {
+            // The atlas cells whose samples read coarse texel u (header).
+            const int64_t s = spacing, j = u[a];
+            const int64_t cLo = std::clamp<int64_t>(s / 2 + s * (j - 2) - 1, 0, B);
+            const int64_t cHi = std::clamp<int64_t>(s / 2 + s * j + 1, 0, B);
+            lo[a] = std::min(uint32_t(cLo) / S, N - 1);
+            hi[a] = std::min(uint32_t(cHi) / S, N - 1);
+        }
     }
     const uint32_t* bits = occupancy_.data() + size_t(slot) * kOccupancyWords;
     for (uint32_t z = lo[2]; z <= hi[2]; ++z)

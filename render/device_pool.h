@@ -112,7 +112,13 @@ public:
     /// Whether a visible sample reads texel u (apron included, [0, B+1] per
     /// axis) of `slot`: u lies in the footprint of a sub-block marked visible
     /// (shaders/slot_pass.glsl, texelRead: the texels a read-only cache computes).
-    bool texelRead(uint32_t slot, const std::array<uint32_t, 3>& u) const;
+    /// With a spacing s > 1, texel u of a cache of B/s + 2 texels per slot
+    /// edge: a visible sample's lattice cell holds it. A sample at slot
+    /// coordinate x reads lattice texels floor(c) and floor(c) + 1,
+    /// c = (x − h)/s + 1, h = 1 + (s − 1)/2 (latticeCell, shaders/common.glsl),
+    /// so texel u is read from x in [h + s(u − 2), h + s·u): from the atlas
+    /// cells s/2 + s(u − 2) to s/2 + s·u, taken one wider each side.
+    bool texelRead(uint32_t slot, const std::array<uint32_t, 3>& u, uint32_t spacing = 1) const;
     /// The atlas image (streaming/brick_pool.h has its layout).
     const gpu::Image& atlas() const { return atlas_; }
     uint64_t deviceBytes() const;

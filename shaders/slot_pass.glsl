@@ -49,13 +49,28 @@ vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
 // Whether a visible sample of the ray caster reads slot texel `lin`: the
 // texel lies in the footprint of a sub-block whose occupancy bit is set
 // (render/device_pool.cpp, markOccupancy: sub-block j along an axis reads
-// texels [j S, (j + 1) S], the last [(N - 1) S, B + 1]).
+// texels [j S, (j + 1) S], the last [(N - 1) S, B + 1]). On a coarser grid
+// (kSlotSpacing s > 1) texel j is read through the lattice cells of the
+// samples whose slot coordinate lies in [h + s (j - 2), h + s j), h = 1 + (s - 1)/2
+// (latticeCell in common.glsl): those in the atlas cells from floor of the
+// one to floor of the other, taken one cell wider each side against rounding,
+// and their sub-blocks. DevicePool::texelRead mirrors this.
 bool texelRead(uint slot, uint lin, uint edge) {
     uint S = frame.volumeDims.w / kSubBlocks, last = kSubBlocks - 1u;
     uvec3 u = uvec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
-    uvec3 hi = min(u / S, uvec3(last));
-    uvec3 lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S), hi.y - uint(u.y % S == 0u && u.y > 0u && u.y <= last * S),
-                     hi.z - uint(u.z % S == 0u && u.z > 0u && u.z <= last * S));
+    uvec3 lo, hi;
+    if (kSlotSpacing == 1u) {
+        hi = min(u / S, uvec3(last));
+        lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S), hi.y - uint(u.y % S == 0u && u.y > 0u && u.y <= last * S),
+                   hi.z - uint(u.z % S == 0u && u.z > 0u && u.z <= last * S));
+    } else {
+        int sp = int(kSlotSpacing), B = int(frame.volumeDims.w);
+        ivec3 j = ivec3(u);
+        ivec3 cLo = clamp(sp / 2 + sp * (j - 2) - 1, ivec3(0), ivec3(B));
+        ivec3 cHi = clamp(sp / 2 + sp * j + 1, ivec3(0), ivec3(B));
+        lo = min(uvec3(cLo) / S, uvec3(last));
+        hi = min(uvec3(cHi) / S, uvec3(last));
+    }
     for (uint z = lo.z; z <= hi.z; ++z)
         for (uint y = lo.y; y <= hi.y; ++y)
             for (uint x = lo.x; x <= hi.x; ++x)

@@ -50,7 +50,7 @@ uint64_t forEachCacheTexel(render::Renderer& r, const illumination::Technique& t
         const int64_t b[3] = {key->x, key->y, key->z};
         for (size_t i = 0; i < texels; i += stride) {
             const uint32_t loc[3] = {uint32_t(i % edge), uint32_t(i / edge % edge), uint32_t(i / edge / edge)};
-            if (readOnly && !r.pool().texelRead(slot, {loc[0], loc[1], loc[2]})) continue;
+            if (readOnly && !r.pool().texelRead(slot, {loc[0], loc[1], loc[2]}, spacing)) continue;
             std::array<int64_t, 3> voxel;
             glm::dvec3 p;
             for (int a = 0; a < 3; ++a) {

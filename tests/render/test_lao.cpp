@@ -25,11 +25,11 @@ reference::AoModel modelOf(const illumination::AoParams& p) {
 
 class Lao : public GpuTest {
 protected:
-    // Every voxel of every cache slot that a visible sample reads (lao
+    // Every texel of every cache slot that a visible sample reads (lao
     // computes no others) against the reference A at the same point,
-    // sampling the field the page table shows (the pool's level).
-    // With a texel spacing above 1 every texel of the coarser grid (all
-    // are computed), at the centre of its spacing^3 voxels.
+    // sampling the field the page table shows (the pool's level). With a
+    // texel spacing above 1 the texels of the coarser grid a visible
+    // sample's lattice cell holds, at the centre of their spacing^3 voxels.
     VoxelErrors cacheAgainst(render::Renderer& r, const reference::DenseLevels& dense,
                              const render::TransferFunction& tf, const reference::AoModel& model, uint32_t stride = 1,
                              bool midpoints = false, uint32_t spacing = 1) {
@@ -39,7 +39,7 @@ protected:
                                const double j = midpoints ? 0.5 : reference::voxelJitter(v[0], v[1], v[2], level);
                                return reference::ambientOcclusion(dense, points, r.pool().level(), p, model, j);
                            },
-                           spacing == 1, spacing);
+                           true, spacing);
     }
 
     render::FrameSettings laoFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
@@ -109,7 +109,12 @@ TEST_F(Lao, CoarserTexelGridsMatchTheReferenceAtTheirTexels) {
         const uint32_t edge = 16 / spacing + 2;
         std::printf("[ figures ] lao cache at spacing %u vs matched reference: %llu texels, rms %.3g, max %.3g\n", spacing,
                     (unsigned long long)e.voxels, e.rms, e.max);
-        EXPECT_EQ(e.voxels, uint64_t(frame.cacheBricks) * edge * edge * edge);
+        // The texels visible samples read, of all (the rest is transparent).
+        const uint64_t all = uint64_t(frame.cacheBricks) * edge * edge * edge;
+        std::printf("[ figures ] lao cache at spacing %u: %llu of %llu texels computed\n", spacing,
+                    (unsigned long long)e.voxels, (unsigned long long)all);
+        EXPECT_GT(e.voxels, all / 4);
+        EXPECT_LT(e.voxels, all);
         EXPECT_LT(e.max, 5e-5);
         const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
         const auto re = reference::compare(frame.rgba, ref);

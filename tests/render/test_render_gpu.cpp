@@ -73,9 +73,15 @@ TEST_F(RenderGpu, SubBlockSkipChangesOnlyTheSamplesTaken) {
     auto store = sceneStore("phantom", 64, 16);
     auto tf = TransferFunction::preset("phantom", store->info().valueRange);
     for (const bool stream : {false, true}) {
-        for (const auto* t : {&illumination::eaTechnique(), &illumination::phongTechnique(), &illumination::laoTechnique()}) {
-            SCOPED_TRACE(std::string(t->name()) + (stream ? ", streamed" : ", resident"));
+        // lao at spacings 2 and 4 too: a coarse texel is computed where a
+        // visible sample's lattice cell holds it.
+        const std::pair<const illumination::Technique*, uint32_t> cases[] = {
+            {&illumination::eaTechnique(), 1}, {&illumination::phongTechnique(), 1}, {&illumination::laoTechnique(), 1},
+            {&illumination::laoTechnique(), 2}, {&illumination::laoTechnique(), 4}};
+        for (const auto& [t, spacing] : cases) {
+            SCOPED_TRACE(std::string(t->name()) + " spacing " + std::to_string(spacing) + (stream ? ", streamed" : ", resident"));
             auto fs = framed(*store, *t, 128, 112);
+            fs.params.ao.spacing = spacing;
             // A second view from the opposite side: rays leave sub-blocks through both faces of every axis.
             auto back = fs;
             const auto g = render::geometryOf(store->info());
@@ -90,8 +96,8 @@ TEST_F(RenderGpu, SubBlockSkipChangesOnlyTheSamplesTaken) {
             for (const auto& view : {fs, back}) {
                 const auto a = stream ? skip.renderConverged(view, 16) : skip.render(view);
                 const auto b = stream ? whole.renderConverged(view, 16) : whole.render(view);
-                std::printf("[ figures ] %s%s: %llu samples with the sub-block skip, %llu without\n",
-                            std::string(t->name()).c_str(), stream ? " streamed" : "", (unsigned long long)a.samplesTotal,
+                std::printf("[ figures ] %s (spacing %u)%s: %llu samples with the sub-block skip, %llu without\n",
+                            std::string(t->name()).c_str(), spacing, stream ? " streamed" : "", (unsigned long long)a.samplesTotal,
                             (unsigned long long)b.samplesTotal);
                 EXPECT_EQ(a.rgba, b.rgba);
                 EXPECT_LT(double(a.samplesTotal), 0.6 * double(b.samplesTotal));
