@@ -8,7 +8,7 @@ namespace svi::gpu {
 
 ComputePipeline::ComputePipeline(Context& ctx, const std::string& shaderName, std::vector<BindingSpec> bindings,
                                  std::vector<uint32_t> specialization)
-    : ctx_(ctx), bindings_(std::move(bindings)), specialization_(specialization) {
+    : ctx_(ctx), bindings_(std::move(bindings)), shaderName_(shaderName), specialization_(specialization) {
     auto spirv = shaders::load(shaderName);
     if (!spirv)
         throw VulkanFailure("no shader module '" + shaderName + "' (embedded: " + shaders::embeddedNames() + ")",

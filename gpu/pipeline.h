@@ -34,6 +34,7 @@ public:
     void dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint32_t z);
     const std::string& shaderOrigin() const { return origin_; }
     const std::vector<uint32_t>& specialization() const { return specialization_; }
+    const std::string& shaderName() const { return shaderName_; }
 
 private:
     void write(uint32_t binding, VkDescriptorType type, const VkDescriptorBufferInfo* buffer,
@@ -46,7 +47,7 @@ private:
     VkPipeline pipeline_ = VK_NULL_HANDLE;
     VkDescriptorPool pool_ = VK_NULL_HANDLE;
     VkDescriptorSet set_ = VK_NULL_HANDLE;
-    std::string origin_;
+    std::string shaderName_, origin_;
     std::vector<uint32_t> specialization_;
 };
 

@@ -108,8 +108,7 @@ public:
             paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
             gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             dirBuf.upload(std::as_bytes(std::span(&dq, 1)));
-            far_.fit(v, 0);  // pwi's segments are short: no far zone
-            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_, far_, scatter);
+            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_, nullptr, scatter);
             pipe.bind(10, paramBuf);
             pipe.bind(12, dirBuf);
             segments_.compute(v, pipe, segTodo, tp.keepCacheValues, fileKey);
@@ -152,7 +151,6 @@ private:
     bool point_ = false;
     glm::dvec3 where_{0.0};
     std::unique_ptr<gpu::ComputePipeline> segmentPass_, chainPass_;
-    FarField far_;  // the 1^3 stand-in the segment pass binds
 };
 
 class PiecewiseIntegration final : public Technique {

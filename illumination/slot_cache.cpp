@@ -74,22 +74,20 @@ std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba,
 }
 
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
-                                   const FarField& far, bool rgba, bool readOnly, uint32_t spacing) {
-    auto spec = slotPassSpecialization(v, rgba, readOnly, false, spacing);
-    spec.push_back(far.active() ? 1u : 0u);  // constant 5: kAoFar
-    if (!pipe || pipe->specialization() != spec)
-        pipe = std::make_unique<gpu::ComputePipeline>(
-            *v.ctx, "ao_update",
-            slotPassBindings({{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-                              {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                              {14, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}}),
-            spec);
-    pipe->bind(14, far.image());
+                                   const FarField* far, bool rgba, bool readOnly, uint32_t spacing) {
+    const auto spec = slotPassSpecialization(v, rgba, readOnly, false, spacing);
+    const char* module = far ? "ao_update_far" : "ao_update";
+    if (!pipe || pipe->specialization() != spec || pipe->shaderName() != module) {
+        std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+        if (far) own.push_back({14, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
+        pipe = std::make_unique<gpu::ComputePipeline>(*v.ctx, module, slotPassBindings(own), spec);
+    }
+    if (far) pipe->bind(14, far->image());
     return *pipe;
 }
 
 void FarField::fit(const VolumeOnDevice& v, uint32_t level) {
-    if (image_.view() != VK_NULL_HANDLE && store_ == v.store && level_ == level) return;
+    if (store_ == v.store && level_ == level && (level == 0 || image_.view() != VK_NULL_HANDLE)) return;
     const auto& info = v.store->info();
     const auto encoding = streaming::chooseEncoding(info);
     const VkFormat format = encoding.format == streaming::AtlasFormat::U8 ? VK_FORMAT_R8_UNORM : VK_FORMAT_R16_UNORM;
@@ -97,12 +95,7 @@ void FarField::fit(const VolumeOnDevice& v, uint32_t level) {
     reservation_.reset();
     store_ = v.store;
     level_ = level;
-    if (level == 0) {
-        const uint16_t zero = 0;
-        image_ = gpu::Image(*v.ctx, VK_IMAGE_TYPE_3D, format, {1, 1, 1}, gpu::kPassParameters);
-        image_.uploadAll(std::as_bytes(std::span(&zero, 1)).first(encoding.bytesPerVoxel()));
-        return;
-    }
+    if (level == 0) return;
     const std::string owner = "lao far field";
     const sparse::Dims d = info.levels.at(level).dims;
     const std::array<uint32_t, 3> extent{uint32_t(d[0] + 1), uint32_t(d[1] + 1), uint32_t(d[2] + 1)};

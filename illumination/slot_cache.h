@@ -61,8 +61,7 @@ std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba,
 /// repeats the border (so a trilinear cell never leaves the image). It is
 /// built from the store a z-slab at a time and kept while store and level
 /// stay; the image is in the ledger as "lao far field", the build's host and
-/// staging bytes too while it runs. Level 0 (none): a 1^3 stand-in, which
-/// the pass binds but does not read.
+/// staging bytes too while it runs. Level 0: none (no image).
 class FarField {
 public:
     /// Throws BudgetError when the level does not fit what the ledger has left.
@@ -80,10 +79,11 @@ private:
 
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
 /// directions: lao, and pwi's segments; rgba: with the rays' emission, for
-/// a cache of that format), made again when its specialisation changes,
-/// with `far` bound as its far field.
+/// a cache of that format), made again when its specialisation changes.
+/// With a far field (lao's --ao-far, an active FarField) the module
+/// ao_update_far, with `far` bound as binding 14.
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu::ComputePipeline>& pipe,
-                                   const FarField& far, bool rgba = false, bool readOnly = false,
+                                   const FarField* far = nullptr, bool rgba = false, bool readOnly = false,
                                    uint32_t spacing = 1);
 
 /// What a cache texel holds and how densely texels sit in a slot.

@@ -23,9 +23,9 @@ set(REFLECTIONS "")
 
 # Compiles SOURCE to SPIR-V module NAME (a .spv for developer mode and a
 # header embedding it) and lists it in the embedded table; extra arguments
-# are further dependencies.
+# are further dependencies, SVI_SHADER_DEFINES glslang's -D options.
 macro(svi_embed_shader name source)
-  set(glslang_args -V --target-env vulkan1.1 -I${CMAKE_CURRENT_SOURCE_DIR} ${source})
+  set(glslang_args -V --target-env vulkan1.1 ${SVI_SHADER_DEFINES} -I${CMAKE_CURRENT_SOURCE_DIR} ${source})
   add_custom_command(
     OUTPUT ${SPIRV_DIR}/${name}.spv ${SPIRV_DIR}/${name}.h
     COMMAND ${GLSLANG_VALIDATOR} -s ${glslang_args} -o ${SPIRV_DIR}/${name}.spv
@@ -69,6 +69,13 @@ endforeach()
 foreach(name IN ITEMS probe ao_update gradient_update pwi_chain path_trace sh_visibility)
   svi_embed_shader(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.comp)
 endforeach()
+# lao's update with a far zone (--ao-far): ao_update.comp compiled with
+# SVI_AO_FAR. A module of its own, not a specialisation constant: on lavapipe
+# the far stretch's code, even where a constant disabled it, made the plain
+# update 10-25 % slower (paired runs; the same update now, min of 5).
+set(SVI_SHADER_DEFINES -DSVI_AO_FAR)
+svi_embed_shader(ao_update_far ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
+set(SVI_SHADER_DEFINES "")
 svi_reflect_shader(ao_update ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
 
 file(CONFIGURE OUTPUT ${SPIRV_DIR}/embedded_table.cpp CONTENT

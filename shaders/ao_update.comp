@@ -21,10 +21,8 @@
 layout(std140, binding = 10) uniform AoBlock { AoParams ao; };
 layout(std430, binding = 12) readonly buffer DirectionBlock { vec4 directions[]; };
 
+#ifdef SVI_AO_FAR
 layout(binding = 14) uniform sampler3D farField;
-// 1: the rays have a far zone (lao's --ao-far). A specialisation constant, so
-// that without one the far zone's code is not there at all.
-layout(constant_id = 5) const uint kAoFar = 0u;
 
 // The opacity of the far field, a whole coarser level L (2^L = ao.far.z),
 // at level-0 index position q: the field every level shows (docs/rendering.md,
@@ -38,31 +36,27 @@ float farOpacity(vec3 q) {
     vec3 fl = floor(u);
     return transfer(frame.decode.x + frame.decode.y * fetchTrilinear(farField, ivec3(fl), u - fl)).a;
 }
+#else
+float farOpacity(vec3 q) { return 0.0; }  // not called: without a far zone march's `far` is false
+#endif
 
-// One ray from p0 along dq (index displacement per world unit) over [a, R]:
-// its transmittance T (the Dirac form), the integral of T over it, and the
-// light its medium emits towards p0, E = sum_k T_k (1 - e^(-sigma_k dt_k)) c_k
-// (the ray caster's compositing; pwi's in-scattering). `segments` segments of
-// the step, the last one shorter, reach R, or with a far zone (lao's --ao-far,
-// kAoFar) the far distance D = ao.far.x; beyond D, ao.count.w segments of the
-// far step sample the far field (the paper's coarser levels farther from x).
-// One loop over both stretches: without a far zone `far` folds to false and
-// the loop is the plain one (a loop or a call per stretch made lavapipe's
-// update 16-25 % slower even then).
-float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, out float T, out vec3 E) {
+// One stretch [s0, s1] of a ray from p0 along dq (index displacement per
+// world unit) in `segments` segments of dt, the last one shorter, with T the
+// transmittance from the ray's start carried in and out: the integral of T
+// over it, and in E the light its medium emits towards p0,
+// E += sum_k T_k (1 - e^(-sigma_k dt_k)) c_k (the ray caster's compositing;
+// pwi's in-scattering). `far`: the opacity from the far field, else through
+// the page table.
+float march(vec3 p0, vec3 dq, float s0, float s1, float dt, uint segments, float j, bool far, inout float T,
+            inout vec3 E) {
     float deltaRef = ao.ray.w;
     float lit = 0.0;
-    T = 1.0;
-    E = vec3(0.0);
-    uint total = segments + (kAoFar != 0u ? ao.count.w : 0u);
-    [[dont_unroll]] for (uint k = 0u; k < total; ++k) {
-        bool far = kAoFar != 0u && k >= segments;
-        float dt = far ? ao.far.y : ao.ray.z;
-        float s0 = far ? ao.far.x + float(k - segments) * dt : a + float(k) * dt;
-        float seg = min(dt, (kAoFar != 0u && !far ? ao.far.x : R) - s0);
+    [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
+        float sk = s0 + float(k) * dt;
+        float seg = min(dt, s1 - sk);
         // The colour only where the cache keeps the emission (kSlotRgba,
         // folded at pipeline creation): lao's rays take the opacity alone.
-        vec3 q = p0 + (s0 + j * seg) * dq;
+        vec3 q = p0 + (sk + j * seg) * dq;
         vec4 medium = far ? vec4(0.0, 0.0, 0.0, farOpacity(q))
                           : kSlotRgba != 0u ? rgbaInside(q) : vec4(0.0, 0.0, 0.0, opacityInside(q));
         float sigma = sigmaT(medium.a, deltaRef);
@@ -75,6 +69,26 @@ float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, ou
         T *= tr;
     }
     return lit;
+}
+
+// One ray over [a, R]: its transmittance T (the Dirac form), the integral of
+// T over it, and its emission E. `segments` of the step reach R, or in the
+// module with a far zone (ao_update_far, SVI_AO_FAR: lao's --ao-far) the far
+// distance D = ao.far.x; beyond D, ao.count.w segments of the far step
+// sample the far field (the paper's coarser levels farther from x). A module
+// of its own: on lavapipe the far stretch's code, even disabled by a
+// constant, made the plain update 10-25 % slower, and one loop choosing
+// per segment made the far zone slower than none (a branch runs both sides
+// under masks).
+float rayIntegral(vec3 p0, vec3 dq, float a, float R, uint segments, float j, out float T, out vec3 E) {
+    T = 1.0;
+    E = vec3(0.0);
+#ifdef SVI_AO_FAR
+    float lit = march(p0, dq, a, ao.far.x, ao.ray.z, segments, j, false, T, E);
+    return lit + march(p0, dq, ao.far.x, R, ao.far.y, ao.count.w, j, true, T, E);
+#else
+    return march(p0, dq, a, R, ao.ray.z, segments, j, false, T, E);
+#endif
 }
 
 // The transmittance from p0 over min(R, distance) towards the point light

@@ -6,9 +6,9 @@
 //   10 uniform  AoParams (std140)
 //   12 buffer   vec4[]   directions: xyz the level-0 index displacement per world unit
 //                        along a unit world direction
-//   14 sampler3D         the far field (lao's --ao-far): a coarser store level, whole and
-//                        dense, in the atlas's codes, one texel more per axis (the last
-//                        repeats the border); a 1^3 stand-in where there is none
+//   14 sampler3D         ao_update_far only (lao's --ao-far): the far field, a coarser store
+//                        level, whole and dense, in the atlas's codes, one texel more per
+//                        axis (the last repeats the border)
 // Ray caster with the lao technique:
 //   9  sampler3D         the cache: R16 UNORM, the atlas's slot grid and extent
 #ifndef SVI_SHADERS_SHARED_AO_PARAMS_H
@@ -25,11 +25,11 @@ SVI_CONST(uint, kAoDirac, 1u);       // light only at the neighbourhood's bounda
 struct AoParams {
     vec4 ray;     // x: offset a, y: radius R, z: step, all world units; w: delta_ref
     uvec4 count;  // x: directions, y: segments per direction (up to the far distance, if any), z: form,
-                  // w: segments beyond the far distance (0: no far zone)
+                  // w: segments beyond the far distance (read by ao_update_far alone)
     vec4 light;   // w = 1 (pwi's segments to a point light): xyz its level-0 index position; the
                   // one ray of each voxel goes towards it over min(R, its distance), in as many
                   // segments as that takes, and the directions buffer is not read. w = 0: the directions
-    vec4 far;     // with count.w > 0: x the far distance D, y the far step, both world units;
+    vec4 far;     // with a far zone: x the far distance D, y the far step, both world units;
                   // z 2^L for the far field's level L; w unused
 };
 
