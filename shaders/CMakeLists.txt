@@ -43,7 +43,7 @@ macro(svi_reflect_shader name source)
   add_custom_command(
     OUTPUT ${SPIRV_DIR}/${name}.reflect.txt
     COMMAND ${CMAKE_COMMAND} -DGLSLANG=${GLSLANG_VALIDATOR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
-            -DINPUT=${source} -DOUTPUT=${SPIRV_DIR}/${name}.reflect.txt
+            -DINPUT=${source} -DOUTPUT=${SPIRV_DIR}/${name}.reflect.txt -DDEFINES=${SVI_SHADER_DEFINES}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/reflect.cmake
     DEPENDS ${SHADER_SOURCES} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/reflect.cmake ${ARGN}
     COMMENT "glslang reflection: ${name}"
@@ -75,6 +75,7 @@ endforeach()
 # update 10-25 % slower (paired runs; the same update now, min of 5).
 set(SVI_SHADER_DEFINES -DSVI_AO_FAR)
 svi_embed_shader(ao_update_far ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
+svi_reflect_shader(ao_update_far ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
 set(SVI_SHADER_DEFINES "")
 svi_reflect_shader(ao_update ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
 

@@ -1,7 +1,8 @@
 # Writes glslang's reflection of a shader (member offsets of every block) to
 # OUTPUT; tests/render/test_layout.cpp compares it with the C++ structs.
+# DEFINES: a glslang -D option, or nothing.
 execute_process(
-  COMMAND ${GLSLANG} -V --target-env vulkan1.1 -q -I${SOURCE_DIR} ${INPUT} -o ${OUTPUT}.spv
+  COMMAND ${GLSLANG} -V --target-env vulkan1.1 -q ${DEFINES} -I${SOURCE_DIR} ${INPUT} -o ${OUTPUT}.spv
   OUTPUT_FILE ${OUTPUT}
   RESULT_VARIABLE rc)
 file(REMOVE ${OUTPUT}.spv)

@@ -67,6 +67,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
                                 {"ao.ray", offsetof(AoParams, ray)},
                                 {"ao.count", offsetof(AoParams, count)},
                                 {"ao.light", offsetof(AoParams, light)}});
+    expectOffsets("ao_update_far", {{"ao.count", offsetof(AoParams, count)}, {"ao.far", offsetof(AoParams, far)}});
     EXPECT_EQ(sizeof(FrameParams), 656u);  // glslang: FrameBlock size 656
     EXPECT_EQ(sizeof(svi::gpu::Light), 32u);
 }
