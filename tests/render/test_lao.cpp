@@ -42,6 +42,21 @@ protected:
                            true, spacing);
     }
 
+    // A variant's image (`what`) against the reference's, which models the
+    // variant too (bounded), and against the plain image `base` (printed:
+    // what the variant costs is the scene's), which it must change.
+    void variantImage(const std::vector<float>& image, const std::vector<float>& base, const render::FrameSettings& fs,
+                      const reference::DenseLevels& dense, const render::TransferFunction& tf, const std::string& what,
+                      const char* baseName) {
+        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
+        const auto re = reference::compare(image, ref);
+        std::printf("[ figures ] lao image %s vs matched reference: %s\n", what.c_str(), re.describe().c_str());
+        EXPECT_LE(re.worstRelativeRmse(), 1e-3) << what << ": " << re.describe();
+        const auto ie = reference::compare(image, std::vector<double>(base.begin(), base.end()));
+        std::printf("[ figures ] lao image %s vs %s: %s\n", what.c_str(), baseName, ie.describe().c_str());
+        EXPECT_NE(image, base) << what;
+    }
+
     render::FrameSettings laoFrame(const sparse::Store& store, uint32_t w, uint32_t h) {
         auto fs = framed(store, illumination::laoTechnique(), w, h);
         fs.params.keepCacheValues = true;
@@ -116,13 +131,7 @@ TEST_F(Lao, CoarserTexelGridsMatchTheReferenceAtTheirTexels) {
         EXPECT_GT(e.voxels, all / 4);
         EXPECT_LT(e.voxels, all);
         EXPECT_LT(e.max, 5e-5);
-        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
-        const auto re = reference::compare(frame.rgba, ref);
-        std::printf("[ figures ] lao image at spacing %u vs matched reference: %s\n", spacing, re.describe().c_str());
-        EXPECT_LE(re.worstRelativeRmse(), 1e-3) << re.describe();
-        const auto ie = reference::compare(frame.rgba, std::vector<double>(fine.rgba.begin(), fine.rgba.end()));
-        std::printf("[ figures ] lao image at spacing %u vs spacing 1: %s\n", spacing, ie.describe().c_str());
-        EXPECT_NE(frame.rgba, fine.rgba);
+        variantImage(frame.rgba, fine.rgba, fs, dense, tf, "at spacing " + std::to_string(spacing), "spacing 1");
     }
 }
 
@@ -157,13 +166,7 @@ TEST_F(Lao, FarZoneSamplesTheCoarserLevel) {
                     (unsigned long long)e.voxels, e.rms, e.max);
         EXPECT_GT(e.voxels, 10000u);
         EXPECT_LT(e.max, 5e-5);
-        const auto ref = reference::render(dense, reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
-        const auto re = reference::compare(frame.rgba, ref);
-        std::printf("[ figures ] lao image with far level %u vs matched reference: %s\n", level, re.describe().c_str());
-        EXPECT_LE(re.worstRelativeRmse(), 1e-3) << re.describe();
-        const auto ie = reference::compare(frame.rgba, std::vector<double>(fine.rgba.begin(), fine.rgba.end()));
-        std::printf("[ figures ] lao image with far level %u vs no far zone: %s\n", level, ie.describe().c_str());
-        EXPECT_NE(frame.rgba, fine.rgba);
+        variantImage(frame.rgba, fine.rgba, fs, dense, tf, "with far level " + std::to_string(level), "no far zone");
     }
     fs.params.ao.farLevel = 3;
     EXPECT_THROW(r.render(fs), InputError) << "the store has no level 3";
