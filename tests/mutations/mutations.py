@@ -314,7 +314,7 @@ MUTATIONS = [
      "uHi = vec3((sb + 1u) * S) - 0.5;", "uHi = vec3((sb + 1u) * S) + 1.5;",
      "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
     ("lao-texels-read", "lao computes every cache texel a visible sample reads", "slot_pass.glsl",
-     "uvec3 lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S),", "uvec3 lo = uvec3(hi.x,",
+     "lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S),", "lo = uvec3(hi.x,",
      "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
     ("sh-progressive", "sh --sh-progressive: the coarse first cache is refined in the next frame", "illumination/sh.cpp",
      "if (refinement) {", "if (false) {",
