@@ -33,8 +33,6 @@ struct TechniqueKnobs {
     /// noise, estimated from two seeds per probe; nothing renders the
     /// reference (4096 spp), which stands in the model as r.
     bool unbiased = false;
-    /// lao: its knobs' errors add (QualityFit::errorsAdd).
-    bool errorsAdd = false;
 };
 
 std::vector<double> powersOfTwo(double lo, double hi) {
@@ -54,10 +52,7 @@ const std::vector<TechniqueKnobs>& table() {
         {"pwi", {{"--pwi-step", {2, 1, 0.5, 0.25}, 1.0 / 16, 1.0 / 16, 4, {}, false, 1}}},
         {"lao",
          {{"--ao-directions", {4, 8, 16}, 32, 32, 4, {4, 6, 8, 12, 16, 24, 32}, true, 1},
-          {"--ao-step", {2, 1, 0.5}, 0.25, 0.25, 2, {}, false, 1},
-          {"--ao-spacing", {4, 2}, 1, 1, 8, {1, 2, 4, 8}, false, 3}},
-         false,
-         true},
+          {"--ao-step", {2, 1, 0.5}, 0.25, 0.25, 2, {}, false, 1}}},
         {"sh",
          {{"--sh-spacing", {8, 4}, 2, 2, 8, {2, 4, 8}, false, 3},
           {"--sh-bands", {2, 3}, 4, 4, 2, {2, 3, 4}, true, 2},
@@ -206,12 +201,11 @@ std::vector<Candidate> allCandidates(const QualityFit& fit) {
         out = std::move(next);
     }
     for (auto& c : out) {
-        double e2 = 0, sumErrors = 0, product = 1, factor = 1;
+        double e2 = 0, product = 1, factor = 1;
         for (size_t i = 0; i < c.values.size(); ++i) {
             const KnobFit& k = fit.knobs[i];
             const double e = k.error(c.values[i]);
             e2 += e * e;
-            sumErrors += e;
             if (k.level) {
                 factor = k.timeFactor(c.values[i]);
                 c.bricks = k.bricks(c.values[i]);
@@ -219,7 +213,7 @@ std::vector<Candidate> allCandidates(const QualityFit& fit) {
                 product *= cost(k, c.values[i]);
             }
         }
-        c.error = fit.errorsAdd ? sumErrors : std::sqrt(e2);
+        c.error = std::sqrt(e2);
         c.seconds = (fit.timeA + fit.timeB * product) * factor;
     }
     return out;
@@ -308,7 +302,6 @@ void applyQuality(FrameSettings& fs, const std::string& parameter, double value)
     else if (parameter == "--pwi-step") fs.params.pwi.step = value;
     else if (parameter == "--ao-directions") fs.params.ao.directions = count();
     else if (parameter == "--ao-step") fs.params.ao.step = value;
-    else if (parameter == "--ao-spacing") fs.params.ao.spacing = count();
     else if (parameter == "--sh-spacing") fs.params.sh.spacing = count();
     else if (parameter == "--sh-bands") fs.params.sh.bands = count();
     else if (parameter == "--sh-directions") fs.params.sh.directions = count();
@@ -331,7 +324,6 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
     }
     QualityFit fit;
     fit.technique = t->technique;
-    fit.errorsAdd = t->errorsAdd;
     auto knobFit = [](const Knob& k) {
         KnobFit kf;
         kf.parameter = k.parameter;
