@@ -205,14 +205,18 @@ public:
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
         return cacheFormat(tp.ao).bytesPerSlotVoxel(brickSize);
     }
-    // The far field's image and its build (FarField::fit): the codes twice
-    // (image, staging), one source slab and row, and 1/8 for the image's padding.
+    // The far field's peak (FarField::fit): the image, its staging, one
+    // source slab and row. The image's rows are taken as padded to 256 bytes
+    // and its slices to 8 rows, more than the driver's tiling needs
+    // (lavapipe: 64 bytes by 4 rows; a 17^3 u8 image takes 21 760 bytes).
     uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info) const override {
         if (tp.ao.far == 0 || tp.ao.farLevel >= info.levels.size()) return 0;
         const auto& d = info.levels[tp.ao.farLevel].dims;
-        const uint64_t codes = (d[0] + 1) * (d[1] + 1) * (d[2] + 1) * streaming::chooseEncoding(info).bytesPerVoxel();
-        return codes / 8 * 17 + d[0] * d[1] * std::min<uint64_t>(d[2], info.brickSize) * sparse::bytesOf(info.type) +
-               (d[0] + 1) * 2;
+        const uint64_t bpv = streaming::chooseEncoding(info).bytesPerVoxel(), row = (d[0] + 1) * bpv;
+        const uint64_t image = (row + 255) / 256 * 256 * ((d[1] + 1 + 7) / 8 * 8) * (d[2] + 1);
+        const uint64_t staging = row * (d[1] + 1) * (d[2] + 1);
+        const uint64_t slab = d[0] * d[1] * std::min<uint64_t>(d[2], info.brickSize) * sparse::bytesOf(info.type);
+        return image + staging + slab + row;
     }
 };
 

@@ -87,15 +87,20 @@ gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, std::unique_ptr<gpu:
 }
 
 void FarField::fit(const VolumeOnDevice& v, uint32_t level) {
-    if (store_ == v.store && level_ == level && (level == 0 || image_.view() != VK_NULL_HANDLE)) return;
+    if (store_ == v.store && level_ == level) return;
     const auto& info = v.store->info();
     const auto encoding = streaming::chooseEncoding(info);
     const VkFormat format = encoding.format == streaming::AtlasFormat::U8 ? VK_FORMAT_R8_UNORM : VK_FORMAT_R16_UNORM;
+    // What it held goes first; store and level are set once the new one is
+    // there, so a refused level leaves the far field empty, not half-made.
     image_ = gpu::Image();
     reservation_.reset();
-    store_ = v.store;
-    level_ = level;
-    if (level == 0) return;
+    store_ = nullptr;
+    level_ = 0;
+    if (level == 0) {
+        store_ = v.store;
+        return;
+    }
     const std::string owner = "lao far field";
     const sparse::Dims d = info.levels.at(level).dims;
     const std::array<uint32_t, 3> extent{uint32_t(d[0] + 1), uint32_t(d[1] + 1), uint32_t(d[2] + 1)};
@@ -110,8 +115,8 @@ void FarField::fit(const VolumeOnDevice& v, uint32_t level) {
                                       sparse::formatBytes(bytes) + what + ", the budget has " +
                                       sparse::formatBytes(v.memory->available()) + " left: use a coarser --ao-far-level");
     };
-    reservation_ = v.memory->reserve(imageBytes, owner);
-    if (!reservation_) throw refuse(imageBytes, "");
+    auto held = v.memory->reserve(imageBytes, owner);
+    if (!held) throw refuse(imageBytes, "");
     {
         auto build = v.memory->reserve(stagingBytes + hostBytes, owner);
         if (!build) throw refuse(stagingBytes + hostBytes, " more to build it");
@@ -140,6 +145,9 @@ void FarField::fit(const VolumeOnDevice& v, uint32_t level) {
         copy.imageExtent = {extent[0], extent[1], extent[2]};
         v.ctx->submitAndWait([&](VkCommandBuffer cb) { image_.copy(cb, staging, std::span(&copy, 1)); });
     }
+    reservation_ = std::move(held);
+    store_ = v.store;
+    level_ = level;
 }
 
 void SlotCache::setFormat(const SlotCacheFormat& f) {

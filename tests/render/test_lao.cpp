@@ -10,10 +10,13 @@
 
 #include "cache_voxels.h"
 #include "gpu_fixture.h"
+#include "illumination/slot_cache.h"
 #include "reference/model_reference.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
 #include "sparse/slab_source.h"
+#include "streaming/atlas_format.h"
+#include "streaming/host_cache.h"
 #include "streaming/memory_budget.h"
 
 namespace svi::test {
@@ -170,6 +173,49 @@ TEST_F(Lao, FarZoneSamplesTheCoarserLevel) {
     }
     fs.params.ao.farLevel = 3;
     EXPECT_THROW(r.render(fs), InputError) << "the store has no level 3";
+}
+
+// The far field is in the ledger: its image while kept, its staging and
+// source slab too while it is built (within what svi render holds back from
+// the pool for it). Where the ledger cannot hold it, fit()
+// refuses with a budget error that says to take a coarser level, and holds
+// nothing; level 0 gives everything back.
+TEST_F(Lao, FarFieldIsHeldInTheLedger) {
+    auto store = sceneStore("phantom", 32, 8);
+    illumination::VolumeOnDevice v;
+    v.ctx = &ctx();
+    v.store = store.get();
+    streaming::MemoryBudget roomy;
+    v.memory = &roomy;
+    illumination::FarField far;
+    far.fit(v, 1);
+    ASSERT_TRUE(far.active());
+    const uint64_t codes = 17 * 17 * 17 * streaming::chooseEncoding(store->info()).bytesPerVoxel();  // level 1: 16^3, + 1
+    EXPECT_GE(far.bytes(), codes);
+    EXPECT_EQ(roomy.byOwner().at("lao far field"), far.bytes()) << "the image alone once built";
+    EXPECT_GE(roomy.peakByOwner().at("lao far field"), far.bytes() + codes) << "and its staging while built";
+    // What svi render holds back from the pool for it covers that peak.
+    illumination::TechniqueParams tp;
+    tp.ao.far = 2;
+    tp.ao.farLevel = 1;
+    EXPECT_GE(illumination::laoTechnique().cacheFixedBytes(tp, store->info()), roomy.peakByOwner().at("lao far field"));
+
+    streaming::MemoryBudget tight(far.bytes() / 2);
+    v.memory = &tight;
+    illumination::FarField refused;
+    try {
+        refused.fit(v, 1);
+        ADD_FAILURE() << "half the image's bytes cannot hold it";
+    } catch (const streaming::BudgetError& e) {
+        EXPECT_NE(std::string(e.what()).find("coarser --ao-far-level"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(refused.active());
+    EXPECT_EQ(tight.used(), 0u);
+
+    far.fit(v, 0);
+    EXPECT_FALSE(far.active());
+    EXPECT_EQ(far.bytes(), 0u);
+    EXPECT_EQ(roomy.used(), 0u);
 }
 
 // With lights, lao adds phong's gradient terms to La A (as in the papers):
