@@ -142,7 +142,7 @@ public:
         // A is read by the frame alone: texels no visible sample reads are
         // not computed (on a coarser grid, those no visible sample's lattice
         // cell holds).
-        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipeline_, far_.active() ? &far_ : nullptr, false, true, params_.spacing);
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipelines_, far_.active() ? &far_ : nullptr, false, true, params_.spacing);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The quarter-direction first version is not kept: the file holds what the parameters say.
@@ -179,7 +179,7 @@ private:
     FarField far_;
     AoParams params_;
     bool coarse_ = false;  // the cache holds the quarter-direction first version
-    std::unique_ptr<gpu::ComputePipeline> pipeline_;
+    PassPipelines pipelines_;
 };
 
 class LocalAmbientOcclusion final : public Technique {

@@ -108,7 +108,7 @@ public:
             paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
             gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             dirBuf.upload(std::as_bytes(std::span(&dq, 1)));
-            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPass_, nullptr, scatter);
+            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPasses_, nullptr, scatter);
             pipe.bind(10, paramBuf);
             pipe.bind(12, dirBuf);
             segments_.compute(v, pipe, segTodo, tp.keepCacheValues, fileKey);
@@ -150,7 +150,8 @@ private:
     PwiParams params_;
     bool point_ = false;
     glm::dvec3 where_{0.0};
-    std::unique_ptr<gpu::ComputePipeline> segmentPass_, chainPass_;
+    PassPipelines segmentPasses_;
+    std::unique_ptr<gpu::ComputePipeline> chainPass_;
 };
 
 class PiecewiseIntegration final : public Technique {

@@ -24,6 +24,9 @@ struct Knob {
     std::vector<double> allowed;
     bool inverse;
     double costExponent;
+    /// Whether the value is a specialisation constant of the passes (a new
+    /// value: new pipelines to compile; measureQuality compiles them untimed).
+    bool specialises = false;
 };
 
 struct TechniqueKnobs {
@@ -33,6 +36,8 @@ struct TechniqueKnobs {
     /// noise, estimated from two seeds per probe; nothing renders the
     /// reference (4096 spp), which stands in the model as r.
     bool unbiased = false;
+    /// lao: its knobs' errors add (QualityFit::errorsAdd).
+    bool errorsAdd = false;
 };
 
 std::vector<double> powersOfTwo(double lo, double hi) {
@@ -52,7 +57,10 @@ const std::vector<TechniqueKnobs>& table() {
         {"pwi", {{"--pwi-step", {2, 1, 0.5, 0.25}, 1.0 / 16, 1.0 / 16, 4, {}, false, 1}}},
         {"lao",
          {{"--ao-directions", {4, 8, 16}, 32, 32, 4, {4, 6, 8, 12, 16, 24, 32}, true, 1},
-          {"--ao-step", {2, 1, 0.5}, 0.25, 0.25, 2, {}, false, 1}}},
+          {"--ao-step", {2, 1, 0.5}, 0.25, 0.25, 2, {}, false, 1},
+          {"--ao-spacing", {4, 2}, 1, 1, 8, {1, 2, 4, 8}, false, 3, true}},
+         false,
+         true},
         {"sh",
          {{"--sh-spacing", {8, 4}, 2, 2, 8, {2, 4, 8}, false, 3},
           {"--sh-bands", {2, 3}, 4, 4, 2, {2, 3, 4}, true, 2},
@@ -201,11 +209,12 @@ std::vector<Candidate> allCandidates(const QualityFit& fit) {
         out = std::move(next);
     }
     for (auto& c : out) {
-        double e2 = 0, product = 1, factor = 1;
+        double e2 = 0, sumErrors = 0, product = 1, factor = 1;
         for (size_t i = 0; i < c.values.size(); ++i) {
             const KnobFit& k = fit.knobs[i];
             const double e = k.error(c.values[i]);
             e2 += e * e;
+            sumErrors += e;
             if (k.level) {
                 factor = k.timeFactor(c.values[i]);
                 c.bricks = k.bricks(c.values[i]);
@@ -213,7 +222,7 @@ std::vector<Candidate> allCandidates(const QualityFit& fit) {
                 product *= cost(k, c.values[i]);
             }
         }
-        c.error = std::sqrt(e2);
+        c.error = fit.errorsAdd ? sumErrors : std::sqrt(e2);
         c.seconds = (fit.timeA + fit.timeB * product) * factor;
     }
     return out;
@@ -302,6 +311,7 @@ void applyQuality(FrameSettings& fs, const std::string& parameter, double value)
     else if (parameter == "--pwi-step") fs.params.pwi.step = value;
     else if (parameter == "--ao-directions") fs.params.ao.directions = count();
     else if (parameter == "--ao-step") fs.params.ao.step = value;
+    else if (parameter == "--ao-spacing") fs.params.ao.spacing = count();
     else if (parameter == "--sh-spacing") fs.params.sh.spacing = count();
     else if (parameter == "--sh-bands") fs.params.sh.bands = count();
     else if (parameter == "--sh-directions") fs.params.sh.directions = count();
@@ -324,6 +334,7 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
     }
     QualityFit fit;
     fit.technique = t->technique;
+    fit.errorsAdd = t->errorsAdd;
     auto knobFit = [](const Knob& k) {
         KnobFit kf;
         kf.parameter = k.parameter;
@@ -361,6 +372,27 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
     }
     FrameSettings reference = base;
     for (const Knob& k : t->knobs) applyQuality(reference, k.parameter, k.reference);
+    // The passes' shader variants compile before anything is timed. A knob
+    // that is a specialisation constant (a cache spacing) selects another
+    // pipeline per value, and llvmpipe compiles a pipeline at its first
+    // dispatch: inside a probe's timed update that is seconds (about 20 s a
+    // probe under GPU-assisted validation from a cold shader cache), which
+    // is no cost of the setting. So one untimed render per value of such a
+    // knob (the reference's and the probes'), every other knob at its
+    // cheapest probe, the settings all different from the timed ones'.
+    for (size_t i = 0; i < t->knobs.size(); ++i) {
+        const Knob& k = t->knobs[i];
+        if (!k.specialises) continue;
+        std::vector<double> values = k.probes;
+        values.push_back(k.reference);
+        for (double v : values) {
+            FrameSettings warm = reference;
+            for (size_t j = 0; j < t->knobs.size(); ++j)
+                if (j != i) applyQuality(warm, t->knobs[j].parameter, t->knobs[j].probes.front());
+            applyQuality(warm, k.parameter, v);
+            r.render(warm);
+        }
+    }
     auto frame = [&](const FrameSettings& fs, double& seconds) {
         FrameResult f = r.render(fs);
         seconds = f.frameSeconds + f.updateSeconds;

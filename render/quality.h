@@ -73,6 +73,10 @@ struct QualityFit {
     double referenceSeconds = 0;  // the reference's update and frame
     double probeSeconds = 0;      // the probes' and the reference's updates and frames
     std::vector<float> reference; // the reference image (same frame settings); path: none
+    /// A setting's predicted error: the knobs' errors summed, not in
+    /// quadrature (lao: a coarse cache lattice's error and a long step's
+    /// add nearly linearly, measured).
+    bool errorsAdd = false;
 };
 
 struct QualityChoice {

@@ -113,6 +113,29 @@ TEST(QualityChoice, AnErrorTargetGetsTheFastestSettingPredictedToReachIt) {
     EXPECT_THROW(render::chooseQuality(fit, 1), InputError);
 }
 
+// lao's knobs' errors add (a coarse cache lattice's and a long step's,
+// measured): with errorsAdd the choice's predicted error is the sum of its
+// knobs' errors and reaches the target, where the quadrature sum would have
+// let a coarser, faster setting through.
+TEST(QualityChoice, ErrorsThatAddGetTheSettingTheirSumAllows) {
+    auto fit = twoKnobFit();
+    for (double target : {0.01, 0.05}) {
+        fit.errorsAdd = false;
+        const auto quadrature = render::chooseQuality(fit, target);
+        fit.errorsAdd = true;
+        const auto sum = render::chooseQuality(fit, target);
+        double summed = 0;
+        for (size_t i = 0; i < sum.settings.size(); ++i) summed += fit.knobs[i].error(sum.settings[i].second);
+        EXPECT_NEAR(sum.predictedError, summed, 1e-12) << "target " << target;
+        EXPECT_LE(sum.predictedError, target);
+        double quadratureSummed = 0;
+        for (size_t i = 0; i < quadrature.settings.size(); ++i)
+            quadratureSummed += fit.knobs[i].error(quadrature.settings[i].second);
+        EXPECT_GT(quadratureSummed, target) << "the quadrature choice's errors sum beyond the target";
+        EXPECT_GT(sum.predictedSeconds, quadrature.predictedSeconds) << "so the sum's choice is finer";
+    }
+}
+
 // path's time model with its two probes' times flipped by noise (the
 // 16-spp probe measured faster than the 4-spp one, as under a loaded
 // machine): samples are never free, so the model stays proportional to the
@@ -192,7 +215,7 @@ TEST_F(Quality, TheTimeModelFollowsTheProbes) {
     render::Renderer r(ctx());
     r.setVolume(*store, render::TransferFunction::preset("ct-soft", store->info().valueRange));
     const auto fit = render::measureQuality(r, frameOf(*store, "lao", 32));
-    ASSERT_EQ(fit.knobs.size(), 3u);  // directions, AO step, level of detail
+    ASSERT_EQ(fit.knobs.size(), 4u);  // directions, AO step, cache spacing, level of detail
     for (size_t i = 0; i < fit.knobs.size(); ++i)
         for (const auto& q : fit.knobs[i].probes) {
             if (fit.knobs[i].level) continue;  // not in the time model

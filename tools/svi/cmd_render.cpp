@@ -838,7 +838,7 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--ortho-height", args->orthoHeight, "image height in world units (orthographic), > 0");
     c->add_option("--quality", args->quality,
                   "fixed (the options as given) or auto: the technique chooses its speed-for-accuracy options (step, pwi "
-                  "step, AO directions and step, SH spacing, bands and directions, spp, level of detail) for --error or "
+                  "step, AO directions, step and cache spacing, SH spacing, bands and directions, spp, level of detail) for --error or "
                   "--time, from probe renders against its finest setting (docs/bench.md)")
         ->capture_default_str();
     c->add_option("--error", args->error, "--quality auto's target: relative RMSE in (0, 1), e.g. 0.02 (the fastest setting predicted to reach it)");
