@@ -95,24 +95,28 @@ public:
         if (!(key == params_)) {
             params_ = key;
             cache_.invalidate();
-            coarse_ = false;
+            refinements_.clear();
         }
         // What the cache file holds under these parameters needs no pass.
         const std::string fileKey = this->fileKey();
         const auto stale = cache_.stale(*v.pool);
         auto todo = cache_.load(v, stale, fileKey, tp.keepCacheValues);
         uint32_t directions = params_.directions;
-        if (coarse_) {
-            // The refinement: every slot again with all the directions.
+        if (!refinements_.empty()) {
+            // A refinement: every slot again with the next count of directions
+            // (what the cache file holds is the last count's: taken as it is).
             cache_.invalidate();
             todo = cache_.load(v, cache_.stale(*v.pool), fileKey, tp.keepCacheValues);
-            coarse_ = false;
+            directions = refinements_.front();
+            refinements_.erase(refinements_.begin());
+            if (todo.empty()) refinements_.clear();
         } else if (tp.ao.progressive && directions >= 4 && !todo.empty() && todo.size() == v.pool->resident()) {
-            // A whole new cache (a new transfer function or parameter):
-            // first with a quarter of the directions, a spherical Fibonacci
-            // set of its own, about 4x sooner.
-            directions /= 4;
-            coarse_ = true;
+            // A whole new cache (a new transfer function or parameter): first
+            // with a quarter of the directions or fewer, each count a spherical
+            // Fibonacci set of its own, 4x the count in each frame after.
+            auto counts = progressiveDirections(directions);
+            directions = counts.front();
+            refinements_.assign(counts.begin() + 1, counts.end());
         }
         const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
         if (todo.empty()) return stale.empty() ? 0 : elapsed();  // up to date, or loaded from the cache file
@@ -145,8 +149,8 @@ public:
         gpu::ComputePipeline& pipe = aoUpdatePass(v, pipelines_, far_.active() ? &far_ : nullptr, false, true, params_.spacing);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
-        // The quarter-direction first version is not kept: the file holds what the parameters say.
-        cache_.compute(v, pipe, todo, tp.keepCacheValues, coarse_ ? std::string() : fileKey);
+        // The first versions are not kept: the file holds what the parameters say.
+        cache_.compute(v, pipe, todo, tp.keepCacheValues, refinements_.empty() ? fileKey : std::string());
         return elapsed();
     }
 
@@ -154,7 +158,7 @@ public:
     uint64_t bytes() const override { return cache_.bytes() + far_.bytes(); }
     uint64_t bricks() const override { return cache_.bricks(); }
     std::vector<float> values(uint32_t slot) const override { return cache_.values(slot); }
-    bool refining() const override { return coarse_; }
+    bool refining() const override { return !refinements_.empty(); }
     std::vector<std::pair<std::string, double>> figures() const override {
         return {{"bricks_loaded", double(cache_.loaded())}, {"bricks_computed", double(cache_.computedBricks())}};
     }
@@ -178,7 +182,9 @@ private:
     SlotCache cache_{"lao cache"};
     FarField far_;
     AoParams params_;
-    bool coarse_ = false;  // the cache holds the quarter-direction first version
+    // --ao-progressive: the direction counts of the refinements still to
+    // come (progressiveDirections); empty: the cache holds its parameters' values.
+    std::vector<uint32_t> refinements_;
     PassPipelines pipelines_;
 };
 

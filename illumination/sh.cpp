@@ -80,14 +80,16 @@ public:
         if (!sameVisibility(p, params_)) {
             local_.invalidate();
             global_.invalidate();
-            coarse_ = false;
+            refinements_.clear();
         }
-        const bool refinement = coarse_;
+        const bool refinement = !refinements_.empty();
+        uint32_t directions = p.directions;
         if (refinement) {
-            // The refinement: every slot again with all the directions.
+            // A refinement: every slot again with the next count of directions.
             local_.invalidate();
             global_.invalidate();
-            coarse_ = false;
+            directions = refinements_.front();
+            refinements_.erase(refinements_.begin());
         }
         params_ = p;
         grid_.grid = {p.spacing, local_.texelEdge(*v.pool), fmt.layers, p.bands * p.bands};
@@ -104,17 +106,20 @@ public:
                       p.directions);
         localTodo = local_.load(v, localTodo, key, tp.keepCacheValues);
         const auto globalTodo = global_.load(v, global_.stale(*v.pool), key, tp.keepCacheValues);
-        if (localTodo.empty() && globalTodo.empty())
+        if (localTodo.empty() && globalTodo.empty()) {
+            refinements_.clear();  // the file held the last count's values
             return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        // A whole new cache (a new transfer function or parameter), with
-        // --sh-progressive: first from a quarter of the directions, their own
-        // spherical Fibonacci set, about 4x sooner; not kept in the cache file.
-        uint32_t directions = p.directions;
-        if (!refinement && p.progressive && directions >= 4 && localTodo.size() == v.pool->resident()) {
-            directions /= 4;
-            coarse_ = true;
         }
-        const std::string fileKey = coarse_ ? std::string() : std::string(key);
+        // A whole new cache (a new transfer function or parameter), with
+        // --sh-progressive: first from a quarter of the directions or fewer,
+        // each count a spherical Fibonacci set of its own, 4x the count in each
+        // frame after (lao's schedule); the first versions are not kept in the cache file.
+        if (!refinement && p.progressive && directions >= 4 && localTodo.size() == v.pool->resident()) {
+            auto counts = progressiveDirections(directions);
+            directions = counts.front();
+            refinements_.assign(counts.begin() + 1, counts.end());
+        }
+        const std::string fileKey = refinements_.empty() ? std::string(key) : std::string();
 
         const double deltaRef = v.volume->march.w, R = p.radius * deltaRef, dt = p.step * deltaRef;
         std::vector<gpu::ShDirection> dirs;
@@ -160,7 +165,7 @@ public:
     }
     uint64_t bytes() const override { return local_.bytes() + global_.bytes(); }
     uint64_t bricks() const override { return (params_.global ? global_ : local_).bricks(); }
-    bool refining() const override { return coarse_; }
+    bool refining() const override { return !refinements_.empty(); }
     std::vector<std::pair<std::string, double>> figures() const override {
         return {{"bricks_loaded", double(local_.loaded() + global_.loaded())},
                 {"bricks_computed", double(local_.computedBricks() + global_.computedBricks())}};
@@ -209,7 +214,9 @@ private:
 
     SlotCache local_{"sh local cache"}, global_{"sh global cache"};
     ShParams params_;
-    bool coarse_ = false;  // the caches hold the quarter-direction first version
+    // --sh-progressive: the direction counts of the refinements still to
+    // come (progressiveDirections); empty: the caches hold their parameters' values.
+    std::vector<uint32_t> refinements_;
     gpu::ShGrid grid_{};
     std::shared_ptr<const sh::Environment> projected_;  // the map envCoefficients_ holds
     std::array<sh::Coefficients, 3> envCoefficients_{};

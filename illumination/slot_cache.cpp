@@ -36,6 +36,16 @@ double SlotCacheFormat::bytesPerSlotVoxel(uint32_t brickSize) const {
     return double(layers) * texelBytes() * ratio * ratio * ratio;
 }
 
+std::vector<uint32_t> progressiveDirections(uint32_t n) {
+    std::vector<uint32_t> counts{n};
+    if (n < 4) return counts;
+    // A quarter at least once; then on while the next count keeps 4 or more.
+    do counts.push_back(counts.back() / 4);
+    while (counts.back() / 4 >= 4);
+    std::reverse(counts.begin(), counts.end());
+    return counts;
+}
+
 std::vector<glm::dvec3> fibonacciDirections(uint32_t n) {
     std::vector<glm::dvec3> d(n);
     const double golden = std::numbers::pi * (3 - std::sqrt(5.0));

@@ -115,6 +115,12 @@ struct SlotCacheFormat {
 /// docs/rendering.md "lao").
 std::vector<glm::dvec3> fibonacciDirections(uint32_t n);
 
+/// The direction counts of a progressive cache (--ao-progressive,
+/// --sh-progressive), first update to last: each 4x the one before, ending
+/// at n, starting from the smallest n / 4^k of at least 4 (n / 4 when that
+/// is less). 16: {4, 16}; 64: {4, 16, 64}; 48: {12, 48}; below 4: {n}.
+std::vector<uint32_t> progressiveDirections(uint32_t n);
+
 class SlotCache {
 public:
     explicit SlotCache(std::string owner, SlotCacheFormat format = {}) : owner_(std::move(owner)), format_(format) {}

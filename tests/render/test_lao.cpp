@@ -281,6 +281,56 @@ TEST_F(Lao, ProgressiveCacheRefinesInTheNextFrame) {
     expectRefinedInTheNextFrame(ctx(), *store, tf, r, fs, first, second, full);
 }
 
+// The schedule of a progressive cache: 4x the directions in each frame,
+// from a quarter of them or fewer, ending at N.
+TEST(ProgressiveDirections, FourTimesMoreInEachFrameEndingAtTheCount) {
+    using V = std::vector<uint32_t>;
+    EXPECT_EQ(illumination::progressiveDirections(3), V({3}));
+    EXPECT_EQ(illumination::progressiveDirections(4), V({1, 4}));
+    EXPECT_EQ(illumination::progressiveDirections(16), V({4, 16}));
+    EXPECT_EQ(illumination::progressiveDirections(48), V({12, 48}));
+    EXPECT_EQ(illumination::progressiveDirections(64), V({4, 16, 64}));
+    EXPECT_EQ(illumination::progressiveDirections(4096), V({4, 16, 64, 256, 1024, 4096}));
+}
+
+// With 64 directions the refinement takes three frames (4, 16, 64
+// directions), each cache its count's A, the last image the plain render's.
+TEST_F(Lao, ProgressiveCacheRefinesInSeveralSteps) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    render::Renderer r(ctx()), plain(ctx());
+    r.setVolume(*store, tf);
+    plain.setVolume(*store, tf);
+    auto fs = laoFrame(*store, 48, 40);
+    fs.params.ao.directions = 64;
+    const auto full = plain.render(fs);
+    fs.params.ao.progressive = true;
+    std::vector<std::vector<float>> images;
+    for (uint32_t directions : {4u, 16u, 64u}) {
+        const auto f = r.render(fs);
+        EXPECT_EQ(f.cacheRefining, directions < 64) << directions << " directions";
+        EXPECT_GT(f.updateSeconds, 0) << directions << " directions";
+        auto model = modelOf(fs.params.ao);
+        model.directions = directions;
+        const auto e = cacheAgainst(r, dense, tf, model);
+        std::printf("[ figures ] lao progressive, step of %u directions: update %.3f s, max %.3g from the reference's\n",
+                    directions, f.updateSeconds, e.max);
+        EXPECT_LT(e.max, 5e-5) << directions << " directions";
+        images.push_back(f.rgba);
+    }
+    EXPECT_NE(images[0], images[1]);
+    EXPECT_NE(images[1], full.rgba);
+    EXPECT_EQ(images[2], full.rgba) << "refined equals a plain render";
+    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined, then final";
+    render::Renderer converging(ctx());
+    converging.setVolume(*store, tf);
+    const auto c = converging.renderConverged(fs, 8);
+    EXPECT_TRUE(c.converged);
+    EXPECT_EQ(c.frames, 3u);
+    EXPECT_EQ(c.rgba, full.rgba);
+}
+
 // Against a converged A (256 directions, midpoints of Δref/8 segments; on
 // every 23rd voxel, for time) the cache's error is the cost of its direction
 // count and step (with per-voxel offsets the step's share is noise, not

@@ -889,7 +889,7 @@ void addRender(CLI::App& app, Commands& commands) {
         ->capture_default_str();
     c->add_option("--ao-form", args->aoForm, "lao: volumetric (light all along each ray) or dirac (at radius R only)")->capture_default_str();
     c->add_flag("--ao-progressive", args->aoProgressive,
-                "lao: a new cache first from a quarter of the directions, refined with all of them in the next frame");
+                "lao: a new cache first from a quarter of the directions or fewer, then 4x as many in each frame up to all of them");
     c->add_option("--spp", args->spp, "path: samples per pixel (with --target-error: per batch)")->capture_default_str();
     c->add_option("--target-error", args->targetError,
                   "path: batches of --spp samples, each its own seed, until the relative error estimated from their "
@@ -904,7 +904,7 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--sh-spacing", args->shSpacing, "sh: cache texel spacing in voxels of the brick's level: 1, 2, 4 or 8")->capture_default_str();
     c->add_option("--sh-precision", args->shPrecision, "sh: bits per stored coefficient, 8 or 16")->capture_default_str();
     c->add_flag("--sh-progressive", args->shProgressive,
-                "sh: a new cache first from a quarter of the directions, refined with all of them in the next frame");
+                "sh: a new cache first from a quarter of the directions or fewer, then 4x as many in each frame up to all of them");
     c->add_option("--sh-visibility", args->shVisibility, "sh: global (to the volume's boundary) or local (to the radius)")->capture_default_str();
     c->add_option("--env", args->env,
                   "sh, path: environment light: sky (procedural), uniform (ka La, the others' ambient light) or a "
