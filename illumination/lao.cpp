@@ -208,6 +208,9 @@ public:
         return {{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<LaoCache>(); }
+    uint32_t refinementFrames(const TechniqueParams& tp) const override {
+        return tp.ao.progressive ? uint32_t(progressiveDirections(tp.ao.directions).size()) : 1;
+    }
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t brickSize) const override {
         return cacheFormat(tp.ao).bytesPerSlotVoxel(brickSize);
     }

@@ -241,6 +241,9 @@ public:
         return b;
     }
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<ShCache>(); }
+    uint32_t refinementFrames(const TechniqueParams& tp) const override {
+        return tp.sh.progressive ? uint32_t(progressiveDirections(tp.sh.directions).size()) : 1;
+    }
     std::vector<uint32_t> specialization(const TechniqueParams& tp, size_t) const override {
         return {cacheFormat(tp.sh).layers};
     }

@@ -220,6 +220,9 @@ public:
     /// LP_MAX_TGSI_LOOP_ITERATIONS), silently: a technique whose pixels
     /// loop longer than that splits its work into passes.
     virtual uint32_t framePasses(const TechniqueParams&) const { return 1; }
+    /// Frames a resident render takes until its cache is final: more than 1
+    /// where a progressive cache refines over frames (lao's and sh's).
+    virtual uint32_t refinementFrames(const TechniqueParams&) const { return 1; }
 };
 
 /// Throws InputError naming --light when `technique` cannot shade one of `lights`.

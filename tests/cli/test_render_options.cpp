@@ -9,7 +9,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "test_util.h"
 
@@ -331,6 +334,29 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
     check({{"--step", "1e6", "--technique", "ea"}, ""}, ".exr");
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf("%zu valid cases in %.1f s\n", valid.size() + 1, seconds);
+}
+
+// svi render --ao-progressive draws a frame per step of the refinement
+// (64 directions: 4, 16, 64) and writes the last, which is the plain
+// render's image; --stats counts the frames.
+TEST_F(RenderOptions, ProgressiveLaoRendersEveryStepOfItsRefinement) {
+    auto render = [&](bool progressive, const std::string& name) {
+        const std::string png = dir_->file(name + ".png"), stats = dir_->file(name + ".json");
+        std::vector<std::string> args = {"render", store_, "-o", png, "--size", "24x24", "--technique", "lao",
+                                         "--ao-directions", "64", "--stats", stats};
+        if (progressive) args.push_back("--ao-progressive");
+        const auto r = test::runSvi(args);
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        std::ifstream is(stats);
+        const auto frames = nlohmann::json::parse(is).at("frames").get<int>();
+        std::ifstream image(png, std::ios::binary);
+        return std::pair{frames, std::string(std::istreambuf_iterator<char>(image), {})};
+    };
+    const auto [plainFrames, plain] = render(false, "plain");
+    const auto [frames, refined] = render(true, "progressive");
+    EXPECT_EQ(plainFrames, 1);
+    EXPECT_EQ(frames, 3);
+    EXPECT_EQ(refined, plain) << "the last step's image is the plain render's";
 }
 
 }  // namespace

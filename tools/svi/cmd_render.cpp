@@ -596,9 +596,9 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
     // Streaming refines over frames until the rays find every brick they
     // enter at its selected level; resident, the first frame is final
     // (with --target-error, the batches below are the frames), unless lao's or sh's
-    // progressive cache refines it in a second.
+    // progressive cache refines it over the frames after.
     std::vector<float> firstFrame;  // streamed --target-error: the image on the first pool, for its bias
-    const uint32_t maxFrames = stream ? a.maxFrames : fs.params.ao.progressive || fs.params.sh.progressive ? 2 : 1;
+    const uint32_t maxFrames = stream ? a.maxFrames : fs.technique->refinementFrames(fs.params);
     if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, maxFrames, [&](const render::FrameResult& f) {
         job.updateSeconds += f.updateSeconds;
         if (f.cacheRefining)
