@@ -110,8 +110,8 @@ TEST(RenderQualityAuto, ATimeTargetIsChosenAndReported) {
     const auto a = nlohmann::json::parse(is)["quality"]["auto"];
     EXPECT_EQ(a["target_seconds"], 0.2);
     EXPECT_TRUE(a["target_error"].is_null());
-    for (const char* k : {"--ao-directions", "--ao-step", "--lod-tolerance"}) EXPECT_TRUE(a["chosen"].contains(k)) << k;
-    EXPECT_EQ(a["knobs"].size(), 3u);
+    for (const char* k : {"--ao-directions", "--ao-step", "--ao-spacing", "--lod-tolerance"}) EXPECT_TRUE(a["chosen"].contains(k)) << k;
+    EXPECT_EQ(a["knobs"].size(), 4u);
     EXPECT_GE(a["reached_error"].get<double>(), 0);
     EXPECT_LT(a["reached_error"].get<double>(), 1);
 }
