@@ -137,7 +137,7 @@ struct VolumeOnDevice {
     const gpu::Image* tfTable = nullptr;
     const gpu::Buffer* pageTable = nullptr;
     const gpu::Buffer* requests = nullptr;
-    const gpu::Buffer* occupancy = nullptr;  // per slot, its sub-blocks' visibility (render::DevicePool::occupancy)
+    const gpu::Buffer* occupancy = nullptr;  // per slot, its sub-blocks' visibility (streaming::DevicePool::occupancy)
     const gpu::FrameParams* volume = nullptr;
     const streaming::BrickPool* pool = nullptr;
     /// Whether the pool streams (its page table changes between frames).

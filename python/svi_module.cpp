@@ -337,7 +337,7 @@ py::array_t<float> renderStore(const std::string& storePath, uint32_t width, uin
         // everything the render holds; a budget means streaming.
         streaming::MemoryBudget ledger(memoryLimit.value_or(0));
         render::Renderer renderer(ctx);
-        render::PoolOptions po;
+        streaming::PoolOptions po;
         po.level = uint32_t(level);
         po.memory = &ledger;
         po.stream = memoryLimit.has_value();

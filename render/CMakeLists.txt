@@ -1,8 +1,7 @@
-# svi::render: the ray-cast frame on the device (on svi::gpu), the device
-# brick pool, camera, transfer function, image output, and the image distances
+# svi::render: the ray-cast frame on the device (on svi::gpu), camera, transfer function, image output, and the image distances
 # and charts of `svi bench`.
 add_library(svi_render
-  device_pool.cpp renderer.cpp
+  renderer.cpp
   camera.cpp transfer_function.cpp image_io.cpp
   image_compare.cpp chart.cpp bitmap_font.cpp quality.cpp progressive.cpp)
 add_library(svi::render ALIAS svi_render)

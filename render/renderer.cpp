@@ -82,7 +82,24 @@ uint64_t frameReserveBytes(uint32_t width, uint32_t height) {
 Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
 Renderer::~Renderer() = default;
 
-void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options) {
+namespace {
+
+// What the pool needs of the transfer function, holding a copy of it.
+streaming::PoolTransfer poolTransfer(const TransferFunction& tf) {
+    streaming::PoolTransfer t;
+    t.colour = [tf](double v) {
+        const auto c = tf.evaluate(v);
+        return std::array<double, 4>{c.r, c.g, c.b, c.a};
+    };
+    t.maxOpacity = [tf](double lo, double hi) { return tf.maxOpacity(lo, hi); };
+    t.lo = tf.points().front().value;
+    t.hi = tf.points().back().value;
+    return t;
+}
+
+}  // namespace
+
+void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf, const streaming::PoolOptions& options) {
     // What the previous pool's ledger holds goes before the pool (and the
     // ledger it may own).
     caches_.clear();
@@ -99,7 +116,7 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
     store_ = &store;
     digestOf_ = nullptr;
     tf_ = tf;
-    pool_ = std::make_unique<DevicePool>(ctx_, store, tf, options);
+    pool_ = std::make_unique<streaming::DevicePool>(ctx_, store, poolTransfer(tf), options);
 
     // The table spans the control points: outside them the function is
     // constant, and the clamp-to-edge sampler gives the end entries there.
@@ -166,7 +183,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
             selectedView_ = view;
         }
     } else if (s.lodTolerance != cutTolerance_ || (s.lodTolerance > 0 && !(cutView_ && *cutView_ == lv))) {
-        PoolOptions po = poolOptions_;
+        streaming::PoolOptions po = poolOptions_;
         po.lodTolerance = s.lodTolerance;
         po.lodView = lv;
         setVolume(*store_, TransferFunction(tf_), po);

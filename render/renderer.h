@@ -1,4 +1,4 @@
-// Renderer: one ray-cast frame on the device. The volume (a DevicePool for one
+// Renderer: one ray-cast frame on the device. The volume (a streaming::DevicePool for one
 // store and transfer function) is prepared once; frames with other cameras,
 // lights or techniques reuse it. docs/rendering.md describes the model.
 #pragma once
@@ -20,7 +20,7 @@
 #include "illumination/light.h"
 #include "illumination/technique.h"
 #include "render/camera.h"
-#include "render/device_pool.h"
+#include "streaming/device_pool.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
 
@@ -63,7 +63,7 @@ struct FrameResult {
     uint64_t deviceBytes = 0;
     uint32_t level = 0;
     std::string device, technique;
-    FrameFeedback feedback;           // what the rays asked for and what was loaded after the frame
+    streaming::FrameFeedback feedback; // what the rays asked for and what was loaded after the frame
     double serviceSeconds = 0;        // reading the requests and loading after the frame
     double updateSeconds = 0;         // the technique's cache update passes before this frame
     uint64_t cacheBytes = 0, cacheBricks = 0;  // the technique's cache (lao)
@@ -104,7 +104,7 @@ streaming::LodView lodViewOf(const FrameSettings&);
 std::vector<illumination::Light> effectiveLights(const FrameSettings&);
 
 /// Ledger bytes a pool must leave free for a width x height frame
-/// (PoolOptions::reserveBytes): the frame's buffers, which render() reserves
+/// (streaming::PoolOptions::reserveBytes): the frame's buffers, which render() reserves
 /// while they live (20 B per pixel on the device, 20 on the host), and
 /// gpu::kPassParameterBytes for the transfer-function table (reserved) and
 /// the pass parameters (which no reservation holds).
@@ -120,7 +120,7 @@ public:
     /// Builds the device pool for `store` under `tf`. A resident pool with
     /// options.lodTolerance and lodView holds that cut; a frame with another
     /// FrameSettings::lodTolerance or view builds it anew.
-    void setVolume(const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options = {});
+    void setVolume(const sparse::Store& store, const TransferFunction& tf, const streaming::PoolOptions& options = {});
     /// Renders one frame, then (streaming) loads what its rays asked for.
     /// Throws InputError for bad settings, VulkanFailure on device errors,
     /// streaming::BudgetError when the frame's buffers do not fit the ledger.
@@ -142,7 +142,7 @@ public:
     /// where the brick there is invisible or not resident. For tests and
     /// diagnostics of the sampled field.
     std::vector<float> probe(std::span<const glm::vec3> indexPositions);
-    DevicePool& pool() { return *pool_; }
+    streaming::DevicePool& pool() { return *pool_; }
     /// Caches keep their bricks in `file` between runs (illumination/cache_file.h;
     /// null: they are not kept). Not owned; the caller commits it.
     void setCacheFile(illumination::CacheFile* file) { cacheFile_ = file; }
@@ -151,7 +151,7 @@ private:
     gpu::Context& ctx_;
     const sparse::Store* store_ = nullptr;
     TransferFunction tf_;
-    std::unique_ptr<DevicePool> pool_;
+    std::unique_ptr<streaming::DevicePool> pool_;
     /// The transfer function as a table (shaders/shared/frame_params.h:
     /// kTfTableSize), sampled with linear filtering; built with the pool.
     gpu::Image tfTable_;
@@ -168,8 +168,8 @@ private:
                                    const std::vector<uint32_t>& constants = {});
 
     std::string selectedView_;  // streaming: the view (and tolerance) the pool's level selection is for
-    PoolOptions poolOptions_;   // setVolume's, without the cut: a resident pool rebuilt for a cut starts from them
-    double cutTolerance_ = 0;   // resident: the cut the pool holds (PoolOptions::lodTolerance, lodView)
+    streaming::PoolOptions poolOptions_;  // setVolume's, without the cut: a resident pool rebuilt for a cut starts from them
+    double cutTolerance_ = 0;   // resident: the cut the pool holds (streaming::PoolOptions::lodTolerance, lodView)
     std::optional<streaming::LodView> cutView_;
     std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
     // Per technique with a cache, for the current volume.

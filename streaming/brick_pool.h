@@ -1,4 +1,5 @@
-// BrickPool: the host-side bookkeeping of the device brick atlas.
+// BrickPool: the host-side bookkeeping of the brick pool's atlas (the pool
+// itself, with its device side, is DevicePool in device_pool.h).
 //
 // The atlas is one 3D image of fixed-size slots, each holding one brick of
 // any level with a 1-voxel apron: (B+2)^3 voxels, voxel (0,0,0) of a slot

@@ -1,4 +1,4 @@
-#include "render/device_pool.h"
+#include "streaming/device_pool.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,7 +9,7 @@
 #include "shaders/shared/frame_params.h"
 #include "sparse/errors.h"
 
-namespace svi::render {
+namespace svi::streaming {
 
 namespace {
 
@@ -39,27 +39,27 @@ constexpr uint64_t kMaxStagingBytes = 4ull << 20;
 
 }  // namespace
 
-DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options)
+DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const PoolTransfer& tf, const PoolOptions& options)
     : ctx_(ctx), store_(store), options_(options) {
     auto t0 = std::chrono::steady_clock::now();
     const sparse::StoreInfo& info = store.info();
     if (options.level >= info.levels.size())
         throw InputError(store.path(), "--level", std::to_string(options.level) + " but the store has levels 0.." +
                                                       std::to_string(info.levels.size() - 1));
-    encoding_ = streaming::chooseEncoding(info);
+    encoding_ = chooseEncoding(info);
     topLevel_ = uint32_t(info.levels.size() - 1);
 
     // The ledgers: one for everything on a CPU device, else one for the host
     // and one for the device, bounded by --device-memory.
     const bool cpu = ctx.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
-    if (!options.memory) ownMemory_ = std::make_unique<streaming::MemoryBudget>(0);
+    if (!options.memory) ownMemory_ = std::make_unique<MemoryBudget>(0);
     memory_ = options.memory ? options.memory : ownMemory_.get();
-    if (!cpu) ownDeviceMemory_ = std::make_unique<streaming::MemoryBudget>(options.budgetBytes);
+    if (!cpu) ownDeviceMemory_ = std::make_unique<MemoryBudget>(options.budgetBytes);
     deviceMemory_ = cpu ? memory_ : ownDeviceMemory_.get();
-    auto need = [&](streaming::MemoryBudget& b, uint64_t bytes, const std::string& owner) {
+    auto need = [&](MemoryBudget& b, uint64_t bytes, const std::string& owner) {
         auto r = b.reserve(bytes, owner);
         if (!r)
-            throw streaming::BudgetError(owner + " needs " + sparse::formatBytes(bytes) + ", the budget has " +
+            throw BudgetError(owner + " needs " + sparse::formatBytes(bytes) + ", the budget has " +
                                          sparse::formatBytes(b.available()) + " of " + sparse::formatBytes(b.limit()) +
                                          " left");
         reservations_.push_back(std::move(*r));
@@ -85,16 +85,16 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
     const auto& lf = info.levels[options.level];
     uint64_t cacheBytes = std::min<uint64_t>(uint64_t(lf.bricks[0] + 2) * (lf.bricks[1] + 2) * 2 + 64,
                                              kMaxDefaultCacheBricks) * brickBytes;
-    const uint64_t minCache = (streaming::HostCache::kMinSlots + 2) * brickBytes;
+    const uint64_t minCache = (HostCache::kMinSlots + 2) * brickBytes;
     if (limited) cacheBytes = std::min(cacheBytes, std::max(hostLeft() / 8, minCache));
     cacheBytes = std::max(cacheBytes, minCache);
-    cache_ = std::make_unique<streaming::HostCache>(store, *memory_, cacheBytes, options.loaderThreads);
-    assembler_ = std::make_unique<streaming::BrickAssembler>(*cache_, encoding_);
+    cache_ = std::make_unique<HostCache>(store, *memory_, cacheBytes, options.loaderThreads);
+    assembler_ = std::make_unique<BrickAssembler>(*cache_, encoding_);
 
-    streaming::PoolLimits limits;
+    PoolLimits limits;
     limits.maxImageDim = ctx.properties().limits.maxImageDimension3D;
     limits.maxAllocationBytes = ctx.maxMemoryAllocationSize();
-    const streaming::PoolLayout one = streaming::computeLayout(info.brickSize, encoding_.format, 1, limits);
+    const PoolLayout one = computeLayout(info.brickSize, encoding_.format, 1, limits);
     const uint64_t slotBytes = uint64_t(one.slotStrideWords) * 4;
     stagingSlots_ = uint32_t(std::clamp<uint64_t>(kMaxStagingBytes / slotBytes, 1, kMaxStagingSlots));
     need(*memory_, slotBytes * (stagingSlots_ + 1), "upload staging");
@@ -102,11 +102,8 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
     staging_ = gpu::Buffer(ctx, slotBytes * stagingSlots_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Readback,
                            "upload staging");
 
-    tfColour_ = [tf](double v) {
-        auto c = tf.evaluate(v);
-        return std::array<double, 4>{c.r, c.g, c.b, c.a};
-    };
-    tfMaxOpacity_ = [tf](double lo, double hi) { return tf.maxOpacity(lo, hi); };
+    tfColour_ = tf.colour;
+    tfMaxOpacity_ = tf.maxOpacity;
 
     // Level selection. Resident: the finest level from options.level whose
     // visible bricks, plus the top-level bricks standing in for them, fit
@@ -114,18 +111,18 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
     // bricks (or what the budget allows) and select() mixes levels per brick.
     std::vector<sparse::BrickKey> keys;
     std::vector<uint8_t> targets;
-    streaming::PoolLayout layout;
-    const VkFormat atlasFormat = encoding_.format == streaming::AtlasFormat::U8 ? VK_FORMAT_R8_UNORM : VK_FORMAT_R16_UNORM;
+    PoolLayout layout;
+    const VkFormat atlasFormat = encoding_.format == AtlasFormat::U8 ? VK_FORMAT_R8_UNORM : VK_FORMAT_R16_UNORM;
     for (level_ = options.level;; ++level_) {
         const sparse::LevelInfo& lv = info.levels[level_];
-        targets.assign(pages, streaming::BrickPool::kInvisible);
+        targets.assign(pages, BrickPool::kInvisible);
         std::vector<sparse::BrickKey> visible;
         const uint32_t n = 1u << level_;
         for (uint32_t z = 0; z < lv.bricks[2]; ++z)
             for (uint32_t y = 0; y < lv.bricks[1]; ++y)
                 for (uint32_t x = 0; x < lv.bricks[0]; ++x) {
                     sparse::BrickKey k{level_, x, y, z};
-                    auto r = streaming::neighbourhoodRange(store, k);
+                    auto r = neighbourhoodRange(store, k);
                     if (!(tf.maxOpacity(r[0], r[1]) > 0)) continue;
                     visible.push_back(k);
                     for (uint32_t pz = z * n; pz < std::min(pageDims[2], (z + 1) * n); ++pz)
@@ -140,25 +137,25 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
             for (const auto& k : visible) {
                 const uint32_t d = topLevel_ - level_;
                 sparse::BrickKey t{topLevel_, k.x >> d, k.y >> d, k.z >> d};
-                if (seen.insert(streaming::brickKeyHash(t)).second) keys.push_back(t);
+                if (seen.insert(brickKeyHash(t)).second) keys.push_back(t);
             }
         }
         const uint64_t standIns = keys.size();
         const bool cut = options.residentCut();
         if (cut) {
             // The cut for this view below level_, stand-ins not loaded twice.
-            streaming::LodRequest rq;
+            LodRequest rq;
             rq.finestLevel = level_;
             rq.slots = UINT64_MAX;
             rq.tf = tfColour_;
             rq.maxOpacity = tfMaxOpacity_;
             rq.view = options.lodView;
             rq.tolerance = options.lodTolerance;
-            selection_ = streaming::selectLod(store, rq);
+            selection_ = selectLod(store, rq);
             std::unordered_set<uint64_t> seen;
-            for (const auto& k : keys) seen.insert(streaming::brickKeyHash(k));
+            for (const auto& k : keys) seen.insert(brickKeyHash(k));
             for (const auto& k : selection_.bricks)
-                if (seen.insert(streaming::brickKeyHash(k)).second) keys.push_back(k);
+                if (seen.insert(brickKeyHash(k)).second) keys.push_back(k);
             targets = selection_.targets;
         } else if (!options.stream) {
             keys.insert(keys.end(), visible.begin(), visible.end());
@@ -167,12 +164,12 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
         if (options.stream) {
             // Full quality is the cut at the finest level everywhere it shows
             // something (coarse bricks where no finer one is visible included).
-            streaming::LodRequest rq;
+            LodRequest rq;
             rq.finestLevel = options.level;
             rq.slots = UINT64_MAX;
             rq.tf = tfColour_;
             rq.maxOpacity = tfMaxOpacity_;
-            wanted = standIns + streaming::selectLod(store, rq).bricks.size();
+            wanted = standIns + selectLod(store, rq).bricks.size();
         }
         uint64_t atlasBytes = cpu ? hostLeft() : deviceMemory_->available();
         // Each slot's occupancy bits (a device buffer and its host copy, one
@@ -181,21 +178,21 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
         atlasBytes = atlasBytes / (slotBytes + (cpu ? 2 : 1) * kOccupancyBytesPerSlot) * slotBytes;
         if (options.budgetBytes) atlasBytes = std::min(atlasBytes, options.budgetBytes);
         if (options.cacheBytesPerVoxel) {
-            const uint64_t voxelBytes = encoding_.format == streaming::AtlasFormat::U8 ? 1 : 2;
+            const uint64_t voxelBytes = encoding_.format == AtlasFormat::U8 ? 1 : 2;
             atlasBytes = uint64_t(double(atlasBytes) / (voxelBytes + options.cacheBytesPerVoxel) * voxelBytes);
         }
         const bool bounded = (cpu && limited) || options.budgetBytes != 0;
         limits.budgetBytes = bounded ? std::max<uint64_t>(atlasBytes, 1) : 0;  // 0: device limits only
-        layout = streaming::computeLayout(info.brickSize, encoding_.format, wanted, limits);
+        layout = computeLayout(info.brickSize, encoding_.format, wanted, limits);
         // The driver pads the image (rows, slices): under a budget, fewer
         // slots until what it really takes fits.
         for (uint64_t real; bounded && layout.capacity > 0 &&
                             (real = gpu::Image::requiredBytes(ctx, VK_IMAGE_TYPE_3D, atlasFormat, layout.extent())) > limits.budgetBytes;) {
-            streaming::PoolLimits fewer = limits;
+            PoolLimits fewer = limits;
             fewer.budgetBytes = layout.totalBytes() > real - limits.budgetBytes
                                     ? layout.totalBytes() - (real - limits.budgetBytes) : 0;
             if (fewer.budgetBytes == 0) { layout.capacity = 0; break; }
-            layout = streaming::computeLayout(info.brickSize, encoding_.format, wanted, fewer);
+            layout = computeLayout(info.brickSize, encoding_.format, wanted, fewer);
         }
         visible_ = visible.size();
         if (layout.capacity >= wanted) break;
@@ -206,7 +203,7 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
                           " left of the budget, one image of at most " + sparse::formatBytes(limits.maxAllocationBytes) +
                           " and " + std::to_string(limits.maxImageDim) + " voxels per axis)";
         if (level_ + 1 >= info.levels.size() || level_ + 1 >= gpu::kMaxLevels)
-            throw streaming::BudgetError(store.path() + ": " + msg + "; no coarser level left");
+            throw BudgetError(store.path() + ": " + msg + "; no coarser level left");
         if (options.log) options.log(msg + "; using level " + std::to_string(level_ + 1));
     }
     need(*deviceMemory_, layout.totalBytes(), "device atlas");
@@ -214,16 +211,16 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
     need(*deviceMemory_, occupancyBytes, "slot occupancy");
     need(*memory_, occupancyBytes, "host slot occupancy");
 
-    pool_ = std::make_unique<streaming::BrickPool>(layout, pageDims);
+    pool_ = std::make_unique<BrickPool>(layout, pageDims);
     lastUsed_.assign(layout.capacity, 0);
     if (options.stream) {
         // Until the first view: every brick equally important.
-        streaming::LodRequest rq;
+        LodRequest rq;
         rq.finestLevel = options.level;
         rq.slots = layout.capacity - keys.size();
         rq.tf = tfColour_;
         rq.maxOpacity = tfMaxOpacity_;
-        selection_ = streaming::selectLod(store, rq);
+        selection_ = selectLod(store, rq);
         pool_->setTargets(selection_.targets);
         level_ = options.level;
     } else if (options.residentCut()) {
@@ -250,10 +247,7 @@ DevicePool::DevicePool(gpu::Context& ctx, const sparse::Store& store, const Tran
                             "device page table");
     occupancy_.assign(occupancyBytes / 4, 0);
     occupancyBuf_ = gpu::Buffer(ctx, occupancyBytes, storage, gpu::MemoryUse::Device, "slot occupancy");
-    {
-        const auto& pts = tf.points();
-        tfPad_ = (pts.back().value - pts.front().value) / double(gpu::kTfTableSize - 1) + std::abs(encoding_.scale);
-    }
+    tfPad_ = (tf.hi - tf.lo) / double(gpu::kTfTableSize - 1) + std::abs(encoding_.scale);
     load(std::move(keys));
     uploadPageTable();
     checkInvariants();
@@ -344,7 +338,7 @@ void DevicePool::markOccupancy(uint32_t slot) {
     // code step) its opacity is exactly 0.
     constexpr uint32_t N = kSubBlocks;
     const uint32_t E = pool_->layout().slotEdge, B = E - 2, S = B / N;
-    const bool u8 = encoding_.format == streaming::AtlasFormat::U8;
+    const bool u8 = encoding_.format == AtlasFormat::U8;
     const auto* bytes = reinterpret_cast<const unsigned char*>(assembled_.data());
     auto code = [&](uint32_t x, uint32_t y, uint32_t z) {
         const size_t i = x + size_t(E) * (y + size_t(E) * z);
@@ -434,9 +428,9 @@ bool DevicePool::isSelected(const sparse::BrickKey& key) const {
     });
 }
 
-void DevicePool::select(const streaming::LodView& view, double lodTolerance) {
+void DevicePool::select(const LodView& view, double lodTolerance) {
     if (!options_.stream) return;
-    streaming::LodRequest rq;
+    LodRequest rq;
     rq.finestLevel = options_.level;
     uint64_t standIns = 0;
     for (uint32_t s = 0; s < lastUsed_.size(); ++s)
@@ -446,7 +440,7 @@ void DevicePool::select(const streaming::LodView& view, double lodTolerance) {
     rq.maxOpacity = tfMaxOpacity_;
     rq.view = view;
     rq.tolerance = lodTolerance;
-    selection_ = streaming::selectLod(store_, rq);
+    selection_ = selectLod(store_, rq);
     pool_->setTargets(selection_.targets);
     // level(): the finest level the selection renders from.
     for (level_ = 0; level_ + 1 < selection_.regionsPerLevel.size() && !selection_.regionsPerLevel[level_];) ++level_;
@@ -471,7 +465,7 @@ FrameFeedback DevicePool::service() {
         if (uint32_t s = e & gpu::kPageSlotMask) lastUsed_[s - 1] = frame_;
         if (e & gpu::kPageRefineBit) {
             auto k = pool_->targetKey(i);
-            if (!cache_->isCorrupt(k) && seen.insert(streaming::brickKeyHash(k)).second) wanted.push_back(k);
+            if (!cache_->isCorrupt(k) && seen.insert(brickKeyHash(k)).second) wanted.push_back(k);
         } else {
             fb0.satisfied++;
         }
@@ -519,4 +513,4 @@ std::string DevicePool::dumpJson() const {
     return o.str();
 }
 
-}  // namespace svi::render
+}  // namespace svi::streaming

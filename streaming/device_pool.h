@@ -1,11 +1,12 @@
-// DevicePool: the brick pool on the device. Selects a level for every brick
-// (the finest level, from --level down, whose visible bricks fit the atlas;
-// a brick is visible when its neighbourhood holds a value with non-zero
-// opacity), assembles bricks with aprons (streaming::BrickAssembler, through
-// the streaming::HostCache) into the slots of a streaming::BrickPool, and
-// keeps the atlas parts and the page table on the device.
+// DevicePool: the brick pool, whole. Selects a level for every brick (the
+// finest level, from --level down, whose visible bricks fit the atlas; a
+// brick is visible when its neighbourhood holds a value with non-zero
+// opacity), assembles bricks with aprons (BrickAssembler, through the
+// HostCache) into the slots of its BrickPool (brick_pool.h: the slot grid
+// and page table as plain host bookkeeping, beside it in this folder), and
+// keeps the atlas image and the page table on the device.
 //
-// Every byte it holds is reserved in one streaming::MemoryBudget (owners
+// Every byte it holds is reserved in one MemoryBudget (owners
 // "device atlas", "device page table", "host page table", "host brick cache",
 // "store reader cache", "upload staging"). On a CPU device (lavapipe) device
 // memory is host memory and goes into the same ledger as the host caches;
@@ -14,11 +15,11 @@
 // Two modes:
 //  - resident (default): every selected brick is loaded before the first frame;
 //    with a level-of-detail tolerance and a view, the selected bricks are a
-//    cut (streaming::selectLod) that leaves coarse what the image does not
+//    cut (selectLod) that leaves coarse what the image does not
 //    need, else every visible brick of one level;
 //  - streaming: the atlas gets what the ledger leaves (at most every visible
 //    brick of the finest level); select() picks a level per brick for a view
-//    (streaming::selectLod: TF distortion x screen footprint, within the
+//    (selectLod: TF distortion x screen footprint, within the
 //    atlas); only the top level (one brick covering the volume) is loaded up
 //    front; after each frame service() reads which bricks the rays entered
 //    (the request buffer), loads the selected level where an ancestor stood
@@ -27,6 +28,7 @@
 // coarser level (the page table points to the ancestor), never a crash.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -37,7 +39,6 @@
 #include "gpu/buffer.h"
 #include "gpu/context.h"
 #include "gpu/image.h"
-#include "render/transfer_function.h"
 #include "sparse/store.h"
 #include "streaming/atlas_format.h"
 #include "streaming/brick_assembler.h"
@@ -46,14 +47,25 @@
 #include "streaming/lod.h"
 #include "streaming/memory_budget.h"
 
-namespace svi::render {
+namespace svi::streaming {
+
+/// What the pool needs of the transfer function (render::TransferFunction
+/// gives it): the colour and opacity at a data value (the level-of-detail
+/// distortion), the largest opacity over a value range (which bricks and
+/// sub-blocks are visible), and the value range of its control points (the
+/// padding of a sub-block's range by a table cell).
+struct PoolTransfer {
+    std::function<std::array<double, 4>(double)> colour;
+    std::function<double(double, double)> maxOpacity;
+    double lo = 0, hi = 0;
+};
 
 struct PoolOptions {
     uint32_t level = 0;          // finest level to use
     uint64_t budgetBytes = 0;    // atlas bytes at most (--device-memory); 0: what the ledger leaves
     /// The ledger (--memory); must outlive the pool. Null: the pool accounts
     /// in an unlimited one of its own.
-    streaming::MemoryBudget* memory = nullptr;
+    MemoryBudget* memory = nullptr;
     /// Bytes the caller will still need from the ledger after the pool is
     /// built (frame buffers): held back when sizing caches and the atlas.
     uint64_t reserveBytes = 0;
@@ -64,9 +76,9 @@ struct PoolOptions {
     double cacheBytesPerVoxel = 0;
     unsigned loaderThreads = 1;  // host cache loader threads
     /// Resident, with lodView: the bricks loaded are the cut for that view
-    /// at this streaming::LodRequest::tolerance (streaming: select()'s).
+    /// at this LodRequest::tolerance (streaming: select()'s).
     double lodTolerance = 0;
-    std::optional<streaming::LodView> lodView;
+    std::optional<LodView> lodView;
     std::function<void(const std::string&)> log;
     /// Whether the ray caster skips the sub-blocks of a slot that the
     /// transfer function makes invisible (false: every sub-block marked
@@ -93,14 +105,14 @@ struct PoolTotals {
 
 class DevicePool {
 public:
-    /// Throws InputError for a bad level, streaming::BudgetError when the
+    /// Throws InputError for a bad level, BudgetError when the
     /// budget cannot hold even the coarsest level, VulkanFailure when the
     /// device refuses a buffer.
-    DevicePool(gpu::Context& ctx, const sparse::Store& store, const TransferFunction& tf, const PoolOptions& options);
+    DevicePool(gpu::Context& ctx, const sparse::Store& store, const PoolTransfer& tf, const PoolOptions& options);
     ~DevicePool();
 
-    const streaming::BrickPool& pool() const { return *pool_; }
-    const streaming::AtlasEncoding& encoding() const { return encoding_; }
+    const BrickPool& pool() const { return *pool_; }
+    const AtlasEncoding& encoding() const { return encoding_; }
     /// Resident: the level of every visible brick. Streaming: the finest
     /// level the current selection renders from (selection() has the mix).
     uint32_t level() const { return level_; }
@@ -129,15 +141,15 @@ public:
     /// After a frame: reads the requests and loads what they ask for.
     FrameFeedback service();
     /// Streaming: selects the level of every brick for this view.
-    void select(const streaming::LodView& view, double lodTolerance = 0);
+    void select(const LodView& view, double lodTolerance = 0);
     /// The current selection: per level, bricks and visible level-0 regions.
-    const streaming::LodSelection& selection() const { return selection_; }
+    const LodSelection& selection() const { return selection_; }
     const PoolTotals& totals() const { return totals_; }
-    streaming::MemoryBudget& memory() { return *memory_; }
-    streaming::MemoryBudget& deviceMemory() { return *deviceMemory_; }
-    const streaming::MemoryBudget& deviceMemory() const { return *deviceMemory_; }
+    MemoryBudget& memory() { return *memory_; }
+    MemoryBudget& deviceMemory() { return *deviceMemory_; }
+    const MemoryBudget& deviceMemory() const { return *deviceMemory_; }
     bool deviceIsHostMemory() const { return deviceMemory_ == memory_; }
-    const streaming::HostCache& hostCache() const { return *cache_; }
+    const HostCache& hostCache() const { return *cache_; }
     std::vector<std::string> corruptReports() const { return cache_->corruptReports(); }
     /// Pool, page table and host cache state as JSON (--dump-cache).
     std::string dumpJson() const;
@@ -158,19 +170,19 @@ private:
     gpu::Context& ctx_;
     const sparse::Store& store_;
     PoolOptions options_;
-    std::unique_ptr<streaming::MemoryBudget> ownMemory_, ownDeviceMemory_;
-    streaming::MemoryBudget* memory_ = nullptr;
-    streaming::MemoryBudget* deviceMemory_ = nullptr;
-    std::vector<streaming::Reservation> reservations_;
-    std::unique_ptr<streaming::HostCache> cache_;
-    std::unique_ptr<streaming::BrickAssembler> assembler_;
-    std::unique_ptr<streaming::BrickPool> pool_;
-    streaming::AtlasEncoding encoding_;
+    std::unique_ptr<MemoryBudget> ownMemory_, ownDeviceMemory_;
+    MemoryBudget* memory_ = nullptr;
+    MemoryBudget* deviceMemory_ = nullptr;
+    std::vector<Reservation> reservations_;
+    std::unique_ptr<HostCache> cache_;
+    std::unique_ptr<BrickAssembler> assembler_;
+    std::unique_ptr<BrickPool> pool_;
+    AtlasEncoding encoding_;
     uint32_t level_ = 0, topLevel_ = 0;
     uint64_t visible_ = 0;
     uint64_t frame_ = 1;
     std::vector<uint64_t> lastUsed_;  // per slot: frame a ray last touched it
-    streaming::LodSelection selection_;
+    LodSelection selection_;
     std::function<std::array<double, 4>(double)> tfColour_;
     std::function<double(double, double)> tfMaxOpacity_;
     // Uploads go through a ring of staged slots, copied into the atlas in
@@ -194,4 +206,4 @@ private:
     PoolTotals totals_;
 };
 
-}  // namespace svi::render
+}  // namespace svi::streaming

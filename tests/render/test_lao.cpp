@@ -149,7 +149,7 @@ TEST_F(Lao, FarZoneSamplesTheCoarserLevel) {
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     const reference::DenseLevels dense(*store);
     streaming::MemoryBudget ledger;
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.memory = &ledger;
     render::Renderer r(ctx());
     r.setVolume(*store, tf, po);
@@ -391,7 +391,7 @@ TEST_F(Lao, UpdatesOnlyWhenStaleAndIsAccounted) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     streaming::MemoryBudget ledger;
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.memory = &ledger;
     render::Renderer r(ctx());
     r.setVolume(*store, tf, po);

@@ -133,7 +133,7 @@ TEST_F(Path, HomogeneousBoxTransmittance) {
 void Path::expectSingleScatteringAgrees(const sparse::Store& store, const render::TransferFunction& tf, uint32_t level,
                                         const std::vector<std::string>& lights) {
     render::Renderer r(ctx());
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.level = level;
     r.setVolume(store, tf, po);
     auto fs = frame(store, 40, 36);

@@ -39,7 +39,7 @@ TEST_F(Phong, GradientCacheHoldsTheReferenceDifferences) {
     std::stable_sort(points.begin(), points.end(), [](const auto& a, const auto& b) { return a.value < b.value; });
     const reference::DenseLevels dense(*store);
     for (uint32_t level : {0u, 1u}) {
-        render::PoolOptions po;
+        streaming::PoolOptions po;
         po.level = level;
         render::Renderer r(ctx());
         r.setVolume(*store, tf, po);
@@ -81,7 +81,7 @@ TEST_F(Phong, GradientCacheUpdatesOnlyWhenStaleAndIsAccounted) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     streaming::MemoryBudget ledger;
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.memory = &ledger;
     render::Renderer r(ctx());
     r.setVolume(*store, tf, po);

@@ -130,7 +130,7 @@ TEST_P(ReferenceAgreement, PerChannel) {
     if (scene != "phantom")
         fs.lights = {illumination::parseLight("dir:0.3,-1,-0.5"), illumination::parseLight("point:40,60,90:0.5")};
 
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.level = c.level;
     render::Renderer r(ctx());
     r.setVolume(*store, tf, po);

@@ -64,7 +64,7 @@ TEST_F(RenderGpu, BrickedEqualsDenseCopy) {
     if (ia.rgba != ib.rgba) ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, ia.rgba, ref);
 }
 
-// Skipping a slot's invisible sub-blocks (render/device_pool.cpp,
+// Skipping a slot's invisible sub-blocks (streaming/device_pool.cpp,
 // markOccupancy) changes nothing but the samples taken: the image of ea,
 // phong and lao (whose cache computes only the texels visible samples read)
 // bit for bit, resident and streamed (where a blend bit keeps a brick
@@ -86,7 +86,7 @@ TEST_F(RenderGpu, SubBlockSkipChangesOnlyTheSamplesTaken) {
             auto back = fs;
             const auto g = render::geometryOf(store->info());
             back.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective, -render::kDefaultViewDirection);
-            render::PoolOptions po;
+            streaming::PoolOptions po;
             po.stream = stream;
             if (stream) po.budgetBytes = 40 * 5832;  // 40 slots of 18^3 u8: a mix of levels
             render::Renderer skip(ctx()), whole(ctx());

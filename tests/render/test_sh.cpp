@@ -558,7 +558,7 @@ TEST_F(Sh, LightChangesReprojectOnlyAndCachesAreAccounted) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     streaming::MemoryBudget ledger;
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.memory = &ledger;
     render::Renderer r(ctx());
     r.setVolume(*store, tf, po);

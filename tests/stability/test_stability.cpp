@@ -92,7 +92,7 @@ protected:
 
     // The sheet's row for this case: every technique at its defaults.
     void sheetRow(const std::string& caseName, const sparse::Store& store, const render::TransferFunction& tf,
-                  render::FrameSettings fs, const render::PoolOptions& po = {}) {
+                  render::FrameSettings fs, const streaming::PoolOptions& po = {}) {
         const char* dir = std::getenv("SVI_STABILITY_IMAGES");
         if (!dir || !*dir) return;
         std::filesystem::create_directories(dir);
@@ -182,7 +182,7 @@ TEST_F(Stability, ThinWallShadowsAndLeaks) {
     laoOpen /= openCount;
 
     render::Renderer r1(ctx());
-    render::PoolOptions po1;
+    streaming::PoolOptions po1;
     po1.level = 1;
     r1.setVolume(*plate, tf, po1);
     fs.technique = &illumination::pwiTechnique();

@@ -92,7 +92,7 @@ TEST_F(Lod, TransparentBricksAreNeverLoaded) {
     const auto range = store->info().valueRange;
     const double cut = range[0] + 0.3 * (range[1] - range[0]);
     render::TransferFunction tf({{cut - 1e-3 * (range[1] - range[0]), {1, 1, 1, 0}}, {cut, {1, 0.8, 0.6, 0.3}}, {range[1], {1, 1, 1, 0.6}}});
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.stream = true;
     render::Renderer r(ctx());
     r.setVolume(*store, tf, po);
@@ -137,7 +137,7 @@ TEST_F(Lod, SampledFieldIsContinuousAcrossLevels) {
     const double range = info.valueRange[1] - info.valueRange[0];
     auto tf = render::TransferFunction::preset("ct-soft", info.valueRange);
     streaming::MemoryBudget ledger;
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.stream = true;
     po.memory = &ledger;
     po.budgetBytes = 110 * 2 * 5832;  // 110 slots of 18^3 u16: a fifth of the 512 level-0 bricks
@@ -323,14 +323,14 @@ TEST_F(Lod, MixedLevelsAreCloserToTheReferenceThanTheCoarseLevel) {
     const auto ref = reference::render(reference::DenseLevels(*store),
                                        reference::sceneOf(tf, fs, 0, reference::Integration::Segments));
 
-    render::PoolOptions coarseOpts;
+    streaming::PoolOptions coarseOpts;
     coarseOpts.level = 1;
     render::Renderer coarse(ctx());
     coarse.setVolume(*store, tf, coarseOpts);
     auto ec = reference::compare(coarse.render(fs).rgba, ref);
 
     streaming::MemoryBudget ledger;
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.stream = true;
     po.memory = &ledger;
     po.budgetBytes = 36 * 5832;  // 36 slots of 18^3 u8: ~half of the 64 level-0 bricks
@@ -383,7 +383,7 @@ TEST_F(Lod, ToleranceLeavesCoarseWhatTheImageDoesNotNeed) {
     EXPECT_LT(e, 0.02);
     EXPECT_GT(r.pool().selection().regionsPerLevel[1], 0u) << "some regions from level 1";
     // Built with the cut from the start (svi render, svi bench): the same bricks, the same image.
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.lodTolerance = 0.05;
     po.lodView = render::lodViewOf(fs);
     render::Renderer direct(ctx());

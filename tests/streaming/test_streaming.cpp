@@ -344,7 +344,7 @@ TEST_F(StreamingGpu, ConvergedStreamEqualsResidentImage) {
         MemoryBudget ledger(48ull << 20);  // outlives the renderers, whose pools hold reservations in it
         render::Renderer resident(ctx()), streamed(ctx());
         resident.setVolume(*store, tf);
-        render::PoolOptions po;
+        streaming::PoolOptions po;
         po.stream = true;
         po.memory = &ledger;
         streamed.setVolume(*store, tf, po);
@@ -380,7 +380,7 @@ TEST_F(StreamingGpu, AStoreOfOneLevelStreamsToo) {
     MemoryBudget ledger(16ull << 20);
     render::Renderer resident(ctx()), streamed(ctx());
     resident.setVolume(*store, tf);
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.stream = true;
     po.memory = &ledger;
     streamed.setVolume(*store, tf, po);
@@ -399,7 +399,7 @@ TEST_F(StreamingGpu, ReplacementKeepsPageTableConsistentInsideTheVolume) {
     auto store = sceneStore("phantom", 128, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     MemoryBudget ledger(40ull << 20);
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.stream = true;
     po.memory = &ledger;
     po.budgetBytes = 512ull << 10;  // 89 slots of 18^3 u8; the phantom has ~480 visible 16^3 bricks
@@ -459,7 +459,7 @@ TEST_F(StreamingGpu, CorruptBricksRenderFromTheCoarserLevel) {
     auto fs = settings(*good, 64, 64);
     for (bool stream : {false, true}) {
         SCOPED_TRACE(stream ? "streaming" : "resident");
-        render::PoolOptions po;
+        streaming::PoolOptions po;
         po.stream = stream;
         render::Renderer a(ctx()), b(ctx());
         a.setVolume(*good, tf);

@@ -347,7 +347,7 @@ private:
     // its own (so the peak is this run's); returns the seconds it took.
     double rebuild(const render::FrameSettings& fs, uint32_t relative) {
         auto ledger = std::make_unique<streaming::MemoryBudget>(0);
-        render::PoolOptions po;
+        streaming::PoolOptions po;
         po.level = std::min<uint32_t>(baseLevel_ + relative, uint32_t(store_.info().levels.size() - 1));
         po.memory = ledger.get();
         po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);

@@ -359,7 +359,7 @@ int listDevices() {
 
 // Achieved quality: which level the visible regions are rendered from;
 // logged, and returned for --stats.
-nlohmann::json reportQuality(const render::DevicePool& pool, uint32_t level) {
+nlohmann::json reportQuality(const streaming::DevicePool& pool, uint32_t level) {
     const auto& sel = pool.selection();
     uint64_t regions = 0;
     for (uint64_t n : sel.regionsPerLevel) regions += n;
@@ -461,7 +461,7 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
 // --stats: what the render did, as JSON.
 void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& plan, const render::FrameResult& r,
                 const std::vector<double>& frameTimes, double updateSeconds, const std::string& tfArg, const nlohmann::json& quality,
-                const sparse::Store& store, const render::DevicePool& pool, const streaming::MemoryBudget& ledger,
+                const sparse::Store& store, const streaming::DevicePool& pool, const streaming::MemoryBudget& ledger,
                 const gpu::Context& ctx) {
     const double fastest = *std::min_element(frameTimes.begin(), frameTimes.end());
     nlohmann::json figures = nlohmann::json::object();
@@ -649,7 +649,7 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
 
 // The --stats "quality" block: the pool's level of detail, path's batches,
 // and what --quality auto chose, predicted and reached.
-nlohmann::json qualityReport(const render::DevicePool& pool, uint32_t level, const RenderPlan& plan, const RenderJob& job) {
+nlohmann::json qualityReport(const streaming::DevicePool& pool, uint32_t level, const RenderPlan& plan, const RenderJob& job) {
     nlohmann::json quality = reportQuality(pool, level);
     const render::FrameResult& r = job.frame;
     if (job.progressive) {
@@ -731,7 +731,7 @@ int runRender(const RenderArgs& a) {
     // The ledger: everything the caches, the pool and the frame hold.
     streaming::MemoryBudget ledger(plan.memoryLimit);
     render::Renderer renderer(ctx);
-    render::PoolOptions po;
+    streaming::PoolOptions po;
     po.level = a.level;
     po.budgetBytes = plan.deviceMemory;
     po.memory = &ledger;
