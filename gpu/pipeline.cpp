@@ -101,4 +101,13 @@ void ComputePipeline::dispatch(VkCommandBuffer cb, uint32_t x, uint32_t y, uint3
     vkCmdDispatch(cb, x, y, z);
 }
 
+ComputePipeline& Pipelines::get(Context& ctx, const std::string& shaderName, const std::vector<BindingSpec>& bindings,
+                                const std::vector<uint32_t>& specialization) {
+    std::string key = shaderName;
+    for (uint32_t c : specialization) key += " " + std::to_string(c);
+    auto& pipe = pipelines_[key];
+    if (!pipe) pipe = std::make_unique<ComputePipeline>(ctx, shaderName, bindings, specialization);
+    return *pipe;
+}
+
 }  // namespace svi::gpu

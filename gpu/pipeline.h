@@ -3,6 +3,8 @@
 // that set lives in.
 #pragma once
 
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 #include <vulkan/vulkan.h>
@@ -49,6 +51,21 @@ private:
     VkDescriptorSet set_ = VK_NULL_HANDLE;
     std::string shaderName_, origin_;
     std::vector<uint32_t> specialization_;
+};
+
+/// Compute pipelines kept, one per shader module and specialisation: going
+/// back to a setting (another shader variant a frame, a pool or a probe of
+/// --quality auto asks for, then the first again) compiles nothing. A
+/// compile is a fraction of a second to seconds on llvmpipe, which compiles
+/// at a pipeline's first dispatch, and tens of seconds under GPU-assisted
+/// validation. A pipeline's bindings are the caller's to set before each use.
+class Pipelines {
+public:
+    ComputePipeline& get(Context& ctx, const std::string& shaderName, const std::vector<BindingSpec>& bindings,
+                         const std::vector<uint32_t>& specialization = {});
+
+private:
+    std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
 };
 
 }  // namespace svi::gpu

@@ -146,7 +146,7 @@ public:
         // A is read by the frame alone: texels no visible sample reads are
         // not computed (on a coarser grid, those no visible sample's lattice
         // cell holds).
-        gpu::ComputePipeline& pipe = aoUpdatePass(v, pipelines_, far_.active() ? &far_ : nullptr, false, true, params_.spacing);
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, far_.active() ? &far_ : nullptr, false, true, params_.spacing);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The first versions are not kept: the file holds what the parameters say.
@@ -185,7 +185,6 @@ private:
     // --ao-progressive: the direction counts of the refinements still to
     // come (progressiveDirections); empty: the cache holds its parameters' values.
     std::vector<uint32_t> refinements_;
-    PassPipelines pipelines_;
 };
 
 class LocalAmbientOcclusion final : public Technique {

@@ -53,9 +53,8 @@ public:
         const auto todo = cache_.stale(*v.pool);
         if (todo.empty()) return 0;
         const auto spec = slotPassSpecialization(v, true, true, true);
-        if (!pipeline_ || pipeline_->specialization() != spec)
-            pipeline_ = std::make_unique<gpu::ComputePipeline>(*v.ctx, "gradient_update", slotPassBindings({}), spec);
-        cache_.compute(v, *pipeline_, todo, tp.keepCacheValues);
+        cache_.compute(v, v.pipelines->get(*v.ctx, "gradient_update", slotPassBindings({}), spec), todo,
+                       tp.keepCacheValues);
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     // The frame shader's binding 9 is in its interface whichever mode it
@@ -70,7 +69,6 @@ private:
     static constexpr const char* kOwner = "phong gradient cache";
     static constexpr SlotCacheFormat kFormat{VK_FORMAT_R16G16B16A16_UNORM};
     SlotCache cache_{kOwner, kFormat};
-    std::unique_ptr<gpu::ComputePipeline> pipeline_;
     const gpu::Image* placeholder_ = nullptr;
 };
 

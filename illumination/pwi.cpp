@@ -108,7 +108,7 @@ public:
             paramBuf.upload(std::as_bytes(std::span(&ap, 1)));
             gpu::Buffer dirBuf(*v.ctx, sizeof(gpu::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             dirBuf.upload(std::as_bytes(std::span(&dq, 1)));
-            gpu::ComputePipeline& pipe = aoUpdatePass(v, segmentPasses_, nullptr, scatter);
+            gpu::ComputePipeline& pipe = aoUpdatePass(v, nullptr, scatter);
             pipe.bind(10, paramBuf);
             pipe.bind(12, dirBuf);
             segments_.compute(v, pipe, segTodo, tp.keepCacheValues, fileKey);
@@ -117,14 +117,12 @@ public:
         gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
         chainBuf.upload(std::as_bytes(std::span(chain)));
         const auto spec = slotPassSpecialization(v, scatter);
-        if (!chainPass_ || chainPass_->specialization() != spec)
-            chainPass_ = std::make_unique<gpu::ComputePipeline>(
-                *v.ctx, "pwi_chain",
-                slotPassBindings({{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}}),
-                spec);
-        chainPass_->bind(9, segments_.image());
-        chainPass_->bind(10, chainBuf);
-        light_.compute(v, *chainPass_, lightTodo, tp.keepCacheValues, fileKey);
+        gpu::ComputePipeline& chainPass = v.pipelines->get(
+            *v.ctx, "pwi_chain",
+            slotPassBindings({{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}}), spec);
+        chainPass.bind(9, segments_.image());
+        chainPass.bind(10, chainBuf);
+        light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey);
         return elapsed();
     }
 
@@ -150,8 +148,6 @@ private:
     PwiParams params_;
     bool point_ = false;
     glm::dvec3 where_{0.0};
-    PassPipelines segmentPasses_;
-    std::unique_ptr<gpu::ComputePipeline> chainPass_;
 };
 
 class PiecewiseIntegration final : public Technique {

@@ -135,13 +135,11 @@ public:
         dirBuf.upload(std::as_bytes(std::span(dirs)));
         const uint32_t blend = v.streaming || v.pool->blendEntries() > 0;
         const std::vector<uint32_t> spec = {blend, fmt.layers};
-        if (!pass_ || pass_->specialization() != spec) {
-            std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
-            for (uint32_t b = 15; b <= 18; ++b) own.push_back({b, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
-            pass_ = std::make_unique<gpu::ComputePipeline>(*v.ctx, "sh_visibility", slotPassBindings(own), spec);
-        }
-        pass_->bind(12, dirBuf);
-        for (uint32_t l = 0; l < 4; ++l) pass_->bind(15 + l, local_.image(std::min(l, fmt.layers - 1)));
+        std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+        for (uint32_t b = 15; b <= 18; ++b) own.push_back({b, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
+        gpu::ComputePipeline& pass = v.pipelines->get(*v.ctx, "sh_visibility", slotPassBindings(own), spec);
+        pass.bind(12, dirBuf);
+        for (uint32_t l = 0; l < 4; ++l) pass.bind(15 + l, local_.image(std::min(l, fmt.layers - 1)));
         auto run = [&](SlotCache& cache, uint32_t mode, const std::vector<uint32_t>& todo) {
             gpu::ShPassParams sp{};
             sp.cache = grid_;
@@ -149,8 +147,8 @@ public:
             sp.count = {directions, uint32_t(std::ceil(R / dt - 1e-9)), mode, p.bits};
             gpu::Buffer paramBuf(*v.ctx, sizeof(sp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             paramBuf.upload(std::as_bytes(std::span(&sp, 1)));
-            pass_->bind(10, paramBuf);
-            cache.compute(v, *pass_, todo, tp.keepCacheValues, fileKey);
+            pass.bind(10, paramBuf);
+            cache.compute(v, pass, todo, tp.keepCacheValues, fileKey);
         };
         if (!localTodo.empty()) run(local_, gpu::kShLocal, localTodo);
         run(global_, gpu::kShGlobal, globalTodo);
@@ -221,7 +219,6 @@ private:
     std::shared_ptr<const sh::Environment> projected_;  // the map envCoefficients_ holds
     std::array<sh::Coefficients, 3> envCoefficients_{};
     std::unique_ptr<gpu::Buffer> lightBuf_;
-    std::unique_ptr<gpu::ComputePipeline> pass_;
 };
 
 class SphericalHarmonics final : public Technique {

@@ -83,21 +83,11 @@ std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba,
     return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u, spacing};
 }
 
-gpu::ComputePipeline& PassPipelines::get(gpu::Context& ctx, const std::string& module,
-                                         const std::vector<gpu::BindingSpec>& bindings,
-                                         const std::vector<uint32_t>& specialization) {
-    std::string key = module;
-    for (uint32_t c : specialization) key += " " + std::to_string(c);
-    auto& pipe = pipelines_[key];
-    if (!pipe) pipe = std::make_unique<gpu::ComputePipeline>(ctx, module, bindings, specialization);
-    return *pipe;
-}
-
-gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, PassPipelines& pipes, const FarField* far, bool rgba,
-                                   bool readOnly, uint32_t spacing) {
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, const FarField* far, bool rgba, bool readOnly,
+                                   uint32_t spacing) {
     std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
     if (far) own.push_back({14, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
-    gpu::ComputePipeline& pipe = pipes.get(*v.ctx, far ? "ao_update_far" : "ao_update", slotPassBindings(own),
+    gpu::ComputePipeline& pipe = v.pipelines->get(*v.ctx, far ? "ao_update_far" : "ao_update", slotPassBindings(own),
                                            slotPassSpecialization(v, rgba, readOnly, false, spacing));
     if (far) pipe.bind(14, far->image());
     return pipe;

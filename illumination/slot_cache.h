@@ -77,26 +77,13 @@ private:
     std::optional<streaming::Reservation> reservation_;
 };
 
-/// A pass's compute pipelines, one per shader module and specialisation,
-/// all kept: going back to a setting (a cache spacing --quality auto probes
-/// and then takes) does not compile it again. A compile is seconds on
-/// llvmpipe and tens of seconds under GPU-assisted validation.
-class PassPipelines {
-public:
-    gpu::ComputePipeline& get(gpu::Context& ctx, const std::string& module, const std::vector<gpu::BindingSpec>& bindings,
-                              const std::vector<uint32_t>& specialization);
-
-private:
-    std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
-};
-
 /// The pipeline of shaders/ao_update.comp (transmittance along a set of
 /// directions: lao, and pwi's segments; rgba: with the rays' emission, for
-/// a cache of that format) for this specialisation, from `pipes`.
+/// a cache of that format) for this specialisation, from v.pipelines.
 /// With a far field (lao's --ao-far, an active FarField) the module
 /// ao_update_far, with `far` bound as binding 14.
-gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, PassPipelines& pipes, const FarField* far = nullptr,
-                                   bool rgba = false, bool readOnly = false, uint32_t spacing = 1);
+gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, const FarField* far = nullptr, bool rgba = false,
+                                   bool readOnly = false, uint32_t spacing = 1);
 
 /// What a cache texel holds and how densely texels sit in a slot.
 struct SlotCacheFormat {

@@ -23,6 +23,7 @@ class Context;
 class Buffer;
 class Image;
 class ComputePipeline;
+class Pipelines;
 struct BindingSpec;
 struct FrameParams;
 }  // namespace svi::gpu
@@ -133,6 +134,9 @@ struct TechniqueParams {
 /// in which slot, and the ledger its caches reserve their bytes in.
 struct VolumeOnDevice {
     gpu::Context* ctx = nullptr;
+    /// The renderer's compute pipelines, kept across frames and pools: a
+    /// pass takes its pipeline from here (gpu::Pipelines::get).
+    gpu::Pipelines* pipelines = nullptr;
     const gpu::Image* atlas = nullptr;
     const gpu::Image* tfTable = nullptr;
     const gpu::Buffer* pageTable = nullptr;

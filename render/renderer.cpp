@@ -263,6 +263,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
         cache = c.get();
         illumination::VolumeOnDevice vod;
         vod.ctx = &ctx_;
+        vod.pipelines = &pipelines_;
         vod.atlas = &pool_->atlas();
         vod.tfTable = &tfTable_;
         vod.pageTable = &pool_->pageTable();
@@ -377,18 +378,12 @@ gpu::ComputePipeline& Renderer::pipeline(const std::string& shader, std::vector<
                                          const std::vector<gpu::BindingSpec>& extra, const std::vector<uint32_t>& constants) {
     std::vector<uint32_t> spec = {blend ? 1u : 0u};
     spec.insert(spec.end(), constants.begin(), constants.end());
-    std::string key = shader;
-    for (uint32_t c : spec) key += " " + std::to_string(c);
-    auto& pipe = pipelines_[key];
-    if (!pipe) {
-        std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-                                      {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
-                                      {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
-        for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
-        b.insert(b.end(), extra.begin(), extra.end());
-        pipe = std::make_unique<gpu::ComputePipeline>(ctx_, shader, b, spec);
-    }
-    return *pipe;
+    std::vector<gpu::BindingSpec> b = {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                       {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
+                                       {8, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}};
+    for (uint32_t i : storageBindings) b.push_back({i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+    b.insert(b.end(), extra.begin(), extra.end());
+    return pipelines_.get(ctx_, shader, b, spec);
 }
 
 std::vector<float> Renderer::probe(std::span<const glm::vec3> positions) {

@@ -171,7 +171,7 @@ private:
     streaming::PoolOptions poolOptions_;  // setVolume's, without the cut: a resident pool rebuilt for a cut starts from them
     double cutTolerance_ = 0;   // resident: the cut the pool holds (streaming::PoolOptions::lodTolerance, lodView)
     std::optional<streaming::LodView> cutView_;
-    std::map<std::string, std::unique_ptr<gpu::ComputePipeline>> pipelines_;
+    gpu::Pipelines pipelines_;  // the frames' and the caches' passes'
     // Per technique with a cache, for the current volume.
     std::map<const illumination::Technique*, std::unique_ptr<illumination::Cache>> caches_;
     illumination::CacheFile* cacheFile_ = nullptr;
