@@ -63,7 +63,7 @@ const std::vector<TechniqueKnobs>& table() {
          true},
         {"sh",
          {{"--sh-spacing", {8, 4}, 2, 2, 8, {2, 4, 8}, false, 3},
-          {"--sh-bands", {2, 3}, 4, 4, 2, {2, 3, 4}, true, 2},
+          {"--sh-bands", {2, 3}, 4, 4, 2, {2, 3, 4}, true, 2, true},
           {"--sh-directions", {16, 32, 64}, 128, 128, 16, {16, 24, 32, 48, 64, 96, 128}, true, 1}}},
         {"path", {{"--spp", {4, 16}, 4096, 4096, 1, powersOfTwo(1, 4096), true, 1}}, true},
     };
