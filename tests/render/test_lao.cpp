@@ -248,39 +248,6 @@ TEST_F(Lao, GradientLightsMatchTheReference) {
     EXPECT_GT(sumLit, 1.2 * sumUnlit);
 }
 
-// --ao-progressive: a whole new cache comes first from a quarter of the
-// directions (their own spherical Fibonacci set), and the next frame
-// refines it with all of them. The first is the reference's A at 4
-// directions, the second at 16 and the image of a plain render bit for bit;
-// a converging render takes the two frames and stops.
-TEST_F(Lao, ProgressiveCacheRefinesInTheNextFrame) {
-    auto store = sceneStore("phantom", 32, 16);
-    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
-    const reference::DenseLevels dense(*store);
-    render::Renderer r(ctx()), plain(ctx());
-    r.setVolume(*store, tf);
-    plain.setVolume(*store, tf);
-    auto fs = laoFrame(*store, 48, 40);
-    const auto full = plain.render(fs);
-    fs.params.ao.progressive = true;
-    const auto first = r.render(fs);
-    EXPECT_TRUE(first.cacheRefining);
-    EXPECT_FALSE(first.converged) << "a frame on the coarse cache is not final";
-    auto quarter = modelOf(fs.params.ao);
-    quarter.directions = 4;
-    const auto e1 = cacheAgainst(r, dense, tf, quarter);
-    const auto second = r.render(fs);
-    EXPECT_FALSE(second.cacheRefining);
-    EXPECT_GT(second.updateSeconds, 0) << "the refinement";
-    const auto e2 = cacheAgainst(r, dense, tf, modelOf(fs.params.ao));
-    std::printf("[ figures ] lao progressive: first cache (4 directions) in %.3f s, max %.3g from the reference's; "
-                "refined (16) in %.3f s, max %.3g\n",
-                first.updateSeconds, e1.max, second.updateSeconds, e2.max);
-    EXPECT_LT(e1.max, 5e-5);
-    EXPECT_LT(e2.max, 5e-5);
-    expectRefinedInTheNextFrame(ctx(), *store, tf, r, fs, first, second, full);
-}
-
 // The schedule of a progressive cache: 4x the directions in each frame,
 // from a quarter of them or fewer, ending at N.
 TEST(ProgressiveDirections, FourTimesMoreInEachFrameEndingAtTheCount) {
@@ -293,43 +260,54 @@ TEST(ProgressiveDirections, FourTimesMoreInEachFrameEndingAtTheCount) {
     EXPECT_EQ(illumination::progressiveDirections(4096), V({4, 16, 64, 256, 1024, 4096}));
 }
 
-// With 64 directions the refinement takes three frames (4, 16, 64
-// directions), each cache its count's A, the last image the plain render's.
-TEST_F(Lao, ProgressiveCacheRefinesInSeveralSteps) {
+// --ao-progressive: a whole new cache comes first from a quarter of the
+// directions or fewer (their own spherical Fibonacci set), and each frame
+// after refines it with 4x as many: 16 directions take two frames (4, 16),
+// 64 three (4, 16, 64). Each cache is the reference's A at its count, the
+// last image a plain render's bit for bit; a converging render takes those
+// frames and stops.
+TEST_F(Lao, ProgressiveCacheRefinesOverFrames) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     const reference::DenseLevels dense(*store);
-    render::Renderer r(ctx()), plain(ctx());
-    r.setVolume(*store, tf);
-    plain.setVolume(*store, tf);
-    auto fs = laoFrame(*store, 48, 40);
-    fs.params.ao.directions = 64;
-    const auto full = plain.render(fs);
-    fs.params.ao.progressive = true;
-    std::vector<std::vector<float>> images;
-    for (uint32_t directions : {4u, 16u, 64u}) {
-        const auto f = r.render(fs);
-        EXPECT_EQ(f.cacheRefining, directions < 64) << directions << " directions";
-        EXPECT_GT(f.updateSeconds, 0) << directions << " directions";
-        auto model = modelOf(fs.params.ao);
-        model.directions = directions;
-        const auto e = cacheAgainst(r, dense, tf, model);
-        std::printf("[ figures ] lao progressive, step of %u directions: update %.3f s, max %.3g from the reference's\n",
-                    directions, f.updateSeconds, e.max);
-        EXPECT_LT(e.max, 5e-5) << directions << " directions";
-        images.push_back(f.rgba);
+    for (uint32_t n : {16u, 64u}) {
+        SCOPED_TRACE(std::to_string(n) + " directions");
+        render::Renderer r(ctx()), plain(ctx());
+        r.setVolume(*store, tf);
+        plain.setVolume(*store, tf);
+        auto fs = laoFrame(*store, 48, 40);
+        fs.params.ao.directions = n;
+        const auto full = plain.render(fs);
+        fs.params.ao.progressive = true;
+        const auto counts = illumination::progressiveDirections(n);
+        std::vector<std::vector<float>> images;
+        for (uint32_t directions : counts) {
+            const auto f = r.render(fs);
+            EXPECT_EQ(f.cacheRefining, directions < n) << directions;
+            EXPECT_EQ(f.converged, directions == n) << directions << ": a frame on a coarse cache is not final";
+            EXPECT_GT(f.updateSeconds, 0) << directions;
+            auto model = modelOf(fs.params.ao);
+            model.directions = directions;
+            const auto e = cacheAgainst(r, dense, tf, model);
+            std::printf("[ figures ] lao progressive to %u directions, step of %u: update %.3f s, max %.3g from the "
+                        "reference's\n",
+                        n, directions, f.updateSeconds, e.max);
+            EXPECT_LT(e.max, 5e-5) << directions;
+            if (!images.empty()) EXPECT_NE(f.rgba, images.back()) << directions;
+            images.push_back(f.rgba);
+        }
+        EXPECT_NE(images.front(), full.rgba);
+        EXPECT_EQ(images.back(), full.rgba) << "refined equals a plain render";
+        EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined, then final";
+        render::Renderer converging(ctx());
+        converging.setVolume(*store, tf);
+        const auto c = converging.renderConverged(fs, 8);
+        EXPECT_TRUE(c.converged);
+        EXPECT_EQ(c.frames, counts.size());
+        EXPECT_EQ(c.rgba, full.rgba);
     }
-    EXPECT_NE(images[0], images[1]);
-    EXPECT_NE(images[1], full.rgba);
-    EXPECT_EQ(images[2], full.rgba) << "refined equals a plain render";
-    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "refined, then final";
-    render::Renderer converging(ctx());
-    converging.setVolume(*store, tf);
-    const auto c = converging.renderConverged(fs, 8);
-    EXPECT_TRUE(c.converged);
-    EXPECT_EQ(c.frames, 3u);
-    EXPECT_EQ(c.rgba, full.rgba);
 }
+
 
 // Against a converged A (256 directions, midpoints of Δref/8 segments; on
 // every 23rd voxel, for time) the cache's error is the cost of its direction
