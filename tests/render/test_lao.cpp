@@ -270,7 +270,9 @@ TEST_F(Lao, ProgressiveCacheRefinesOverFrames) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
     const reference::DenseLevels dense(*store);
-    for (uint32_t n : {16u, 64u}) {
+    // The schedules as they must be (not read from the code under test).
+    for (const auto& counts : {std::vector<uint32_t>{4, 16}, std::vector<uint32_t>{4, 16, 64}}) {
+        const uint32_t n = counts.back();
         SCOPED_TRACE(std::to_string(n) + " directions");
         render::Renderer r(ctx()), plain(ctx());
         r.setVolume(*store, tf);
@@ -279,7 +281,6 @@ TEST_F(Lao, ProgressiveCacheRefinesOverFrames) {
         fs.params.ao.directions = n;
         const auto full = plain.render(fs);
         fs.params.ao.progressive = true;
-        const auto counts = illumination::progressiveDirections(n);
         std::vector<std::vector<float>> images;
         for (uint32_t directions : counts) {
             const auto f = r.render(fs);
