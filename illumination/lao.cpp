@@ -76,6 +76,7 @@ public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
         validate(tp.ao);
         const auto t0 = std::chrono::steady_clock::now();
+        passes_.clear();
         // Rays of R delta_ref reach at most R level-0 voxels (delta_ref is
         // the smallest spacing), and the slot's apron and trilinear cell
         // one voxel of its level each: a streamed neighbour's arrival makes
@@ -150,7 +151,7 @@ public:
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The first versions are not kept: the file holds what the parameters say.
-        cache_.compute(v, pipe, todo, tp.keepCacheValues, refinements_.empty() ? fileKey : std::string());
+        passes_ = {{"ao", cache_.compute(v, pipe, todo, tp.keepCacheValues, refinements_.empty() ? fileKey : std::string())}};
         return elapsed();
     }
 

@@ -109,6 +109,7 @@ constexpr double kAlphaMax = 0.999999;
 class PathCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
+        passes_.clear();
         validate(tp.path);
         validatePhaseG(tp.phaseG);
         const auto t0 = std::chrono::steady_clock::now();
@@ -185,7 +186,9 @@ public:
         lastPage_ = page;
         cells_ = uint64_t(std::count_if(m.begin(), m.end(), [](float x) { return x > 0; }));
         tightness_ = majorantSum > 0 ? sigmaSum / majorantSum : 0;
-        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        passes_ = {{"majorants", seconds}};  // on the host: one bound per cell of resident bricks
+        return seconds;
     }
 
     void bind(gpu::ComputePipeline& pipe) const override {

@@ -39,6 +39,7 @@ namespace {
 class GradientCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
+        passes_.clear();
         if (!tp.phong.voxelGradient) {
             cache_ = SlotCache(kOwner, kFormat);  // sample mode: nothing held
             placeholder_ = v.atlas;
@@ -53,8 +54,8 @@ public:
         const auto todo = cache_.stale(*v.pool);
         if (todo.empty()) return 0;
         const auto spec = slotPassSpecialization(v, true, true, true);
-        cache_.compute(v, v.pipelines->get(*v.ctx, "gradient_update", slotPassBindings({}), spec), todo,
-                       tp.keepCacheValues);
+        passes_ = {{"gradients", cache_.compute(v, v.pipelines->get(*v.ctx, "gradient_update", slotPassBindings({}), spec),
+                                                todo, tp.keepCacheValues)}};
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     // The frame shader's binding 9 is in its interface whichever mode it

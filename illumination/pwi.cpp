@@ -53,6 +53,7 @@ namespace {
 class PwiCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
+        passes_.clear();
         validate(tp.pwi);
         // T_seg = 1 in invisible bricks holds only while a segment stays in
         // one brick's neighbourhood.
@@ -111,7 +112,7 @@ public:
             gpu::ComputePipeline& pipe = aoUpdatePass(v, nullptr, scatter);
             pipe.bind(10, paramBuf);
             pipe.bind(12, dirBuf);
-            segments_.compute(v, pipe, segTodo, tp.keepCacheValues, fileKey);
+            passes_.push_back({"segments", segments_.compute(v, pipe, segTodo, tp.keepCacheValues, fileKey)});
         }
         const gpu::vec4 chain[2] = {{dq.x, dq.y, dq.z, float(L)}, lightAt};  // PwiBlock of pwi_chain.comp
         gpu::Buffer chainBuf(*v.ctx, sizeof(chain), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
@@ -122,7 +123,7 @@ public:
             slotPassBindings({{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}}), spec);
         chainPass.bind(9, segments_.image());
         chainPass.bind(10, chainBuf);
-        light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey);
+        if (!lightTodo.empty()) passes_.push_back({"chains", light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey)});
         return elapsed();
     }
 

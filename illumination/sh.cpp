@@ -65,6 +65,7 @@ const double kScale = std::sqrt(4 * std::numbers::pi);  // |V_k| <= sqrt(4π) fo
 class ShCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
+        passes_.clear();
         const ShParams& p = tp.sh;
         validate(p);
         const uint32_t B = v.volume->volumeDims.w;
@@ -148,7 +149,9 @@ public:
             gpu::Buffer paramBuf(*v.ctx, sizeof(sp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, gpu::kPassParameters);
             paramBuf.upload(std::as_bytes(std::span(&sp, 1)));
             pass.bind(10, paramBuf);
-            cache.compute(v, pass, todo, tp.keepCacheValues, fileKey);
+            if (!todo.empty())
+                passes_.push_back({mode == gpu::kShLocal ? "local" : "global",
+                                   cache.compute(v, pass, todo, tp.keepCacheValues, fileKey)});
         };
         if (!localTodo.empty()) run(local_, gpu::kShLocal, localTodo);
         run(global_, gpu::kShGlobal, globalTodo);

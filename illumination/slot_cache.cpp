@@ -1,6 +1,7 @@
 #include "illumination/slot_cache.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -318,9 +319,10 @@ std::vector<uint32_t> SlotCache::load(const VolumeOnDevice& v, std::span<const u
     return rest;
 }
 
-void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots,
-                        bool keepValues, const std::string& key) {
-    if (slots.empty()) return;
+double SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots,
+                          bool keepValues, const std::string& key) {
+    if (slots.empty()) return 0;
+    const auto t0 = std::chrono::steady_clock::now();
     const streaming::BrickPool& pool = *v.pool;
     const uint32_t edge = texelEdge(pool);
     const uint64_t layerWords = uint64_t(edge) * edge * edge * format_.texelBytes() / 4;
@@ -390,6 +392,7 @@ void SlotCache::compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std
         }
         computedCount_ += n;
     }
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 uint64_t SlotCache::bricks() const {

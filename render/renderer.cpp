@@ -347,6 +347,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
         r.cacheBricks = cache->bricks();
         r.cacheRefining = cache->refining();
         r.cacheFigures = cache->figures();
+        r.cachePassSeconds = cache->passSeconds();
         r.deviceBytes += cache->bytes();
     }
     r.converged = r.feedback.wanted == 0 && !r.cacheRefining;

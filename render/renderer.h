@@ -69,6 +69,7 @@ struct FrameResult {
     uint64_t cacheBytes = 0, cacheBricks = 0;  // the technique's cache (lao)
     bool cacheRefining = false;  // the cache is a coarse first version (lao --ao-progressive)
     std::vector<std::pair<std::string, double>> cacheFigures;  // Cache::figures()
+    std::vector<std::pair<std::string, double>> cachePassSeconds;  // Cache::passSeconds(): this frame's update, by pass
     // renderConverged(): frames rendered, whether the last one needed nothing
     // it did not have, and seconds from the first submit to each milestone.
     uint32_t frames = 1;

@@ -359,5 +359,22 @@ TEST_F(RenderOptions, ProgressiveLaoRendersEveryStepOfItsRefinement) {
     EXPECT_EQ(refined, plain) << "the last step's image is the plain render's";
 }
 
+// --stats gives each cache update pass its seconds (pwi: its segments and
+// its chains), summed over the frames, within the update's time.
+TEST_F(RenderOptions, StatsGiveEachUpdatePassItsTime) {
+    const std::string png = dir_->file("passes.png"), stats = dir_->file("passes.json");
+    const auto r = test::runSvi({"render", store_, "-o", png, "--size", "16x16", "--technique", "pwi", "--stats", stats});
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find("(segments "), std::string::npos) << r.output;
+    std::ifstream is(stats);
+    const auto cache = nlohmann::json::parse(is).at("cache");
+    const auto& passes = cache.at("pass_seconds");
+    ASSERT_EQ(passes.size(), 2u) << passes;
+    const double segments = passes.at("segments").get<double>(), chains = passes.at("chains").get<double>();
+    EXPECT_GT(segments, 0);
+    EXPECT_GT(chains, 0);
+    EXPECT_LE(segments + chains, cache.at("update_seconds").get<double>());
+}
+
 }  // namespace
 }  // namespace svi

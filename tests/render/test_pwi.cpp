@@ -286,7 +286,8 @@ TEST_F(Pwi, InScatteringIsTheShadowRaysEmission) {
 }
 
 // The light and the parameters recompute the caches; the camera does not.
-// One light only, and segments within a brick.
+// One light only, and segments within a brick. Each update says what its
+// two passes took (--stats: cache.pass_seconds), within the update's time.
 TEST_F(Pwi, UpdatesOnLightChangeOnly) {
     auto store = sceneStore("phantom", 32, 16);
     auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
@@ -295,8 +296,16 @@ TEST_F(Pwi, UpdatesOnLightChangeOnly) {
     auto fs = frame(*store, 16, 16, "dir:-0.3,-1,-0.5");
     const auto first = r.render(fs);
     EXPECT_GT(first.updateSeconds, 0);
+    ASSERT_EQ(first.cachePassSeconds.size(), 2u);
+    EXPECT_EQ(first.cachePassSeconds[0].first, "segments");
+    EXPECT_EQ(first.cachePassSeconds[1].first, "chains");
+    EXPECT_GT(first.cachePassSeconds[0].second, 0);
+    EXPECT_GT(first.cachePassSeconds[1].second, 0);
+    EXPECT_LE(first.cachePassSeconds[0].second + first.cachePassSeconds[1].second, first.updateSeconds);
     fs.camera.eye += glm::dvec3(3, 0, 0);
-    EXPECT_EQ(r.render(fs).updateSeconds, 0) << "a new camera keeps the caches";
+    const auto moved = r.render(fs);
+    EXPECT_EQ(moved.updateSeconds, 0) << "a new camera keeps the caches";
+    EXPECT_TRUE(moved.cachePassSeconds.empty()) << "and runs no pass";
     fs.lights = {illumination::parseLight("dir:0.3,-1,-0.5")};
     EXPECT_GT(r.render(fs).updateSeconds, 0) << "a new light direction recomputes them";
     fs.lights = {illumination::parseLight("point:1,2,3")};

@@ -460,12 +460,15 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
 
 // --stats: what the render did, as JSON.
 void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& plan, const render::FrameResult& r,
-                const std::vector<double>& frameTimes, double updateSeconds, const std::string& tfArg, const nlohmann::json& quality,
+                const std::vector<double>& frameTimes, double updateSeconds,
+                const std::vector<std::pair<std::string, double>>& passSeconds, const std::string& tfArg, const nlohmann::json& quality,
                 const sparse::Store& store, const streaming::DevicePool& pool, const streaming::MemoryBudget& ledger,
                 const gpu::Context& ctx) {
     const double fastest = *std::min_element(frameTimes.begin(), frameTimes.end());
     nlohmann::json figures = nlohmann::json::object();
     for (const auto& [name, value] : r.cacheFigures) figures[name] = value;
+    nlohmann::json passes = nlohmann::json::object();
+    for (const auto& [name, seconds] : passSeconds) passes[name] = seconds;
     nlohmann::json j = {
         {"device", r.device},
         {"image", {{"width", r.width}, {"height", r.height}}},
@@ -478,7 +481,9 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
         {"frame_seconds_min", fastest},
         {"samples_per_second_max", r.samplesTotal / std::max(fastest, 1e-9)},
         {"bricks_resident", r.bricksResident},
-        {"cache", {{"update_seconds", updateSeconds}, {"bytes", r.cacheBytes}, {"bricks", r.cacheBricks}, {"figures", figures}}},
+        {"cache",
+         {{"update_seconds", updateSeconds}, {"pass_seconds", passes}, {"bytes", r.cacheBytes}, {"bricks", r.cacheBricks},
+          {"figures", figures}}},
         {"bytes_on_device", r.deviceBytes},
         {"level", r.level},
         {"camera", plan.fs.camera.describe()},
@@ -568,11 +573,22 @@ private:
 struct RenderJob {
     render::FrameResult frame;
     double updateSeconds = 0;  // the technique's cache updates, all frames
+    std::vector<std::pair<std::string, double>> passSeconds;  // of those, each update pass's, all frames
     std::optional<render::QualityFit> autoFit;
     render::QualityChoice autoChoice;
     std::optional<render::ProgressiveResult> progressive;
     double firstFrameRmse = -1, firstFrameRatio = 1;  // streamed --target-error: the first frame against the mean
 };
+
+// Frame f's cache update, added to the job's: in all, and by pass.
+void addUpdate(RenderJob& job, const render::FrameResult& f) {
+    job.updateSeconds += f.updateSeconds;
+    for (const auto& [pass, seconds] : f.cachePassSeconds) {
+        auto it = std::find_if(job.passSeconds.begin(), job.passSeconds.end(), [&](const auto& p) { return p.first == pass; });
+        if (it == job.passSeconds.end()) job.passSeconds.push_back({pass, seconds});
+        else it->second += seconds;
+    }
+}
 
 // --quality auto, then the frames: streamed until converged (resident, the
 // first frame is final), then path's batches to --target-error.
@@ -600,9 +616,9 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
     std::vector<float> firstFrame;  // streamed --target-error: the image on the first pool, for its bias
     const uint32_t maxFrames = stream ? a.maxFrames : fs.technique->refinementFrames(fs.params);
     if (stream || plan.targetError == 0) r = renderer.renderConverged(fs, maxFrames, [&](const render::FrameResult& f) {
-        job.updateSeconds += f.updateSeconds;
+        addUpdate(job, f);
         if (f.cacheRefining)
-            std::fprintf(stderr, "svi render: frame %u: %.3f s on a first cache from a quarter of the directions "
+            std::fprintf(stderr, "svi render: frame %u: %.3f s on a first cache from fewer directions "
                          "(updated in %.3f s); refining\n", f.frames, f.frameSeconds, f.updateSeconds);
         if (stream && plan.targetError > 0 && firstFrame.empty()) firstFrame = f.rgba;
         if (stream)
@@ -641,7 +657,7 @@ RenderJob runJob(const RenderArgs& a, RenderPlan& plan, render::Renderer& render
                      job.firstFrameRmse, job.firstFrameRatio);
     }
     const uint32_t frames = r.frames;
-    job.updateSeconds += progressive.frame.updateSeconds;
+    addUpdate(job, progressive.frame);
     r = progressive.frame;
     r.frames = stream ? frames : 1;
     return job;
@@ -772,7 +788,7 @@ int runRender(const RenderArgs& a) {
     for (uint32_t i = 1; i < a.repeat; ++i) {
         r = renderer.render(fs);
         frameTimes.push_back(r.frameSeconds);
-        job.updateSeconds += r.updateSeconds;
+        addUpdate(job, r);
     }
 
     std::fprintf(stderr,
@@ -781,9 +797,18 @@ int runRender(const RenderArgs& a) {
                  r.width, r.height, r.technique.c_str(), r.level, (unsigned long long)r.bricksResident,
                  sparse::formatBytes(r.deviceBytes).c_str(), r.frameSeconds, (unsigned long long)r.samplesTotal,
                  r.samplesTotal / std::max(r.frameSeconds, 1e-9) / 1e6, r.uploadSeconds);
-    if (r.cacheBytes)
-        std::fprintf(stderr, "svi render: %s cache: %llu bricks, %s, updated in %.3f s\n", r.technique.c_str(),
-                     (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), job.updateSeconds);
+    if (r.cacheBytes) {
+        std::string passes;
+        for (const auto& [name, seconds] : job.passSeconds) {
+            char p[96];
+            std::snprintf(p, sizeof p, "%s%s %.3f s", passes.empty() ? " (" : ", ", name.c_str(), seconds);
+            passes += p;
+        }
+        if (!passes.empty()) passes += ")";
+        std::fprintf(stderr, "svi render: %s cache: %llu bricks, %s, updated in %.3f s%s\n", r.technique.c_str(),
+                     (unsigned long long)r.cacheBricks, sparse::formatBytes(r.cacheBytes).c_str(), job.updateSeconds,
+                     passes.c_str());
+    }
     for (const auto& [name, value] : r.cacheFigures)
         std::fprintf(stderr, "svi render: %s cache: %s %.4g\n", r.technique.c_str(), name.c_str(), value);
 
@@ -797,7 +822,8 @@ int runRender(const RenderArgs& a) {
     }
 
     if (!a.stats.empty())
-        writeStats(a.stats, a, plan, r, frameTimes, job.updateSeconds, tfArg, quality, *store, pool, ledger, ctx);
+        writeStats(a.stats, a, plan, r, frameTimes, job.updateSeconds, job.passSeconds, tfArg, quality, *store, pool, ledger,
+                   ctx);
     auto messages = ctx.validationMessages();
     for (const auto& m : messages) std::fprintf(stderr, "svi render: validation %s\n", m.c_str());
     if (!messages.empty() && ctx.validation().failOnMessage) {
