@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Benchmark of the techniques with a cache (not a test): on a 256^3 scene,
-# the cache update, its bytes and the fastest 512^2 frame, for sh per band
+# the cache update (and its passes' shares), its bytes and the fastest 512^2 frame, for sh per band
 # count, then for lao and pwi beside phong (issue 9's figures).
 #
 #   bench/cache-bench.sh [BUILD_DIR] [SIZE] [REPEAT]
@@ -31,19 +31,23 @@ trap 'rm -rf "$work"' EXIT
 export LP_NUM_THREADS=2
 "$svi" generate phantom "$work/p.vdb" --size "$size" >/dev/null 2>&1
 json() { python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print(j$2)" "$1"; }
-echo "| bands | visibility update (s) | caches (MiB) | bricks | frame 512² (s) |"
-echo "|---|---|---|---|---|"
+# The update's passes and their seconds (--stats cache.pass_seconds), e.g. "segments 9.10, chains 3.20".
+passes() {
+  python3 -c "import json,sys; p=json.load(open(sys.argv[1]))['cache']['pass_seconds']; print(', '.join('%s %.2f' % kv for kv in p.items()) or '-')" "$1"
+}
+echo "| bands | visibility update (s) | of it, passes (s) | caches (MiB) | bricks | frame 512² (s) |"
+echo "|---|---|---|---|---|---|"
 for b in 2 3 4; do
   "$svi" render "$work/p.vdb" -o "$work/o.png" --technique sh --sh-bands "$b" --size 512x512 --repeat "$repeat" \
     --stats "$work/s.json" 2>/dev/null
-  printf '| %s | %.1f | %.1f | %s | %.2f |\n' "$b" "$(json "$work/s.json" "['cache']['update_seconds']")" \
-    "$(json "$work/s.json" "['cache']['bytes']/1048576")" "$(json "$work/s.json" "['cache']['bricks']")" \
+  printf '| %s | %.1f | %s | %.1f | %s | %.2f |\n' "$b" "$(json "$work/s.json" "['cache']['update_seconds']")" \
+    "$(passes "$work/s.json")" "$(json "$work/s.json" "['cache']['bytes']/1048576")" "$(json "$work/s.json" "['cache']['bricks']")" \
     "$(json "$work/s.json" "['frame_seconds_min']")"
 done
 
 echo
-echo "| technique | transfer-function update (s) | light update (s) | cache (MiB) | cache bricks | frame 512² (s) |"
-echo "|---|---|---|---|---|---|"
+echo "| technique | transfer-function update (s) | of it, passes (s) | light update (s) | cache (MiB) | cache bricks | frame 512² (s) |"
+echo "|---|---|---|---|---|---|---|"
 for t in phong lao pwi pwi-scatter; do
   opts=(--technique "$t")
   [ "$t" = pwi-scatter ] && opts=(--technique pwi --pwi-scatter 1)
@@ -52,7 +56,7 @@ for t in phong lao pwi pwi-scatter; do
   update=$(json "$work/s.json" "['cache']['update_seconds']")
   light=0
   [ "${t%-scatter}" = pwi ] && light=$update
-  printf "| %s | %.2f | %.2f | %.1f | %s | %.3f |\n" "$t" "$update" "$light" \
+  printf "| %s | %.2f | %s | %.2f | %.1f | %s | %.3f |\n" "$t" "$update" "$(passes "$work/s.json")" "$light" \
     "$(json "$work/s.json" "['cache']['bytes'] / 1048576")" "$(json "$work/s.json" "['cache']['bricks']")" \
     "$(json "$work/s.json" "['frame_seconds_min']")"
 done
