@@ -151,7 +151,8 @@ public:
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The first versions are not kept: the file holds what the parameters say.
-        passes_ = {{"ao", cache_.compute(v, pipe, todo, tp.keepCacheValues, refinements_.empty() ? fileKey : std::string())}};
+        const std::string writeKey = refinements_.empty() ? fileKey : std::string();
+        passes_ = {{"ao", cache_.compute(v, pipe, todo, tp.keepCacheValues, writeKey)}};
         return elapsed();
     }
 

@@ -54,8 +54,8 @@ public:
         const auto todo = cache_.stale(*v.pool);
         if (todo.empty()) return 0;
         const auto spec = slotPassSpecialization(v, true, true, true);
-        passes_ = {{"gradients", cache_.compute(v, v.pipelines->get(*v.ctx, "gradient_update", slotPassBindings({}), spec),
-                                                todo, tp.keepCacheValues)}};
+        gpu::ComputePipeline& pass = v.pipelines->get(*v.ctx, "gradient_update", slotPassBindings({}), spec);
+        passes_ = {{"gradients", cache_.compute(v, pass, todo, tp.keepCacheValues)}};
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     // The frame shader's binding 9 is in its interface whichever mode it

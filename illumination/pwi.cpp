@@ -123,7 +123,8 @@ public:
             slotPassBindings({{9, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}}), spec);
         chainPass.bind(9, segments_.image());
         chainPass.bind(10, chainBuf);
-        if (!lightTodo.empty()) passes_.push_back({"chains", light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey)});
+        if (!lightTodo.empty())
+            passes_.push_back({"chains", light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey)});
         return elapsed();
     }
 

@@ -144,8 +144,8 @@ public:
     /// caller has bound the pass's own. keepValues: a host copy per slot.
     /// With a cache file and a key, each computed brick is added to it.
     /// Returns the seconds it took (0 for no slots).
-    double compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots, bool keepValues,
-                 const std::string& key = {});
+    double compute(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, std::span<const uint32_t> slots,
+                   bool keepValues, const std::string& key = {});
     /// Bricks filled from the cache file and bricks computed, since the cache was made.
     uint64_t loaded() const { return loaded_; }
     uint64_t computedBricks() const { return computedCount_; }

@@ -182,9 +182,9 @@ public:
     virtual std::vector<std::pair<std::string, double>> figures() const { return {}; }
     /// The seconds each update pass took in the last update, by pass (lao:
     /// "ao"; pwi: "segments", "chains"; sh: "local", "global"; phong:
-    /// "gradients"; path: "majorants", on the host): none when the cache was up to date or came from the
-    /// cache file. What update() returns beyond their sum is bookkeeping and
-    /// file loads.
+    /// "gradients"; path: "majorants", on the host): none when the cache
+    /// was up to date or came from the cache file. What update() returns
+    /// beyond their sum is bookkeeping and file loads.
     std::vector<std::pair<std::string, double>> passSeconds() const { return passes_; }
     /// Whether the cache holds a coarse first version that the next update
     /// refines (a frame on it is not converged).

@@ -1,5 +1,6 @@
-# svi::render: the ray-cast frame on the device (on svi::gpu), camera, transfer function, image output, and the image distances
-# and charts of `svi bench`.
+# svi::render: the ray-cast frame on the device (on svi::gpu), camera,
+# transfer function, image output, and the image distances and charts of
+# `svi bench`.
 add_library(svi_render
   renderer.cpp
   camera.cpp transfer_function.cpp image_io.cpp

@@ -390,7 +390,8 @@ QualityFit measureQuality(Renderer& r, const FrameSettings& base) {
             for (size_t j = 0; j < t->knobs.size(); ++j)
                 if (j != i) applyQuality(warm, t->knobs[j].parameter, t->knobs[j].probes.front());
             applyQuality(warm, k.parameter, v);
-            r.render(warm);
+            const FrameResult f = r.render(warm);
+            fit.probeSeconds += f.frameSeconds + f.updateSeconds;  // what choosing cost, compiles included
         }
     }
     auto frame = [&](const FrameSettings& fs, double& seconds) {

@@ -71,7 +71,7 @@ struct QualityFit {
     std::vector<KnobFit> knobs;
     double timeA = 0, timeB = 0;
     double referenceSeconds = 0;  // the reference's update and frame
-    double probeSeconds = 0;      // the probes' and the reference's updates and frames
+    double probeSeconds = 0;      // the warm-ups', the probes' and the reference's updates and frames
     std::vector<float> reference; // the reference image (same frame settings); path: none
     /// A setting's predicted error: the knobs' errors summed, not in
     /// quadrature (lao: a coarse cache lattice's error and a long step's

@@ -20,9 +20,9 @@
 #include "illumination/light.h"
 #include "illumination/technique.h"
 #include "render/camera.h"
-#include "streaming/device_pool.h"
 #include "render/transfer_function.h"
 #include "sparse/store.h"
+#include "streaming/device_pool.h"
 
 namespace svi::gpu {
 struct FrameParams;
@@ -169,10 +169,11 @@ private:
                                    const std::vector<uint32_t>& constants = {});
 
     std::string selectedView_;  // streaming: the view (and tolerance) the pool's level selection is for
-    streaming::PoolOptions poolOptions_;  // setVolume's, without the cut: a resident pool rebuilt for a cut starts from them
+    // setVolume's, without the cut: a resident pool rebuilt for a cut starts from them.
+    streaming::PoolOptions poolOptions_;
     double cutTolerance_ = 0;   // resident: the cut the pool holds (streaming::PoolOptions::lodTolerance, lodView)
     std::optional<streaming::LodView> cutView_;
-    gpu::Pipelines pipelines_;  // the frames' and the caches' passes'
+    gpu::Pipelines pipelines_;  // every pipeline made, the frames' and the cache passes', kept across pools
     // Per technique with a cache, for the current volume.
     std::map<const illumination::Technique*, std::unique_ptr<illumination::Cache>> caches_;
     illumination::CacheFile* cacheFile_ = nullptr;

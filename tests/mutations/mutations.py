@@ -63,7 +63,7 @@ MUTATIONS = [
      "return tp.ao.progressive ? 2u : 1;",
      "svi_cli_tests", "RenderOptions.ProgressiveLaoRendersEveryStepOfItsRefinement"),
     ("pwi-pass-seconds", "pwi: each update pass's seconds are reported", "illumination/pwi.cpp",
-     'if (!lightTodo.empty()) passes_.push_back({"chains", light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey)});',
+     'passes_.push_back({"chains", light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey)});',
      "light_.compute(v, chainPass, lightTodo, tp.keepCacheValues, fileKey);",
      "svi_render_tests", "Pwi.UpdatesOnLightChangeOnly"),
     ("stats-pass-seconds", "--stats: cache.pass_seconds holds each pass's seconds", "tools/svi/cmd_render.cpp",

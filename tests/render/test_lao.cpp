@@ -294,7 +294,9 @@ TEST_F(Lao, ProgressiveCacheRefinesOverFrames) {
                         "reference's\n",
                         n, directions, f.updateSeconds, e.max);
             EXPECT_LT(e.max, 5e-5) << directions;
-            if (!images.empty()) EXPECT_NE(f.rgba, images.back()) << directions;
+            if (!images.empty()) {
+                EXPECT_NE(f.rgba, images.back()) << directions;
+            }
             images.push_back(f.rgba);
         }
         EXPECT_NE(images.front(), full.rgba);
