@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 #include <cstdio>
 #include <glm/glm.hpp>
 
@@ -175,6 +176,54 @@ TEST_F(Lao, FarZoneSamplesTheCoarserLevel) {
     EXPECT_THROW(r.render(fs), InputError) << "the store has no level 3";
 }
 
+// An update's batches take what the ledger has left, down to one slot: the
+// same cache with half the staging a roomy ledger's update took left stays
+// within the ledger and gives the same image.
+TEST_F(Lao, UpdateBatchesFitWhatTheLedgerHasLeft) {
+    auto store = sceneStore("phantom", 64, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto fs = laoFrame(*store, 32, 32);
+    fs.params.keepCacheValues = false;
+    // `leave`: the bytes the ledger has left for the update's staging once
+    // the pool is built and the frame's and the cache's own are reserved
+    // (a reservation takes the rest; the pool's host caches size themselves
+    // by what is left, so it comes after them).
+    uint64_t before = 0;  // the table, the frame buffers and the cache, from the roomy run
+    auto renderIn = [&](streaming::MemoryBudget& ledger, std::optional<uint64_t> leave) {
+        streaming::PoolOptions po;
+        po.memory = &ledger;
+        render::Renderer r(ctx());
+        r.setVolume(*store, tf, po);
+        std::optional<streaming::Reservation> squeeze;
+        if (leave) {
+            squeeze = ledger.reserve(ledger.available() - before - *leave, "squeeze");
+            EXPECT_TRUE(squeeze.has_value());
+        }
+        const auto img = r.render(fs);
+        EXPECT_EQ(r.pool().level(), 0u);
+        return img.rgba;
+    };
+    streaming::MemoryBudget roomy;
+    const auto image = renderIn(roomy, std::nullopt);
+    const auto owners = roomy.peakByOwner();
+    before = owners.at("transfer-function table") + owners.at("frame buffers") + owners.at("lao cache");
+    const uint64_t staging = owners.at("lao cache update staging");
+    streaming::MemoryBudget tight(roomy.peak() + staging);
+    std::vector<float> got;
+    try {
+        got = renderIn(tight, staging / 2);
+    } catch (const streaming::BudgetError& e) {
+        FAIL() << "with half the staging left: " << e.what();
+    }
+    const uint64_t used = tight.peakByOwner().at("lao cache update staging");
+    std::printf("[ figures ] lao update staging: %s in a roomy ledger, %s with %s left\n",
+                sparse::formatBytes(staging).c_str(), sparse::formatBytes(used).c_str(),
+                sparse::formatBytes(staging / 2).c_str());
+    EXPECT_LE(used, staging / 2);
+    EXPECT_LE(tight.peak(), tight.limit());
+    EXPECT_EQ(got, image) << "batches of any size compute the same cache";
+}
+
 // The far field is in the ledger: its image while kept, its staging and
 // source slab too while it is built (within what svi render holds back from
 // the pool for it). Where the ledger cannot hold it, fit()
@@ -198,7 +247,7 @@ TEST_F(Lao, FarFieldIsHeldInTheLedger) {
     illumination::TechniqueParams tp;
     tp.ao.far = 2;
     tp.ao.farLevel = 1;
-    EXPECT_GE(illumination::laoTechnique().cacheFixedBytes(tp, store->info()), roomy.peakByOwner().at("lao far field"));
+    EXPECT_GE(illumination::laoTechnique().cacheFixedBytes(tp, store->info(), false), roomy.peakByOwner().at("lao far field"));
 
     streaming::MemoryBudget tight(far.bytes() / 2);
     v.memory = &tight;
