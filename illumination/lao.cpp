@@ -219,7 +219,7 @@ public:
     // source slab and row. The image's rows are taken as padded to 256 bytes
     // and its slices to 8 rows, more than the driver's tiling needs
     // (lavapipe: 64 bytes by 4 rows; a 17^3 u8 image takes 21 760 bytes).
-    uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info) const override {
+    uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info, bool) const override {
         if (tp.ao.far == 0 || tp.ao.farLevel >= info.levels.size()) return 0;
         const auto& d = info.levels[tp.ao.farLevel].dims;
         const uint64_t bpv = streaming::chooseEncoding(info).bytesPerVoxel(), row = (d[0] + 1) * bpv;

@@ -19,25 +19,46 @@
 // Both caches are SlotCaches (R16 on the atlas's slot grid, apron included):
 // sparse like the pool, a value per voxel of every resident brick. A new
 // light (direction or position), L or step recomputes both; the camera and
-// the phase are free (the phase is shading's). A brick arriving in a
-// streaming pool recomputes its segments and then every chain (a chain
-// crosses other bricks). One light, directional or point, inside the volume
-// or out; the default is a directional one from above the front right, not
-// the headlight, under which shadows would fall out of sight.
+// the phase are free (the phase is shading's). One light, directional or
+// point, inside the volume or out; the default is a directional one from
+// above the front right, not the headlight, under which shadows would fall
+// out of sight.
+//
+// Out of core: a streaming pool holds some bricks of some levels, and a
+// chain crosses bricks that are not resident. With a directional light (and
+// no in-scattering) its T_l comes from the light sweep instead: every brick
+// of a level, in light order through streaming::walkBricks, each brick's
+// chains ending in the T_l of the neighbours nearer the light, written to
+// the cache file (PwiCache::sweep, shaders/pwi_sweep.comp). A slot of that
+// level then loads its brick's record, whatever else is resident; the
+// sweep's working set is one brick's (sweepBytes), not the volume's. A
+// point light (no single light order) or in-scattering: a brick arriving
+// recomputes its segments and then every chain on the pool, as resident.
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <set>
+#include <unistd.h>
 #include <glm/geometric.hpp>
 
 #include "gpu/buffer.h"
 #include "gpu/context.h"
 #include "gpu/pipeline.h"
+#include "illumination/cache_file.h"
 #include "illumination/slot_cache.h"
 #include "illumination/technique.h"
 #include "shaders/shared/frame_params.h"
 #include "shaders/shared/ao_params.h"
 #include "sparse/errors.h"
+#include "streaming/brick_assembler.h"
 #include "streaming/brick_pool.h"
+#include "streaming/brick_walk.h"
+#include "streaming/host_cache.h"
 
 namespace svi::illumination {
 
@@ -49,6 +70,29 @@ void validate(const PwiParams& p) {
 }
 
 namespace {
+
+// A cache file of this process's own that is never committed (its records
+// live in an unnamed file, sparse::AtomicFile): a name no other one takes.
+std::string privateCachePath(const std::string& what) {
+    static std::atomic<uint64_t> made{0};
+    return (std::filesystem::temp_directory_path() /
+            ("svi-pwi-" + what + "-" + std::to_string(::getpid()) + "-" + std::to_string(made++) + ".svicache"))
+        .string();
+}
+
+// The light sweep's working set (PwiCache::sweep) for bricks of B^3 with
+// `halo` voxels of data around them: on the device the data, the segments,
+// 8 record places (7 upstream, the output) and the parameters; on the host
+// the walk's neighbourhood, the upstream records as read and the output as
+// read back.
+struct SweepBytes {
+    uint64_t device = 0, host = 0;
+};
+SweepBytes sweepBytes(uint32_t B, uint32_t halo) {
+    const uint64_t E = B + 2, data = uint64_t(B + 2 * halo) * (B + 2 * halo) * (B + 2 * halo) * 4;
+    const uint64_t record = E * E * E / 2 * 4;
+    return {sizeof(gpu::FrameParams) + 96 + data + E * E * E * 4 + 9 * record, data + 9 * record};
+}
 
 class PwiCache final : public Cache {
 public:
@@ -75,8 +119,7 @@ public:
         const SlotCacheFormat format{scatter ? VK_FORMAT_R16G16B16A16_SNORM : VK_FORMAT_R16_UNORM};
         segments_.setFormat(format);
         light_.setFormat(format);
-        segments_.fit(v);
-        light_.fit(v);
+        light_.fit(v);  // the segments' image only where chains run on the pool (below)
         PwiParams key = tp.pwi;
         key.scatter = scatter;
         if (!(key == params_) || point != point_ || where != where_) {
@@ -85,16 +128,47 @@ public:
             where_ = where;
             segments_.invalidate();
             light_.invalidate();
+            swept_.clear();
         }
+        const std::string fileKey = this->fileKey();
+        const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+        // A streaming pool takes T_l from the light sweep, level by level,
+        // through the cache file (the user's, else a private one): a slot's
+        // values then do not depend on what else is resident, so neither
+        // segments nor chains run on the pool.
+        if (v.streaming && !point && !scatter) {
+            if (!v.cacheFile && !privateFile_)
+                privateFile_ = std::make_unique<CacheFile>(privateCachePath("light"));
+            VolumeOnDevice w = v;
+            if (!w.cacheFile) w.cacheFile = privateFile_.get();
+            auto todo = light_.stale(*w.pool);
+            if (todo.empty()) return 0;
+            todo = light_.load(w, todo, fileKey, tp.keepCacheValues);
+            std::set<uint32_t> levels;
+            for (uint32_t slot : todo) levels.insert(w.pool->keyOfSlot(slot)->level);
+            double sweepSeconds = 0;
+            bool swept = false;
+            for (uint32_t level : levels)
+                if (!swept_.count(level) && sweepHalo(level) <= w.volume->volumeDims.w) {
+                    sweepSeconds += sweep(w, level, fileKey);
+                    swept_.insert(level);
+                    swept = true;
+                }
+            if (swept) {
+                passes_.push_back({"sweep", sweepSeconds});
+                todo = light_.load(w, todo, fileKey, tp.keepCacheValues);
+            }
+            if (todo.empty()) return elapsed();
+            // What the sweep could not give (a halo beyond the brick size): chains on the pool.
+        }
+        segments_.fit(v);
         auto segTodo = segments_.stale(*v.pool);
         if (!segTodo.empty()) light_.invalidate();  // a new segment changes the chains through it
         if (segTodo.empty() && light_.stale(*v.pool).empty()) return 0;
         // What the cache file holds under these parameters needs no pass
         // (the chains' segments are loaded too: a chain not on file crosses them).
-        const std::string fileKey = this->fileKey();
         segTodo = segments_.load(v, segTodo, fileKey, tp.keepCacheValues);
         const auto lightTodo = light_.load(v, light_.stale(*v.pool), fileKey, tp.keepCacheValues);
-        const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
         if (segTodo.empty() && lightTodo.empty()) return elapsed();
 
         const double deltaRef = v.volume->march.w, L = params_.segment * deltaRef, dt = params_.step * deltaRef;
@@ -134,7 +208,8 @@ public:
     std::vector<float> values(uint32_t slot) const override { return light_.values(slot); }
     std::vector<std::pair<std::string, double>> figures() const override {
         return {{"bricks_loaded", double(segments_.loaded() + light_.loaded())},
-                {"bricks_computed", double(segments_.computedBricks() + light_.computedBricks())}};
+                {"bricks_computed", double(segments_.computedBricks() + light_.computedBricks())},
+                {"bricks_swept", double(sweptBricks_)}};
     }
 
 private:
@@ -146,11 +221,156 @@ private:
         return k;
     }
 
+    // Voxels of data around a brick that its segments read at `level`: a
+    // segment (L <= segment delta_ref level-0 voxels along any axis), the
+    // apron texel and the trilinear cell.
+    uint32_t sweepHalo(uint32_t level) const {
+        return uint32_t(std::ceil(params_.segment / double(1u << level))) + 2;
+    }
+    double sweep(const VolumeOnDevice& v, uint32_t level, const std::string& fileKey);
+
     SlotCache segments_{"pwi segment cache"}, light_{"pwi light cache"};
     PwiParams params_;
     bool point_ = false;
     glm::dvec3 where_{0.0};
+    std::set<uint32_t> swept_;  // levels whose visible bricks' T_l the cache file holds from a sweep
+    std::unique_ptr<CacheFile> privateFile_;  // the sweep's records without a cache file of the user's
+    uint64_t sweptBricks_ = 0;                // bricks the sweeps computed, the light front's included
 };
+
+// The light sweep (a directional light, a streaming pool): T_l of every
+// brick of one level, visited by streaming::walkBricks in light order
+// (nearest the light first) with its data and a halo for its segments;
+// shaders/pwi_sweep.comp computes the brick's segments and then its chains,
+// each chain ending in the T_l record of the neighbour nearer the light that
+// it enters. Every brick of the level gets a record, invisible and empty
+// ones too (their T_seg is 1, so their chains only carry the light across):
+// visible bricks' records go to the cache file as the pool's "pwi light
+// cache" bricks, under the same key (a slot loads them), the others to a
+// file of the sweep's own, dropped after it. A brick's upstream neighbours
+// are read back from those files, so what the sweep holds is one brick's
+// neighbourhood and buffers (sweepBytes), whatever the volume's size.
+// Returns the seconds it took.
+double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::string& fileKey) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const sparse::Store& store = *v.store;
+    const sparse::StoreInfo& info = store.info();
+    const sparse::LevelInfo& lv = info.levels[level];
+    const uint32_t B = info.brickSize, E = B + 2, halo = sweepHalo(level);
+    const uint64_t texels = uint64_t(E) * E * E, recordWords = texels / 2;
+    const uint64_t dataBytes = uint64_t(B + 2 * halo) * (B + 2 * halo) * (B + 2 * halo) * 4;
+    const double deltaRef = v.volume->march.w, L = params_.segment * deltaRef, dt = params_.step * deltaRef;
+    const gpu::vec4 dq = toIndex(*v.volume, where_);
+    // Per axis the light's side: the neighbour a chain may end in.
+    auto sign = [](float x) { return x > 0 ? 1 : x < 0 ? -1 : 0; };
+    const int side[3] = {sign(dq.x), sign(dq.y), sign(dq.z)};
+    // Links a chain takes at most across the brick's texel range, B + 2 voxels along its longest axis.
+    const double longest = std::max({std::abs(dq.x), std::abs(dq.y), std::abs(dq.z)}) * L / double(1u << level);
+    const uint32_t links = uint32_t(std::ceil((B + 2) / longest)) + 2;
+
+    // The buffers are device memory (v.memory), the rest host memory
+    // (v.hostMemory; on lavapipe the same ledger). The walk reserves its
+    // neighbourhood itself.
+    streaming::MemoryBudget& device = *v.memory;
+    streaming::MemoryBudget& host = v.hostMemory ? *v.hostMemory : *v.memory;
+    const std::string owner = "pwi light sweep";
+    const SweepBytes need = sweepBytes(B, halo);
+    auto heldDevice = device.reserve(need.device, owner);
+    auto heldHost = heldDevice ? host.reserve(need.host - dataBytes, owner) : std::nullopt;
+    if (!heldDevice || !heldHost)
+        throw streaming::BudgetError("the pwi light sweep needs " + sparse::formatBytes(need.device + need.host) +
+                                     ", the budget has " + sparse::formatBytes(host.available()) + " left");
+    const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, ubo = VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT;
+    gpu::Buffer frame(*v.ctx, sizeof(gpu::FrameParams), ubo, gpu::MemoryUse::Device, owner);
+    frame.upload(std::as_bytes(std::span(v.volume, 1)));
+    gpu::Buffer params(*v.ctx, 96, ubo, gpu::MemoryUse::Device, owner);
+    gpu::Buffer data(*v.ctx, dataBytes, ssbo, gpu::MemoryUse::Device, owner);
+    gpu::Buffer segs(*v.ctx, texels * 4, ssbo, gpu::MemoryUse::Device, owner);
+    gpu::Buffer window(*v.ctx, 8 * recordWords * 4, ssbo, gpu::MemoryUse::Device, owner);
+    gpu::Buffer out(*v.ctx, recordWords * 4, ssbo, gpu::MemoryUse::Readback, owner);
+    const std::vector<gpu::BindingSpec> bindings{{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                                 {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
+                                                 {20, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                                 {21, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                                 {22, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                                 {23, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                                 {24, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+    // Specialisation constants 0..5: common.glsl's 0 at its default, 5 the pass.
+    gpu::ComputePipeline& segPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 0});
+    gpu::ComputePipeline& chainPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 1});
+    for (gpu::ComputePipeline* p : {&segPass, &chainPass}) {
+        p->bind(0, frame);
+        p->bind(2, *v.tfTable);
+        p->bind(20, params);
+        p->bind(21, data);
+        p->bind(22, segs);
+        p->bind(23, window);
+        p->bind(24, out);
+    }
+
+    // Where each brick's record goes, and comes back from for the bricks
+    // downstream: a visible one's to the cache file, the others' to the
+    // sweep's own (unnamed where the system allows: sparse::AtomicFile).
+    const std::string name = "pwi light cache", key = light_.fileKey(v, fileKey);
+    CacheFile front(privateCachePath("front"));
+    auto visible = [&](const sparse::BrickKey& k) {
+        const auto range = streaming::neighbourhoodRange(store, k);
+        return v.maxOpacity(range[0], range[1]) > 0;
+    };
+    std::vector<uint32_t> windowWords(8 * recordWords), words(recordWords);
+    std::optional<streaming::HostCache> ownCache;
+    if (!v.hostCache) ownCache.emplace(store, host, uint64_t(streaming::HostCache::kMinSlots) * info.brickBytes());
+    streaming::WalkOptions walk;
+    walk.level = level;
+    walk.halo = halo;
+    walk.direction = std::array<double, 3>{-dq.x, -dq.y, -dq.z};
+    walk.filter = [](const sparse::BrickKey&) { return true; };  // every brick: the light crosses empty ones too
+    streaming::walkBricks(v.hostCache ? *v.hostCache : *ownCache, host, walk, [&](const streaming::Neighbourhood& n) {
+        const sparse::BrickKey k = n.key();
+        const bool shows = visible(k);
+        uint32_t present = 0;
+        for (uint32_t c = 1; c < 8; ++c) {
+            if (((c & 1) && !side[0]) || ((c & 2) && !side[1]) || ((c & 4) && !side[2])) continue;
+            const int64_t nx = int64_t(k.x) + ((c & 1) ? side[0] : 0), ny = int64_t(k.y) + ((c & 2) ? side[1] : 0),
+                          nz = int64_t(k.z) + ((c & 4) ? side[2] : 0);
+            if (nx < 0 || ny < 0 || nz < 0 || nx >= lv.bricks[0] || ny >= lv.bricks[1] || nz >= lv.bricks[2]) continue;
+            const sparse::BrickKey up{level, uint32_t(nx), uint32_t(ny), uint32_t(nz)};
+            const auto into = std::span(windowWords).subspan(c * recordWords, recordWords);
+            // Nearer the light, so visited before (walkOrder sorts by the
+            // coordinate towards it). A corrupt brick has no record: chains
+            // end there, as at the volume border.
+            if ((visible(up) ? *v.cacheFile : front).find(name, v.storeDigest, key, up, into)) present |= 1u << c;
+        }
+        struct {
+            gpu::vec4 toLight, ray;
+            int32_t origin[4];
+            uint32_t sizes[4], counts[4];
+            float value[4];
+        } block{{dq.x, dq.y, dq.z, float(L)},
+                {float(dt), float(deltaRef), float(1u << level), float(std::ceil(L / dt - 1e-9))},
+                {int32_t(k.x * B), int32_t(k.y * B), int32_t(k.z * B), int32_t(level)},
+                {B, halo, shows ? 0u : 1u, present},
+                {links, 0, 0, 0},
+                {float(1 / v.valueUnit), 0, 0, 0}};
+        params.upload(std::as_bytes(std::span(&block, 1)));
+        if (shows) data.upload(std::as_bytes(n.voxels()));
+        if (present) window.upload(std::as_bytes(std::span(windowWords)));
+        v.ctx->submitAndWait([&](VkCommandBuffer cb) {
+            if (shows) {
+                segPass.dispatch(cb, uint32_t((texels + 63) / 64), 1, 1);
+                const VkMemoryBarrier written{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, VK_ACCESS_SHADER_WRITE_BIT,
+                                              VK_ACCESS_SHADER_READ_BIT};
+                const VkPipelineStageFlags compute = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT;
+                vkCmdPipelineBarrier(cb, compute, compute, 0, 1, &written, 0, nullptr, 0, nullptr);
+            }
+            chainPass.dispatch(cb, uint32_t((recordWords + 63) / 64), 1, 1);
+        });
+        out.download(std::as_writable_bytes(std::span(words)));
+        (shows ? *v.cacheFile : front).add(name, v.storeDigest, key, k, words);
+        ++sweptBricks_;
+    });
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 class PiecewiseIntegration final : public Technique {
 public:
@@ -166,6 +386,16 @@ public:
     std::unique_ptr<Cache> makeCache() const override { return std::make_unique<PwiCache>(); }
     // Segments and chains, 2 bytes each, or 8 with in-scattering (RGBA16).
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t) const override { return tp.pwi.scatter > 0 ? 16 : 4; }
+    // A streaming pool's light sweep (PwiCache::sweep) at level 0, its
+    // largest; none where a segment's halo passes the brick or with
+    // in-scattering (chains on the pool). The light is not known here: a
+    // point light, which takes chains on the pool too, is held back for alike.
+    uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info, bool streaming) const override {
+        const uint32_t halo = uint32_t(std::ceil(tp.pwi.segment)) + 2;
+        if (!streaming || tp.pwi.scatter > 0 || halo > info.brickSize) return 0;
+        const SweepBytes b = sweepBytes(info.brickSize, halo);
+        return b.device + b.host;
+    }
     // Constant 1: the cache holds the in-scattered light (shaders/techniques/pwi.glsl).
     std::vector<uint32_t> specialization(const TechniqueParams& tp, size_t) const override {
         return {tp.pwi.scatter > 0 ? 1u : 0u};

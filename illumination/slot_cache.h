@@ -156,9 +156,11 @@ public:
     /// Per texel (x fastest) its channels() values, decoded to floats.
     std::vector<float> values(uint32_t slot) const;
 
-private:
-    // The cache file's section key: `key` and the inputs every cache shares.
+    /// The cache file's section key: `key` and the inputs every cache shares
+    /// (a pass that writes this cache's records itself files them under it).
     std::string fileKey(const VolumeOnDevice& v, const std::string& key) const;
+
+private:
     // Slots per batch of `slotWords` words each, for `count` slots: at most
     // 4 MiB, fewer where the ledger has less left (at least one); hostCopy:
     // the batch's words also held on the host.

@@ -33,6 +33,7 @@ struct StoreInfo;
 }
 namespace svi::streaming {
 class BrickPool;
+class HostCache;
 class MemoryBudget;
 }  // namespace svi::streaming
 
@@ -148,6 +149,15 @@ struct VolumeOnDevice {
     /// Not pool->streaming(): every pool, resident ones too, has targets.
     bool streaming = false;
     streaming::MemoryBudget* memory = nullptr;
+    /// The host's ledger (--memory), for what a pass holds on the host: the
+    /// same as `memory` on a CPU device (lavapipe), not on a GPU.
+    streaming::MemoryBudget* hostMemory = nullptr;
+    /// The shaders' values are the data values divided by this power of two
+    /// (the transfer-function table's coordinate and frame.decode take them so).
+    double valueUnit = 1;
+    /// The pool's host brick cache (a pass walking the store through it
+    /// shares its capacity; null: the pass makes one of its own).
+    streaming::HostCache* hostCache = nullptr;
     const std::vector<Light>* lights = nullptr;  // the frame's lights (after defaults)
     const sparse::Store* store = nullptr;
     /// Largest opacity the ray caster's transfer-function table gives any
@@ -181,7 +191,8 @@ public:
     /// majorant tightness.
     virtual std::vector<std::pair<std::string, double>> figures() const { return {}; }
     /// The seconds each update pass took in the last update, by pass (lao:
-    /// "ao"; pwi: "segments", "chains"; sh: "local", "global"; phong:
+    /// "ao"; pwi: "segments", "chains", or in a streaming pool "sweep"; sh:
+    /// "local", "global"; phong:
     /// "gradients"; path: "majorants", on the host): none when the cache
     /// was up to date or came from the cache file. What update() returns
     /// beyond their sum is bookkeeping and file loads.
@@ -221,8 +232,11 @@ public:
     /// pool; fractional where the cache is coarser than the atlas).
     virtual double cacheBytesPerVoxel(const TechniqueParams&, uint32_t /*brickSize*/) const { return 0; }
     /// Bytes the cache needs whatever the pool's size (lao's far field, while
-    /// it is built): held back from the pool like the frame's buffers.
-    virtual uint64_t cacheFixedBytes(const TechniqueParams&, const sparse::StoreInfo&) const { return 0; }
+    /// it is built; pwi's light sweep in a streaming pool): held back from
+    /// the pool like the frame's buffers.
+    virtual uint64_t cacheFixedBytes(const TechniqueParams&, const sparse::StoreInfo&, bool /*streaming*/) const {
+        return 0;
+    }
     /// The lights of a frame that gives none (usesLights() techniques):
     /// one headlight along `view` (the unit view direction).
     virtual std::vector<Light> defaultLights(const glm::dvec3& view) const;

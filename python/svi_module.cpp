@@ -343,7 +343,7 @@ py::array_t<float> renderStore(const std::string& storePath, uint32_t width, uin
         po.stream = memoryLimit.has_value();
         po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
         po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, info.brickSize);
-        po.reserveBytes += fs.technique->cacheFixedBytes(fs.params, info);
+        po.reserveBytes += fs.technique->cacheFixedBytes(fs.params, info, po.stream);
         try {
             renderer.setVolume(*store, tf, po);
             rgba = renderer.renderConverged(fs, po.stream ? maxFrames : 1).rgba;

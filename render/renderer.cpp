@@ -273,6 +273,9 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.pool = &pool_->pool();
         vod.streaming = pool_->streaming();
         vod.memory = &pool_->deviceMemory();
+        vod.hostMemory = &pool_->memory();
+        vod.valueUnit = valueUnit_;
+        vod.hostCache = &pool_->hostCache();
         vod.lights = &lights;
         vod.store = store_;
         vod.maxOpacity = [this, scale = double(fp.decode.y) * valueUnit_](double lo, double hi) {

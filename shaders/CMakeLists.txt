@@ -66,7 +66,7 @@ foreach(tech IN LISTS SVI_TECHNIQUE_SHADERS)
 endforeach()
 
 # Shaders other than the ray caster: shaders/<name>.comp.
-foreach(name IN ITEMS probe ao_update gradient_update pwi_chain path_trace sh_visibility)
+foreach(name IN ITEMS probe ao_update gradient_update pwi_chain pwi_sweep path_trace sh_visibility)
   svi_embed_shader(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.comp)
 endforeach()
 # lao's update with a far zone (--ao-far): ao_update.comp compiled with

@@ -150,6 +150,7 @@ public:
     const MemoryBudget& deviceMemory() const { return *deviceMemory_; }
     bool deviceIsHostMemory() const { return deviceMemory_ == memory_; }
     const HostCache& hostCache() const { return *cache_; }
+    HostCache& hostCache() { return *cache_; }
     std::vector<std::string> corruptReports() const { return cache_->corruptReports(); }
     /// Pool, page table and host cache state as JSON (--dump-cache).
     std::string dumpJson() const;

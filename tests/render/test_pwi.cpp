@@ -11,6 +11,7 @@
 #include "cache_voxels.h"
 #include "gpu_fixture.h"
 #include "reference/model_reference.h"
+#include "render/image_compare.h"
 #include "render/renderer.h"
 #include "sparse/errors.h"
 #include "sparse/slab_source.h"
@@ -283,6 +284,82 @@ TEST_F(Pwi, InScatteringIsTheShadowRaysEmission) {
     const auto weaker = r.render(fs);
     EXPECT_EQ(weaker.updateSeconds, 0) << "a new weight keeps the caches";
     EXPECT_NE(weaker.rgba, img.rgba);
+}
+
+// A streaming pool takes T_l from the light sweep (a directional light): every
+// brick of the level in light order through walkBricks, its chains ending in
+// the records of the neighbours nearer the light, the visible bricks' records
+// loaded by the slots from the cache file (here the sweep's private one).
+// No chain runs on the pool, and the cache approaches the shadow rays as
+// the pool's own chains do on the resident pool, whose error it is measured
+// beside; the converged image is the resident one's within the interpolation
+// at brick faces. Bounds: the measured figures (docs/rendering.md) + 25 %.
+TEST_F(Pwi, StreamingPoolTakesTheLightFromTheSweep) {
+    auto store = sceneStore("phantom", 64, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    const glm::dvec3 toLight = -glm::normalize(glm::dvec3(-0.3, -1, -0.5));
+    auto fs = frame(*store, 64, 56, "dir:-0.3,-1,-0.5");
+    render::Renderer resident(ctx());
+    resident.setVolume(*store, tf);
+    const auto still = resident.render(fs);
+    const auto own = cacheAgainstShadowRays(resident, dense, tf, toLight, 5);
+
+    streaming::MemoryBudget ledger;
+    streaming::PoolOptions po;
+    po.memory = &ledger;
+    po.stream = true;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    const auto img = r.renderConverged(fs, 16);
+    ASSERT_TRUE(img.converged);
+    ASSERT_EQ(r.pool().level(), 0u);
+    auto figure = [&](const std::string& name) {
+        for (const auto& [n, value] : img.cacheFigures)
+            if (n == name) return value;
+        ADD_FAILURE() << "no figure " << name;
+        return -1.0;
+    };
+    EXPECT_EQ(figure("bricks_computed"), 0) << "no chain on the pool";
+    EXPECT_GE(figure("bricks_swept"), 64) << "every brick of level 0, empty ones too";
+    // Each slot against the shadow rays through its own level (the
+    // streaming pool keeps the top level's brick too).
+    const auto points = reference::controlPoints(tf);
+    const auto e = cacheErrors(r, illumination::pwiTechnique(), dense.info(), 5,
+                               [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t level) {
+                                   return reference::transmittanceToLight(dense, points, level, p, toLight, 0.125);
+                               });
+    const double ie = render::relativeRmse(img.rgba, still.rgba);
+    // What the sweep held: its buffers and the walk's neighbourhood, the
+    // same whatever the volume's size, within what the pool held back.
+    const uint64_t held = ledger.peakByOwner().at("pwi light sweep") + ledger.peakByOwner().at("brick walk");
+    std::printf("[ figures ] pwi light sweep, phantom 64^3 in 16^3 bricks: cache vs shadow rays over %llu voxels "
+                "rms %.3g max %.3g (the resident pool's chains: rms %.3g max %.3g); converged image vs resident: "
+                "relative RMSE %.3g; the sweep held %s\n",
+                (unsigned long long)e.voxels, e.rms, e.max, own.rms, own.max, ie, sparse::formatBytes(held).c_str());
+    EXPECT_GT(e.voxels, 10000u);
+    EXPECT_LT(e.rms, 0.0155);
+    EXPECT_LT(ie, 0.0018);
+    EXPECT_LE(held, illumination::pwiTechnique().cacheFixedBytes(fs.params, store->info(), true));
+
+    // A store 8 times as large in the same bricks: 8 times the bricks swept,
+    // the same held.
+    auto larger = sceneStore("phantom", 128, 16);
+    streaming::MemoryBudget largerLedger;
+    po.memory = &largerLedger;
+    render::Renderer rl(ctx());
+    rl.setVolume(*larger, tf, po);
+    const auto li = rl.renderConverged(frame(*larger, 64, 56, "dir:-0.3,-1,-0.5"), 16);
+    ASSERT_TRUE(li.converged);
+    double swept = 0;
+    for (const auto& [n, value] : li.cacheFigures)
+        if (n == "bricks_swept") swept = value;
+    const uint64_t largerHeld =
+        largerLedger.peakByOwner().at("pwi light sweep") + largerLedger.peakByOwner().at("brick walk");
+    std::printf("[ figures ] pwi light sweep, phantom 128^3: %.0f bricks swept, the sweep held %s\n", swept,
+                sparse::formatBytes(largerHeld).c_str());
+    EXPECT_GE(swept, 512) << "level 0 of 8^3 bricks";
+    EXPECT_EQ(largerHeld, held);
 }
 
 // The light and the parameters recompute the caches; the camera does not.

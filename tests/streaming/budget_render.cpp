@@ -273,17 +273,25 @@ TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
 // Their caches go to a cache file (--cache), which a second run reads in
 // place of every update pass: the same image, within the same budget.
 TEST_F(Budget, LaoAndPwiRenderAStoreSixteenTimesTheBudget) {
-    for (const std::string t : {"lao", "pwi"}) {
+    // pwi's default light is directional: its light sweep (no update batches
+    // on the pool). A point light keeps its chains on the pool, in batches.
+    const std::pair<std::string, std::vector<std::string>> cases[] = {
+        {"lao", {"--technique", "lao"}},
+        {"pwi", {"--technique", "pwi"}},
+        {"pwi-point", {"--technique", "pwi", "--light", "point:256,700,256"}}};
+    for (const auto& [t, technique] : cases) {
         const std::string cacheFile = dir_->file(t + ".svicache");
         std::filesystem::remove(cacheFile);
-        const std::vector<std::string> options = {"--size",   "96x96", "--tf",     "ct-soft", "--technique", t,
-                                                  "--memory", "8M",    "--stream", "--cache", cacheFile};
+        std::vector<std::string> options = {"--size",   "96x96", "--tf",     "ct-soft", "--memory",
+                                            "8M",       "--stream", "--cache", cacheFile};
+        options.insert(options.end(), technique.begin(), technique.end());
         const auto [overhead, r, j] = sixteenTimesTheBudget(options, t);
         if (r.exitCode != 0) continue;
         const auto& owners = j["memory"]["peak_accounted_by_owner"];
         const uint64_t peak = j["memory"]["peak_accounted_bytes"];
+        // pwi streams through its light sweep: no segment cache on the pool.
         const uint64_t cache = t == "lao" ? uint64_t(owners["lao cache"])
-                                          : uint64_t(owners["pwi segment cache"]) + uint64_t(owners["pwi light cache"]);
+                                          : owners.value("pwi segment cache", uint64_t(0)) + uint64_t(owners["pwi light cache"]);
         std::printf("[ figures ] %s, 512^3 store under --memory 8M: ledger peak %.1f MiB (caches %.1f MiB, %d bricks), "
                     "peak RSS %.1f MiB (%s overhead %.1f), %d frames, converged %d\n",
                     t.c_str(), peak / 1048576.0, cache / 1048576.0, int(j["cache"]["bricks"]), r.peakRssBytes / 1048576.0,

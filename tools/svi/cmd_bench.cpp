@@ -352,7 +352,7 @@ private:
         po.memory = ledger.get();
         po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
         po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, store_.info().brickSize);
-        po.reserveBytes += fs.technique->cacheFixedBytes(fs.params, store_.info());
+        po.reserveBytes += fs.technique->cacheFixedBytes(fs.params, store_.info(), po.stream);
         po.lodTolerance = fs.lodTolerance;  // an auto choice's cut, built once and timed with the pool
         po.lodView = render::lodViewOf(fs);
         const auto t0 = Clock::now();

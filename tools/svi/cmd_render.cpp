@@ -757,7 +757,7 @@ int runRender(const RenderArgs& a) {
     // parameters come after the pool: hold their bytes back.
     po.reserveBytes = render::frameReserveBytes(fs.width, fs.height);
     po.cacheBytesPerVoxel = fs.technique->cacheBytesPerVoxel(fs.params, info.brickSize);
-    po.reserveBytes += fs.technique->cacheFixedBytes(fs.params, info);
+    po.reserveBytes += fs.technique->cacheFixedBytes(fs.params, info, po.stream);
     po.lodTolerance = fs.lodTolerance;  // resident: the pool holds the cut for this view
     po.lodView = render::lodViewOf(fs);
     po.log = [](const std::string& m) { std::fprintf(stderr, "svi render: %s\n", m.c_str()); };
