@@ -25,15 +25,16 @@
 // out of sight.
 //
 // Out of core: a streaming pool holds some bricks of some levels, and a
-// chain crosses bricks that are not resident. With a directional light (and
-// no in-scattering) its T_l comes from the light sweep instead: every brick
-// of a level, in light order through streaming::walkBricks, each brick's
-// chains ending in the T_l of the neighbours nearer the light, written to
-// the cache file (PwiCache::sweep, shaders/pwi_sweep.comp). A slot of that
-// level then loads its brick's record, whatever else is resident; the
-// sweep's working set is one brick's (sweepBytes), not the volume's. A
-// point light (no single light order) or in-scattering: a brick arriving
-// recomputes its segments and then every chain on the pool, as resident.
+// chain crosses bricks that are not resident. Its T_l comes from the light
+// sweep instead: every brick of a level, nearest the light first (along a
+// directional one, outwards from a point light) through
+// streaming::walkBricks, each brick's chains ending in the T_l of the
+// neighbours nearer the light, written to the cache file (PwiCache::sweep,
+// shaders/pwi_sweep.comp). A slot of that level then loads its brick's
+// record, whatever else is resident; the sweep's working set is one
+// brick's (sweepBytes), not the volume's. Only a segment too long for the
+// walk's halo keeps the chains on the pool, as resident: a brick arriving
+// recomputes its segments and then every chain.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -80,18 +81,27 @@ std::string privateCachePath(const std::string& what) {
         .string();
 }
 
+// The sweep's parameters (SweepBlock of shaders/pwi_sweep.comp, std140).
+struct SweepBlock {
+    gpu::vec4 toLight, light, ray;
+    int32_t origin[4];
+    uint32_t sizes[4], counts[4];
+    float value[4];
+};
+constexpr uint64_t kSweepBlockBytes = sizeof(SweepBlock);
+
 // The light sweep's working set (PwiCache::sweep) for bricks of B^3 with
-// `halo` voxels of data around them: on the device the data, the segments,
-// 8 record places (7 upstream, the output) and the parameters; on the host
-// the walk's neighbourhood, the upstream records as read and the output as
-// read back.
+// `halo` voxels of data around them (rgba: records with in-scattering): on
+// the device the data, the segments, 8 record places (7 upstream, the
+// output) and the parameters; on the host the walk's neighbourhood, the
+// upstream records as read and the output as read back.
 struct SweepBytes {
     uint64_t device = 0, host = 0;
 };
-SweepBytes sweepBytes(uint32_t B, uint32_t halo) {
+SweepBytes sweepBytes(uint32_t B, uint32_t halo, bool rgba) {
     const uint64_t E = B + 2, data = uint64_t(B + 2 * halo) * (B + 2 * halo) * (B + 2 * halo) * 4;
-    const uint64_t record = E * E * E / 2 * 4;
-    return {sizeof(gpu::FrameParams) + 96 + data + E * E * E * 4 + 9 * record, data + 9 * record};
+    const uint64_t record = E * E * E * (rgba ? 8 : 2), segments = E * E * E * (rgba ? 16 : 4);
+    return {sizeof(gpu::FrameParams) + kSweepBlockBytes + data + segments + 9 * record, data + 9 * record};
 }
 
 class PwiCache final : public Cache {
@@ -136,7 +146,7 @@ public:
         // through the cache file (the user's, else a private one): a slot's
         // values then do not depend on what else is resident, so neither
         // segments nor chains run on the pool.
-        if (v.streaming && !point && !scatter) {
+        if (v.streaming) {
             if (!v.cacheFile && !privateFile_)
                 privateFile_ = std::make_unique<CacheFile>(privateCachePath("light"));
             VolumeOnDevice w = v;
@@ -238,12 +248,12 @@ private:
     uint64_t sweptBricks_ = 0;                // bricks the sweeps computed, the light front's included
 };
 
-// The light sweep (a directional light, a streaming pool): T_l of every
-// brick of one level, visited by streaming::walkBricks in light order
-// (nearest the light first) with its data and a halo for its segments;
-// shaders/pwi_sweep.comp computes the brick's segments and then its chains,
-// each chain ending in the T_l record of the neighbour nearer the light that
-// it enters. Every brick of the level gets a record, invisible and empty
+// The light sweep (a streaming pool): T_l of every brick of one level,
+// visited by streaming::walkBricks nearest the light first (along a
+// directional light, or by the L1 distance to a point light) with its data
+// and a halo for its segments; shaders/pwi_sweep.comp computes the brick's
+// segments and then its chains, each chain ending in the record (T_l, and S
+// with in-scattering) of the neighbour nearer the light that it enters. Every brick of the level gets a record, invisible and empty
 // ones too (their T_seg is 1, so their chains only carry the light across):
 // visible bricks' records go to the cache file as the pool's "pwi light
 // cache" bricks, under the same key (a slot loads them), the others to a
@@ -257,15 +267,36 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
     const sparse::StoreInfo& info = store.info();
     const sparse::LevelInfo& lv = info.levels[level];
     const uint32_t B = info.brickSize, E = B + 2, halo = sweepHalo(level);
-    const uint64_t texels = uint64_t(E) * E * E, recordWords = texels / 2;
+    const bool rgba = params_.scatter > 0;  // records of (T_l, S): in-scattering
+    const uint64_t texels = uint64_t(E) * E * E, recordWords = rgba ? 2 * texels : texels / 2;
     const uint64_t dataBytes = uint64_t(B + 2 * halo) * (B + 2 * halo) * (B + 2 * halo) * 4;
     const double deltaRef = v.volume->march.w, L = params_.segment * deltaRef, dt = params_.step * deltaRef;
-    const gpu::vec4 dq = toIndex(*v.volume, where_);
-    // Per axis the light's side: the neighbour a chain may end in.
-    auto sign = [](float x) { return x > 0 ? 1 : x < 0 ? -1 : 0; };
-    const int side[3] = {sign(dq.x), sign(dq.y), sign(dq.z)};
-    // Links a chain takes at most across the brick's texel range, B + 2 voxels along its longest axis.
-    const double longest = std::max({std::abs(dq.x), std::abs(dq.y), std::abs(dq.z)}) * L / double(1u << level);
+    const double s = double(1u << level);
+    // Directional: the index displacement towards the light; point: the
+    // light's level-0 index position, and in this level's voxels.
+    const gpu::vec4 dq = point_ ? gpu::vec4{} : toIndex(*v.volume, where_);
+    const gpu::vec4 lightAt = point_ ? toIndexPosition(*v.volume, where_) : gpu::vec4{};
+    const glm::dvec3 lightInLevel = (glm::dvec3(lightAt.x, lightAt.y, lightAt.z) - 0.5 * (s - 1)) / s;
+    // Per brick and axis the light's side: the neighbour a chain may end in.
+    // A point light within the brick's texel range along an axis: none
+    // there (the chains stay in the range along it).
+    auto sides = [&](const sparse::BrickKey& k) {
+        auto sign = [](double x) { return x > 0 ? 1 : x < 0 ? -1 : 0; };
+        if (!point_) return std::array<int, 3>{sign(dq.x), sign(dq.y), sign(dq.z)};
+        const double b[3] = {double(k.x) * B, double(k.y) * B, double(k.z) * B};
+        std::array<int, 3> side{};
+        for (int a = 0; a < 3; ++a) {
+            const double l = lightInLevel[a] - b[a];
+            side[size_t(a)] = l < -1 ? -1 : l > B ? 1 : 0;
+        }
+        return side;
+    };
+    // Links a chain takes at most across the brick's texel range: along the
+    // light's longest axis, or for a point light its diagonal in links no
+    // shorter than L over the largest spacing (|A^-1 w| >= 1 / that).
+    const auto& sp = info.spacing;
+    const double longest = point_ ? L / s / std::max({sp[0], sp[1], sp[2]}) / std::sqrt(3.0)
+                                  : std::max({std::abs(dq.x), std::abs(dq.y), std::abs(dq.z)}) * L / s;
     const uint32_t links = uint32_t(std::ceil((B + 2) / longest)) + 2;
 
     // The buffers are device memory (v.memory), the rest host memory
@@ -274,7 +305,7 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
     streaming::MemoryBudget& device = *v.memory;
     streaming::MemoryBudget& host = v.hostMemory ? *v.hostMemory : *v.memory;
     const std::string owner = "pwi light sweep";
-    const SweepBytes need = sweepBytes(B, halo);
+    const SweepBytes need = sweepBytes(B, halo, rgba);
     auto heldDevice = device.reserve(need.device, owner);
     auto heldHost = heldDevice ? host.reserve(need.host - dataBytes, owner) : std::nullopt;
     if (!heldDevice || !heldHost)
@@ -283,9 +314,9 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
     const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, ubo = VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT;
     gpu::Buffer frame(*v.ctx, sizeof(gpu::FrameParams), ubo, gpu::MemoryUse::Device, owner);
     frame.upload(std::as_bytes(std::span(v.volume, 1)));
-    gpu::Buffer params(*v.ctx, 96, ubo, gpu::MemoryUse::Device, owner);
+    gpu::Buffer params(*v.ctx, kSweepBlockBytes, ubo, gpu::MemoryUse::Device, owner);
     gpu::Buffer data(*v.ctx, dataBytes, ssbo, gpu::MemoryUse::Device, owner);
-    gpu::Buffer segs(*v.ctx, texels * 4, ssbo, gpu::MemoryUse::Device, owner);
+    gpu::Buffer segs(*v.ctx, texels * (rgba ? 16 : 4), ssbo, gpu::MemoryUse::Device, owner);
     gpu::Buffer window(*v.ctx, 8 * recordWords * 4, ssbo, gpu::MemoryUse::Device, owner);
     gpu::Buffer out(*v.ctx, recordWords * 4, ssbo, gpu::MemoryUse::Readback, owner);
     const std::vector<gpu::BindingSpec> bindings{{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
@@ -295,9 +326,9 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
                                                  {22, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                                  {23, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                                  {24, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
-    // Specialisation constants 0..5: common.glsl's 0 at its default, 5 the pass.
-    gpu::ComputePipeline& segPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 0});
-    gpu::ComputePipeline& chainPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 1});
+    // Specialisation constants 0..6: common.glsl's 0 at its default, 5 the pass, 6 the records' format.
+    gpu::ComputePipeline& segPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 0, rgba});
+    gpu::ComputePipeline& chainPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 1, rgba});
     for (gpu::ComputePipeline* p : {&segPass, &chainPass}) {
         p->bind(0, frame);
         p->bind(2, *v.tfTable);
@@ -323,11 +354,20 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
     streaming::WalkOptions walk;
     walk.level = level;
     walk.halo = halo;
+    // Nearest the light first: along it, or by the L1 distance of the brick
+    // to a point light (a neighbour nearer it on every axis it moves along
+    // is nearer in that distance).
     walk.direction = std::array<double, 3>{-dq.x, -dq.y, -dq.z};
+    if (point_)
+        walk.order = [&](const sparse::BrickKey& k) {
+            return std::abs(k.x * B + (B - 1) / 2.0 - lightInLevel.x) + std::abs(k.y * B + (B - 1) / 2.0 - lightInLevel.y) +
+                   std::abs(k.z * B + (B - 1) / 2.0 - lightInLevel.z);
+        };
     walk.filter = [](const sparse::BrickKey&) { return true; };  // every brick: the light crosses empty ones too
     streaming::walkBricks(v.hostCache ? *v.hostCache : *ownCache, host, walk, [&](const streaming::Neighbourhood& n) {
         const sparse::BrickKey k = n.key();
         const bool shows = visible(k);
+        const auto side = sides(k);
         uint32_t present = 0;
         for (uint32_t c = 1; c < 8; ++c) {
             if (((c & 1) && !side[0]) || ((c & 2) && !side[1]) || ((c & 4) && !side[2])) continue;
@@ -341,13 +381,9 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
             // end there, as at the volume border.
             if ((visible(up) ? *v.cacheFile : front).find(name, v.storeDigest, key, up, into)) present |= 1u << c;
         }
-        struct {
-            gpu::vec4 toLight, ray;
-            int32_t origin[4];
-            uint32_t sizes[4], counts[4];
-            float value[4];
-        } block{{dq.x, dq.y, dq.z, float(L)},
-                {float(dt), float(deltaRef), float(1u << level), float(std::ceil(L / dt - 1e-9))},
+        const SweepBlock block{{dq.x, dq.y, dq.z, float(L)},
+                {lightAt.x, lightAt.y, lightAt.z, point_ ? 1.0f : 0.0f},
+                {float(dt), float(deltaRef), float(s), float(std::ceil(L / dt - 1e-9))},
                 {int32_t(k.x * B), int32_t(k.y * B), int32_t(k.z * B), int32_t(level)},
                 {B, halo, shows ? 0u : 1u, present},
                 {links, 0, 0, 0},
@@ -387,13 +423,11 @@ public:
     // Segments and chains, 2 bytes each, or 8 with in-scattering (RGBA16).
     double cacheBytesPerVoxel(const TechniqueParams& tp, uint32_t) const override { return tp.pwi.scatter > 0 ? 16 : 4; }
     // A streaming pool's light sweep (PwiCache::sweep) at level 0, its
-    // largest; none where a segment's halo passes the brick or with
-    // in-scattering (chains on the pool). The light is not known here: a
-    // point light, which takes chains on the pool too, is held back for alike.
+    // largest; none where a segment's halo passes the brick (chains on the pool).
     uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info, bool streaming) const override {
         const uint32_t halo = uint32_t(std::ceil(tp.pwi.segment)) + 2;
-        if (!streaming || tp.pwi.scatter > 0 || halo > info.brickSize) return 0;
-        const SweepBytes b = sweepBytes(info.brickSize, halo);
+        if (!streaming || halo > info.brickSize) return 0;
+        const SweepBytes b = sweepBytes(info.brickSize, halo, tp.pwi.scatter > 0);
         return b.device + b.host;
     }
     // Constant 1: the cache holds the in-scattered light (shaders/techniques/pwi.glsl).

@@ -90,12 +90,18 @@ std::vector<sparse::BrickKey> walkOrder(const sparse::Store& store, const WalkOp
                 const sparse::BrickKey k{o.level, x, y, z};
                 if (o.filter ? o.filter(k) : store.stats(k).has_value()) keys.push_back(k);
             }
-    if (o.direction) {
+    std::function<double(const sparse::BrickKey&)> along = o.order;
+    if (!along && o.direction) {
         const auto d = *o.direction;
-        auto along = [&](const sparse::BrickKey& k) { return d[0] * k.x + d[1] * k.y + d[2] * k.z; };
+        along = [d](const sparse::BrickKey& k) { return d[0] * k.x + d[1] * k.y + d[2] * k.z; };
+    }
+    if (along) {
         // Stable: ties keep storage order, so the walk is deterministic.
-        std::stable_sort(keys.begin(), keys.end(),
-                         [&](const sparse::BrickKey& a, const sparse::BrickKey& b) { return along(a) < along(b); });
+        std::vector<std::pair<double, sparse::BrickKey>> keyed;
+        keyed.reserve(keys.size());
+        for (const auto& k : keys) keyed.push_back({along(k), k});
+        std::stable_sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        for (size_t i = 0; i < keys.size(); ++i) keys[i] = keyed[i].second;
     }
     return keys;
 }

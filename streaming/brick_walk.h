@@ -59,6 +59,9 @@ struct WalkOptions {
     /// Visit in increasing dot(brick centre, direction) (front to back along
     /// it; ties in storage order). None: storage order, z, then y, then x.
     std::optional<std::array<double, 3>> direction;
+    /// Visit in increasing order(brick) instead (ties in storage order): a
+    /// sweep outwards from a point, say. Takes precedence over `direction`.
+    std::function<double(const sparse::BrickKey&)> order;
     /// Which bricks to visit; default: the stored ones (not background).
     std::function<bool(const sparse::BrickKey&)> filter;
 };

@@ -33,6 +33,25 @@ protected:
         return fs;
     }
 
+    // Renders `fs` with a streaming pool in `ledger` until it converges.
+    render::FrameResult renderStreamed(render::Renderer& r, const sparse::Store& store,
+                                       const render::TransferFunction& tf, streaming::MemoryBudget& ledger,
+                                       const render::FrameSettings& fs) {
+        streaming::PoolOptions po;
+        po.memory = &ledger;
+        po.stream = true;
+        r.setVolume(store, tf, po);
+        auto img = r.renderConverged(fs, 16);
+        EXPECT_TRUE(img.converged);
+        return img;
+    }
+    static double figure(const render::FrameResult& f, const std::string& name) {
+        for (const auto& [n, value] : f.cacheFigures)
+            if (n == name) return value;
+        ADD_FAILURE() << "no figure " << name;
+        return -1;
+    }
+
     // Every `stride`-th voxel of every cache slot against the reference's
     // transmittance to the light from the same point.
     VoxelErrors cacheAgainstShadowRays(render::Renderer& r, const reference::DenseLevels& dense,
@@ -306,22 +325,11 @@ TEST_F(Pwi, StreamingPoolTakesTheLightFromTheSweep) {
     const auto own = cacheAgainstShadowRays(resident, dense, tf, toLight, 5);
 
     streaming::MemoryBudget ledger;
-    streaming::PoolOptions po;
-    po.memory = &ledger;
-    po.stream = true;
     render::Renderer r(ctx());
-    r.setVolume(*store, tf, po);
-    const auto img = r.renderConverged(fs, 16);
-    ASSERT_TRUE(img.converged);
+    const auto img = renderStreamed(r, *store, tf, ledger, fs);
     ASSERT_EQ(r.pool().level(), 0u);
-    auto figure = [&](const std::string& name) {
-        for (const auto& [n, value] : img.cacheFigures)
-            if (n == name) return value;
-        ADD_FAILURE() << "no figure " << name;
-        return -1.0;
-    };
-    EXPECT_EQ(figure("bricks_computed"), 0) << "no chain on the pool";
-    EXPECT_GE(figure("bricks_swept"), 64) << "every brick of level 0, empty ones too";
+    EXPECT_EQ(figure(img, "bricks_computed"), 0) << "no chain on the pool";
+    EXPECT_GE(figure(img, "bricks_swept"), 64) << "every brick of level 0, empty ones too";
     // Each slot against the shadow rays through its own level (the
     // streaming pool keeps the top level's brick too).
     const auto points = reference::controlPoints(tf);
@@ -346,20 +354,82 @@ TEST_F(Pwi, StreamingPoolTakesTheLightFromTheSweep) {
     // the same held.
     auto larger = sceneStore("phantom", 128, 16);
     streaming::MemoryBudget largerLedger;
-    po.memory = &largerLedger;
     render::Renderer rl(ctx());
-    rl.setVolume(*larger, tf, po);
-    const auto li = rl.renderConverged(frame(*larger, 64, 56, "dir:-0.3,-1,-0.5"), 16);
-    ASSERT_TRUE(li.converged);
-    double swept = 0;
-    for (const auto& [n, value] : li.cacheFigures)
-        if (n == "bricks_swept") swept = value;
+    const double swept =
+        figure(renderStreamed(rl, *larger, tf, largerLedger, frame(*larger, 64, 56, "dir:-0.3,-1,-0.5")), "bricks_swept");
     const uint64_t largerHeld =
         largerLedger.peakByOwner().at("pwi light sweep") + largerLedger.peakByOwner().at("brick walk");
     std::printf("[ figures ] pwi light sweep, phantom 128^3: %.0f bricks swept, the sweep held %s\n", swept,
                 sparse::formatBytes(largerHeld).c_str());
     EXPECT_GE(swept, 512) << "level 0 of 8^3 bricks";
     EXPECT_EQ(largerHeld, held);
+}
+
+// The sweep takes a point light too, outside the volume and inside it (the
+// walk outwards from it by the L1 distance, a chain ending at the light), and
+// in-scattering (records of T_l and S, the tail's S attenuated by the links
+// before it): in each the streaming pool runs no chain, its cache approaches
+// the shadow rays as the resident pool's does, measured beside it, and the
+// converged image is the resident one's within the interpolation at brick
+// faces. Bounds: the measured figures + 25 %.
+TEST_F(Pwi, TheSweepTakesPointLightsAndInScattering) {
+    auto store = sceneStore("phantom", 64, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    const auto points = reference::controlPoints(tf);
+    const auto map = reference::IndexToWorld::of(dense.info());
+    struct Case {
+        const char* light;
+        double scatter, cacheBound, imageBound;
+    };
+    const Case cases[] = {{"point:80,90,72", 0, 0.0175, 0.0019},
+                          {"point:31.5,31.5,31.5", 0, 0.005, 0.00053},
+                          {"dir:-0.3,-1,-0.5", 2, 0.0155, 0.00058}};
+    for (const Case& c : cases) {
+        const auto light = illumination::parseLight(c.light);
+        auto want = [&](const glm::dvec3& p, const std::array<int64_t, 3>&, uint32_t level) {
+            if (light.kind == illumination::Light::Kind::Directional)
+                return reference::transmittanceToLight(dense, points, level, p, -glm::normalize(light.vector), 0.125);
+            const glm::dvec3 d = light.vector - map.world(p);
+            const double dist = glm::length(d);
+            return dist < 1e-6 ? 1.0 : reference::transmittanceToLight(dense, points, level, p, d / dist, 0.125, dist);
+        };
+        auto fs = frame(*store, 64, 56, c.light);
+        fs.params.pwi.scatter = c.scatter;
+        render::Renderer resident(ctx());
+        resident.setVolume(*store, tf);
+        const auto still = resident.render(fs);
+        // T_l against the shadow rays (with in-scattering the first of a texel's four values).
+        auto errors = [&](render::Renderer& rr) {
+            VoxelErrors e;
+            double sum = 0;
+            e.voxels = forEachCacheTexel(rr, illumination::pwiTechnique(), dense.info(), 1, c.scatter > 0 ? 4 : 1, 5,
+                                         [&](const glm::dvec3& p, const std::array<int64_t, 3>& voxel, uint32_t level,
+                                             const float* v) {
+                                             const double d = v[0] - want(p, voxel, level);
+                                             sum += d * d;
+                                             e.max = std::max(e.max, std::abs(d));
+                                         });
+            e.rms = e.voxels ? std::sqrt(sum / e.voxels) : 0;
+            return e;
+        };
+        const auto own = errors(resident);
+
+        streaming::MemoryBudget ledger;
+        render::Renderer r(ctx());
+        const auto img = renderStreamed(r, *store, tf, ledger, fs);
+        const double computed = figure(img, "bricks_computed"), swept = figure(img, "bricks_swept");
+        const auto e = errors(r);
+        const double ie = render::relativeRmse(img.rgba, still.rgba);
+        std::printf("[ figures ] pwi light sweep, %s, scatter %g: %.0f bricks swept; cache vs shadow rays rms %.3g max "
+                    "%.3g (the resident pool's: rms %.3g max %.3g); converged image vs resident: relative RMSE %.3g\n",
+                    c.light, c.scatter, swept, e.rms, e.max, own.rms, own.max, ie);
+        EXPECT_EQ(computed, 0) << c.light << ": no chain on the pool";
+        EXPECT_GE(swept, 64) << c.light;
+        EXPECT_GT(e.voxels, 10000u) << c.light;
+        EXPECT_LT(e.rms, c.cacheBound) << c.light;
+        EXPECT_LT(ie, c.imageBound) << c.light;
+    }
 }
 
 // The light and the parameters recompute the caches; the camera does not.

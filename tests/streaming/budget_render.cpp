@@ -273,8 +273,8 @@ TEST_F(Budget, ShRendersAStoreSixteenTimesTheBudget) {
 // Their caches go to a cache file (--cache), which a second run reads in
 // place of every update pass: the same image, within the same budget.
 TEST_F(Budget, LaoAndPwiRenderAStoreSixteenTimesTheBudget) {
-    // pwi's default light is directional: its light sweep (no update batches
-    // on the pool). A point light keeps its chains on the pool, in batches.
+    // pwi streams through its light sweep (no update batches on the pool),
+    // along a directional light (the default) or outwards from a point light.
     const std::pair<std::string, std::vector<std::string>> cases[] = {
         {"lao", {"--technique", "lao"}},
         {"pwi", {"--technique", "pwi"}},

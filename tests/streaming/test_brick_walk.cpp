@@ -93,6 +93,28 @@ TEST(BrickWalk, OrderAlongADirectionPutsUpstreamNeighboursFirst) {
     }
 }
 
+// An order of the caller's (pwi's sweep outwards from a point light: the
+// L1 distance of a brick to it) takes precedence over a direction: the
+// walk is sorted by it, ties in storage order.
+TEST(BrickWalk, AnOrderKeySortsTheWalk) {
+    ScratchDir dir;
+    auto store = writeScene(dir, "cloud", 96, 16);
+    WalkOptions o;
+    o.direction = std::array<double, 3>{1, 0, 0};
+    o.order = [](const sparse::BrickKey& k) { return std::abs(k.x - 2.5) + std::abs(k.y - 1.0) + std::abs(k.z - 4.0); };
+    o.filter = [](const sparse::BrickKey&) { return true; };
+    const auto order = streaming::walkOrder(*store, o);
+    ASSERT_EQ(order.size(), 6u * 6u * 6u);
+    auto storage = [](const sparse::BrickKey& k) { return std::make_tuple(k.z, k.y, k.x); };
+    for (size_t i = 1; i < order.size(); ++i) {
+        const double a = o.order(order[i - 1]), b = o.order(order[i]);
+        EXPECT_LE(a, b) << i;
+        if (a == b) {
+            EXPECT_LT(storage(order[i - 1]), storage(order[i])) << i;
+        }
+    }
+}
+
 TEST(BrickWalk, NeighbourhoodBufferIsInTheLedger) {
     ScratchDir dir;
     auto store = writeScene(dir, "phantom", 64, 16);
