@@ -10,8 +10,8 @@
 #   svi render STORE --technique sh --sh-bands B --size 512x512 --repeat REPEAT --stats
 # for B = 2, 3, 4, then
 #   svi render STORE --technique T --size 512x512 --tf ct-soft --repeat REPEAT --stats
-# for T = phong, lao, pwi, and pwi with --pwi-scatter 1 (its caches in four
-# channels). The cache update is what a transfer-function
+# for T = phong, lao, pwi, pwi with --pwi-scatter 1 (its caches in four
+# channels), and pwi with --stream (its light sweep, docs/rendering.md). The cache update is what a transfer-function
 # change costs (a new transfer function rebuilds the pool and the caches).
 # A light change: sh re-projects the light on the host (16 sums per light;
 # a map once) and costs one frame, no update
@@ -48,15 +48,18 @@ done
 echo
 echo "| technique | transfer-function update (s) | of it, passes (s) | light update (s) | cache (MiB) | cache bricks | frame 512² (s) |"
 echo "|---|---|---|---|---|---|---|"
-for t in phong lao pwi pwi-scatter; do
+for t in phong lao pwi pwi-scatter pwi-stream; do
   opts=(--technique "$t")
   [ "$t" = pwi-scatter ] && opts=(--technique pwi --pwi-scatter 1)
+  # A streaming pool (no budget: it converges at level 0) takes pwi's light from the sweep.
+  [ "$t" = pwi-stream ] && opts=(--technique pwi --stream)
   "$svi" render "$work/p.vdb" -o "$work/o.png" "${opts[@]}" --size 512x512 --tf ct-soft --repeat "$repeat" \
     --stats "$work/s.json" 2>/dev/null
   update=$(json "$work/s.json" "['cache']['update_seconds']")
   light=0
-  [ "${t%-scatter}" = pwi ] && light=$update
+  [ "${t%-*}" = pwi ] && light=$update
+  # The last frame: a streaming pool's first frames are on coarser stand-ins.
   printf "| %s | %.2f | %s | %.2f | %.1f | %s | %.3f |\n" "$t" "$update" "$(passes "$work/s.json")" "$light" \
     "$(json "$work/s.json" "['cache']['bytes'] / 1048576")" "$(json "$work/s.json" "['cache']['bricks']")" \
-    "$(json "$work/s.json" "['frame_seconds_min']")"
+    "$(json "$work/s.json" "['frame_seconds_all'][-1] if '$t' == 'pwi-stream' else j['frame_seconds_min']")"
 done

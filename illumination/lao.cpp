@@ -30,6 +30,8 @@
 // longer: the papers' multiresolution sampling farther from x.
 #include <algorithm>
 #include <chrono>
+#include <map>
+#include <set>
 #include <cstdio>
 #include <cmath>
 #include <numbers>
@@ -47,6 +49,7 @@
 #include "sparse/types.h"
 #include "streaming/atlas_format.h"
 #include "streaming/brick_pool.h"
+#include "streaming/brick_walk.h"
 #include "streaming/host_cache.h"
 #include "streaming/memory_budget.h"
 
@@ -71,6 +74,23 @@ namespace {
 // One R16 UNORM value per texel, at the parameters' spacing.
 SlotCacheFormat cacheFormat(const AoParams& p) { return {VK_FORMAT_R16_UNORM, 1, std::max(p.spacing, 1u)}; }
 
+// Voxels of data around a brick that its A reads at `level`: the rays (R
+// delta_ref, at most R level-0 voxels), a coarser texel's start up to its
+// spacing beyond the brick, and the trilinear cell.
+uint32_t walkHalo(const AoParams& p, uint32_t level) {
+    return uint32_t(std::ceil(p.radius / double(1u << level))) + p.spacing + 2;
+}
+
+// What lao's brick walk (LaoCache::walkUpdate) holds at level 0, its
+// largest: the neighbourhood on the host (floats) and on the device
+// (DenseNeighbourhood); 0 where its halo passes the brick (no walk).
+uint64_t walkBytes(const AoParams& p, const sparse::StoreInfo& info) {
+    const uint32_t halo = walkHalo(p, 0);
+    if (halo > info.brickSize) return 0;
+    const uint64_t E = info.brickSize + 2 * halo;
+    return E * E * E * 4 + DenseNeighbourhood::bytes(info.brickSize, halo, streaming::chooseEncoding(info).bytesPerVoxel());
+}
+
 class LaoCache final : public Cache {
 public:
     double update(const VolumeOnDevice& v, const TechniqueParams& tp) override {
@@ -85,12 +105,24 @@ public:
         const uint32_t B = v.pool->layout().brickSize;
         if (tp.ao.spacing >= B)
             throw InputError("", "--ao-spacing", "must be less than the brick size (" + std::to_string(B) + ")");
-        cache_.setReach(uint32_t(std::ceil(tp.ao.radius)) + 1, tp.ao.spacing + 1);
         const uint32_t levels = uint32_t(v.store->info().levels.size());
         if (tp.ao.far > 0 && tp.ao.farLevel >= levels)
             throw InputError("", "--ao-far-level", "the store has levels 0 to " + std::to_string(levels - 1));
         cache_.setFormat(cacheFormat(tp.ao));
         cache_.fit(v);
+        // In a streaming pool each brick's A comes from its own neighbourhood
+        // in the store (walkHalo, through walkBricks: walkUpdate), bit for bit
+        // what a resident pool of its level gives, so it depends on no
+        // neighbour's residency; else from the pool around it.
+        // (Where the ledger, the cache's image taken, has not the walk's buffers
+        // left, which a budget of a few MiB can leave it, the pool's path: a
+        // stream that recomputes more, not an error.)
+        const bool walk = v.streaming && v.hostCache && walkHalo(tp.ao, 0) <= B &&
+                          (v.hostMemory ? v.hostMemory : v.memory)->available() >= walkBytes(tp.ao, v.store->info());
+        if (walk)
+            cache_.setReach(0, 0);
+        else
+            cache_.setReach(uint32_t(std::ceil(tp.ao.radius)) + 1, tp.ao.spacing + 1);
         AoParams key = tp.ao;
         key.progressive = false;  // how the cache gets there, not what it holds
         if (!(key == params_)) {
@@ -147,12 +179,13 @@ public:
         // A is read by the frame alone: texels no visible sample reads are
         // not computed (on a coarser grid, those no visible sample's lattice
         // cell holds).
-        gpu::ComputePipeline& pipe = aoUpdatePass(v, far_.active() ? &far_ : nullptr, false, true, params_.spacing);
+        gpu::ComputePipeline& pipe = aoUpdatePass(v, far_.active() ? &far_ : nullptr, false, true, params_.spacing, walk);
         pipe.bind(10, paramBuf);
         pipe.bind(12, dirBuf);
         // The first versions are not kept: the file holds what the parameters say.
         const std::string writeKey = refinements_.empty() ? fileKey : std::string();
-        passes_ = {{"ao", cache_.compute(v, pipe, todo, tp.keepCacheValues, writeKey)}};
+        passes_ = {{"ao", walk ? walkUpdate(v, pipe, todo, tp.keepCacheValues, writeKey)
+                               : cache_.compute(v, pipe, todo, tp.keepCacheValues, writeKey)}};
         return elapsed();
     }
 
@@ -162,10 +195,45 @@ public:
     std::vector<float> values(uint32_t slot) const override { return cache_.values(slot); }
     bool refining() const override { return !refinements_.empty(); }
     std::vector<std::pair<std::string, double>> figures() const override {
-        return {{"bricks_loaded", double(cache_.loaded())}, {"bricks_computed", double(cache_.computedBricks())}};
+        return {{"bricks_loaded", double(cache_.loaded())},
+                {"bricks_computed", double(cache_.computedBricks())},
+                {"bricks_walked", double(walked_)}};
     }
 
 private:
+    // lao in a streaming pool: each slot of `todo` computed from its brick's
+    // neighbourhood in the store, level by level through walkBricks (the
+    // module ao_update_dense reads it, dense_source.glsl), one slot a pass.
+    // dense_source.glsl reads the data exactly as the page table would in a
+    // resident pool of the slot's level. Returns the seconds it took.
+    double walkUpdate(const VolumeOnDevice& v, gpu::ComputePipeline& pipe, const std::vector<uint32_t>& todo,
+                      bool keepValues, const std::string& writeKey) {
+        const auto t0 = std::chrono::steady_clock::now();
+        std::map<uint32_t, std::set<std::tuple<uint32_t, uint32_t, uint32_t>>> byLevel;
+        for (uint32_t slot : todo) {
+            const auto k = *v.pool->keyOfSlot(slot);
+            byLevel[k.level].insert({k.x, k.y, k.z});
+        }
+        streaming::MemoryBudget& host = v.hostMemory ? *v.hostMemory : *v.memory;
+        for (const auto& [level, keys] : byLevel) {
+            const uint32_t halo = walkHalo(params_, level);
+            DenseNeighbourhood data(v, halo, "lao brick walk");
+            data.bind(pipe);
+            streaming::WalkOptions w;
+            w.level = level;
+            w.halo = halo;
+            w.filter = [&keys = keys](const sparse::BrickKey& k) { return keys.count({k.x, k.y, k.z}) > 0; };
+            streaming::walkBricks(*v.hostCache, host, w, [&](const streaming::Neighbourhood& n) {
+                data.set(n);
+                v.ctx->submitAndWait([&](VkCommandBuffer cb) { data.record(cb); });
+                const uint32_t slot = *v.pool->slotOf(n.key());
+                cache_.compute(v, pipe, std::span(&slot, 1), keepValues, writeKey);
+                ++walked_;
+            });
+        }
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+
     // The parameters a brick's values depend on, as the cache file's key.
     std::string fileKey() const {
         char k[160];
@@ -184,6 +252,7 @@ private:
     SlotCache cache_{"lao cache"};
     FarField far_;
     AoParams params_;
+    uint64_t walked_ = 0;  // slots computed from their neighbourhood in the store (walkUpdate)
     // --ao-progressive: the direction counts of the refinements still to
     // come (progressiveDirections); empty: the cache holds its parameters' values.
     std::vector<uint32_t> refinements_;
@@ -219,14 +288,16 @@ public:
     // source slab and row. The image's rows are taken as padded to 256 bytes
     // and its slices to 8 rows, more than the driver's tiling needs
     // (lavapipe: 64 bytes by 4 rows; a 17^3 u8 image takes 21 760 bytes).
-    uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info, bool) const override {
-        if (tp.ao.far == 0 || tp.ao.farLevel >= info.levels.size()) return 0;
+    uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info, bool streaming) const override {
+        // A streaming pool's brick walk (walkUpdate).
+        const uint64_t walk = streaming ? walkBytes(tp.ao, info) : 0;
+        if (tp.ao.far == 0 || tp.ao.farLevel >= info.levels.size()) return walk;
         const auto& d = info.levels[tp.ao.farLevel].dims;
         const uint64_t bpv = streaming::chooseEncoding(info).bytesPerVoxel(), row = (d[0] + 1) * bpv;
         const uint64_t image = (row + 255) / 256 * 256 * ((d[1] + 1 + 7) / 8 * 8) * (d[2] + 1);
         const uint64_t staging = row * (d[1] + 1) * (d[2] + 1);
         const uint64_t slab = d[0] * d[1] * std::min<uint64_t>(d[2], info.brickSize) * sparse::bytesOf(info.type);
-        return image + staging + slab + row;
+        return walk + image + staging + slab + row;
     }
 };
 

@@ -56,6 +56,7 @@
 #include "shaders/shared/frame_params.h"
 #include "shaders/shared/ao_params.h"
 #include "sparse/errors.h"
+#include "streaming/atlas_format.h"
 #include "streaming/brick_assembler.h"
 #include "streaming/brick_pool.h"
 #include "streaming/brick_walk.h"
@@ -84,24 +85,25 @@ std::string privateCachePath(const std::string& what) {
 // The sweep's parameters (SweepBlock of shaders/pwi_sweep.comp, std140).
 struct SweepBlock {
     gpu::vec4 toLight, light, ray;
-    int32_t origin[4];
     uint32_t sizes[4], counts[4];
-    float value[4];
 };
 constexpr uint64_t kSweepBlockBytes = sizeof(SweepBlock);
 
 // The light sweep's working set (PwiCache::sweep) for bricks of B^3 with
 // `halo` voxels of data around them (rgba: records with in-scattering): on
-// the device the data, the segments, 8 record places (7 upstream, the
-// output) and the parameters; on the host the walk's neighbourhood, the
-// upstream records as read and the output as read back.
+// the device the data (in the atlas's codes, DenseNeighbourhood), the
+// segments, 8 record places (7 upstream, the output) and the parameters;
+// on the host the walk's neighbourhood, the upstream records as read and the
+// output as read back.
 struct SweepBytes {
     uint64_t device = 0, host = 0;
 };
-SweepBytes sweepBytes(uint32_t B, uint32_t halo, bool rgba) {
+SweepBytes sweepBytes(uint32_t B, uint32_t halo, bool rgba, uint32_t bytesPerVoxel) {
     const uint64_t E = B + 2, data = uint64_t(B + 2 * halo) * (B + 2 * halo) * (B + 2 * halo) * 4;
     const uint64_t record = E * E * E * (rgba ? 8 : 2), segments = E * E * E * (rgba ? 16 : 4);
-    return {sizeof(gpu::FrameParams) + kSweepBlockBytes + data + segments + 9 * record, data + 9 * record};
+    return {sizeof(gpu::FrameParams) + kSweepBlockBytes + DenseNeighbourhood::bytes(B, halo, bytesPerVoxel) +
+                segments + 9 * record,
+            data + 9 * record};
 }
 
 class PwiCache final : public Cache {
@@ -305,8 +307,9 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
     streaming::MemoryBudget& device = *v.memory;
     streaming::MemoryBudget& host = v.hostMemory ? *v.hostMemory : *v.memory;
     const std::string owner = "pwi light sweep";
-    const SweepBytes need = sweepBytes(B, halo, rgba);
-    auto heldDevice = device.reserve(need.device, owner);
+    const SweepBytes need = sweepBytes(B, halo, rgba, v.encoding->bytesPerVoxel());
+    DenseNeighbourhood data(v, halo, owner);  // reserves its own share of need.device
+    auto heldDevice = device.reserve(need.device - DenseNeighbourhood::bytes(B, halo, v.encoding->bytesPerVoxel()), owner);
     auto heldHost = heldDevice ? host.reserve(need.host - dataBytes, owner) : std::nullopt;
     if (!heldDevice || !heldHost)
         throw streaming::BudgetError("the pwi light sweep needs " + sparse::formatBytes(need.device + need.host) +
@@ -315,17 +318,17 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
     gpu::Buffer frame(*v.ctx, sizeof(gpu::FrameParams), ubo, gpu::MemoryUse::Device, owner);
     frame.upload(std::as_bytes(std::span(v.volume, 1)));
     gpu::Buffer params(*v.ctx, kSweepBlockBytes, ubo, gpu::MemoryUse::Device, owner);
-    gpu::Buffer data(*v.ctx, dataBytes, ssbo, gpu::MemoryUse::Device, owner);
     gpu::Buffer segs(*v.ctx, texels * (rgba ? 16 : 4), ssbo, gpu::MemoryUse::Device, owner);
     gpu::Buffer window(*v.ctx, 8 * recordWords * 4, ssbo, gpu::MemoryUse::Device, owner);
     gpu::Buffer out(*v.ctx, recordWords * 4, ssbo, gpu::MemoryUse::Readback, owner);
     const std::vector<gpu::BindingSpec> bindings{{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                                  {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
                                                  {20, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-                                                 {21, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                                 {21, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
                                                  {22, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                                  {23, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                                                 {24, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+                                                 {24, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                                 {25, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
     // Specialisation constants 0..6: common.glsl's 0 at its default, 5 the pass, 6 the records' format.
     gpu::ComputePipeline& segPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 0, rgba});
     gpu::ComputePipeline& chainPass = v.pipelines->get(*v.ctx, "pwi_sweep", bindings, {1, 0, 0, 0, 0, 1, rgba});
@@ -333,7 +336,7 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
         p->bind(0, frame);
         p->bind(2, *v.tfTable);
         p->bind(20, params);
-        p->bind(21, data);
+        data.bind(*p);
         p->bind(22, segs);
         p->bind(23, window);
         p->bind(24, out);
@@ -382,17 +385,16 @@ double PwiCache::sweep(const VolumeOnDevice& v, uint32_t level, const std::strin
             if ((visible(up) ? *v.cacheFile : front).find(name, v.storeDigest, key, up, into)) present |= 1u << c;
         }
         const SweepBlock block{{dq.x, dq.y, dq.z, float(L)},
-                {lightAt.x, lightAt.y, lightAt.z, point_ ? 1.0f : 0.0f},
-                {float(dt), float(deltaRef), float(s), float(std::ceil(L / dt - 1e-9))},
-                {int32_t(k.x * B), int32_t(k.y * B), int32_t(k.z * B), int32_t(level)},
-                {B, halo, shows ? 0u : 1u, present},
-                {links, 0, 0, 0},
-                {float(1 / v.valueUnit), 0, 0, 0}};
+                               {lightAt.x, lightAt.y, lightAt.z, point_ ? 1.0f : 0.0f},
+                               {float(dt), float(deltaRef), 0, float(std::ceil(L / dt - 1e-9))},
+                               {0, 0, shows ? 0u : 1u, present},
+                               {links, 0, 0, 0}};
         params.upload(std::as_bytes(std::span(&block, 1)));
-        if (shows) data.upload(std::as_bytes(n.voxels()));
+        if (shows) data.set(n);
         if (present) window.upload(std::as_bytes(std::span(windowWords)));
         v.ctx->submitAndWait([&](VkCommandBuffer cb) {
             if (shows) {
+                data.record(cb);
                 segPass.dispatch(cb, uint32_t((texels + 63) / 64), 1, 1);
                 const VkMemoryBarrier written{VK_STRUCTURE_TYPE_MEMORY_BARRIER, nullptr, VK_ACCESS_SHADER_WRITE_BIT,
                                               VK_ACCESS_SHADER_READ_BIT};
@@ -427,7 +429,8 @@ public:
     uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info, bool streaming) const override {
         const uint32_t halo = uint32_t(std::ceil(tp.pwi.segment)) + 2;
         if (!streaming || halo > info.brickSize) return 0;
-        const SweepBytes b = sweepBytes(info.brickSize, halo, tp.pwi.scatter > 0);
+        const SweepBytes b =
+            sweepBytes(info.brickSize, halo, tp.pwi.scatter > 0, streaming::chooseEncoding(info).bytesPerVoxel());
         return b.device + b.host;
     }
     // Constant 1: the cache holds the in-scattered light (shaders/techniques/pwi.glsl).

@@ -84,12 +84,79 @@ std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba,
     return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u, spacing};
 }
 
+namespace {
+struct DenseBlock {  // DenseBlock of shaders/dense_source.glsl (std140)
+    int32_t origin[4];
+    uint32_t sizes[4];
+};
+}  // namespace
+
+uint64_t DenseNeighbourhood::bytes(uint32_t B, uint32_t halo, uint32_t bytesPerVoxel) {
+    // The image's rows padded to 64 bytes and its slices to 4 rows
+    // (lavapipe's tiling; the constructor reserves what the driver asks), the
+    // staging buffer and the host's codes.
+    const uint64_t E = B + 2 * halo, row = (E * bytesPerVoxel + 63) / 64 * 64;
+    return row * ((E + 3) / 4 * 4) * E + 2 * E * E * E * bytesPerVoxel + sizeof(DenseBlock);
+}
+
+DenseNeighbourhood::DenseNeighbourhood(const VolumeOnDevice& v, uint32_t halo, const std::string& owner)
+    : v_(v), halo_(halo), edge_(v.volume->volumeDims.w + 2 * halo) {
+    const uint32_t bpv = v.encoding->bytesPerVoxel();
+    const VkFormat format = v.encoding->format == streaming::AtlasFormat::U8 ? VK_FORMAT_R8_UNORM : VK_FORMAT_R16_UNORM;
+    const uint64_t voxelBytes = uint64_t(edge_) * edge_ * edge_ * bpv;
+    const uint64_t need = gpu::Image::requiredBytes(*v.ctx, VK_IMAGE_TYPE_3D, format, {edge_, edge_, edge_}) +
+                          2 * voxelBytes + sizeof(DenseBlock);
+    held_ = v.memory->reserve(need, owner);
+    if (!held_)
+        throw streaming::BudgetError(owner + " needs " + sparse::formatBytes(need) + ", the budget has " +
+                                     sparse::formatBytes(v.memory->available()) + " left");
+    image_ = gpu::Image(*v.ctx, VK_IMAGE_TYPE_3D, format, {edge_, edge_, edge_}, owner);
+    const uint64_t voxels = uint64_t(edge_) * edge_ * edge_;
+    staging_ = gpu::Buffer(*v.ctx, voxels * bpv, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, gpu::MemoryUse::Readback, owner);
+    block_ = gpu::Buffer(*v.ctx, sizeof(DenseBlock), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, owner);
+    codes_.resize(voxels * bpv);
+}
+
+void DenseNeighbourhood::set(const streaming::Neighbourhood& n) {
+    const auto values = n.voxels();
+    if (v_.encoding->format == streaming::AtlasFormat::U8) {
+        for (size_t i = 0; i < values.size(); ++i) codes_[i] = std::byte(v_.encoding->encode(values[i]));
+    } else {
+        for (size_t i = 0; i < values.size(); ++i) {
+            const uint32_t c = v_.encoding->encode(values[i]);
+            codes_[2 * i] = std::byte(c & 0xFF);
+            codes_[2 * i + 1] = std::byte(c >> 8);
+        }
+    }
+    staging_.upload(codes_);
+    const int32_t B = int32_t(v_.volume->volumeDims.w);
+    const sparse::BrickKey& k = n.key();
+    const DenseBlock block{{int32_t(k.x) * B, int32_t(k.y) * B, int32_t(k.z) * B, int32_t(k.level)},
+                           {uint32_t(B), halo_, 0, 0}};
+    block_.upload(std::as_bytes(std::span(&block, 1)));
+}
+
+void DenseNeighbourhood::record(VkCommandBuffer cb) const {
+    VkBufferImageCopy region{};
+    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    region.imageExtent = {edge_, edge_, edge_};
+    image_.copy(cb, staging_, std::span(&region, 1));
+}
+
+void DenseNeighbourhood::bind(gpu::ComputePipeline& pipe) const {
+    pipe.bind(21, image_);
+    pipe.bind(25, block_);
+}
+
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, const FarField* far, bool rgba, bool readOnly,
-                                   uint32_t spacing) {
+                                   uint32_t spacing, bool dense) {
     std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
     if (far) own.push_back({14, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
-    gpu::ComputePipeline& pipe = v.pipelines->get(*v.ctx, far ? "ao_update_far" : "ao_update", slotPassBindings(own),
-                                           slotPassSpecialization(v, rgba, readOnly, false, spacing));
+    if (dense)
+        own.insert(own.end(), {{21, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}, {25, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}});
+    const std::string module = std::string(far ? "ao_update_far" : "ao_update") + (dense ? "_dense" : "");
+    gpu::ComputePipeline& pipe = v.pipelines->get(*v.ctx, module, slotPassBindings(own),
+                                                  slotPassSpecialization(v, rgba, readOnly, false, spacing));
     if (far) pipe.bind(14, far->image());
     return pipe;
 }

@@ -34,6 +34,7 @@
 #include "illumination/technique.h"
 #include "shaders/shared/frame_params.h"
 #include "sparse/store.h"
+#include "streaming/brick_walk.h"
 #include "streaming/memory_budget.h"
 
 namespace svi::illumination {
@@ -81,9 +82,39 @@ private:
 /// directions: lao, and pwi's segments; rgba: with the rays' emission, for
 /// a cache of that format) for this specialisation, from v.pipelines.
 /// With a far field (lao's --ao-far, an active FarField) the module
-/// ao_update_far, with `far` bound as binding 14.
+/// ao_update_far, with `far` bound as binding 14. dense: the module reading
+/// the brick's data as a dense neighbourhood (..._dense: DenseNeighbourhood,
+/// the caller's to bind) instead of through the page table.
 gpu::ComputePipeline& aoUpdatePass(const VolumeOnDevice& v, const FarField* far = nullptr, bool rgba = false,
-                                   bool readOnly = false, uint32_t spacing = 1);
+                                   bool readOnly = false, uint32_t spacing = 1, bool dense = false);
+
+/// A brick's data as a dense neighbourhood on the device, for the passes
+/// that walk the store out of core (shaders/dense_source.glsl: pwi's light
+/// sweep, lao in a streaming pool): a walkBricks neighbourhood encoded in
+/// the atlas's codes (as the pool's slots hold them) in a 3D image, binding
+/// 21, and where it lies, binding 25. Its image and staging are in the
+/// ledger (v.memory) as `owner` while it lives.
+class DenseNeighbourhood {
+public:
+    /// Throws BudgetError when the ledger cannot hold it.
+    DenseNeighbourhood(const VolumeOnDevice& v, uint32_t halo, const std::string& owner);
+    /// Bytes it holds for bricks of B^3 with `halo` voxels around them (an
+    /// image's rows and slices padded as lao's far field takes them).
+    static uint64_t bytes(uint32_t B, uint32_t halo, uint32_t bytesPerVoxel);
+    /// Encodes `n` into the staging buffer and says where it lies; record()
+    /// then copies it into the image, before the pass that reads it.
+    void set(const streaming::Neighbourhood& n);
+    void record(VkCommandBuffer cb) const;
+    void bind(gpu::ComputePipeline& pipe) const;
+
+private:
+    const VolumeOnDevice& v_;
+    uint32_t halo_, edge_;
+    std::optional<streaming::Reservation> held_;
+    gpu::Image image_;
+    gpu::Buffer staging_, block_;
+    std::vector<std::byte> codes_;
+};
 
 /// What a cache texel holds and how densely texels sit in a slot.
 struct SlotCacheFormat {

@@ -32,6 +32,7 @@ class Store;
 struct StoreInfo;
 }
 namespace svi::streaming {
+struct AtlasEncoding;
 class BrickPool;
 class HostCache;
 class MemoryBudget;
@@ -155,6 +156,8 @@ struct VolumeOnDevice {
     /// The shaders' values are the data values divided by this power of two
     /// (the transfer-function table's coordinate and frame.decode take them so).
     double valueUnit = 1;
+    /// How the atlas encodes data values (streaming::DevicePool::encoding).
+    const streaming::AtlasEncoding* encoding = nullptr;
     /// The pool's host brick cache (a pass walking the store through it
     /// shares its capacity; null: the pass makes one of its own).
     streaming::HostCache* hostCache = nullptr;

@@ -276,6 +276,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
         vod.hostMemory = &pool_->memory();
         vod.valueUnit = valueUnit_;
         vod.hostCache = &pool_->hostCache();
+        vod.encoding = &pool_->encoding();
         vod.lights = &lights;
         vod.store = store_;
         vod.maxOpacity = [this, scale = double(fp.decode.y) * valueUnit_](double lo, double hi) {

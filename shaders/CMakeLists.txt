@@ -12,7 +12,8 @@ set(SHADER_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/sh_common.glsl
   ${CMAKE_CURRENT_SOURCE_DIR}/common.glsl
   ${CMAKE_CURRENT_SOURCE_DIR}/raycast.glsl
-  ${CMAKE_CURRENT_SOURCE_DIR}/slot_pass.glsl)
+  ${CMAKE_CURRENT_SOURCE_DIR}/slot_pass.glsl
+  ${CMAKE_CURRENT_SOURCE_DIR}/dense_source.glsl)
 set(SPIRV_DIR ${CMAKE_CURRENT_BINARY_DIR}/spirv)
 file(MAKE_DIRECTORY ${SPIRV_DIR})
 
@@ -76,6 +77,12 @@ endforeach()
 set(SVI_SHADER_DEFINES -DSVI_AO_FAR)
 svi_embed_shader(ao_update_far ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
 svi_reflect_shader(ao_update_far ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
+# The same two reading the brick's data as a dense neighbourhood
+# (SVI_DENSE_SOURCE, dense_source.glsl): lao in a streaming pool.
+set(SVI_SHADER_DEFINES -DSVI_DENSE_SOURCE)
+svi_embed_shader(ao_update_dense ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
+set(SVI_SHADER_DEFINES -DSVI_AO_FAR -DSVI_DENSE_SOURCE)
+svi_embed_shader(ao_update_far_dense ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
 set(SVI_SHADER_DEFINES "")
 svi_reflect_shader(ao_update ${CMAKE_CURRENT_SOURCE_DIR}/ao_update.comp)
 

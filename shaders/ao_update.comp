@@ -9,7 +9,8 @@
 // brick borders) and taken constant over it, which makes the segment's integral of T exact:
 // T0 (1 - exp(-sigma dt)) / sigma (T0 dt where sigma is 0). Outside the volume box the medium is empty.
 // With a far distance D (lao's --ao-far) the rays beyond D sample a whole
-// coarser level instead, in segments 2^L times longer.
+// coarser level instead, in segments 2^L times longer. With SVI_DENSE_SOURCE
+// the medium comes from the brick's dense neighbourhood (dense_source.glsl).
 // With kSlotRgba (pwi's in-scattering) the emission of the ray's medium
 // towards x is written beside it (slotValue).
 #extension GL_GOOGLE_include_directive : require
@@ -17,6 +18,9 @@
 #include "shared/ao_params.h"
 
 #include "slot_pass.glsl"
+#ifdef SVI_DENSE_SOURCE
+#include "dense_source.glsl"
+#endif
 
 layout(std140, binding = 10) uniform AoBlock { AoParams ao; };
 layout(std430, binding = 12) readonly buffer DirectionBlock { vec4 directions[]; };
@@ -40,6 +44,16 @@ float farOpacity(vec3 q) {
 float farOpacity(vec3 q) { return 0.0; }  // not called: without a far zone march's `far` is false
 #endif
 
+// The medium at q within the far distance: through the page table, or in
+// the module that reads the brick's data as a dense neighbourhood
+// (ao_update_dense, SVI_DENSE_SOURCE: lao in a streaming pool, whose slots
+// then do not depend on what else is resident).
+#ifdef SVI_DENSE_SOURCE
+vec4 nearMedium(vec3 q) { return mediumOfData(q); }
+#else
+vec4 nearMedium(vec3 q) { return kSlotRgba != 0u ? rgbaInside(q) : vec4(0.0, 0.0, 0.0, opacityInside(q)); }
+#endif
+
 // One stretch [s0, s1] of a ray from p0 along dq (index displacement per
 // world unit) in `segments` segments of dt, the last one shorter, with T the
 // transmittance from the ray's start carried in and out: the integral of T
@@ -57,8 +71,7 @@ float march(vec3 p0, vec3 dq, float s0, float s1, float dt, uint segments, float
         // The colour only where the cache keeps the emission (kSlotRgba,
         // folded at pipeline creation): lao's rays take the opacity alone.
         vec3 q = p0 + (sk + j * seg) * dq;
-        vec4 medium = far ? vec4(0.0, 0.0, 0.0, farOpacity(q))
-                          : kSlotRgba != 0u ? rgbaInside(q) : vec4(0.0, 0.0, 0.0, opacityInside(q));
+        vec4 medium = far ? vec4(0.0, 0.0, 0.0, farOpacity(q)) : nearMedium(q);
         float sigma = sigmaT(medium.a, deltaRef);
         float x = sigma * seg, tr = exp(-x);
         // 1 - e^-x, without its cancellation in 32-bit floats where x is

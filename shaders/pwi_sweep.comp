@@ -2,16 +2,17 @@
 // Piecewise integration out of core: one brick of a level-wide sweep in
 // light order (illumination/pwi.cpp, "The light sweep"). The brick's data
 // come as a dense neighbourhood of floats (streaming::walkBricks, halo
-// enough for a segment), not through the pool, and the light already
+// enough for a segment; dense_source.glsl), not through the pool, and the light already
 // computed upstream as the records of the up to 7 neighbours nearer the
 // light. Two passes over the brick's (B + 2)^3 slot texels (apron included,
 // texel u at brick voxel u - 1 clamped to the level, as slot_pass.glsl):
 //  kSweepChain 0: T_seg(x) = T(x, x + L w_l), ao_update.comp's Dirac ray
 //    with the one direction (a point light: towards it, over min(L, its
 //    distance)): segments of the step, each sampled at the voxel's own
-//    offset (voxelJitter), the opacity trilinear in the level's data then
-//    the transfer function, 0 outside the volume box; with kSweepRgba the
-//    segment's emission E_seg beside it (in-scattering, --pwi-scatter);
+//    offset (voxelJitter), the medium read as the pool reads it
+//    (dense_source.glsl), 0 outside the volume box: the pool's T_seg; with
+//    kSweepRgba the segment's emission E_seg beside it (in-scattering,
+//    --pwi-scatter);
 //  kSweepChain 1: T_l(x) = prod_n T_seg(x + n L w_l) over the links inside
 //    the brick's texel range [-1, B]^3 (T_seg trilinear in pass 0's
 //    texels; 1 in a brick the transfer function makes invisible), times
@@ -29,6 +30,7 @@
 // record covers [-1, B] too.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
+#include "dense_source.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 layout(constant_id = 5) const uint kSweepChain = 0u;
@@ -38,14 +40,11 @@ layout(constant_id = 6) const uint kSweepRgba = 0u;
 layout(std140, binding = 20) uniform SweepBlock {
     vec4 toLight;  // directional: xyz the level-0 index displacement per world unit towards the light; w: L (world)
     vec4 light;    // w = 1: a point light at level-0 index position xyz (toLight.xyz unused); w = 0: directional
-    vec4 ray;      // x: the step (world), y: delta_ref, z: 2^level, w: segments per T_seg (directional)
-    ivec4 origin;  // xyz: the level's voxel at brick voxel 0; w: the level
-    uvec4 sizes;   // x: B; y: halo of the data; z: 1 where T_seg = 1 (an invisible brick); w: window records present (bit c)
+    vec4 ray;      // x: the step (world), y: delta_ref, w: segments per T_seg (directional)
+    uvec4 sizes;   // z: 1 where T_seg = 1 (an invisible brick); w: window records present (bit c)
     uvec4 counts;  // x: most links a chain takes across the texel range
-    vec4 value;    // x: the shaders' value per data value (1 / VolumeOnDevice::valueUnit)
 } sw;
-// (B + 2 halo)^3 values, x fastest, from the level's voxel origin - halo.
-layout(std430, binding = 21) readonly buffer SweepData { float sweepData[]; };
+// The brick's data: dense_source.glsl (bindings 21 and 25: its codes, origin, level, B and halo).
 // (B + 2)^3 texels of pass 0: T_seg, or with kSweepRgba (T_seg, E_seg) each.
 layout(std430, binding = 22) buffer SweepSegments { float sweepSegments[]; };
 // 8 records of (B + 2)^3 texels (cache-file records: R16 UNORM packed in
@@ -55,37 +54,15 @@ layout(std430, binding = 22) buffer SweepSegments { float sweepSegments[]; };
 layout(std430, binding = 23) readonly buffer SweepWindow { uint sweepWindow[]; };
 layout(std430, binding = 24) writeonly buffer SweepOut { uint sweepOut[]; };  // the brick's record
 
-uint edge() { return sw.sizes.x + 2u; }
+uint edge() { return dense.sizes.x + 2u; }
 uint texelCount() { return edge() * edge() * edge(); }
 
 // The brick voxel (level coordinates, relative to origin) of texel u.
 ivec3 texelVoxel(uint lin) {
     uint E = edge();
     ivec3 u = ivec3(lin % E, (lin / E) % E, lin / (E * E));
-    ivec3 dims = ivec3(frame.levelDims[sw.origin.w].xyz);
-    return clamp(sw.origin.xyz + u - 1, ivec3(0), dims - 1) - sw.origin.xyz;
-}
-
-// Colour and opacity at level-0 index position q, as the pool samples it
-// (common.glsl, BrickSlot: q clamped to the volume's voxel centres, then
-// to the level at (q - (s - 1)/2) / s), from the dense data; 0 outside the box.
-vec4 mediumOfData(vec3 q) {
-    if (!insideVolume(q)) return vec4(0.0);
-    float s = sw.ray.z;
-    vec3 levelHi = vec3(frame.levelDims[sw.origin.w].xyz) - 1.0;
-    vec3 hi = min(levelHi, (vec3(frame.volumeDims.xyz) - 1.0 - 0.5 * (s - 1.0)) / s);
-    vec3 pl = clamp((clamp(q, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0) - 0.5 * (s - 1.0)) / s, vec3(0.0), hi);
-    int E = int(sw.sizes.x + 2u * sw.sizes.y);
-    vec3 u = clamp(pl - vec3(sw.origin.xyz - int(sw.sizes.y)), vec3(0.0), vec3(E - 1));
-    ivec3 i0 = min(ivec3(floor(u)), ivec3(E - 2));
-    vec3 t = u - vec3(i0);
-    float c[8];
-    for (int k = 0; k < 8; ++k) {
-        ivec3 i = i0 + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1);
-        c[k] = sweepData[i.x + E * (i.y + E * i.z)];
-    }
-    float x00 = mix(c[0], c[1], t.x), x10 = mix(c[2], c[3], t.x), x01 = mix(c[4], c[5], t.x), x11 = mix(c[6], c[7], t.x);
-    return transfer(sw.value.x * mix(mix(x00, x10, t.y), mix(x01, x11, t.y), t.z));
+    ivec3 dims = ivec3(frame.levelDims[dense.origin.w].xyz);
+    return clamp(dense.origin.xyz + u - 1, ivec3(0), dims - 1) - dense.origin.xyz;
 }
 
 // Texel `lin` of a record (T, S; S = 0 without kSweepRgba): record 8 is
@@ -120,7 +97,8 @@ vec4 trilinearTexels(uint record, vec3 p) {
 }
 
 // Level-0 index position of brick position p.
-vec3 level0(vec3 p) { return sw.ray.z * (vec3(sw.origin.xyz) + p) + 0.5 * (sw.ray.z - 1.0); }
+float levelScale() { return float(1u << uint(dense.origin.w)); }  // 2^level
+vec3 level0(vec3 p) { return levelScale() * (vec3(dense.origin.xyz) + p) + 0.5 * (levelScale() - 1.0); }
 
 // Towards the light from level-0 index position p0: the index displacement
 // per world unit, and the distance (world) the chain may go.
@@ -141,7 +119,7 @@ vec4 segmentTexel(uint lin) {
     if (dist < 1e-6) return vec4(1.0, vec3(0.0));  // a voxel at the light sees it
     float R = min(sw.toLight.w, dist), dt = sw.ray.x, deltaRef = sw.ray.y;
     uint segments = sw.light.w == 0.0 ? uint(sw.ray.w) : uint(ceil(R / dt - 1e-6));
-    float j = voxelJitter(sw.origin.xyz + v, uint(sw.origin.w));
+    float j = voxelJitter(dense.origin.xyz + v, uint(dense.origin.w));
     float T = 1.0;
     vec3 E = vec3(0.0);
     [[dont_unroll]] for (uint k = 0u; k < segments; ++k) {
@@ -158,14 +136,14 @@ vec4 segmentTexel(uint lin) {
 
 // (T_l, S) from texel lin.
 vec4 chainTexel(uint lin) {
-    float B = float(sw.sizes.x);
+    float B = float(dense.sizes.x);
     vec3 p = vec3(texelVoxel(lin));
     float dist;
     vec3 dq = towardsLight(level0(p), dist);
     if (dist < 1e-6) return vec4(1.0, vec3(0.0));
     float L = sw.toLight.w;
     float links = sw.light.w == 0.0 ? 3.0e38 : ceil(dist / L - 1e-6);
-    vec3 step = dq * L / sw.ray.z;  // one link, in the level's voxels
+    vec3 step = dq * L / levelScale();  // one link, in the level's voxels
     float T = 1.0;
     vec3 S = vec3(0.0);
     [[dont_unroll]] for (uint n = 0u; n < sw.counts.x && float(n) < links; ++n) {

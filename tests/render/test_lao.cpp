@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <optional>
 #include <cstdio>
 #include <glm/glm.hpp>
@@ -174,6 +175,62 @@ TEST_F(Lao, FarZoneSamplesTheCoarserLevel) {
     }
     fs.params.ao.farLevel = 3;
     EXPECT_THROW(r.render(fs), InputError) << "the store has no level 3";
+}
+
+// In a streaming pool each brick takes its A from its own neighbourhood in
+// the store (walkBricks, ao_update_dense), not from what the pool holds
+// around it: under a budget that keeps coarser stand-ins beside level-0
+// bricks, every slot equals the reference's A at its own level, and the
+// walk's buffers are in the ledger within what the pool held back. (It reads
+// the data as a resident pool would: a converged stream is the resident
+// image bit for bit, Budget.StreamedEqualsResidentWhenTheBudgetHoldsIt.)
+TEST_F(Lao, StreamingPoolWalksEachBricksNeighbourhood) {
+    auto store = sceneStore("phantom", 64, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    const reference::DenseLevels dense(*store);
+    const auto points = reference::controlPoints(tf);
+    const auto fs = laoFrame(*store, 64, 56);
+    // 3200 KiB: 56 of the 64 level-0 bricks, the rest of the volume from levels 1 and 2.
+    streaming::MemoryBudget ledger(3200 << 10);
+    streaming::PoolOptions po;
+    po.memory = &ledger;
+    po.stream = true;
+    const uint64_t walk = illumination::laoTechnique().cacheFixedBytes(fs.params, store->info(), true);
+    po.reserveBytes = walk + render::frameReserveBytes(fs.width, fs.height);  // as svi render holds them back
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    const auto img = r.renderConverged(fs, 16);
+    EXPECT_TRUE(img.converged);
+    std::map<uint32_t, int> levels;
+    const auto& pool = r.pool().pool();
+    for (uint32_t slot = 0; slot < pool.layout().capacity; ++slot)
+        if (auto k = pool.keyOfSlot(slot)) levels[k->level]++;
+    EXPECT_GT(levels[0], 0);
+    EXPECT_LT(levels[0], 64) << "the budget keeps stand-ins";
+    const auto e = cacheErrors(r, illumination::laoTechnique(), dense.info(), 1,
+                               [&](const glm::dvec3& p, const std::array<int64_t, 3>& v, uint32_t level) {
+                                   return reference::ambientOcclusion(dense, points, level, p, modelOf(fs.params.ao),
+                                                                      reference::voxelJitter(v[0], v[1], v[2], level));
+                               }, true);
+    double walked = 0, computed = -1;
+    for (const auto& [n, value] : img.cacheFigures) {
+        if (n == "bricks_walked") walked = value;
+        if (n == "bricks_computed") computed = value;
+    }
+    const auto peaks = ledger.peakByOwner();
+    const uint64_t held = peaks.count("lao brick walk") ? peaks.at("lao brick walk") + peaks.at("brick walk") : 0;
+    std::printf("[ figures ] lao in a streaming pool under 3200 KiB (%d level-0 slots of 64, %d coarser; %.0f computed "
+                "from the store): cache vs the reference at each slot's level over %llu texels, max %.3g; the walk "
+                "held %s\n",
+                levels[0], int(pool.resident()) - levels[0], walked, (unsigned long long)e.voxels, e.max,
+                sparse::formatBytes(held).c_str());
+    EXPECT_GT(e.voxels, 100000u);
+    EXPECT_LT(e.max, 5e-5);  // as resident (CacheAndImageMatchTheReference)
+    EXPECT_GT(walked, 0);
+    EXPECT_EQ(walked, computed) << "every slot from its neighbourhood in the store";
+    EXPECT_GT(held, 0u);
+    EXPECT_LE(held, walk);
+    EXPECT_LE(ledger.peak(), ledger.limit());
 }
 
 // An update's batches take what the ledger has left, down to one slot: the
