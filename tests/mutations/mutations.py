@@ -393,7 +393,9 @@ MUTATIONS = [
 
 
 # Modules compiled from another module's source with glslang -D options (shaders/CMakeLists.txt).
-VARIANTS = {"ao_update_far": ("ao_update", ["-DSVI_AO_FAR"])}
+VARIANTS = {"ao_update_far": ("ao_update", ["-DSVI_AO_FAR"]),
+            "ao_update_dense": ("ao_update", ["-DSVI_DENSE_SOURCE"]),
+            "ao_update_far_dense": ("ao_update", ["-DSVI_AO_FAR", "-DSVI_DENSE_SOURCE"])}
 
 
 def compile_all(src, spirv_dir, out):
