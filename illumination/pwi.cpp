@@ -82,6 +82,13 @@ std::string privateCachePath(const std::string& what) {
         .string();
 }
 
+// Voxels of data around a brick that the sweep's segments read at `level`:
+// a segment (L <= segment delta_ref level-0 voxels along any axis), the
+// apron texel and the trilinear cell.
+uint32_t sweepHalo(const PwiParams& p, uint32_t level) {
+    return uint32_t(std::ceil(p.segment / double(1u << level))) + 2;
+}
+
 // The sweep's parameters (SweepBlock of shaders/pwi_sweep.comp, std140).
 struct SweepBlock {
     gpu::vec4 toLight, light, ray;
@@ -233,12 +240,7 @@ private:
         return k;
     }
 
-    // Voxels of data around a brick that its segments read at `level`: a
-    // segment (L <= segment delta_ref level-0 voxels along any axis), the
-    // apron texel and the trilinear cell.
-    uint32_t sweepHalo(uint32_t level) const {
-        return uint32_t(std::ceil(params_.segment / double(1u << level))) + 2;
-    }
+    uint32_t sweepHalo(uint32_t level) const { return illumination::sweepHalo(params_, level); }
     double sweep(const VolumeOnDevice& v, uint32_t level, const std::string& fileKey);
 
     SlotCache segments_{"pwi segment cache"}, light_{"pwi light cache"};
@@ -247,7 +249,7 @@ private:
     glm::dvec3 where_{0.0};
     std::set<uint32_t> swept_;  // levels whose visible bricks' T_l the cache file holds from a sweep
     std::unique_ptr<CacheFile> privateFile_;  // the sweep's records without a cache file of the user's
-    uint64_t sweptBricks_ = 0;                // bricks the sweeps computed, the light front's included
+    uint64_t sweptBricks_ = 0;                // bricks the sweeps computed, empty and invisible ones included
 };
 
 // The light sweep (a streaming pool): T_l of every brick of one level,
@@ -255,8 +257,9 @@ private:
 // directional light, or by the L1 distance to a point light) with its data
 // and a halo for its segments; shaders/pwi_sweep.comp computes the brick's
 // segments and then its chains, each chain ending in the record (T_l, and S
-// with in-scattering) of the neighbour nearer the light that it enters. Every brick of the level gets a record, invisible and empty
-// ones too (their T_seg is 1, so their chains only carry the light across):
+// with in-scattering) of the neighbour nearer the light that it enters.
+// Every brick of the level gets a record, invisible and empty ones too
+// (their T_seg is 1, so their chains only carry the light across):
 // visible bricks' records go to the cache file as the pool's "pwi light
 // cache" bricks, under the same key (a slot loads them), the others to a
 // file of the sweep's own, dropped after it. A brick's upstream neighbours
@@ -427,7 +430,7 @@ public:
     // A streaming pool's light sweep (PwiCache::sweep) at level 0, its
     // largest; none where a segment's halo passes the brick (chains on the pool).
     uint64_t cacheFixedBytes(const TechniqueParams& tp, const sparse::StoreInfo& info, bool streaming) const override {
-        const uint32_t halo = uint32_t(std::ceil(tp.pwi.segment)) + 2;
+        const uint32_t halo = sweepHalo(tp.pwi, 0);
         if (!streaming || halo > info.brickSize) return 0;
         const SweepBytes b =
             sweepBytes(info.brickSize, halo, tp.pwi.scatter > 0, streaming::chooseEncoding(info).bytesPerVoxel());

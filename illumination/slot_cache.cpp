@@ -92,9 +92,7 @@ struct DenseBlock {  // DenseBlock of shaders/dense_source.glsl (std140)
 }  // namespace
 
 uint64_t DenseNeighbourhood::bytes(uint32_t B, uint32_t halo, uint32_t bytesPerVoxel) {
-    // The image's rows padded to 64 bytes and its slices to 4 rows
-    // (lavapipe's tiling; the constructor reserves what the driver asks), the
-    // staging buffer and the host's codes.
+    // The image (slot_cache.h), the staging buffer and the host's codes.
     const uint64_t E = B + 2 * halo, row = (E * bytesPerVoxel + 63) / 64 * 64;
     return row * ((E + 3) / 4 * 4) * E + 2 * E * E * E * bytesPerVoxel + sizeof(DenseBlock);
 }

@@ -98,8 +98,10 @@ class DenseNeighbourhood {
 public:
     /// Throws BudgetError when the ledger cannot hold it.
     DenseNeighbourhood(const VolumeOnDevice& v, uint32_t halo, const std::string& owner);
-    /// Bytes it holds for bricks of B^3 with `halo` voxels around them (an
-    /// image's rows and slices padded as lao's far field takes them).
+    /// Bytes it holds for bricks of B^3 with `halo` voxels around them, for
+    /// holding back before a pool exists (the image's rows padded to 64 bytes
+    /// and slices to 4 rows, lavapipe's tiling; the constructor reserves what
+    /// the driver asks).
     static uint64_t bytes(uint32_t B, uint32_t halo, uint32_t bytesPerVoxel);
     /// Encodes `n` into the staging buffer and says where it lies; record()
     /// then copies it into the image, before the pass that reads it.
