@@ -119,16 +119,15 @@ uint pageEntry(vec3 p, out vec3 pc, out uvec3 b0) {
 
 // A resident brick's slot, resolved from its page entry (the ray caster does
 // so per sample: a loop over each brick's samples measured 23 % slower on
-// lavapipe, docs/rendering.md "Performance"). A level-0 index position p
-// maps to slot coordinates u = ((p - c) / s - bl B) + 1 (s = 2^level,
-// c = (s - 1) / 2, bl the brick at its level, the apron at u = 0), clamped
-// to [lo, hi]: the images of the volume's and the level's borders, so the
-// clamp equals clamping p to the volume and the level position to the level
-// first (every step is monotone). The slot repeats the border voxel beyond
-// the border (streaming/brick_assembler.h), so the clamp only keeps the
-// eight fetches inside the slot.
+// lavapipe, docs/rendering.md "Performance"). A level-0 index position p,
+// clamped to the volume, maps to slot coordinates u = ((p - c) / s - bl B) + 1
+// (s = 2^level, c = (s - 1) / 2, bl the brick at its level, the apron at
+// u = 0). The slot repeats the level's border voxel beyond the volume's and
+// the level's borders (streaming/brick_assembler.h), so reading past them
+// gives what clamping the level position would: u is only kept inside the
+// slot, and no per-level bounds are looked up (an array indexed per lane is a
+// gather on llvmpipe, and the clamps cost 10 % of an ea frame).
 struct BrickSlot {
-    vec3 lo, hi;    // clamp bounds of u
     vec3 blB;       // bl * B
     float c, invS;  // (s - 1) / 2 and 1 / s (exact: s is a power of two)
     ivec3 origin;   // texel of the slot's apron corner in the atlas
@@ -150,12 +149,6 @@ BrickSlot brickSlot(uint entry, uvec3 b0) {
     bs.c = 0.5 * (s - 1.0);
     bs.invS = 1.0 / s;
     bs.blB = vec3((b0 >> level) * frame.volumeDims.w);
-    float edge = float(frame.atlasLayout.z);
-    vec3 levelHi = vec3(frame.levelDims[level].xyz) - 1.0;
-    vec3 lo = clamp((vec3(0.0) - bs.c) * bs.invS, vec3(0.0), levelHi);
-    vec3 hi = clamp((vec3(frame.volumeDims.xyz) - 1.0 - bs.c) * bs.invS, vec3(0.0), levelHi);
-    bs.lo = clamp(lo - bs.blB + 1.0, vec3(0.0), vec3(edge - 1.0));
-    bs.hi = clamp(hi - bs.blB + 1.0, vec3(0.0), vec3(edge - 1.0));
     bs.cell = slotGridCell(slot);
     bs.origin = bs.cell * int(frame.atlasLayout.z);
     return bs;
@@ -171,8 +164,9 @@ struct SlotCell {
 };
 
 SlotCell cellAt(BrickSlot bs, vec3 p) {
-    vec3 u = clamp(((p - bs.c) * bs.invS - bs.blB) + 1.0, bs.lo, bs.hi);
-    vec3 fl = min(floor(u), vec3(float(frame.atlasLayout.z) - 2.0));
+    float edge = float(frame.atlasLayout.z);
+    vec3 u = clamp(((p - bs.c) * bs.invS - bs.blB) + 1.0, vec3(0.0), vec3(edge - 1.0));
+    vec3 fl = min(floor(u), vec3(edge - 2.0));
     SlotCell cell;
     cell.t = u - fl;
     cell.i0 = bs.origin + ivec3(fl);

@@ -6,21 +6,6 @@
 // docs/rendering.md. The build wraps it per technique (raycast_<name>.comp).
 layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_z = 1) in;
 
-// Ray parameter where the ray leaves the level-0 brick b0 (index space).
-float brickExit(vec3 p, vec3 dIdx, uvec3 b0) {
-    float B = float(frame.volumeDims.w);
-    vec3 lo = vec3(b0) * B, hi = lo + B;
-    vec3 dims = vec3(frame.volumeDims.xyz);
-    float t = 3.0e38;
-    for (int a = 0; a < 3; ++a) {
-        if (b0[a] == 0u) lo[a] = -0.5;
-        if (b0[a] == frame.pageDims[a] - 1u) hi[a] = dims[a] - 0.5;
-        if (dIdx[a] > 1e-20) t = min(t, (hi[a] - p[a]) / dIdx[a]);
-        else if (dIdx[a] < -1e-20) t = min(t, (lo[a] - p[a]) / dIdx[a]);
-    }
-    return max(t, 0.0);
-}
-
 void main() {
     uvec2 pix = gl_GlobalInvocationID.xy + uvec2(0u, frame.tile.x);
     uint W = frame.image.x, H = frame.image.y;
@@ -46,53 +31,73 @@ void main() {
     vec3 C = vec3(0.0);
     uint samples = 0u;
     uint lastPage = 0xFFFFFFFFu;  // request once per brick entered, not per sample
+    // Skips leave a box (a brick, a sub-block) at its exit: the ray's
+    // reciprocal direction once per ray, not a division per axis and skip.
+    vec3 invD = 1.0 / dIdx;
+    bvec3 moving = greaterThan(abs(dIdx), vec3(1e-20)), upward = greaterThan(dIdx, vec3(0.0));
+    float B = float(frame.volumeDims.w);
+    // The sub-block edge S = B / kSubBlocks is a power of two: a shift, not
+    // an integer division, which llvmpipe runs lane by lane (a division here
+    // cost 13 % of an ea frame).
+    uint subShift = findLSB(frame.volumeDims.w / kSubBlocks);
     for (uint k = 0u; k < segments;) {
-        float s0 = float(k) * dt;
-        float seg = min(dt, len - s0);
-        if (seg <= 0.0) break;
-        float t = tNear + s0 + j * seg;
-        vec3 xw = o + t * d;
-        vec3 p = oIdx + t * dIdx;
-        vec3 pc; uvec3 b0;
-        uint e = pageEntry(p, pc, b0);
-        if ((e & kPageVisibleBit) == 0u || (e & kPageSlotMask) == 0u) {
-            // A visible brick with nothing resident, not even a coarser
-            // stand-in (a store of one level has none): ask for it, and
-            // skip it this frame.
-            if ((e & kPageVisibleBit) != 0u) requests[pageIndex(b0)] = 1u;
-            // Empty-space skip: resume at the segment holding the brick exit.
-            float tExit = t + brickExit(p, dIdx, b0);
-            uint next = uint(max(floor((tExit - tNear) / dt), 0.0));
-            k = max(k + 1u, next);
-            continue;
+        // The skip loop: from segment k on to the first sample that may show,
+        // leaving behind each box the transfer function makes invisible. On
+        // llvmpipe every branch runs wherever one lane takes it, so a skip
+        // in the main loop cost a whole sample (the eight fetches, the
+        // table, the compositing); here lanes that have found their sample
+        // wait while the others skip, and a skip costs one page and
+        // occupancy lookup (17 % off an ea frame on the engine).
+        float seg, t;
+        vec3 p, pc; uvec3 b0;
+        uint e, pi;
+        BrickSlot bs; SlotCell cell;
+        bool found = false;
+        while (k < segments) {
+            float s0 = float(k) * dt;
+            seg = min(dt, len - s0);
+            if (seg <= 0.0) break;
+            t = tNear + s0 + j * seg;
+            p = oIdx + t * dIdx;
+            e = pageEntry(p, pc, b0);
+            pi = pageIndex(b0);
+            bool resident = (e & kPageVisibleBit) != 0u && (e & kPageSlotMask) != 0u;
+            bs = brickSlot(e, b0);
+            cell = cellAt(bs, pc);
+            // Inside a resident brick, a sub-block whose samples all have
+            // opacity 0 (tested where no blend across levels reads past it).
+            uvec3 sb = min(uvec3(cell.i0 - bs.origin) >> subShift, uvec3(kSubBlocks - 1u));
+            bool show = resident && ((e & kPageBlendBit) != 0u || subBlockVisible(resident ? (e & kPageSlotMask) - 1u : 0u, sb));
+            if (show) {
+                found = true;
+                break;
+            }
+            // A brick with nothing resident, invisible or visible with not
+            // even a coarser stand-in (a store of one level has none; asked
+            // for, skipped this frame), is left at its exit; an empty
+            // sub-block at the point half a texel before its exit (the
+            // exit's rounding cannot pass a sample of the next sub-block).
+            // Both run wherever a lane takes either, so they share one exit.
+            if ((e & kPageVisibleBit) != 0u && !resident) requests[pi] = 1u;
+            vec3 lo, hi;
+            if (resident) {
+                vec3 uLo = vec3(sb << subShift) + 0.5, uHi = vec3((sb + 1u) << subShift) - 0.5;
+                float sc = 1.0 / bs.invS;
+                lo = (uLo - 1.0 + bs.blB) * sc + bs.c;
+                hi = (uHi - 1.0 + bs.blB) * sc + bs.c;
+            } else {
+                lo = mix(vec3(b0) * B, vec3(-0.5), equal(b0, uvec3(0u)));
+                hi = mix(vec3(b0) * B + B, vec3(frame.volumeDims.xyz) - 0.5, equal(b0, frame.pageDims.xyz - 1u));
+            }
+            vec3 tx = mix(vec3(3.0e38), (mix(lo, hi, upward) - p) * invD, moving);
+            float tExit = t + max(min(tx.x, min(tx.y, tx.z)), 0.0);
+            k = max(k + 1u, uint(max(floor((tExit - tNear) / dt), 0.0)));
         }
-        uint pi = pageIndex(b0);
+        if (!found) break;
+        vec3 xw = o + t * d;
         if (pi != lastPage) {
             requests[pi] = 1u;
             lastPage = pi;
-        }
-        BrickSlot bs = brickSlot(e, b0);
-        SlotCell cell = cellAt(bs, pc);
-        if ((e & kPageBlendBit) == 0u) {
-            // Empty-space skip inside the brick: a sub-block whose samples
-            // all have opacity 0. Resume at the segment holding the point
-            // half a texel before its exit (the exit's rounding cannot pass
-            // a sample of the next sub-block).
-            uint S = frame.volumeDims.w / kSubBlocks;
-            uvec3 sb = min(uvec3(cell.i0 - bs.origin) / S, uvec3(kSubBlocks - 1u));
-            if (!subBlockVisible((e & kPageSlotMask) - 1u, sb)) {
-                vec3 uLo = vec3(sb * S) + 0.5, uHi = vec3((sb + 1u) * S) - 0.5;
-                float s = 1.0 / bs.invS;
-                vec3 pLo = (uLo - 1.0 + bs.blB) * s + bs.c, pHi = (uHi - 1.0 + bs.blB) * s + bs.c;
-                float tx = 3.0e38;
-                for (int a = 0; a < 3; ++a) {
-                    if (dIdx[a] > 1e-20) tx = min(tx, (pHi[a] - p[a]) / dIdx[a]);
-                    else if (dIdx[a] < -1e-20) tx = min(tx, (pLo[a] - p[a]) / dIdx[a]);
-                }
-                uint next = uint(max(floor((t + max(tx, 0.0) - tNear) / dt), 0.0));
-                k = max(k + 1u, next);
-                continue;
-            }
         }
         // A technique may keep the data beside its own values and define
         // SVI_CELL_VALUE to read them with one fetch (phong's voxel gradients).

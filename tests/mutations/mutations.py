@@ -15,13 +15,13 @@ import os, shutil, subprocess, sys, tempfile
 # name, claim, file (under shaders/, or a repository path), text, replacement, test binary, gtest filter
 MUTATIONS = [
     ("segment", "the last segment is shorter (box depth no multiple of the step)", "raycast.glsl",
-     "float seg = min(dt, len - s0);", "float seg = dt;",
+     "seg = min(dt, len - s0);", "seg = dt;",
      "svi_render_tests", "Analytic.HomogeneousBoxUnderObliqueRays"),
     ("mirror", "the camera's image is not mirrored", "common.glsl",
      "d = normalize(frame.forward.xyz + sx * frame.right.xyz", "d = normalize(frame.forward.xyz - sx * frame.right.xyz",
      "svi_render_tests", "Analytic.CameraProjectsKnownPoints"),
     ("jitter", "CPU reference agreement: samples sit at the documented jittered offsets", "raycast.glsl",
-     "float t = tNear + s0 + j * seg;", "float t = tNear + s0 + 0.5 * seg;",
+     "t = tNear + s0 + j * seg;", "t = tNear + s0 + 0.5 * seg;",
      "svi_render_tests", "Table/ReferenceAgreement.PerChannel/phantom_ea_L0"),
     ("delta-ref", "CPU reference agreement: sigma_t per delta_ref, not per unit length", "raycast.glsl",
      "float sigma = sigmaT(rgba.a, deltaRef);", "float sigma = sigmaT(rgba.a, 1.0);",
@@ -35,8 +35,8 @@ MUTATIONS = [
     # range is part of the invisible brick's). Jumping 80 segments (40 voxels,
     # more than a 16^3 brick) past the exit is not.
     ("skip", "empty-space skipping changes nothing", "raycast.glsl",
-     "uint next = uint(max(floor((tExit - tNear) / dt), 0.0));\n            k = max(k + 1u, next);",
-     "uint next = uint(max(floor((tExit - tNear) / dt), 0.0));\n            k = max(k + 1u, next + 80u);",
+     "k = max(k + 1u, uint(max(floor((tExit - tNear) / dt), 0.0)));",
+     "k = max(k + 1u, uint(max(floor((tExit - tNear) / dt), 0.0)) + 80u);",
      "svi_render_tests", "Table/ReferenceAgreement.PerChannel/sparse_ea_L0"),
     # Shifting every slot alike keeps bricked and dense equal (both wrong):
     # the reference sees it.
@@ -293,10 +293,10 @@ MUTATIONS = [
      "uvec2 pix = gl_GlobalInvocationID.xy + uvec2(0u, frame.tile.x);", "uvec2 pix = gl_GlobalInvocationID.xy;",
      "svi_render_tests", "RenderGpu.BandsOfRowsEqualOneDispatch"),
     ("requests", "streamed equals resident (rays ask for the bricks they enter)", "raycast.glsl",
-     "requests[pi] = 1u;", "requests[pi] = 0u;",
+     "            requests[pi] = 1u;\n            lastPage = pi;", "            requests[pi] = 0u;\n            lastPage = pi;",
      "svi_streaming_tests", "StreamingGpu.ConvergedStreamEqualsResidentImage"),
     ("one-level-request", "a store of one level streams (rays ask for visible bricks with nothing resident)",
-     "raycast.glsl", "if ((e & kPageVisibleBit) != 0u) requests[pageIndex(b0)] = 1u;", "",
+     "raycast.glsl", "if ((e & kPageVisibleBit) != 0u && !resident) requests[pi] = 1u;", "",
      "svi_streaming_tests", "StreamingGpu.AStoreOfOneLevelStreamsToo"),
     ("blend", "the field is continuous across levels", "common.glsl",
      "return v + sum / wsum;", "return v + 0.5 * sum / wsum;",
@@ -353,7 +353,7 @@ MUTATIONS = [
      "hi[a] = b[a] == N - 1 ? B + 1 : (b[a] + 1) * S;", "hi[a] = b[a] == N - 1 ? B + 1 : (b[a] + 1) * S - (a == 0);",
      "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
     ("subblock-exit", "a skip resumes before the next sub-block", "raycast.glsl",
-     "uHi = vec3((sb + 1u) * S) - 0.5;", "uHi = vec3((sb + 1u) * S) + 1.5;",
+     "uHi = vec3((sb + 1u) << subShift) - 0.5;", "uHi = vec3((sb + 1u) << subShift) + 1.5;",
      "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
     ("lao-texels-read", "lao computes every cache texel a visible sample reads", "slot_pass.glsl",
      "lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S),", "lo = uvec3(hi.x,",

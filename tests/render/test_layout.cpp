@@ -56,14 +56,15 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         {"frame.volumeDims", offsetof(FrameParams, volumeDims)},
         {"frame.pageDims", offsetof(FrameParams, pageDims)},
         {"frame.atlasLayout", offsetof(FrameParams, atlasLayout)},
-        {"frame.levelDims", offsetof(FrameParams, levelDims)},
         {"lights.position", offsetof(svi::gpu::Light, position)},
         {"lights.color", offsetof(svi::gpu::Light, color)},
     });
     expectOffsets("raycast_pwi", {{"frame.medium", offsetof(FrameParams, medium)}});
-    // The update pass: the world distance to a point light, and its own block.
+    // The update pass: the world distance to a point light, the levels' voxel
+    // counts (the ray caster no longer reads them), and its own block.
     using svi::gpu::AoParams;
     expectOffsets("ao_update", {{"frame.indexToWorld", offsetof(FrameParams, indexToWorld)},
+                                {"frame.levelDims", offsetof(FrameParams, levelDims)},
                                 {"ao.ray", offsetof(AoParams, ray)},
                                 {"ao.count", offsetof(AoParams, count)},
                                 {"ao.light", offsetof(AoParams, light)}});
