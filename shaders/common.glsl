@@ -197,19 +197,34 @@ SlotCell latticeCell(SlotCell cell, float s, int E) {
     return r;
 }
 
+// A trilinear cell's eight texels: lo = c000, c100, c010, c110 and
+// hi = c001, c101, c011, c111 (cxyz the texel at i0 + (x, y, z)).
+struct CellTexels {
+    vec4 lo, hi;
+};
+
+CellTexels fetchCell(sampler3D img, ivec3 i0) {
+    CellTexels c;
+    c.lo = vec4(texelFetch(img, i0, 0).r, texelFetch(img, i0 + ivec3(1, 0, 0), 0).r, texelFetch(img, i0 + ivec3(0, 1, 0), 0).r,
+                texelFetch(img, i0 + ivec3(1, 1, 0), 0).r);
+    c.hi = vec4(texelFetch(img, i0 + ivec3(0, 0, 1), 0).r, texelFetch(img, i0 + ivec3(1, 0, 1), 0).r,
+                texelFetch(img, i0 + ivec3(0, 1, 1), 0).r, texelFetch(img, i0 + ivec3(1, 1, 1), 0).r);
+    return c;
+}
+
+// Every trilinear sample of one channel goes through this one expression, so
+// a value computed from any texels in any order of fetching is the same bits.
+float trilinear(CellTexels c, vec3 t) {
+    return mix(mix(mix(c.lo.x, c.lo.y, t.x), mix(c.lo.z, c.lo.w, t.x), t.y), mix(mix(c.hi.x, c.hi.y, t.x), mix(c.hi.z, c.hi.w, t.x), t.y), t.z);
+}
+
 // Trilinear by hand from eight texel fetches at integer coordinates, not
 // the sampler's filter: the weights then do not depend on where in the
 // atlas the slot sits, so a brick samples bit for bit the same in any slot
 // (streamed equals resident, bricked equals dense), and on lavapipe it costs
 // the same as textureLod (measured; llvmpipe's 8-bit filter path would also
 // round u8 results to whole codes).
-float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) {
-    float c000 = texelFetch(img, i0, 0).r, c100 = texelFetch(img, i0 + ivec3(1,0,0), 0).r;
-    float c010 = texelFetch(img, i0 + ivec3(0,1,0), 0).r, c110 = texelFetch(img, i0 + ivec3(1,1,0), 0).r;
-    float c001 = texelFetch(img, i0 + ivec3(0,0,1), 0).r, c101 = texelFetch(img, i0 + ivec3(1,0,1), 0).r;
-    float c011 = texelFetch(img, i0 + ivec3(0,1,1), 0).r, c111 = texelFetch(img, i0 + ivec3(1,1,1), 0).r;
-    return mix(mix(mix(c000, c100, t.x), mix(c010, c110, t.x), t.y), mix(mix(c001, c101, t.x), mix(c011, c111, t.x), t.y), t.z);
-}
+float fetchTrilinear(sampler3D img, ivec3 i0, vec3 t) { return trilinear(fetchCell(img, i0), t); }
 
 // The same for four channels (sh's coefficients, pwi's light with in-scattering).
 vec4 fetchTrilinear4(sampler3D img, ivec3 i0, vec3 t) {
@@ -309,6 +324,106 @@ vec3 opacityDifferences(vec3 p) {
     return g;
 }
 
+// opacityDifferences for a sample whose cell is resolved: entry e of level-0
+// brick b0, its cell and the cell's eight texels c already fetched. h is one
+// voxel of the pool's level, so where the sample's slot is of that level
+// each of the six positions p +- h e_a has the sample's weights t and its
+// cell shifted by one texel: the six cells cover 32 texels, 8 of them c,
+// 24 fetched here (6 x 8 through the page table before; per-sample phong
+// frames 35 % faster on lavapipe). The apron holds one layer, so where the
+// cell is the slot's last (or, above level 0, its first) the texels past it
+// come from the neighbouring slot of the same level (faceBase), and where
+// there is none they repeat the apron: the volume's border repeats its
+// voxels, and a brick the transfer function
+// makes invisible has opacity 0 at every position it holds, whose entry
+// gives 0 here as in opacityAt. A pool that blends across levels
+// (kInterblockBlend) gives each position what opacityAt does: the
+// neighbouring brick's own sample where it is of another level, blended. So
+// a converged stream, one level everywhere, has the resident pool's bits.
+vec4 faceTexels(ivec3 base, ivec3 u, ivec3 v) {
+    return vec4(texelFetch(atlas, base, 0).r, texelFetch(atlas, base + u, 0).r, texelFetch(atlas, base + v, 0).r,
+                texelFetch(atlas, base + u + v, 0).r);
+}
+
+// Opacity at position q of the shifted cell's value v (level-0 index
+// space); `shifted`: v holds there (the sample's slot is of the pool's
+// level). Where q's brick is one the transfer function makes invisible, v
+// is a value of that brick's neighbourhood and its opacity 0 as opacityAt's
+// (which does not look the data up there); the resident pool does not look
+// q up, and a streaming one reads v there too, so both give the same bits.
+float stencilOpacity(float v, bool shifted, vec3 q) {
+    float f = frame.decode.x + frame.decode.y * v;
+    if (kInterblockBlend) {
+        // As opacityAt: the neighbouring brick's own sample where it is of
+        // another level, blended, and asked for where a coarser stand-in
+        // holds it.
+        vec3 pc; uvec3 bn;
+        uint en = pageEntry(q, pc, bn);
+        if ((en & kPageVisibleBit) != 0u && (en & kPageSlotMask) != 0u) {
+            if ((en & kPageRefineBit) != 0u) requests[pageIndex(bn)] = 1u;
+            if (!shifted || ((en >> kPageLevelShift) & kPageLevelMask) != uint(findLSB(uint(frame.march.z)))) f = sampleResident(en, pc, bn);
+            f = blendAcrossLevels(f, en, pc, bn);
+        }
+    }
+    return transfer(f).a;
+}
+
+// The base texels of the faces the cell shifted by one texel along axis a
+// adds, below (lo) and above (hi): in the slot where it holds the texel (its
+// apron one layer), else in the neighbouring brick's slot of the same level
+// (the cell is the slot's last, or at a level above 0 its first, between the
+// apron and the first voxel: never both, so one page lookup per axis), else
+// the slot's own apron repeated.
+void faceBases(SlotCell cell, uint level, uvec3 b0, int a, out ivec3 lo, out ivec3 hi) {
+    int B = int(frame.volumeDims.w);
+    ivec3 ea = ivec3(0);
+    ea[a] = 1;
+    ivec3 local = cell.i0 - cell.slot * int(frame.atlasLayout.z);
+    int dir = local[a] == 0 ? -1 : 1;  // the side that may need the neighbour
+    uvec3 bn = uvec3(ivec3(b0) + dir * ea);
+    bool inside = dir > 0 ? bn[a] < frame.pageDims[a] : b0[a] > 0u;
+    uint en = inside ? page[pageIndex(bn)] : 0u;
+    bool same = (en & kPageSlotMask) != 0u && ((en >> kPageLevelShift) & kPageLevelMask) == level;
+    // Slot texel k of one brick is texel k -+ B of the next along +-a.
+    ivec3 there = slotGridCell((en & kPageSlotMask) - 1u) * int(frame.atlasLayout.z) + local - dir * B * ea;
+    lo = local[a] > 0 ? cell.i0 - ea : same ? there - ea : cell.i0;
+    hi = local[a] < B ? cell.i0 + 2 * ea : same ? there + 2 * ea : cell.i0 + ea;
+}
+
+vec3 stencilDifferences(vec3 pc, uint e, uvec3 b0, SlotCell cell, CellTexels c) {
+    float h = frame.march.z;
+    vec3 t = cell.t;
+    uint level = (e >> kPageLevelShift) & kPageLevelMask;
+    // Only a blending pool holds slots of other levels (there the shifted
+    // cells are not the positions', replaced in stencilOpacity).
+    bool shifted = level == uint(findLSB(uint(h)));
+    ivec3 X = ivec3(1, 0, 0), Y = ivec3(0, 1, 0), Z = ivec3(0, 0, 1);
+    ivec3 lo, hi;
+    faceBases(cell, level, b0, 0, lo, hi);
+    vec4 px = faceTexels(hi, Y, Z), mx = faceTexels(lo, Y, Z);
+    faceBases(cell, level, b0, 1, lo, hi);
+    vec4 py = faceTexels(hi, X, Z), my = faceTexels(lo, X, Z);
+    faceBases(cell, level, b0, 2, lo, hi);
+    vec4 pz = faceTexels(hi, X, Y), mz = faceTexels(lo, X, Y);
+    // The shifted cells' texels in CellTexels order (face texel k: first
+    // other axis k & 1, second k >> 1).
+    CellTexels cpx = CellTexels(vec4(c.lo.y, px.x, c.lo.w, px.y), vec4(c.hi.y, px.z, c.hi.w, px.w));
+    CellTexels cmx = CellTexels(vec4(mx.x, c.lo.x, mx.y, c.lo.z), vec4(mx.z, c.hi.x, mx.w, c.hi.z));
+    CellTexels cpy = CellTexels(vec4(c.lo.z, c.lo.w, py.x, py.y), vec4(c.hi.z, c.hi.w, py.z, py.w));
+    CellTexels cmy = CellTexels(vec4(my.x, my.y, c.lo.x, c.lo.y), vec4(my.z, my.w, c.hi.x, c.hi.y));
+    CellTexels cpz = CellTexels(c.hi, pz);
+    CellTexels cmz = CellTexels(mz, c.lo);
+    // The same sum as opacityDifferences.
+    vec3 g = vec3(0.0);
+    g.x += stencilOpacity(trilinear(cpx, t), shifted, pc + vec3(h, 0.0, 0.0));
+    g.x += -stencilOpacity(trilinear(cmx, t), shifted, pc - vec3(h, 0.0, 0.0));
+    g.y += stencilOpacity(trilinear(cpy, t), shifted, pc + vec3(0.0, h, 0.0));
+    g.y += -stencilOpacity(trilinear(cmy, t), shifted, pc - vec3(0.0, h, 0.0));
+    g.z += stencilOpacity(trilinear(cpz, t), shifted, pc + vec3(0.0, 0.0, h));
+    g.z += -stencilOpacity(trilinear(cmz, t), shifted, pc - vec3(0.0, 0.0, h));
+    return g;
+}
+
 // The world-space gradient of central differences d: d / 2h in index space
 // mapped by A^-T (chain rule: the gradient is a covector), which for
 // axis-aligned volumes is the old division by spacing.
@@ -356,7 +471,7 @@ vec3 lightsOnGradient(vec3 g, vec3 xWorld, vec3 toEye) {
 // lights the six gradient samples are not taken.
 vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
     if (frame.image.w == 0u) return vec3(0.0);
-    return lightsOnGradient(opacityGradient(pIndex), xWorld, toEye);
+    return lightsOnGradient(opacityGradient(clamp(pIndex, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0)), xWorld, toEye);
 }
 
 // The per-voxel offset j of a pass's ray segments (docs/rendering.md, "lao").

@@ -7,10 +7,17 @@
 layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_z = 1) in;
 
 void main() {
-    uvec2 pix = gl_GlobalInvocationID.xy + uvec2(0u, frame.tile.x);
+    // llvmpipe runs eight consecutive invocations of a row of the workgroup
+    // as one SIMD vector, which waits for its slowest ray: each row's eight
+    // are given a 4x2 block of pixels, whose rays stay closer together than
+    // a row of 8 (8 % off ea and phong frames on lavapipe). A GPU's warp of
+    // 32 gets an 8x4 block. (The map is for kWorkgroupSize 8.)
+    uvec2 l = gl_LocalInvocationID.xy;
+    uvec2 gid = gl_WorkGroupID.xy * kWorkgroupSize + uvec2((l.x & 3u) + 4u * (l.y & 1u), (l.x >> 2u) + 2u * (l.y >> 1u));
+    uvec2 pix = gid + uvec2(0u, frame.tile.x);
     uint W = frame.image.x, H = frame.image.y;
-    if (pix.x >= W || pix.y >= H || gl_GlobalInvocationID.y >= frame.tile.y) return;
-    uint outIndex = gl_GlobalInvocationID.y * W + pix.x;
+    if (pix.x >= W || pix.y >= H || gid.y >= frame.tile.y) return;
+    uint outIndex = gid.y * W + pix.x;
 
     vec3 o, d;
     cameraRay(pix, o, d);
@@ -102,7 +109,7 @@ void main() {
         // A technique may keep the data beside its own values and define
         // SVI_CELL_VALUE to read them with one fetch (phong's voxel gradients).
 #ifdef SVI_CELL_VALUE
-        float f = frame.decode.x + frame.decode.y * SVI_CELL_VALUE(cell);
+        float f = frame.decode.x + frame.decode.y * SVI_CELL_VALUE(cell, e, pc, b0);
 #else
         float f = frame.decode.x + frame.decode.y * fetchTrilinear(atlas, cell.i0, cell.t);
 #endif

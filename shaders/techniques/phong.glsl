@@ -16,13 +16,25 @@ layout(binding = 9) uniform sampler3D gradientCache;
 
 // voxel: the cell's interpolated differences, fetched with the data value.
 vec3 cellDifferences;
+// sample: the cell's entry, brick and texels, for the gradient's stencil.
+uint cellEntry;
+vec3 cellPosition;
+uvec3 cellBrick;
+CellTexels cellTexels;
 
 // The data value of a resident cell (raycast.glsl, SVI_CELL_VALUE): in voxel
 // mode from the gradient cache, which keeps each voxel's atlas code beside
 // its differences, so that one fetch of eight texels serves both (two
-// fetches were 20 % of the frame).
-float phongCellValue(SlotCell cell) {
-    if (kPhongVoxelGradient == 0u) return fetchTrilinear(atlas, cell.i0, cell.t);
+// fetches were 20 % of the frame); in sample mode the cell's texels are kept
+// for the gradient (stencilDifferences, shaders/common.glsl).
+float phongCellValue(SlotCell cell, uint e, vec3 pc, uvec3 b0) {
+    if (kPhongVoxelGradient == 0u) {
+        cellEntry = e;
+        cellPosition = pc;
+        cellBrick = b0;
+        cellTexels = fetchCell(atlas, cell.i0);
+        return trilinear(cellTexels, cell.t);
+    }
     vec4 c = fetchTrilinear4(gradientCache, cell.i0, cell.t);
     cellDifferences = (c.xyz * 65535.0 - 32767.0) / 32767.0;
     return c.w;
@@ -32,6 +44,6 @@ float phongCellValue(SlotCell cell) {
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
     vec3 radiance = frame.ambient.rgb * frame.material.x;
     if (frame.image.w == 0u) return color * radiance;
-    vec3 g = kPhongVoxelGradient != 0u ? worldGradient(cellDifferences) : opacityGradient(pIndex);
+    vec3 g = worldGradient(kPhongVoxelGradient != 0u ? cellDifferences : stencilDifferences(cellPosition, cellEntry, cellBrick, cell, cellTexels));
     return color * (radiance + lightsOnGradient(g, xWorld, toEye));
 }

@@ -757,9 +757,12 @@ private:
     }
 
     // The opacity's index-space gradient at q by central differences over
-    // 2^level level-0 voxels along each axis.
+    // 2^level level-0 voxels along each axis, taken at q clamped to the box
+    // of the voxel centres, as the value is (docs/rendering.md, "phong").
     glm::dvec3 centralDifferences(const glm::dvec3& q) const {
-        return opacityDifferences(vol_, s_.tf, s_.level, q, gradientStep_) / (2 * gradientStep_);
+        const auto& d = vol_.info().dims;
+        const glm::dvec3 c = glm::clamp(q, glm::dvec3(0.0), glm::dvec3(double(d[0]) - 1, double(d[1]) - 1, double(d[2]) - 1));
+        return opacityDifferences(vol_, s_.tf, s_.level, c, gradientStep_) / (2 * gradientStep_);
     }
 
     // Blinn-Phong's diffuse and specular terms summed over the lights (phong,
