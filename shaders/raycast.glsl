@@ -6,6 +6,16 @@
 // docs/rendering.md. The build wraps it per technique (raycast_<name>.comp).
 layout(local_size_x = kWorkgroupSize, local_size_y = kWorkgroupSize, local_size_z = 1) in;
 
+// A technique whose shade() costs more than a sample defines
+// SVI_SHADE_SHOWN_ONLY (a constant expression, true where it does): its
+// samples are then taken in a loop of their own up to the next one with
+// opacity > 0 (the sample loop, below).
+#ifdef SVI_SHADE_SHOWN_ONLY
+const bool kShadeShownOnly = SVI_SHADE_SHOWN_ONLY;
+#else
+const bool kShadeShownOnly = false;
+#endif
+
 void main() {
     // llvmpipe runs eight consecutive invocations of a row of the workgroup
     // as one SIMD vector, which waits for its slowest ray: each row's eight
@@ -48,74 +58,90 @@ void main() {
     // cost 13 % of an ea frame).
     uint subShift = findLSB(frame.volumeDims.w / kSubBlocks);
     for (uint k = 0u; k < segments;) {
-        // The skip loop: from segment k on to the first sample that may show,
-        // leaving behind each box the transfer function makes invisible. On
-        // llvmpipe every branch runs wherever one lane takes it, so a skip
-        // in the main loop cost a whole sample (the eight fetches, the
-        // table, the compositing); here lanes that have found their sample
-        // wait while the others skip, and a skip costs one page and
-        // occupancy lookup (17 % off an ea frame on the engine).
+        // The sample loop (kShadeShownOnly): to the next sample with opacity
+        // > 0. On llvmpipe every branch runs wherever one lane takes it, so
+        // shading in the loop that takes the samples costs every sample
+        // (phong's gradient, 24 fetches, at the 55 % of the engine's samples
+        // with opacity 0); here lanes wait for each other at the shading,
+        // which then serves every lane's sample that shows (phong 8 % faster;
+        // ea, whose shading costs nothing, ran 55 % slower with it: its lanes
+        // only waited).
         float seg, t;
         vec3 p, pc; uvec3 b0;
         uint e, pi;
         BrickSlot bs; SlotCell cell;
+        vec4 rgba;
         bool found = false;
         while (k < segments) {
-            float s0 = float(k) * dt;
-            seg = min(dt, len - s0);
-            if (seg <= 0.0) break;
-            t = tNear + s0 + j * seg;
-            p = oIdx + t * dIdx;
-            e = pageEntry(p, pc, b0);
-            pi = pageIndex(b0);
-            bool resident = (e & kPageVisibleBit) != 0u && (e & kPageSlotMask) != 0u;
-            bs = brickSlot(e, b0);
-            cell = cellAt(bs, pc);
-            // Inside a resident brick, a sub-block whose samples all have
-            // opacity 0 (tested where no blend across levels reads past it).
-            uvec3 sb = min(uvec3(cell.i0 - bs.origin) >> subShift, uvec3(kSubBlocks - 1u));
-            bool show = resident && ((e & kPageBlendBit) != 0u || subBlockVisible(resident ? (e & kPageSlotMask) - 1u : 0u, sb));
-            if (show) {
-                found = true;
-                break;
+            // The skip loop: from segment k on to the first sample that may
+            // show, leaving behind each box the transfer function makes
+            // invisible. A skip in the loop that takes the samples cost a
+            // whole sample (the eight fetches, the table, the compositing);
+            // here lanes that have found their sample wait while the others
+            // skip, and a skip costs one page and occupancy lookup (17 % off
+            // an ea frame on the engine).
+            while (k < segments) {
+                float s0 = float(k) * dt;
+                seg = min(dt, len - s0);
+                if (seg <= 0.0) break;
+                t = tNear + s0 + j * seg;
+                p = oIdx + t * dIdx;
+                e = pageEntry(p, pc, b0);
+                pi = pageIndex(b0);
+                bool resident = (e & kPageVisibleBit) != 0u && (e & kPageSlotMask) != 0u;
+                bs = brickSlot(e, b0);
+                cell = cellAt(bs, pc);
+                // Inside a resident brick, a sub-block whose samples all have
+                // opacity 0 (tested where no blend across levels reads past it).
+                uvec3 sb = min(uvec3(cell.i0 - bs.origin) >> subShift, uvec3(kSubBlocks - 1u));
+                bool show = resident && ((e & kPageBlendBit) != 0u || subBlockVisible(resident ? (e & kPageSlotMask) - 1u : 0u, sb));
+                if (show) {
+                    found = true;
+                    break;
+                }
+                // A brick with nothing resident, invisible or visible with not
+                // even a coarser stand-in (a store of one level has none; asked
+                // for, skipped this frame), is left at its exit; an empty
+                // sub-block at the point half a texel before its exit (the
+                // exit's rounding cannot pass a sample of the next sub-block).
+                // Both run wherever a lane takes either, so they share one exit.
+                if ((e & kPageVisibleBit) != 0u && !resident) requests[pi] = 1u;
+                vec3 lo, hi;
+                if (resident) {
+                    vec3 uLo = vec3(sb << subShift) + 0.5, uHi = vec3((sb + 1u) << subShift) - 0.5;
+                    float sc = 1.0 / bs.invS;
+                    lo = (uLo - 1.0 + bs.blB) * sc + bs.c;
+                    hi = (uHi - 1.0 + bs.blB) * sc + bs.c;
+                } else {
+                    lo = mix(vec3(b0) * B, vec3(-0.5), equal(b0, uvec3(0u)));
+                    hi = mix(vec3(b0) * B + B, vec3(frame.volumeDims.xyz) - 0.5, equal(b0, frame.pageDims.xyz - 1u));
+                }
+                vec3 tx = mix(vec3(3.0e38), (mix(lo, hi, upward) - p) * invD, moving);
+                float tExit = t + max(min(tx.x, min(tx.y, tx.z)), 0.0);
+                k = max(k + 1u, uint(max(floor((tExit - tNear) / dt), 0.0)));
             }
-            // A brick with nothing resident, invisible or visible with not
-            // even a coarser stand-in (a store of one level has none; asked
-            // for, skipped this frame), is left at its exit; an empty
-            // sub-block at the point half a texel before its exit (the
-            // exit's rounding cannot pass a sample of the next sub-block).
-            // Both run wherever a lane takes either, so they share one exit.
-            if ((e & kPageVisibleBit) != 0u && !resident) requests[pi] = 1u;
-            vec3 lo, hi;
-            if (resident) {
-                vec3 uLo = vec3(sb << subShift) + 0.5, uHi = vec3((sb + 1u) << subShift) - 0.5;
-                float sc = 1.0 / bs.invS;
-                lo = (uLo - 1.0 + bs.blB) * sc + bs.c;
-                hi = (uHi - 1.0 + bs.blB) * sc + bs.c;
-            } else {
-                lo = mix(vec3(b0) * B, vec3(-0.5), equal(b0, uvec3(0u)));
-                hi = mix(vec3(b0) * B + B, vec3(frame.volumeDims.xyz) - 0.5, equal(b0, frame.pageDims.xyz - 1u));
+            if (!found) break;
+            if (pi != lastPage) {
+                requests[pi] = 1u;
+                lastPage = pi;
             }
-            vec3 tx = mix(vec3(3.0e38), (mix(lo, hi, upward) - p) * invD, moving);
-            float tExit = t + max(min(tx.x, min(tx.y, tx.z)), 0.0);
-            k = max(k + 1u, uint(max(floor((tExit - tNear) / dt), 0.0)));
+            // A technique may keep the data beside its own values and define
+            // SVI_CELL_VALUE to read them with one fetch (phong's voxel
+            // gradients) or keep them for its shading (phong's stencil).
+#ifdef SVI_CELL_VALUE
+            float f = frame.decode.x + frame.decode.y * SVI_CELL_VALUE(cell, e, pc, b0);
+#else
+            float f = frame.decode.x + frame.decode.y * fetchTrilinear(atlas, cell.i0, cell.t);
+#endif
+            rgba = transfer(blendAcrossLevels(f, e, pc, b0));
+            ++samples;
+            if (!kShadeShownOnly || rgba.a > 0.0) break;
+            found = false;
+            ++k;
         }
         if (!found) break;
-        vec3 xw = o + t * d;
-        if (pi != lastPage) {
-            requests[pi] = 1u;
-            lastPage = pi;
-        }
-        // A technique may keep the data beside its own values and define
-        // SVI_CELL_VALUE to read them with one fetch (phong's voxel gradients).
-#ifdef SVI_CELL_VALUE
-        float f = frame.decode.x + frame.decode.y * SVI_CELL_VALUE(cell, e, pc, b0);
-#else
-        float f = frame.decode.x + frame.decode.y * fetchTrilinear(atlas, cell.i0, cell.t);
-#endif
-        vec4 rgba = transfer(blendAcrossLevels(f, e, pc, b0));
-        ++samples;
         if (rgba.a > 0.0) {
+            vec3 xw = o + t * d;
             float sigma = sigmaT(rgba.a, deltaRef);
             float a = 1.0 - exp(-sigma * seg);
             C += T * a * shade(rgba.rgb, xw, p, -d, cell);

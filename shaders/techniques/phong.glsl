@@ -40,6 +40,8 @@ float phongCellValue(SlotCell cell, uint e, vec3 pc, uvec3 b0) {
     return c.w;
 }
 #define SVI_CELL_VALUE phongCellValue
+// sample: the gradient's stencil is worth shading only the samples that show.
+#define SVI_SHADE_SHOWN_ONLY (kPhongVoxelGradient == 0u)
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
     vec3 radiance = frame.ambient.rgb * frame.material.x;

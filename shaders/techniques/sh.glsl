@@ -16,6 +16,9 @@ layout(binding = 10) uniform sampler3D shLayer1;
 layout(binding = 11) uniform sampler3D shLayer2;
 layout(binding = 12) uniform sampler3D shLayer3;
 layout(std140, binding = 14) uniform ShLightBlock { ShLightParams shLight; };
+// Up to 16 coefficients from four layers: shading only the samples that
+// show is 8 % faster on lavapipe (lao's and pwi's one cache fetch is not).
+#define SVI_SHADE_SHOWN_ONLY true
 
 vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
     Sh16 v = shCoefficients(shLight.cache, shLayer0, shLayer1, shLayer2, shLayer3, shCell(shLight.cache, cell));
