@@ -243,8 +243,12 @@ FrameResult Renderer::render(const FrameSettings& s) {
 
     // A resident pool with one level everywhere has no blend bits: the blend
     // code is compiled out. A streaming pool keeps one variant (its levels
-    // change every frame; a second JIT compile would cost more).
-    const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0;
+    // change every frame; a second JIT compile would cost more). A resident
+    // pool that maps a slot of another level anywhere (a stand-in without
+    // seams) takes the blend variant too: phong's gradient stencil relies on
+    // the pool's level everywhere without it.
+    const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0 ||
+                       pool_->pool().mapsOtherLevels(pool_->level());
     gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6, 7}, blend, s.technique->extraBindings(),
                                            s.technique->specialization(s.params, lights.size()));
     pipe->bind(0, params);

@@ -394,8 +394,9 @@ vec3 stencilDifferences(vec3 pc, uint e, uvec3 b0, SlotCell cell, CellTexels c) 
     float h = frame.march.z;
     vec3 t = cell.t;
     uint level = (e >> kPageLevelShift) & kPageLevelMask;
-    // Only a blending pool holds slots of other levels (there the shifted
-    // cells are not the positions', replaced in stencilOpacity).
+    // Only a pool with the blend code maps slots of other levels
+    // (render/renderer.cpp): there the shifted cells are not the
+    // positions', replaced in stencilOpacity.
     bool shifted = level == uint(findLSB(uint(h)));
     ivec3 X = ivec3(1, 0, 0), Y = ivec3(0, 1, 0), Z = ivec3(0, 0, 1);
     ivec3 lo, hi;
@@ -472,6 +473,19 @@ vec3 lightsOnGradient(vec3 g, vec3 xWorld, vec3 toEye) {
 vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
     if (frame.image.w == 0u) return vec3(0.0);
     return lightsOnGradient(opacityGradient(clamp(pIndex, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0)), xWorld, toEye);
+}
+
+// Texel `lin` of an E^3 block (x fastest) as its coordinates. An integer
+// division has no vector instruction on a CPU and llvmpipe runs it lane by
+// lane (in the update passes, one per texel and axis, a fifth of the
+// gradient pass); the quotients here come from float products, exact for
+// lin < 2^20 (the margin to the next integer, 0.5 / E, is more than the
+// rounding): every slot and cache block has fewer texels.
+uvec3 blockTexel(uint lin, uint E) {
+    float inv = 1.0 / float(E);
+    uint q = uint((float(lin) + 0.5) * inv);  // lin / E
+    uint z = uint((float(q) + 0.5) * inv);    // lin / E^2
+    return uvec3(lin - q * E, q - z * E, z);
 }
 
 // The per-voxel offset j of a pass's ray segments (docs/rendering.md, "lao").

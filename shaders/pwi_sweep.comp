@@ -60,7 +60,7 @@ uint texelCount() { return edge() * edge() * edge(); }
 // The brick voxel (level coordinates, relative to origin) of texel u.
 ivec3 texelVoxel(uint lin) {
     uint E = edge();
-    ivec3 u = ivec3(lin % E, (lin / E) % E, lin / (E * E));
+    ivec3 u = ivec3(blockTexel(lin, E));
     ivec3 dims = ivec3(frame.levelDims[dense.origin.w].xyz);
     return clamp(dense.origin.xyz + u - 1, ivec3(0), dims - 1) - dense.origin.xyz;
 }

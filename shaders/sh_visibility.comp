@@ -74,7 +74,7 @@ void main() {
     uvec4 s = batch[b];
     uint level = s.y;
     uvec3 brick = uvec3(s.z, s.w & 0xFFFFu, s.w >> 16u);
-    ivec3 j = ivec3(t % E, (t / E) % E, t / (E * E));
+    ivec3 j = ivec3(blockTexel(t, E));
     float sp = float(sh.cache.grid.x), scale = float(1u << level);
     vec3 dims = vec3(frame.levelDims[level].xyz);
     vec3 v = clamp(vec3(brick * frame.volumeDims.w) + sp * (vec3(j) - 1.0) + 0.5 * (sp - 1.0), vec3(0.0), dims - 1.0);

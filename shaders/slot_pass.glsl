@@ -34,7 +34,7 @@ vec4 slotValue(vec3 p0, ivec3 v, uint m);
 vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
     ivec3 dims = ivec3(frame.levelDims[level].xyz);
     float scale = float(1u << level);
-    ivec3 u = ivec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
+    ivec3 u = ivec3(blockTexel(lin, edge));
     passTexel = u;
     if (kSlotSpacing != 1u) {
         float sp = float(kSlotSpacing);
@@ -56,20 +56,22 @@ vec4 slotVoxelValue(uint lin, uvec3 brick, uint level, uint edge) {
 // one to floor of the other, taken one cell wider each side against rounding,
 // and their sub-blocks. DevicePool::texelRead mirrors this.
 bool texelRead(uint slot, uint lin, uint edge) {
-    uint S = frame.volumeDims.w / kSubBlocks, last = kSubBlocks - 1u;
-    uvec3 u = uvec3(lin % edge, (lin / edge) % edge, lin / (edge * edge));
+    // S is a power of two: shifts and masks, not integer divisions.
+    uint S = frame.volumeDims.w / kSubBlocks, last = kSubBlocks - 1u, sh = findLSB(S);
+    uvec3 u = blockTexel(lin, edge);
     uvec3 lo, hi;
     if (kSlotSpacing == 1u) {
-        hi = min(u / S, uvec3(last));
-        lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S), hi.y - uint(u.y % S == 0u && u.y > 0u && u.y <= last * S),
-                   hi.z - uint(u.z % S == 0u && u.z > 0u && u.z <= last * S));
+        hi = min(u >> sh, uvec3(last));
+        bvec3 onEdge = equal(u & (S - 1u), uvec3(0u));
+        lo = hi - uvec3(onEdge.x && u.x > 0u && u.x <= last * S, onEdge.y && u.y > 0u && u.y <= last * S,
+                        onEdge.z && u.z > 0u && u.z <= last * S);
     } else {
         int sp = int(kSlotSpacing), B = int(frame.volumeDims.w);
         ivec3 j = ivec3(u);
         ivec3 cLo = clamp(sp / 2 + sp * (j - 2) - 1, ivec3(0), ivec3(B));
         ivec3 cHi = clamp(sp / 2 + sp * j + 1, ivec3(0), ivec3(B));
-        lo = min(uvec3(cLo) / S, uvec3(last));
-        hi = min(uvec3(cHi) / S, uvec3(last));
+        lo = min(uvec3(cLo) >> sh, uvec3(last));
+        hi = min(uvec3(cHi) >> sh, uvec3(last));
     }
     for (uint z = lo.z; z <= hi.z; ++z)
         for (uint y = lo.y; y <= hi.y; ++y)

@@ -122,6 +122,14 @@ void BrickPool::updateBlend(std::array<uint32_t, 3> lo, std::array<uint32_t, 3> 
             }
 }
 
+bool BrickPool::mapsOtherLevels(uint32_t level) const {
+    for (uint32_t e : page_)
+        if ((e & gpu::kPageVisibleBit) && (e & gpu::kPageSlotMask) &&
+            ((e >> gpu::kPageLevelShift) & gpu::kPageLevelMask) != level)
+            return true;
+    return false;
+}
+
 void BrickPool::updateBlend(const sparse::BrickKey& key) {
     const auto c = sparse::coveredBricks(key, 0, pageDims_);
     updateBlend(c.lo, c.hi);

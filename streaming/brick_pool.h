@@ -114,6 +114,10 @@ public:
     const std::vector<uint32_t>& pageTable() const { return page_; }
     /// Entries with kPageBlendBit set now.
     uint64_t blendEntries() const { return blendEntries_; }
+    /// Whether a visible entry points to a slot of a level other than
+    /// `level` (a stand-in with no neighbour of another level has no blend
+    /// bit; phong's gradient stencil, shaders/common.glsl, needs the pool's level).
+    bool mapsOtherLevels(uint32_t level) const;
     static uint32_t entry(std::optional<uint32_t> slot, uint32_t level, bool visible);
 
     /// Throws std::logic_error naming the broken invariant: slot maps are

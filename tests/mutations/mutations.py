@@ -365,7 +365,7 @@ MUTATIONS = [
      "uHi = vec3((sb + 1u) << subShift) - 0.5;", "uHi = vec3((sb + 1u) << subShift) + 1.5;",
      "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
     ("lao-texels-read", "lao computes every cache texel a visible sample reads", "slot_pass.glsl",
-     "lo = uvec3(hi.x - uint(u.x % S == 0u && u.x > 0u && u.x <= last * S),", "lo = uvec3(hi.x,",
+     "lo = hi - uvec3(onEdge.x && u.x > 0u && u.x <= last * S,", "lo = hi - uvec3(false,",
      "svi_render_tests", "RenderGpu.SubBlockSkipChangesOnlyTheSamplesTaken"),
     ("sh-progressive", "sh --sh-progressive: the coarse first cache is refined in the next frame", "illumination/sh.cpp",
      "if (refinement) {", "if (false) {",

@@ -146,6 +146,13 @@ TEST(BrickPool, StreamedPageTableFollowsTheDocumentedRule) {
                         ADD_FAILURE() << "after " << after << ": entry (" << x << "," << y << "," << z << ") is 0x"
                                       << std::hex << pool.pageTable()[i] << ", the rule gives 0x" << w;
                 }
+        // mapsOtherLevels: some visible entry with a slot of another level.
+        for (uint32_t l = 0; l <= top; ++l) {
+            bool other = false;
+            for (uint32_t e : want) other |= (e & 0x80000000u) && (e & 0x00FFFFFFu) && (e >> 24 & 0x1Fu) != l;
+            if (pool.mapsOtherLevels(l) != other && wrong++ < 3)
+                ADD_FAILURE() << "after " << after << ": mapsOtherLevels(" << l << ") is " << !other;
+        }
         return wrong == 0;
     };
     randomTargets();
