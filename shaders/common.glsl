@@ -332,11 +332,11 @@ vec3 opacityDifferences(vec3 p) {
 // 24 fetched here (6 x 8 through the page table before; per-sample phong
 // frames 35 % faster on lavapipe). The apron holds one layer, so where the
 // cell is the slot's last (or, above level 0, its first) the texels past it
-// come from the neighbouring slot of the same level (faceBase), and where
+// come from the neighbouring slot of the same level (faceBases), and where
 // there is none they repeat the apron: the volume's border repeats its
-// voxels, and a brick the transfer function
-// makes invisible has opacity 0 at every position it holds, whose entry
-// gives 0 here as in opacityAt. A pool that blends across levels
+// voxels, and next to a brick the transfer function makes invisible the
+// values are of its neighbourhood, whose opacity is 0 as opacityAt's answer
+// there (stencilOpacity). A pool that blends across levels
 // (kInterblockBlend) gives each position what opacityAt does: the
 // neighbouring brick's own sample where it is of another level, blended. So
 // a converged stream, one level everywhere, has the resident pool's bits.
