@@ -468,8 +468,9 @@ vec3 lightsOnGradient(vec3 g, vec3 xWorld, vec3 toEye) {
     return radiance;
 }
 
-// The same with the gradient by central differences at the sample; without
-// lights the six gradient samples are not taken.
+// The same with the gradient by central differences at the sample, clamped
+// to the box of the voxel centres as phong's is (stencilDifferences);
+// without lights the six gradient samples are not taken.
 vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
     if (frame.image.w == 0u) return vec3(0.0);
     return lightsOnGradient(opacityGradient(clamp(pIndex, vec3(0.0), vec3(frame.volumeDims.xyz) - 1.0)), xWorld, toEye);
@@ -477,9 +478,9 @@ vec3 gradientLights(vec3 pIndex, vec3 xWorld, vec3 toEye) {
 
 // Texel `lin` of an E^3 block (x fastest) as its coordinates. An integer
 // division has no vector instruction on a CPU and llvmpipe runs it lane by
-// lane (in the update passes, one per texel and axis, a fifth of the
-// gradient pass); the quotients here come from float products, exact for
-// lin < 2^20 (the margin to the next integer, 0.5 / E, is more than the
+// lane (with texelRead's shifts, phong's gradient pass on the engine went
+// from 0.76 to 0.71 s); the quotients here come from float products, exact
+// for lin < 2^20 (the margin to the next integer, 0.5 / E, is more than the
 // rounding): every slot and cache block has fewer texels.
 uvec3 blockTexel(uint lin, uint E) {
     float inv = 1.0 / float(E);

@@ -4,7 +4,9 @@
 // of wi and wo (lightsOnGradient, shaders/common.glsl). Where |g| * delta_ref
 // is below kMinGradient the sample has no normal and gets the ambient term
 // only. g is one of two (--phong-gradient, illumination/phong.cpp):
-//   sample: grad alpha(f) by central differences at the sample (six lookups);
+//   sample: grad alpha(f) by central differences at the sample, from the
+//           32 texels of the sample's cell and its six shifted ones
+//           (stencilDifferences, shaders/common.glsl);
 //   voxel:  the same central differences at the voxel centres, kept per
 //           resident brick in the gradient cache (shaders/gradient_update.comp)
 //           and interpolated trilinearly like the volume (one cell's fetch).
