@@ -103,6 +103,7 @@ void Renderer::setVolume(const sparse::Store& store, const TransferFunction& tf,
     // What the previous pool's ledger holds goes before the pool (and the
     // ledger it may own).
     caches_.clear();
+    frame_.reset();
     tfTable_ = gpu::Image();
     tfTableBytes_ = {};
     pool_.reset();
@@ -224,22 +225,19 @@ FrameResult Renderer::render(const FrameSettings& s) {
         lp.push_back({v4(l.vector, l.kind == illumination::Light::Kind::Point ? 1.0f : 0.0f), v4(l.color, float(l.spread))});
     if (lp.empty()) lp.push_back({});  // a binding must not be empty
 
-    const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    gpu::Buffer params(ctx_, sizeof(fp), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device, "frame buffers");
-    params.upload(std::as_bytes(std::span(&fp, 1)));
-    gpu::Buffer lightBuf(ctx_, lp.size() * sizeof(gpu::Light), ssbo, gpu::MemoryUse::Device, "frame buffers");
-    lightBuf.upload(std::as_bytes(std::span(lp)));
-    // The frame's buffers, accounted while they live (on a CPU device they
-    // are host memory like everything else). FrameResult copies rgba and
-    // samples too: 20 bytes per pixel of the band on the device, of the frame on the host.
-    const uint64_t frameBytes = sizeof(fp) + lightBuf.size() + tilePixels * 20 + pixels * 20;
-    auto frameRes = pool_->memory().reserve(frameBytes, "frame buffers");
-    if (!frameRes)
-        throw streaming::BudgetError("a " + std::to_string(s.width) + "x" + std::to_string(s.height) + " frame needs " +
-                                     sparse::formatBytes(frameBytes) + ", the memory budget has " +
-                                     sparse::formatBytes(pool_->memory().available()) + " left");
-    gpu::Buffer out(ctx_, tilePixels * 16, ssbo, gpu::MemoryUse::Readback, "frame buffers");
-    gpu::Buffer samples(ctx_, tilePixels * 4, ssbo, gpu::MemoryUse::Readback, "frame buffers");
+    FrameBuffers& fb = frameBuffers(tilePixels, lp.size());
+    fb.params.upload(std::as_bytes(std::span(&fp, 1)));
+    fb.lights.upload(std::as_bytes(std::span(lp)));
+    // FrameResult copies rgba and samples: 20 bytes per pixel of the frame
+    // on the host, accounted while the frame renders.
+    const uint64_t hostBytes = pixels * 20;
+    auto hostRes = pool_->memory().reserve(hostBytes, "frame buffers");
+    if (!hostRes)
+        throw streaming::BudgetError("a " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                                     " frame's image needs " + sparse::formatBytes(hostBytes) +
+                                     ", the memory budget has " + sparse::formatBytes(pool_->memory().available()) +
+                                     " left");
+    gpu::Buffer &params = fb.params, &out = fb.out, &samples = fb.samples;
 
     // A resident pool with one level everywhere has no blend bits: the blend
     // code is compiled out. A streaming pool keeps one variant (its levels
@@ -254,7 +252,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
     pipe->bind(2, tfTable_);
-    pipe->bind(3, lightBuf);
+    pipe->bind(3, fb.lights);
     pipe->bind(4, out);
     pipe->bind(5, samples);
     pipe->bind(6, pool_->requests());
@@ -344,7 +342,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     r.feedback = pool_->service();
     r.serviceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
     r.bricksResident = pool_->pool().resident();
-    r.deviceBytes = pool_->deviceBytes() + tfTable_.bytes() + params.size() + lightBuf.size() + out.size() + samples.size();
+    r.deviceBytes = pool_->deviceBytes() + tfTable_.bytes() + params.size() + fb.lights.size() + out.size() + samples.size();
     r.level = pool_->level();
     r.device = ctx_.deviceDescription();
     r.technique = std::string(s.technique->name());
@@ -360,6 +358,29 @@ FrameResult Renderer::render(const FrameSettings& s) {
     }
     r.converged = r.feedback.wanted == 0 && !r.cacheRefining;
     return r;
+}
+
+Renderer::FrameBuffers& Renderer::frameBuffers(uint64_t tilePixels, size_t lights) {
+    if (frame_ && frame_->tilePixels == tilePixels && frame_->lightCount >= lights) return *frame_;
+    const uint64_t lightBytes = std::max<size_t>(lights, frame_ ? frame_->lightCount : 0) * sizeof(gpu::Light);
+    frame_.reset();  // the old buffers' bytes go back first
+    const uint64_t bytes = sizeof(gpu::FrameParams) + lightBytes + tilePixels * 20;
+    auto res = pool_->memory().reserve(bytes, "frame buffers");
+    if (!res)
+        throw streaming::BudgetError("a frame of " + std::to_string(tilePixels) + " pixels needs " +
+                                     sparse::formatBytes(bytes) + " of device buffers, the memory budget has " +
+                                     sparse::formatBytes(pool_->memory().available()) + " left");
+    const VkBufferUsageFlags ssbo = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    auto& fb = frame_.emplace();
+    fb.bytes = std::move(*res);
+    fb.tilePixels = tilePixels;
+    fb.lightCount = lightBytes / sizeof(gpu::Light);
+    fb.params = gpu::Buffer(ctx_, sizeof(gpu::FrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, gpu::MemoryUse::Device,
+                            "frame buffers");
+    fb.lights = gpu::Buffer(ctx_, lightBytes, ssbo, gpu::MemoryUse::Device, "frame buffers");
+    fb.out = gpu::Buffer(ctx_, tilePixels * 16, ssbo, gpu::MemoryUse::Readback, "frame buffers");
+    fb.samples = gpu::Buffer(ctx_, tilePixels * 4, ssbo, gpu::MemoryUse::Readback, "frame buffers");
+    return fb;
 }
 
 void Renderer::volumeParams(gpu::FrameParams& fp) const {

@@ -159,6 +159,20 @@ private:
     streaming::Reservation tfTableBytes_;
     double tfLo_ = 0, tfHi_ = 0;  // data values of the table's first and last entries
     double valueUnit_ = 1;        // the shaders' values are data values / this power of two (setVolume)
+    /// A frame's device buffers (parameters, lights, one band of colour and
+    /// sample counts), kept between frames of one band size and accounted
+    /// in the pool's ledger while they live: allocating and first touching
+    /// 20 MB of them at 1024^2 cost up to 70 ms a frame on lavapipe. The
+    /// pool leaves room for them (frameReserveBytes); setVolume drops them
+    /// with the pool whose ledger holds them.
+    struct FrameBuffers {
+        gpu::Buffer params, lights, out, samples;
+        streaming::Reservation bytes;
+        uint64_t tilePixels = 0;
+        size_t lightCount = 0;
+    };
+    std::optional<FrameBuffers> frame_;
+    FrameBuffers& frameBuffers(uint64_t tilePixels, size_t lights);
     /// FrameParams members that describe the volume and the pool.
     void volumeParams(gpu::FrameParams& fp) const;
     /// The pipeline of `shader` with these constants, built on first use;

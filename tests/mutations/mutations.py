@@ -402,6 +402,15 @@ MUTATIONS = [
     ("cache-store-digest", "a cache file's store digest is of the store's voxels", "illumination/cache_file.cpp",
      "add(store.stats(k)->checksum);", "(void)k;",
      "svi_render_tests", "CacheFile.StoreDigestIsOfTheVoxels"),
+    ("frame-buffers-kept", "a repeated frame allocates no frame buffers", "render/renderer.cpp",
+     "if (frame_ && frame_->tilePixels == tilePixels && frame_->lightCount >= lights) return *frame_;", "",
+     "svi_render_tests", "RenderGpu.FrameBuffersAreKeptBetweenFramesAndHoldNothingOver"),
+    ("frame-buffers-lights", "kept frame buffers grow with the frame's lights", "render/renderer.cpp",
+     "frame_->lightCount >= lights) return *frame_;", "true) return *frame_;",
+     "svi_render_tests", "RenderGpu.FrameBuffersAreKeptBetweenFramesAndHoldNothingOver"),
+    ("frame-buffers-released", "setVolume gives the kept frame buffers' bytes back", "render/renderer.cpp",
+     "    caches_.clear();\n    frame_.reset();", "    caches_.clear();",
+     "svi_render_tests", "RenderGpu.FrameBuffersAreKeptBetweenFramesAndHoldNothingOver"),
 ]
 
 

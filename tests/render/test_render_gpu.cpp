@@ -126,6 +126,53 @@ TEST_F(RenderGpu, BandsOfRowsEqualOneDispatch) {
     EXPECT_EQ(bands.feedback.touched, whole.feedback.touched);
 }
 
+// A renderer keeps its frame buffers between frames of one band size
+// (Renderer::FrameBuffers): a repeated frame allocates nothing on the
+// device, each frame still starts from nothing (a path frame of several
+// passes adding into the buffers, a frame with more lights, another size in
+// between change no later image), and the ledger holds their bytes until
+// setVolume gives them back with the pool.
+TEST_F(RenderGpu, FrameBuffersAreKeptBetweenFramesAndHoldNothingOver) {
+    auto store = sceneStore("phantom", 32, 16);
+    auto tf = TransferFunction::preset("ct-soft", store->info().valueRange);
+    streaming::MemoryBudget ledger;
+    streaming::PoolOptions po;
+    po.memory = &ledger;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    const auto ea = framed(*store, illumination::eaTechnique(), 40, 37);
+    auto phong = framed(*store, illumination::phongTechnique(), 40, 37);
+    auto path = framed(*store, illumination::pathTechnique(), 40, 37);
+    path.params.path.spp = 24;  // three passes
+    auto allocations = [&] {
+        const auto owners = ctx().allocatedByOwner();
+        return owners.at("frame buffers").allocations;
+    };
+    const auto first = r.render(ea);
+    const auto firstPhong = r.render(phong);
+    const uint64_t held = ledger.byOwner().at("frame buffers");
+    EXPECT_GE(held, 40u * 37 * 20) << "a band's colour and sample counts, accounted after the frame";
+    const uint64_t made = allocations();
+    const auto again = r.render(ea);
+    EXPECT_EQ(allocations(), made) << "a repeated frame allocated frame buffers";
+    EXPECT_EQ(again.rgba, first.rgba);
+    ASSERT_GT(r.render(path).samplesTotal, 0u);
+    auto twoLights = phong;
+    twoLights.lights = {illumination::Light{}, illumination::Light{}};
+    twoLights.lights[1].vector = {0, 0, -1};
+    const auto lit = r.render(twoLights);
+    EXPECT_NE(lit.rgba, firstPhong.rgba) << "the second light shows";
+    auto small = ea;
+    small.width = 20;
+    r.render(small);
+    const auto afterEa = r.render(ea);
+    EXPECT_EQ(afterEa.rgba, first.rgba);
+    EXPECT_EQ(afterEa.samples, first.samples);
+    EXPECT_EQ(r.render(phong).rgba, firstPhong.rgba);
+    r.setVolume(*store, tf, po);
+    EXPECT_EQ(ledger.byOwner()["frame buffers"], 0u) << "setVolume keeps the old frame's buffers";
+}
+
 TEST_F(RenderGpu, TransparentTransferFunctionGivesExactlyTheBackground) {
     auto store = sceneStore("phantom", 64);
     TransferFunction tf({{0, {1, 1, 1, 0}}, {255, {1, 0, 0, 0}}});
