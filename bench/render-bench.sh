@@ -9,7 +9,10 @@
 # SIZES (default "512 1024") it runs
 #   svi render STORE --technique ea|phong --size NxN --repeat REPEAT --stats
 # and phong with --phong-gradient voxel (row "phong-vox": the gradient cache,
-# whose update time is the "update s" column, is built before the frames)
+# whose update time is the "update s" column, is built before the frames),
+# and ea and phong again with --terminate-below 255/32768 (rows "ea-vtkT",
+# "phong-vtkT"): the transmittance at which VTK's fixed-point mapper stops
+# a ray (its 15-bit fixed point), where svi stops at 1e-4 by default
 # on lavapipe with LP_NUM_THREADS=2, and reports the fastest of REPEAT frames
 # (default 2; the first frame on a fresh device can carry one-off costs)
 # with samples taken and samples per second; then
@@ -86,9 +89,12 @@ for s in "${scenes[@]}"; do
   fi
   for n in $sizes; do
     vdb_best=""
-    for t in ea phong phong-vox; do
-      args=(--technique "$t")
-      [ "$t" = phong-vox ] && args=(--technique phong --phong-gradient voxel)
+    for t in ea phong phong-vox ea-vtkT phong-vtkT; do
+      case $t in
+        phong-vox) args=(--technique phong --phong-gradient voxel) ;;
+        *-vtkT) args=(--technique "${t%-vtkT}" --terminate-below 0.007781982421875) ;;
+        *) args=(--technique "$t") ;;
+      esac
       "$svi" render "$store" -o "$work/out.png" --tf "$tf" "${args[@]}" --size "${n}x$n" --repeat "$repeat" \
         --stats "$work/stats.json" 2>"$work/log" || { cat "$work/log" >&2; exit 1; }
       secs=$(json "$work/stats.json" "['frame_seconds_min']")
@@ -111,7 +117,7 @@ for s in "${scenes[@]}"; do
         if [ -z "$vtk" ]; then vtkcols+=("-" "-"); continue; fi
         read -r dims vtype spacing origin <<<"$geometry"
         LP_NUM_THREADS=2 xvfb-run -a /usr/bin/python3 "$here/vtk_render.py" "$work/$name.raw" "$dims" "$vtype" "$spacing" \
-          "$origin" "$work/$name-tf.json" "$cam" "$n" "$mapper" "$([ "$t" = ea ] && echo 0 || echo 1)" "$repeat" \
+          "$origin" "$work/$name-tf.json" "$cam" "$n" "$mapper" "$([ "${t%-vtkT}" = ea ] && echo 0 || echo 1)" "$repeat" \
           "$work/vtk.png" "$work/out.png" >"$work/vtk.log" 2>&1 || { cat "$work/vtk.log" >&2; exit 1; }
         vs=$(awk '/^seconds/ { print $2 }' "$work/vtk.log")
         ve=$(awk '/^relative_rmse/ { print $2 }' "$work/vtk.log")

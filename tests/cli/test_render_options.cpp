@@ -97,6 +97,9 @@ TEST_F(RenderOptions, EdgeValuesAreRefusedNamingTheOption) {
         {{"--size", " 16x16"}, "--size"},
         {{"--size", "1e3x16"}, "--size"},
         // --step: [1/64, 1e6] of delta_ref
+        {{"--terminate-below", "1"}, "--terminate-below"},
+        {{"--terminate-below", "-0.01"}, "--terminate-below"},
+        {{"--terminate-below", "nan"}, "--terminate-below"},
         {{"--step", "0"}, "--step"},
         {{"--step", "-0.5"}, "--step"},
         {{"--step", "nan"}, "--step"},
@@ -298,6 +301,8 @@ TEST_F(RenderOptions, ValidEdgeValuesRender) {
         {{"--size", "1x1"}, ""},
         {{"--size", "16X8"}, ""},
         {{"--step", "0.015625"}, ""},
+        {{"--terminate-below", "0"}, ""},
+        {{"--terminate-below", "0.999"}, ""},
         {{"--step", "1e6"}, ""},
         {{"--fov", "0.001"}, ""},
         {{"--fov", "179.9"}, ""},
@@ -357,6 +362,22 @@ TEST_F(RenderOptions, ProgressiveLaoRendersEveryStepOfItsRefinement) {
     EXPECT_EQ(plainFrames, 1);
     EXPECT_EQ(frames, 3);
     EXPECT_EQ(refined, plain) << "the last step's image is the plain render's";
+}
+
+// --terminate-below reaches the frame: a ray stopping at a higher
+// transmittance takes fewer samples, and the image says where it stopped.
+TEST_F(RenderOptions, TerminateBelowStopsRaysEarlier) {
+    auto samples = [&](const std::string& below) {
+        const std::string png = dir_->file("t" + below + ".png"), stats = dir_->file("t" + below + ".json");
+        const auto r = test::runSvi({"render", store_, "-o", png, "--size", "24x24", "--tf", "ct-bone",
+                                     "--terminate-below", below, "--stats", stats});
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        std::ifstream is(stats);
+        return nlohmann::json::parse(is).at("samples_taken").get<uint64_t>();
+    };
+    const uint64_t never = samples("0"), often = samples("0.5");
+    EXPECT_LT(often, never);
+    EXPECT_LE(samples("0.0001"), never);
 }
 
 // --stats gives each cache update pass its seconds (pwi: its segments and

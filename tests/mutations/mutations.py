@@ -411,6 +411,13 @@ MUTATIONS = [
     ("frame-buffers-released", "setVolume gives the kept frame buffers' bytes back", "render/renderer.cpp",
      "    caches_.clear();\n    frame_.reset();", "    caches_.clear();",
      "svi_render_tests", "RenderGpu.FrameBuffersAreKeptBetweenFramesAndHoldNothingOver"),
+    ("terminate-bound", "a ray stopped below transmittance T leaves out at most T", "raycast.glsl",
+     "if (T < frame.march.y) break;", "if (T < 2.0 * frame.march.y) break;",
+     "svi_render_tests", "RenderGpu.EarlyTerminationLeavesOutAtMostItsTransmittance"),
+    ("terminate-option", "--terminate-below reaches the frame", "tools/svi/cmd_render.cpp",
+     'fs.terminateBelow = sparse::parseNumber(a.terminateBelow, "--terminate-below");',
+     'sparse::parseNumber(a.terminateBelow, "--terminate-below");',
+     "svi_cli_tests", "RenderOptions.TerminateBelowStopsRaysEarlier"),
 ]
 
 

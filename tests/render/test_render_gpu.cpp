@@ -173,6 +173,37 @@ TEST_F(RenderGpu, FrameBuffersAreKeptBetweenFramesAndHoldNothingOver) {
     EXPECT_EQ(ledger.byOwner()["frame buffers"], 0u) << "setVolume keeps the old frame's buffers";
 }
 
+// Early ray termination (FrameSettings::terminateBelow, --terminate-below):
+// a ray that stops once its transmittance is below T leaves out at most T
+// of each channel (colours <= 1) and of the opacity, and takes fewer
+// samples; at 0 no ray stops early.
+TEST_F(RenderGpu, EarlyTerminationLeavesOutAtMostItsTransmittance) {
+    auto store = sceneStore("phantom", 64, 16);
+    auto tf = TransferFunction::preset("ct-bone", store->info().valueRange);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    for (const auto* t : {&illumination::eaTechnique(), &illumination::phongTechnique()}) {
+        SCOPED_TRACE(std::string(t->name()));
+        auto fs = framed(*store, *t, 64, 56);
+        fs.terminateBelow = 0;
+        const auto full = r.render(fs);
+        for (const double below : {1e-4, 0.02}) {
+            fs.terminateBelow = below;
+            const auto cut = r.render(fs);
+            double worst = 0;
+            for (size_t i = 0; i < full.rgba.size(); ++i) worst = std::max(worst, double(full.rgba[i]) - cut.rgba[i]);
+            double least = 0;
+            for (size_t i = 0; i < full.rgba.size(); ++i) least = std::min(least, double(full.rgba[i]) - cut.rgba[i]);
+            std::printf("[ figures ] %s stopping below %g: %llu samples of %llu, at most %.3g left out\n",
+                        std::string(t->name()).c_str(), below, (unsigned long long)cut.samplesTotal,
+                        (unsigned long long)full.samplesTotal, worst);
+            EXPECT_LE(worst, below * (1 + 1e-4) + 1e-6);
+            EXPECT_GE(least, -1e-6) << "a stopped ray can only leave light out";
+            EXPECT_LT(cut.samplesTotal, full.samplesTotal);
+        }
+    }
+}
+
 TEST_F(RenderGpu, TransparentTransferFunctionGivesExactlyTheBackground) {
     auto store = sceneStore("phantom", 64);
     TransferFunction tf({{0, {1, 1, 1, 0}}, {255, {1, 0, 0, 0}}});

@@ -47,7 +47,7 @@ struct RenderArgs {
     uint64_t sceneSize = 128;
     // Numbers read by sparse::parseNumber, so that every option refuses
     // trailing text, NaN and inf with the same message.
-    std::string fov = "30", orthoHeight, step = "0.5", zoom = "1", lodTolerance = "0";
+    std::string fov = "30", orthoHeight, step = "0.5", zoom = "1", lodTolerance = "0", terminateBelow = "0.0001";
     uint32_t level = 0, repeat = 1;
     // lao (illumination::AoParams)
     std::string aoRadius = "4", aoOffset = "0.5", aoStep = "1", aoDirections = "16", aoForm = "volumetric", aoSpacing = "1";
@@ -185,6 +185,14 @@ RenderPlan planRender(const RenderArgs& a) {
     fs.stepVoxels = sparse::parseNumber(a.step, "--step");
     if (!(fs.stepVoxels >= kMinStep && fs.stepVoxels <= kMaxStep))
         throw InputError("", "--step", a.step + " is outside [1/64 = 0.015625, 1e6] (units of the smallest voxel spacing)");
+    // Early ray termination: a ray stops once its transmittance is below T,
+    // which leaves out at most T of the pixel's colour and opacity. The
+    // default keeps that under the reference bound (docs/rendering.md); VTK's
+    // fixed-point mapper stops at 255/32768 (its 15-bit fixed point), which
+    // bench/render-bench.sh matches for a like-for-like row.
+    fs.terminateBelow = sparse::parseNumber(a.terminateBelow, "--terminate-below");
+    if (!(fs.terminateBelow >= 0 && fs.terminateBelow < 1))
+        throw InputError("", "--terminate-below", a.terminateBelow + " is outside [0, 1) (a transmittance)");
     fs.lodTolerance = sparse::parseNumber(a.lodTolerance, "--lod-tolerance");
     if (!(fs.lodTolerance >= 0 && fs.lodTolerance <= 1))
         throw InputError("", "--lod-tolerance", a.lodTolerance + " is outside [0, 1]");
@@ -438,6 +446,7 @@ void writeImage(const RenderArgs& a, const render::FrameSettings& fs, const rend
             {"svi:transferFunction", tfArg},
             {"svi:lights", lightsText},
             {"svi:stepVoxels", fmt(fs.stepVoxels)},
+            {"svi:terminateBelow", fmt(fs.terminateBelow)},
             {"svi:level", std::to_string(r.level)},
             {"svi:background", a.background},
             {"svi:worldFrame", worldFrame},
@@ -786,7 +795,9 @@ int runRender(const RenderArgs& a) {
     // faults on fresh buffers), so benchmarks report the fastest frame too.
     std::vector<double> frameTimes = {r.frameSeconds};
     for (uint32_t i = 1; i < a.repeat; ++i) {
+        auto tw0 = std::chrono::steady_clock::now();
         r = renderer.render(fs);
+        std::fprintf(stderr, "TMPWALL %.4f frame %.4f\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - tw0).count(), r.frameSeconds);
         frameTimes.push_back(r.frameSeconds);
         addUpdate(job, r);
     }
@@ -871,6 +882,10 @@ void addRender(CLI::App& app, Commands& commands) {
     c->add_option("--time", args->time, "--quality auto's target: seconds for the cache update and the frame, e.g. 0.5 "
                                         "(the most accurate setting predicted to fit)");
     c->add_option("--step", args->step, "ray step in units of the smallest voxel spacing, 1/64 (0.015625) to 1e6")->capture_default_str();
+    c->add_option("--terminate-below", args->terminateBelow,
+                  "a ray stops once its transmittance is below T, in [0, 1) (0: never); leaves out at most T of a "
+                  "pixel (ray-cast techniques; path ignores it)")
+        ->capture_default_str();
     c->add_option("--level", args->level, "finest store level to render")->capture_default_str();
     c->add_option("--lod-tolerance", args->lodTolerance,
                   "level of detail per region: the fraction, in [0, 1], of the transfer function's distortion (from the "
