@@ -418,6 +418,9 @@ MUTATIONS = [
      'fs.terminateBelow = sparse::parseNumber(a.terminateBelow, "--terminate-below");',
      'sparse::parseNumber(a.terminateBelow, "--terminate-below");',
      "svi_cli_tests", "RenderOptions.TerminateBelowStopsRaysEarlier"),
+    ("blend-other-levels", "a resident pool mapping slots of another level takes the blend pipeline (phong's stencil)", "render/renderer.cpp",
+     "pool_->pool().mapsOtherLevels(pool_->level());", "false;",
+     "svi_streaming_tests", "Lod.ACutOfAnotherLevelEverywhereShadesAsTheModelSays"),
 ]
 
 

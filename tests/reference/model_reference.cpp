@@ -553,7 +553,7 @@ public:
             lights_.push_back({true, glm::normalize(s.target - s.eye), {1, 1, 1}});
         for (auto& l : lights_)
             if (l.directional) l.vector = glm::normalize(l.vector);
-        gradientStep_ = std::ldexp(1.0, int(s.level));
+        gradientStep_ = std::ldexp(1.0, int(s.gradientLevel == UINT32_MAX ? s.level : s.gradientLevel));
         if (s.shading == Shading::BlinnPhong && s.voxelGradient) {
             // The central differences of gradientLights at every voxel
             // centre of the level, per index axis; shading interpolates them.

@@ -233,6 +233,9 @@ struct Scene {
     ShModel sh;                       // ShVisibility
     double shadowStep = 0.125;        // Shadowed: Δref of the brute-force shadow rays
     uint32_t level = 0;               // store level sampled
+    // BlinnPhong: h = 2^gradientLevel level-0 voxels, the pool's level where
+    // a level-of-detail cut samples coarser bricks (UINT32_MAX: `level`).
+    uint32_t gradientLevel = UINT32_MAX;
     // discretisation
     Integration integration = Integration::Converged;
     double stepDeltaRef = 0.5;        // Segments: step in units of Δref

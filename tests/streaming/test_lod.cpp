@@ -397,5 +397,45 @@ TEST_F(Lod, ToleranceLeavesCoarseWhatTheImageDoesNotNeed) {
     EXPECT_THROW(r.render(fs), InputError);
 }
 
+// A resident pool whose every brick is of a coarser level than the pool's
+// (the cut at tolerance 1: the top level everywhere) has no blend bits, but
+// phong's gradient stencil reads shifted cells as the pool's level's
+// neighbours only in the pipeline without the blend code: the renderer
+// takes the blend variant wherever a slot of another level is mapped
+// (BrickPool::mapsOtherLevels). The frame is the model's: the top level's
+// field, the gradient over one voxel of the pool's level (docs/rendering.md,
+// "phong"), to the reference agreement's bound.
+TEST_F(Lod, ACutOfAnotherLevelEverywhereShadesAsTheModelSays) {
+    auto store = sceneStore("phantom", 64, 16);
+    const auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    render::FrameSettings fs;
+    fs.technique = &illumination::phongTechnique();
+    fs.width = 80;
+    fs.height = 72;
+    const auto g = render::geometryOf(store->info());
+    fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+    fs.lodTolerance = 1;
+    streaming::PoolOptions po;
+    po.lodTolerance = 1;
+    po.lodView = render::lodViewOf(fs);
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf, po);
+    const auto frame = r.render(fs);
+    const uint32_t top = uint32_t(store->info().levels.size() - 1);
+    ASSERT_GT(top, 0u);
+    ASSERT_EQ(frame.level, 0u);
+    ASSERT_EQ(r.pool().pool().blendEntries(), 0u) << "one level everywhere";
+    ASSERT_EQ(r.pool().selection().bricksPerLevel[top], r.pool().selection().bricks.size()) << "the top level's cut";
+    ASSERT_TRUE(r.pool().pool().mapsOtherLevels(0));
+    const reference::DenseLevels dense(*store);
+    auto scene = reference::sceneOf(tf, fs, top, reference::Integration::Segments);
+    scene.gradientLevel = 0;
+    const auto ref = reference::render(dense, scene);
+    const auto e = reference::compare(frame.rgba, ref);
+    std::printf("[ figures ] phong, the top level's cut in a level-0 pool: %s\n", e.describe().c_str());
+    EXPECT_LE(e.worstRelativeRmse(), 1e-3) << e.describe();
+    if (!(e.worstRelativeRmse() <= 1e-3)) ADD_FAILURE() << writeFailureImages(testName(), fs.width, fs.height, frame.rgba, ref);
+}
+
 }  // namespace
 }  // namespace svi::test
