@@ -248,7 +248,9 @@ public:
     /// output. Lavapipe ends every loop of a shader invocation once the
     /// invocation has run 65535 loop iterations in all (gallivm's
     /// LP_MAX_TGSI_LOOP_ITERATIONS), silently: a technique whose pixels
-    /// loop longer than that splits its work into passes.
+    /// loop longer than that splits its work into passes. (The ray caster
+    /// needs none: its rays pause at the limit and the renderer dispatches
+    /// again, shaders/raycast.glsl.)
     virtual uint32_t framePasses(const TechniqueParams&) const { return 1; }
     /// Frames a resident render takes until its cache is final: more than 1
     /// where a progressive cache refines over frames (lao's and sh's).

@@ -76,7 +76,7 @@ streaming::LodView lodViewOf(const FrameSettings& s) {
 }
 
 uint64_t frameReserveBytes(uint32_t width, uint32_t height) {
-    return uint64_t(width) * height * 40 + gpu::kPassParameterBytes;
+    return (uint64_t(width) * height + 1) * 44 + gpu::kPassParameterBytes;
 }
 
 Renderer::Renderer(gpu::Context& ctx) : ctx_(ctx) {}
@@ -218,6 +218,12 @@ FrameResult Renderer::render(const FrameSettings& s) {
     fp.ambient = v4(s.ambient);
     fp.medium = {float(s.params.phaseG), float(s.params.pwi.scatter), 0, 0};
     fp.image = {s.width, s.height, uint32_t(tf_.points().size()), uint32_t(lights.size())};
+    // Lavapipe ends an invocation's loops after 65535 iterations in all:
+    // a ray pauses after 3500 of its own (shaders/raycast.glsl,
+    // RayStateBlock, says why that is safe), and the band is dispatched
+    // again until none paused.
+    const bool loopLimit = std::string_view(ctx_.properties().deviceName).find("llvmpipe") != std::string_view::npos;
+    fp.loops = {loopLimit ? 3500u : 0xFFFFFFFFu, 0, 0, 0};
     volumeParams(fp);
 
     std::vector<gpu::Light> lp;
@@ -247,7 +253,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     // the pool's level everywhere without it.
     const bool blend = pool_->streaming() || pool_->pool().blendEntries() > 0 ||
                        pool_->pool().mapsOtherLevels(pool_->level());
-    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6, 7}, blend, s.technique->extraBindings(),
+    gpu::ComputePipeline* pipe = &pipeline(s.technique->shaderName(), {1, 3, 4, 5, 6, 7, 26}, blend, s.technique->extraBindings(),
                                            s.technique->specialization(s.params, lights.size()));
     pipe->bind(0, params);
     pipe->bind(1, pool_->pageTable());
@@ -258,6 +264,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     pipe->bind(6, pool_->requests());
     pipe->bind(7, pool_->occupancy());
     pipe->bind(8, pool_->atlas());
+    pipe->bind(26, fb.rayState);
     // A technique with a cache brings it up to date with the pool first.
     double updateSeconds = 0;
     illumination::Cache* cache = nullptr;
@@ -305,32 +312,38 @@ FrameResult Renderer::render(const FrameSettings& s) {
     r.height = s.height;
     r.rgba.resize(pixels * 4);
     r.samples.resize(pixels);
+    // A technique's fixed passes (path's samples in batches), then, for the
+    // ray caster, as many more as rays paused at lavapipe's loop limit.
     const uint32_t passes = std::max(1u, s.technique->framePasses(s.params));
     for (uint32_t row0 = 0; row0 < s.height; row0 += tileRows) {
         const uint32_t rows = std::min(tileRows, s.height - row0);
-        for (uint32_t pass = 0; pass < passes; ++pass) {
+        for (uint32_t pass = 0;; ++pass) {
             fp.tile = {row0, rows, pass, passes};
             params.upload(std::as_bytes(std::span(&fp, 1)));
             auto t0 = std::chrono::steady_clock::now();
             ctx_.submitAndWait([&](VkCommandBuffer cmd) {
+                // The requests gather over every band of the frame; the
+                // paused count is this pass's.
+                if (row0 == 0 && pass == 0) vkCmdFillBuffer(cmd, pool_->requests().handle(), 0, VK_WHOLE_SIZE, 0);
+                vkCmdFillBuffer(cmd, fb.rayState.handle(), 0, 4, 0);
+                // ... and a later pass reads what the one before wrote.
                 VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-                if (row0 == 0 && pass == 0) {  // the requests gather over every band of the frame
-                    vkCmdFillBuffer(cmd, pool_->requests().handle(), 0, VK_WHOLE_SIZE, 0);
-                    b.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-                    b.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-                    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1,
-                                         &b, 0, nullptr, 0, nullptr);
-                } else if (pass > 0) {  // this pass adds to what the previous one wrote
-                    b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-                    b.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-                    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0,
-                                         1, &b, 0, nullptr, 0, nullptr);
-                }
+                b.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+                b.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                                     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &b, 0, nullptr, 0, nullptr);
                 pipe->dispatch(cmd, (s.width + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize,
                                (rows + gpu::kWorkgroupSize - 1) / gpu::kWorkgroupSize, 1);
                 shaderWritesToHost(cmd);
             });
             r.frameSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            uint32_t paused = 0;
+            fb.rayState.download(std::as_writable_bytes(std::span(&paused, 1)));
+            r.passes = std::max(r.passes, pass + 1);
+            if (pass + 1 >= passes && paused == 0) break;
+            // Each pass takes every paused row tens of thousands of loop
+            // iterations further: a frame that does not end is a bug.
+            if (pass >= 100000) throw std::logic_error("Renderer::render: rays still paused after 100000 passes");
         }
         const size_t first = size_t(row0) * s.width, n = size_t(rows) * s.width;
         out.download(std::as_writable_bytes(std::span(r.rgba).subspan(first * 4, n * 4)));
@@ -342,7 +355,8 @@ FrameResult Renderer::render(const FrameSettings& s) {
     r.feedback = pool_->service();
     r.serviceSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
     r.bricksResident = pool_->pool().resident();
-    r.deviceBytes = pool_->deviceBytes() + tfTable_.bytes() + params.size() + fb.lights.size() + out.size() + samples.size();
+    r.deviceBytes = pool_->deviceBytes() + tfTable_.bytes() + params.size() + fb.lights.size() + out.size() + samples.size() +
+                    fb.rayState.size();
     r.level = pool_->level();
     r.device = ctx_.deviceDescription();
     r.technique = std::string(s.technique->name());
@@ -364,7 +378,7 @@ Renderer::FrameBuffers& Renderer::frameBuffers(uint64_t tilePixels, size_t light
     if (frame_ && frame_->tilePixels == tilePixels && frame_->lightCount >= lights) return *frame_;
     const uint64_t lightBytes = std::max<size_t>(lights, frame_ ? frame_->lightCount : 0) * sizeof(gpu::Light);
     frame_.reset();  // the old buffers' bytes go back first
-    const uint64_t bytes = sizeof(gpu::FrameParams) + lightBytes + tilePixels * 20;
+    const uint64_t bytes = sizeof(gpu::FrameParams) + lightBytes + (tilePixels + 1) * 24;
     auto res = pool_->memory().reserve(bytes, "frame buffers");
     if (!res)
         throw streaming::BudgetError("a frame of " + std::to_string(tilePixels) + " pixels needs " +
@@ -380,6 +394,8 @@ Renderer::FrameBuffers& Renderer::frameBuffers(uint64_t tilePixels, size_t light
     fb.lights = gpu::Buffer(ctx_, lightBytes, ssbo, gpu::MemoryUse::Device, "frame buffers");
     fb.out = gpu::Buffer(ctx_, tilePixels * 16, ssbo, gpu::MemoryUse::Readback, "frame buffers");
     fb.samples = gpu::Buffer(ctx_, tilePixels * 4, ssbo, gpu::MemoryUse::Readback, "frame buffers");
+    fb.rayState = gpu::Buffer(ctx_, (tilePixels + 1) * 4, ssbo | VK_BUFFER_USAGE_TRANSFER_DST_BIT, gpu::MemoryUse::Readback,
+                              "frame buffers");
     return fb;
 }
 

@@ -58,6 +58,8 @@ struct FrameResult {
     std::vector<uint32_t> samples;    // samples taken per pixel
     uint64_t samplesTotal = 0;
     double frameSeconds = 0;          // submit to completion of the ray-cast dispatch
+    uint32_t passes = 0;              // dispatches per band of rows: path's batches, or the ray caster's
+                                      // passes past rays paused at lavapipe's loop limit (raycast.glsl)
     double uploadSeconds = 0;         // building and uploading the pool (once per volume)
     uint64_t bricksResident = 0;
     uint64_t deviceBytes = 0;
@@ -106,7 +108,7 @@ std::vector<illumination::Light> effectiveLights(const FrameSettings&);
 
 /// Ledger bytes a pool must leave free for a width x height frame
 /// (streaming::PoolOptions::reserveBytes): the frame's buffers, which render() reserves
-/// while they live (20 B per pixel on the device, 20 on the host), and
+/// while they live (24 B per pixel on the device, 20 on the host), and
 /// gpu::kPassParameterBytes for the transfer-function table (reserved) and
 /// the pass parameters (which no reservation holds).
 uint64_t frameReserveBytes(uint32_t width, uint32_t height);
@@ -159,14 +161,14 @@ private:
     streaming::Reservation tfTableBytes_;
     double tfLo_ = 0, tfHi_ = 0;  // data values of the table's first and last entries
     double valueUnit_ = 1;        // the shaders' values are data values / this power of two (setVolume)
-    /// A frame's device buffers (parameters, lights, one band of colour and
-    /// sample counts), kept between frames of one band size and accounted
+    /// A frame's device buffers (parameters, lights, one band of colour,
+    /// sample counts and the ray caster's paused rays, raycast.glsl), kept between frames of one band size and accounted
     /// in the pool's ledger while they live: allocating and first touching
     /// 20 MB of them at 1024^2 cost up to 70 ms a frame on lavapipe. The
     /// pool leaves room for them (frameReserveBytes); setVolume drops them
     /// with the pool whose ledger holds them.
     struct FrameBuffers {
-        gpu::Buffer params, lights, out, samples;
+        gpu::Buffer params, lights, out, samples, rayState;
         streaming::Reservation bytes;
         uint64_t tilePixels = 0;
         size_t lightCount = 0;

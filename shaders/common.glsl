@@ -34,6 +34,12 @@ bool subBlockVisible(uint slot, uvec3 sb) {
 }
 layout(binding = 8) uniform sampler3D atlas;
 
+// Loop iterations the helpers below have run since the ray caster last took
+// them into its count (lavapipe's loop limit: shaders/raycast.glsl,
+// RayStateBlock). Every loop a frame's code runs per sample adds its trip
+// count here.
+uint loopCharge = 0u;
+
 // A 32-bit integer hash: one PCG step and its output permutation.
 uint pcgHash(uint v) {
     v = v * 747796405u + 2891336453u;
@@ -274,6 +280,7 @@ float blendAcrossLevels(float v, uint e, vec3 pc, uvec3 b0) {
     uint level = (e >> kPageLevelShift) & kPageLevelMask;
     float own = (1.0 - w.x) * (1.0 - w.y) * (1.0 - w.z);
     float sum = 0.0, wsum = own;
+    loopCharge += 7u;
     [[dont_unroll]] for (uint c = 1u; c < 8u; ++c) {
         uvec3 d = uvec3(c & 1u, (c >> 1u) & 1u, c >> 2u);
         if (any(greaterThan(d, zone))) continue;
@@ -313,6 +320,7 @@ float opacityAt(vec3 p) { return rgbaAt(p).a; }
 vec3 opacityDifferences(vec3 p) {
     float h = frame.march.z;
     vec3 g = vec3(0.0);
+    loopCharge += 6u;
     // The same sum as the CPU reference.
     [[dont_unroll]] for (int i = 0; i < 6; ++i) {
         int axis = i >> 1;
@@ -449,6 +457,7 @@ vec3 lightsOnGradient(vec3 g, vec3 xWorld, vec3 toEye) {
     float gl = length(g);
     if (!(gl * frame.march.w > kMinGradient)) return radiance;
     vec3 n = -g / gl;
+    loopCharge += frame.image.w;
     for (uint i = 0u; i < frame.image.w; ++i) {
         vec3 wi;
         if (lights[i].position.w == 0.0) {

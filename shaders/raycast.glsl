@@ -16,6 +16,25 @@ const bool kShadeShownOnly = SVI_SHADE_SHOWN_ONLY;
 const bool kShadeShownOnly = false;
 #endif
 
+// Lavapipe ends every loop of an invocation once its SIMD row has run 65535
+// loop iterations in all, silently (gallivm's LP_MAX_TGSI_LOOP_ITERATIONS,
+// shared by every loop of the shader): a long ray (a small step, a long
+// volume, a streaming pool's blend loops) came out cut short. So each ray
+// counts its own iterations and pauses at frame.loops.x of them: it keeps
+// where it is (its next segment here, T and C in the output), and the
+// renderer dispatches the band again until no ray paused, each pass going
+// on from the state the last one left, so a frame is the same bits in one
+// pass or many. A row runs at most twice the iterations its lanes count
+// (each loop's last, all-masked iteration uncounted), so eight lanes of at
+// most 3500 each stay under the limit without a cross-lane count (exact
+// counts with subgroupMax cost 5 % of an ea frame). frame.loops.x is
+// 0xFFFFFFFF where there is no limit.
+layout(std430, binding = 26) buffer RayStateBlock {
+    uint pausedRays;  // rays of this pass that paused (the renderer clears it per pass)
+    uint rayNext[];   // per pixel of the band: the next segment, or kRayDone
+};
+const uint kRayDone = 0xFFFFFFFFu;
+
 void main() {
     // llvmpipe runs eight consecutive invocations of a row of the workgroup
     // as one SIMD vector, which waits for its slowest ray: each row's eight
@@ -28,6 +47,9 @@ void main() {
     uint W = frame.image.x, H = frame.image.y;
     if (pix.x >= W || pix.y >= H || gid.y >= frame.tile.y) return;
     uint outIndex = gid.y * W + pix.x;
+    // A later pass of the frame (frame.tile.z > 0) goes on where this ray paused.
+    uint next = frame.tile.z == 0u ? 0u : rayNext[outIndex];
+    if (next == kRayDone) return;
 
     vec3 o, d;
     cameraRay(pix, o, d);
@@ -36,6 +58,7 @@ void main() {
     if (!intersectBox(oIdx, dIdx, tNear, tFar)) {
         outColor[outIndex] = vec4(0.0);
         outSamples[outIndex] = 0u;
+        rayNext[outIndex] = kRayDone;
         return;
     }
     float len = tFar - tNear;
@@ -47,6 +70,17 @@ void main() {
     float T = 1.0;
     vec3 C = vec3(0.0);
     uint samples = 0u;
+    if (frame.tile.z > 0u) {  // a paused ray: its output holds C and T itself, not 1 - T
+        vec4 held = outColor[outIndex];
+        C = held.rgb;
+        T = held.a;
+        samples = outSamples[outIndex];
+    }
+    // This ray's loop iterations in this pass: its own loops', and those of
+    // the helpers it calls (loopCharge, common.glsl).
+    uint loops = 16u;  // the set-up's
+    uint loopLimit = frame.loops.x;
+    bool paused = false;
     uint lastPage = 0xFFFFFFFFu;  // request once per brick entered, not per sample
     // Skips leave a box (a brick, a sub-block) at its exit: the ray's
     // reciprocal direction once per ray, not a division per axis and skip.
@@ -57,7 +91,8 @@ void main() {
     // an integer division, which llvmpipe runs lane by lane (a division here
     // cost 13 % of an ea frame).
     uint subShift = findLSB(frame.volumeDims.w / kSubBlocks);
-    for (uint k = 0u; k < segments;) {
+    uint k = next;
+    for (; k < segments;) {
         // The sample loop (kShadeShownOnly): to the next sample with opacity
         // > 0. On llvmpipe every branch runs wherever one lane takes it, so
         // shading in the loop that takes the samples costs every sample
@@ -81,6 +116,15 @@ void main() {
             // skip, and a skip costs one page and occupancy lookup (17 % off
             // an ea frame on the engine).
             while (k < segments) {
+                // Charged for itself, the sample loop's iteration and the
+                // outer one around it: every iteration of those two runs
+                // one of this loop at least.
+                loops += 3u + loopCharge;
+                loopCharge = 0u;
+                if (loops >= loopLimit) {
+                    paused = true;
+                    break;
+                }
                 float s0 = float(k) * dt;
                 seg = min(dt, len - s0);
                 if (seg <= 0.0) break;
@@ -120,7 +164,7 @@ void main() {
                 float tExit = t + max(min(tx.x, min(tx.y, tx.z)), 0.0);
                 k = max(k + 1u, uint(max(floor((tExit - tNear) / dt), 0.0)));
             }
-            if (!found) break;
+            if (paused || !found) break;
             if (pi != lastPage) {
                 requests[pi] = 1u;
                 lastPage = pi;
@@ -139,7 +183,7 @@ void main() {
             found = false;
             ++k;
         }
-        if (!found) break;
+        if (paused || !found) break;
         if (rgba.a > 0.0) {
             vec3 xw = o + t * d;
             float sigma = sigmaT(rgba.a, deltaRef);
@@ -150,6 +194,13 @@ void main() {
         }
         ++k;
     }
-    outColor[outIndex] = vec4(C, 1.0 - T);
     outSamples[outIndex] = samples;
+    if (paused) {
+        outColor[outIndex] = vec4(C, T);
+        rayNext[outIndex] = k;
+        atomicAdd(pausedRays, 1u);
+    } else {
+        outColor[outIndex] = vec4(C, 1.0 - T);
+        rayNext[outIndex] = kRayDone;
+    }
 }

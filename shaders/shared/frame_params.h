@@ -87,10 +87,13 @@ struct FrameParams {
     uvec4 tile;       // x: first image row of this dispatch, y: its rows (a frame larger than one
                       // output binding renders in bands of rows; buffers 4 and 5 hold the band);
                       // z: this pass over the band, w: passes (Technique::framePasses; pass 0
-                      // writes the output, later passes add to it)
+                      // writes the output, later passes add to it; the ray caster's passes go
+                      // on with the rays the one before paused, w unused)
     uvec4 volumeDims; // xyz: level-0 voxels; w: brick size B
     uvec4 pageDims;   // xyz: level-0 bricks
     uvec4 atlasLayout;// x: log2 grid x, y: log2 grid y (slots), z: slot edge B+2, w: format
+    uvec4 loops;      // x: loop iterations a ray-cast row runs in one dispatch before it pauses
+                      // (lavapipe's limit less a margin, Renderer::render; 0xFFFFFFFF: no limit)
     uvec4 levelDims[kMaxLevels];  // xyz: voxels of each level
 };
 

@@ -25,6 +25,7 @@ vec3 shade(vec3 color, vec3 xWorld, vec3 pIndex, vec3 toEye, SlotCell cell) {
     vec3 radiance = vec3(shDot(v, Sh16(shLight.red[0], shLight.red[1], shLight.red[2], shLight.red[3])),
                          shDot(v, Sh16(shLight.green[0], shLight.green[1], shLight.green[2], shLight.green[3])),
                          shDot(v, Sh16(shLight.blue[0], shLight.blue[1], shLight.blue[2], shLight.blue[3])));
+    loopCharge += frame.image.w;  // raycast.glsl, RayStateBlock
     for (uint i = 0u; i < frame.image.w; ++i) {
         if (lights[i].position.w == 0.0) continue;  // directional (and cones): in shLight
         vec3 toLight = lights[i].position.xyz - xWorld;

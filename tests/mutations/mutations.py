@@ -421,6 +421,12 @@ MUTATIONS = [
     ("blend-other-levels", "a resident pool mapping slots of another level takes the blend pipeline (phong's stencil)", "render/renderer.cpp",
      "pool_->pool().mapsOtherLevels(pool_->level());", "false;",
      "svi_streaming_tests", "Lod.ACutOfAnotherLevelEverywhereShadesAsTheModelSays"),
+    ("loop-limit-pause", "a ray past lavapipe's loop limit pauses and goes on in another pass", "raycast.glsl",
+     "loops += 3u + loopCharge;", "loops += 0u;",
+     "svi_stability_tests", "Stability.ExtremeStepsAndTheLoopLimit"),
+    ("loop-limit-resume", "a paused ray goes on from the state it left", "raycast.glsl",
+     "if (frame.tile.z > 0u) {  // a paused ray", "if (false) {  // a paused ray",
+     "svi_stability_tests", "Stability.ExtremeStepsAndTheLoopLimit"),
 ]
 
 

@@ -56,6 +56,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
         {"frame.volumeDims", offsetof(FrameParams, volumeDims)},
         {"frame.pageDims", offsetof(FrameParams, pageDims)},
         {"frame.atlasLayout", offsetof(FrameParams, atlasLayout)},
+        {"frame.loops", offsetof(FrameParams, loops)},
         {"lights.position", offsetof(svi::gpu::Light, position)},
         {"lights.color", offsetof(svi::gpu::Light, color)},
     });
@@ -69,7 +70,7 @@ TEST(SharedLayout, FrameParamsOffsetsMatchGlslang) {
                                 {"ao.count", offsetof(AoParams, count)},
                                 {"ao.light", offsetof(AoParams, light)}});
     expectOffsets("ao_update_far", {{"ao.count", offsetof(AoParams, count)}, {"ao.far", offsetof(AoParams, far)}});
-    EXPECT_EQ(sizeof(FrameParams), 656u);  // glslang: FrameBlock size 656
+    EXPECT_EQ(sizeof(FrameParams), 672u);  // glslang: FrameBlock size 672
     EXPECT_EQ(sizeof(svi::gpu::Light), 32u);
 }
 

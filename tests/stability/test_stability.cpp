@@ -323,8 +323,11 @@ TEST_F(Stability, StronglyAnisotropicSpacing) {
 
 // The steps at the ends of --step's range. One segment per ray (step 10^6)
 // and 64 per voxel (1/64) both match the reference's segments. A ray of
-// more than 65 535 samples is cut on lavapipe (its loop limit, see
-// Technique::framePasses): measured on a 1100-voxel rod at step 1/64.
+// 70 400 samples (a 1100-voxel rod at step 1/64) runs past lavapipe's loop
+// limit (65 535 iterations of an invocation's loops in all, which cut such
+// rays short before): the ray caster pauses it and goes on in further passes
+// (shaders/raycast.glsl, RayStateBlock), so the rod's opacity is the
+// integral's on every device, with phong's sample loop too.
 TEST_F(Stability, ExtremeStepsAndTheLoopLimit) {
     auto store = sceneStore("phantom", 32, 16);
     const auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
@@ -353,17 +356,22 @@ TEST_F(Stability, ExtremeStepsAndTheLoopLimit) {
     fs.camera.target = {0, 1.5, 1.5};
     fs.camera.orthoHeight = 1;
     fs.stepVoxels = 1.0 / 64;
-    const auto img = rr.render(fs);
     const double full = 1 - std::pow(1 - 0.001, double(len));
-    double alpha = 0;
-    for (size_t p = 0; p < 4; ++p) alpha += img.rgba[4 * p + 3] / 4;
     const bool lavapipe = ctx().deviceDescription().find("llvmpipe") != std::string::npos;
-    std::printf("[ figures ] a ray of %llu voxels at step 1/64 (%llu samples): alpha %.4f, the integral %.4f (%s)\n",
-                (unsigned long long)len, (unsigned long long)(len * 64), alpha, full, lavapipe ? "lavapipe" : "GPU");
-    if (lavapipe)
-        EXPECT_LT(alpha, full - 0.01) << "lavapipe's loop limit no longer cuts long rays: update docs/testing.md";
-    else
-        EXPECT_NEAR(alpha, full, 1e-3);
+    for (const auto* t : {&illumination::eaTechnique(), &illumination::phongTechnique()}) {
+        fs.technique = t;
+        const auto img = rr.render(fs);
+        double alpha = 0;
+        for (size_t p = 0; p < 4; ++p) alpha += img.rgba[4 * p + 3] / 4;
+        std::printf("[ figures ] %s, a ray of %llu voxels at step 1/64 (%llu samples): alpha %.4f, the integral %.4f, "
+                    "%u passes (%s)\n",
+                    std::string(t->name()).c_str(), (unsigned long long)len, (unsigned long long)(len * 64), alpha, full,
+                    img.passes, lavapipe ? "lavapipe" : "GPU");
+        EXPECT_NEAR(alpha, full, 1e-3) << t->name();
+        if (lavapipe) {
+            EXPECT_GT(img.passes, 1u) << "the ray paused at the loop limit";
+        }
+    }
     auto sheetFs = frame(*store, "ea");
     sheetFs.stepVoxels = 1.0 / 64;
     sheetRow("step-1-64", *store, tf, sheetFs);

@@ -485,6 +485,7 @@ void writeStats(const std::string& path, const RenderArgs& a, const RenderPlan& 
         {"frame_seconds", r.frameSeconds},
         {"pool_build_seconds", r.uploadSeconds},
         {"samples_taken", r.samplesTotal},
+        {"passes", r.passes},
         {"samples_per_second", r.samplesTotal / std::max(r.frameSeconds, 1e-9)},
         {"frame_seconds_all", frameTimes},
         {"frame_seconds_min", fastest},
