@@ -19,6 +19,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 #include <vulkan/vulkan.h>
 
@@ -64,6 +65,13 @@ public:
     VkDevice device() const { return device_; }
     VkQueue queue() const { return queue_; }
     const VkPhysicalDeviceProperties& properties() const { return props_; }
+    /// Loop iterations one shader invocation may run in all before the
+    /// driver ends its loops, silently: lavapipe's (gallivm's
+    /// LP_MAX_TGSI_LOOP_ITERATIONS, shared by every loop of the shader, for
+    /// a SIMD row); 0 where there is no such limit.
+    uint32_t loopLimit() const {
+        return std::string_view(props_.deviceName).find("llvmpipe") != std::string_view::npos ? 65535u : 0u;
+    }
     const VkPhysicalDeviceMemoryProperties& memoryProperties() const { return memProps_; }
     uint64_t maxMemoryAllocationSize() const { return maxAllocation_; }
     const DeviceReport& chosen() const { return chosen_; }

@@ -141,6 +141,25 @@ public:
         gpu::ComputePipeline& pass = v.pipelines->get(*v.ctx, "sh_visibility", slotPassBindings(own), spec);
         pass.bind(12, dirBuf);
         for (uint32_t l = 0; l < 4; ++l) pass.bind(15 + l, local_.image(std::min(l, fmt.layers - 1)));
+        // One invocation of the pass computes a texel: a loop iteration per
+        // direction and step, each step's sample blended over 7 neighbours
+        // in a blend pool; the global pass steps R at a time to the box's
+        // exit. Past the driver's loop limit the cache would be cut short
+        // without a word (4096 directions of 64 steps gave a third of 1024's
+        // light), so such settings are refused there.
+        if (const uint64_t limit = v.ctx->loopLimit()) {
+            const uint64_t steps = uint64_t(std::ceil(R / dt - 1e-9)) * (blend ? 8 : 1);
+            const auto& dims = v.store->info().dims;
+            const double diagonal = std::sqrt(double(dims[0]) * dims[0] + double(dims[1]) * dims[1] + double(dims[2]) * dims[2]);
+            const uint64_t globalSteps = uint64_t(std::ceil(diagonal / std::max(p.radius, 1e-9))) + 1;
+            const uint64_t loops = uint64_t(directions) * (std::max(steps, globalSteps) + 2) + 64;
+            if (loops > limit)
+                throw InputError("", "--sh-directions",
+                                 std::to_string(directions) + " directions of " + std::to_string(std::max(steps, globalSteps)) +
+                                     " steps (--sh-radius, --sh-step) take " + std::to_string(loops) +
+                                     " loop iterations per pass invocation, past this device's " + std::to_string(limit) +
+                                     " (lavapipe ends a shader's loops there): fewer directions or a longer --sh-step");
+        }
         auto run = [&](SlotCache& cache, uint32_t mode, const std::vector<uint32_t>& todo) {
             gpu::ShPassParams sp{};
             sp.cache = grid_;

@@ -222,8 +222,7 @@ FrameResult Renderer::render(const FrameSettings& s) {
     // a ray pauses after 3500 of its own (shaders/raycast.glsl,
     // RayStateBlock, says why that is safe), and the band is dispatched
     // again until none paused.
-    const bool loopLimit = std::string_view(ctx_.properties().deviceName).find("llvmpipe") != std::string_view::npos;
-    fp.loops = {loopLimit ? 3500u : 0xFFFFFFFFu, 0, 0, 0};
+    fp.loops = {ctx_.loopLimit() ? 3500u : 0xFFFFFFFFu, 0, 0, 0};
     volumeParams(fp);
 
     std::vector<gpu::Light> lp;

@@ -286,6 +286,34 @@ TEST_F(Lao, UpdateBatchesFitWhatTheLedgerHasLeft) {
 // the pool for it). Where the ledger cannot hold it, fit()
 // refuses with a budget error that says to take a coarser level, and holds
 // nothing; level 0 gives everything back.
+// Lavapipe ends a shader invocation's loops after 65 535 iterations in all:
+// an update pass of more directions times segments than that would leave
+// the cache cut short without a word (1024 directions of 62 segments gave
+// half the A of 256), so there it is refused naming --ao-directions; a
+// device without the limit computes it.
+TEST_F(Lao, PassesPastTheDriversLoopLimitAreRefused) {
+    auto store = sceneStore("phantom", 16, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto fs = laoFrame(*store, 16, 16);
+    fs.params.ao.radius = 16;
+    fs.params.ao.step = 0.25;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    fs.params.ao.directions = 256;  // 2 x 256 x 64 + 64 iterations: within the limit
+    EXPECT_NO_THROW(r.render(fs));
+    fs.params.ao.directions = 1024;
+    if (ctx().loopLimit()) {
+        try {
+            r.render(fs);
+            ADD_FAILURE() << "1024 directions of 62 segments rendered past the loop limit";
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("--ao-directions"), std::string::npos) << e.what();
+        }
+    } else {
+        EXPECT_NO_THROW(r.render(fs));
+    }
+}
+
 TEST_F(Lao, FarFieldIsHeldInTheLedger) {
     auto store = sceneStore("phantom", 32, 8);
     illumination::VolumeOnDevice v;

@@ -164,6 +164,33 @@ TEST(ShEnvironment, ReadsMapsAndRefusesBadOnes) {
 // Deep inside a homogeneous medium every direction sees exp(−σt R): the
 // local coefficients are √(4π) e^(−σt R) δ_k0. The global visibility there
 // is the mean of exp(−σt d(w)) over the distance d to the box's faces.
+// As lao's (Lao.PassesPastTheDriversLoopLimitAreRefused): an update pass of
+// more directions times steps than lavapipe runs in one invocation would
+// leave the cache cut short (4096 directions of 64 steps gave a third of
+// 1024's light), so there it is refused naming --sh-directions.
+TEST_F(Sh, PassesPastTheDriversLoopLimitAreRefused) {
+    auto store = sceneStore("phantom", 16, 16);
+    auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
+    auto fs = shFrame(*store, 8, 8);
+    fs.params.sh.radius = 16;
+    fs.params.sh.step = 0.25;
+    render::Renderer r(ctx());
+    r.setVolume(*store, tf);
+    fs.params.sh.directions = 256;  // 256 x 66 + 64 iterations: within the limit
+    EXPECT_NO_THROW(r.render(fs));
+    fs.params.sh.directions = 1024;
+    if (ctx().loopLimit()) {
+        try {
+            r.render(fs);
+            ADD_FAILURE() << "1024 directions of 64 steps rendered past the loop limit";
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("--sh-directions"), std::string::npos) << e.what();
+        }
+    } else {
+        EXPECT_NO_THROW(r.render(fs));
+    }
+}
+
 TEST_F(Sh, HomogeneousMediumHasTheClosedForm) {
     auto store = homogeneousStore(48, 0.5);
     const double alpha = 0.1;
