@@ -168,20 +168,9 @@ public:
             ap.count.w = uint32_t(std::ceil((R - D) / farStep - 1e-9));
             ap.far = {float(D), float(farStep), float(scale), 0};
         }
-        // One invocation of the pass computes two texels, each ray a loop
-        // iteration per segment: past the driver's loop limit the cache would
-        // be cut short without a word (1024 directions of 64 segments gave
-        // half the A of 256), so such settings are refused there.
-        if (const uint64_t limit = v.ctx->loopLimit()) {
-            const uint64_t loops = 2ull * directions * (uint64_t(ap.count.y) + ap.count.w + 2) + 64;
-            if (loops > limit)
-                throw InputError("", "--ao-directions",
-                                 std::to_string(directions) + " directions of " +
-                                     std::to_string(ap.count.y + ap.count.w) + " segments (--ao-radius, --ao-offset, " +
-                                     "--ao-step) take " + std::to_string(loops) + " loop iterations per pass " +
-                                     "invocation, past this device's " + std::to_string(limit) +
-                                     " (lavapipe ends a shader's loops there): fewer directions or a longer --ao-step");
-        }
+        // An invocation of the pass computes two texels (slot_pass.glsl).
+        refusePastLoopLimit(v, 2, directions, uint64_t(ap.count.y) + ap.count.w, true, "--ao-directions",
+                            "a longer --ao-step");
         // Each direction as the level-0 index displacement per world unit: A^-1 w.
         std::vector<gpu::vec4> dirs;
         for (const auto& w : fibonacciDirections(directions)) dirs.push_back(toIndex(*v.volume, w));

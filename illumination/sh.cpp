@@ -134,32 +134,23 @@ public:
         gpu::Buffer dirBuf(*v.ctx, dirs.size() * sizeof(gpu::ShDirection), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                            gpu::MemoryUse::Device, gpu::kPassParameters);
         dirBuf.upload(std::as_bytes(std::span(dirs)));
-        const uint32_t blend = v.streaming || v.pool->blendEntries() > 0;
-        const std::vector<uint32_t> spec = {blend, fmt.layers};
+        const std::vector<uint32_t> spec = {passBlends(v) ? 1u : 0u, fmt.layers};
         std::vector<gpu::BindingSpec> own = {{10, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {12, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
         for (uint32_t b = 15; b <= 18; ++b) own.push_back({b, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
         gpu::ComputePipeline& pass = v.pipelines->get(*v.ctx, "sh_visibility", slotPassBindings(own), spec);
         pass.bind(12, dirBuf);
         for (uint32_t l = 0; l < 4; ++l) pass.bind(15 + l, local_.image(std::min(l, fmt.layers - 1)));
-        // One invocation of the pass computes a texel: a loop iteration per
-        // direction and step, each step's sample blended over 7 neighbours
-        // in a blend pool; the global pass steps R at a time to the box's
-        // exit. Past the driver's loop limit the cache would be cut short
-        // without a word (4096 directions of 64 steps gave a third of 1024's
-        // light), so such settings are refused there.
-        if (const uint64_t limit = v.ctx->loopLimit()) {
-            const uint64_t steps = uint64_t(std::ceil(R / dt - 1e-9)) * (blend ? 8 : 1);
-            const auto& dims = v.store->info().dims;
-            const double diagonal = std::sqrt(double(dims[0]) * dims[0] + double(dims[1]) * dims[1] + double(dims[2]) * dims[2]);
-            const uint64_t globalSteps = uint64_t(std::ceil(diagonal / std::max(p.radius, 1e-9))) + 1;
-            const uint64_t loops = uint64_t(directions) * (std::max(steps, globalSteps) + 2) + 64;
-            if (loops > limit)
-                throw InputError("", "--sh-directions",
-                                 std::to_string(directions) + " directions of " + std::to_string(std::max(steps, globalSteps)) +
-                                     " steps (--sh-radius, --sh-step) take " + std::to_string(loops) +
-                                     " loop iterations per pass invocation, past this device's " + std::to_string(limit) +
-                                     " (lavapipe ends a shader's loops there): fewer directions or a longer --sh-step");
-        }
+        // An invocation computes a texel: the local pass's rays of R / dt
+        // steps, the global pass's of R each to the box's exit (its diagonal
+        // in delta_ref), the local cache's texel at each step, no blend.
+        const auto& info = v.store->info();
+        double diagonal = 0;
+        for (int a = 0; a < 3; ++a) diagonal += std::pow(double(info.dims[a]) * info.spacing[a], 2.0);
+        diagonal = std::sqrt(diagonal) / std::min({info.spacing[0], info.spacing[1], info.spacing[2]});
+        refusePastLoopLimit(v, 1, directions, uint64_t(std::ceil(R / dt - 1e-9)), true, "--sh-directions",
+                            "a longer --sh-step");
+        refusePastLoopLimit(v, 1, directions, uint64_t(std::ceil(diagonal / p.radius)) + 1, false, "--sh-directions",
+                            "a larger --sh-radius");
         auto run = [&](SlotCache& cache, uint32_t mode, const std::vector<uint32_t>& todo) {
             gpu::ShPassParams sp{};
             sp.cache = grid_;

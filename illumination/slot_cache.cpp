@@ -10,6 +10,7 @@
 #include "gpu/context.h"
 #include "illumination/cache_file.h"
 #include "shaders/shared/frame_params.h"
+#include "sparse/errors.h"
 #include "sparse/store.h"
 #include "sparse/types.h"
 #include "streaming/atlas_format.h"
@@ -78,10 +79,28 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p) {
 
 std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly, bool unorm,
                                              uint32_t spacing) {
+    return {passBlends(v) ? 1u : 0u, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u, spacing};
+}
+
+bool passBlends(const VolumeOnDevice& v) {
     // The pass samples like the ray caster: with the blend code where the
     // pool streams or has level seams (render/renderer.cpp, the same test).
-    const uint32_t blend = v.streaming || v.pool->blendEntries() > 0;
-    return {blend, rgba ? 1u : 0u, readOnly ? 1u : 0u, unorm ? 1u : 0u, spacing};
+    return v.streaming || v.pool->blendEntries() > 0;
+}
+
+void refusePastLoopLimit(const VolumeOnDevice& v, uint64_t texels, uint64_t directions, uint64_t steps, bool blended,
+                         const std::string& option, const std::string& remedy) {
+    const uint64_t limit = v.ctx->loopLimit();
+    if (!limit) return;
+    // Each ray's loop and its last, uncounted iteration; the blend's 7 per
+    // step; the rest of the pass's loops (texelRead's few) in the 64.
+    const uint64_t perStep = blended && passBlends(v) ? 8 : 1;
+    const uint64_t loops = texels * directions * (steps * perStep + 2) + 64;
+    if (loops > limit)
+        throw InputError("", option,
+                         std::to_string(directions) + " directions of " + std::to_string(steps) + " steps take " +
+                             std::to_string(loops) + " loop iterations per invocation of the cache pass, past this device's " +
+                             std::to_string(limit) + " (lavapipe ends a shader's loops there): fewer directions or " + remedy);
 }
 
 namespace {

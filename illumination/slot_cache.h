@@ -55,6 +55,20 @@ gpu::vec4 toIndexPosition(const gpu::FrameParams& f, const glm::dvec3& p);
 /// (SlotCacheFormat::spacing).
 std::vector<uint32_t> slotPassSpecialization(const VolumeOnDevice& v, bool rgba, bool readOnly = false,
                                              bool unorm = false, uint32_t spacing = 1);
+/// Whether a pass over this pool samples with the level blend (constant 0
+/// above): the pool streams or has level seams, as the ray caster decides.
+bool passBlends(const VolumeOnDevice& v);
+
+/// Lavapipe ends a shader invocation's loops once it has run
+/// gpu::Context::loopLimit() iterations in all, silently: a cache pass past
+/// it comes out cut short (lao with 1024 directions of 62 segments had half
+/// the A of 256; sh with 4096 directions a third of 1024's light). Throws
+/// InputError naming `option` where an invocation that computes `texels`
+/// texels, each from `directions` rays of at most `steps` steps (each step's
+/// sample blended over 7 neighbours where `blended` and the pass blends),
+/// could pass the limit; `remedy` says what else to change.
+void refusePastLoopLimit(const VolumeOnDevice& v, uint64_t texels, uint64_t directions, uint64_t steps, bool blended,
+                         const std::string& option, const std::string& remedy);
 
 /// What ao_update.comp's rays sample beyond lao's far distance (--ao-far,
 /// the paper's coarser levels farther from x): one whole coarser level of

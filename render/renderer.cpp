@@ -393,8 +393,7 @@ Renderer::FrameBuffers& Renderer::frameBuffers(uint64_t tilePixels, size_t light
     fb.lights = gpu::Buffer(ctx_, lightBytes, ssbo, gpu::MemoryUse::Device, "frame buffers");
     fb.out = gpu::Buffer(ctx_, tilePixels * 16, ssbo, gpu::MemoryUse::Readback, "frame buffers");
     fb.samples = gpu::Buffer(ctx_, tilePixels * 4, ssbo, gpu::MemoryUse::Readback, "frame buffers");
-    fb.rayState = gpu::Buffer(ctx_, (tilePixels + 1) * 4, ssbo | VK_BUFFER_USAGE_TRANSFER_DST_BIT, gpu::MemoryUse::Readback,
-                              "frame buffers");
+    fb.rayState = gpu::Buffer(ctx_, (tilePixels + 1) * 4, ssbo, gpu::MemoryUse::Readback, "frame buffers");
     return fb;
 }
 

@@ -162,11 +162,11 @@ private:
     double tfLo_ = 0, tfHi_ = 0;  // data values of the table's first and last entries
     double valueUnit_ = 1;        // the shaders' values are data values / this power of two (setVolume)
     /// A frame's device buffers (parameters, lights, one band of colour,
-    /// sample counts and the ray caster's paused rays, raycast.glsl), kept between frames of one band size and accounted
-    /// in the pool's ledger while they live: allocating and first touching
-    /// 20 MB of them at 1024^2 cost up to 70 ms a frame on lavapipe. The
-    /// pool leaves room for them (frameReserveBytes); setVolume drops them
-    /// with the pool whose ledger holds them.
+    /// sample counts and the ray caster's paused rays, raycast.glsl), kept
+    /// between frames of one band size and accounted in the pool's ledger
+    /// while they live: making them anew cost a repeated 1024^2 frame about
+    /// 15 ms on lavapipe. The pool leaves room for them (frameReserveBytes);
+    /// setVolume drops them with the pool whose ledger holds them.
     struct FrameBuffers {
         gpu::Buffer params, lights, out, samples, rayState;
         streaming::Reservation bytes;

@@ -427,11 +427,12 @@ MUTATIONS = [
     ("loop-limit-resume", "a paused ray goes on from the state it left", "raycast.glsl",
      "if (frame.tile.z > 0u) {  // a paused ray", "if (false) {  // a paused ray",
      "svi_stability_tests", "Stability.ExtremeStepsAndTheLoopLimit"),
-    ("lao-loop-limit", "lao refuses an update pass past the driver's loop limit", "illumination/lao.cpp",
-     "            if (loops > limit)\n", "            if (false)\n",
+    ("lao-loop-limit", "lao refuses an update pass past the driver's loop limit", "illumination/slot_cache.cpp",
+     "    if (loops > limit)\n", "    if (false)\n",
      "svi_render_tests", "Lao.PassesPastTheDriversLoopLimitAreRefused"),
     ("sh-loop-limit", "sh refuses an update pass past the driver's loop limit", "illumination/sh.cpp",
-     "            if (loops > limit)\n                throw InputError(\"\", \"--sh-directions\",", "            if (false)\n                throw InputError(\"\", \"--sh-directions\",",
+     'refusePastLoopLimit(v, 1, directions, uint64_t(std::ceil(R / dt - 1e-9)), true, "--sh-directions",',
+     'refusePastLoopLimit(v, 1, directions, 0, true, "--sh-directions",',
      "svi_render_tests", "Sh.PassesPastTheDriversLoopLimitAreRefused"),
 ]
 

@@ -368,11 +368,7 @@ TEST_F(Lod, ToleranceLeavesCoarseWhatTheImageDoesNotNeed) {
     }
     render::Renderer r(ctx());
     r.setVolume(*store, tf);
-    render::FrameSettings fs;
-    fs.technique = &illumination::phongTechnique();
-    fs.width = fs.height = 96;
-    const auto g = render::geometryOf(store->info());
-    fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+    auto fs = framed(*store, illumination::phongTechnique(), 96, 96);
     const auto full = r.render(fs);
     fs.lodTolerance = 0.05;
     const auto cut = r.render(fs);
@@ -408,12 +404,7 @@ TEST_F(Lod, ToleranceLeavesCoarseWhatTheImageDoesNotNeed) {
 TEST_F(Lod, ACutOfAnotherLevelEverywhereShadesAsTheModelSays) {
     auto store = sceneStore("phantom", 64, 16);
     const auto tf = render::TransferFunction::preset("ct-soft", store->info().valueRange);
-    render::FrameSettings fs;
-    fs.technique = &illumination::phongTechnique();
-    fs.width = 80;
-    fs.height = 72;
-    const auto g = render::geometryOf(store->info());
-    fs.camera = render::frameBox(g.boxMin, g.boxMax, render::Projection::Perspective);
+    auto fs = framed(*store, illumination::phongTechnique(), 80, 72);
     fs.lodTolerance = 1;
     streaming::PoolOptions po;
     po.lodTolerance = 1;
